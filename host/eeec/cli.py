@@ -1,0 +1,40 @@
+"""The `eeec` command: one sub-command per module, each registering its own parser."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# name -> module defining `add_parser(subparsers)`; each sets `func` on its parser.
+COMMANDS = {
+    "fis": "eeec.fuzzy.cli",
+    "approach": "eeec.agent_cli",
+    "run": "eeec.daemon.cli",
+    "plot": "eeec.plot",
+    "bench": "sim_bench.cli",
+    "experiment": "eeec.experiments.cli",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="eeec", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, modname in COMMANDS.items():
+        try:
+            module = importlib.import_module(modname)
+        except ModuleNotFoundError as exc:  # TEMPORARY during bring-up; removed before release
+            if not (exc.name and modname.startswith(exc.name)):
+                raise
+            continue
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
