@@ -1,0 +1,69 @@
+"""CRC-16/CCITT-FALSE and COBS, the byte-level half of the eeec framing."""
+from __future__ import annotations
+
+
+def _make_table() -> list[int]:
+    table = []
+    for i in range(256):
+        crc = i << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
+        table.append(crc & 0xFFFF)
+    return table
+
+
+_TABLE = _make_table()
+
+
+def crc16(data: bytes, crc: int = 0xFFFF) -> int:
+    """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, no reflection, xorout 0 (check 0x29B1)."""
+    for b in data:
+        crc = ((crc << 8) & 0xFF00) ^ _TABLE[(crc >> 8) ^ b]
+    return crc
+
+
+def cobs_encode(data: bytes) -> bytes:
+    """COBS without the trailing delimiter; the result contains no 0x00."""
+    out = bytearray()
+    block = bytearray()
+    for b in data:
+        if b == 0:
+            out.append(len(block) + 1)
+            out += block
+            block.clear()
+        else:
+            block.append(b)
+            if len(block) == 254:
+                out.append(0xFF)
+                out += block
+                block.clear()
+    out.append(len(block) + 1)
+    out += block
+    return bytes(out)
+
+
+class CobsError(ValueError):
+    """Malformed COBS (a block that runs past the end, or a 0x00 inside)."""
+
+
+def cobs_decode(data: bytes) -> bytes:
+    """Inverse of cobs_encode for one frame without its delimiter."""
+    if not data:
+        raise CobsError("empty frame")
+    out = bytearray()
+    i, n = 0, len(data)
+    while i < n:
+        code = data[i]
+        if code == 0:
+            raise CobsError(f"0x00 inside the frame at {i}")
+        end = i + code
+        if end > n:
+            raise CobsError(f"block at {i} needs {code - 1} bytes, {n - i - 1} left")
+        block = data[i + 1:end]
+        if 0 in block:
+            raise CobsError("0x00 inside the frame")
+        out += block
+        i = end
+        if code != 0xFF and i < n:
+            out.append(0)
+    return bytes(out)
