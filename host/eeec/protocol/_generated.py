@@ -8,8 +8,8 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0xF3754114
-SCHEMA_HASH16 = 0x4114
+SCHEMA_HASH = 0xB378A9D6
+SCHEMA_HASH16 = 0xA9D6
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
@@ -97,9 +97,9 @@ class FailsafeReason(enum.IntEnum):
 class ConfigKey(enum.IntEnum):
     """Runtime-tunable settings. default/min/max are the firmware's accepted range; unit is documentation."""
 
-    SONAR_INTERVAL_MS = 1  # time between pings of one sonar round (HC-SR04 needs >= ~60 ms to avoid echoes of the previous ping)
-    SONAR_MAX_RANGE_MM = 2  # echoes beyond this are reported out_of_range
-    MEDIAN_WINDOW = 3  # length of the per-sensor median filter
+    SONAR_INTERVAL_MS = 1  # time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next; each sensor is read every 3 intervals)
+    SONAR_MAX_RANGE_MM = 2  # echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval)
+    MEDIAN_WINDOW = 3  # length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading of delay)
     RAMP_UP_PERMILLE_PER_S = 4  # largest throttle increase rate
     RAMP_DOWN_PERMILLE_PER_S = 5  # largest throttle decrease rate (emergency_stop bypasses it)
     COMMAND_TIMEOUT_MS = 6  # failsafe after this long without a valid MotorCommand
@@ -151,9 +151,9 @@ class ConfigKeyInfo:
 
 
 CONFIG_KEYS: dict[ConfigKey, ConfigKeyInfo] = {
-    ConfigKey.SONAR_INTERVAL_MS: ConfigKeyInfo(ConfigKey.SONAR_INTERVAL_MS, 60, 20, 1000, 'ms', 'time between pings of one sonar round (HC-SR04 needs >= ~60 ms to avoid echoes of the previous ping)'),
-    ConfigKey.SONAR_MAX_RANGE_MM: ConfigKeyInfo(ConfigKey.SONAR_MAX_RANGE_MM, 4000, 200, 5000, 'mm', 'echoes beyond this are reported out_of_range'),
-    ConfigKey.MEDIAN_WINDOW: ConfigKeyInfo(ConfigKey.MEDIAN_WINDOW, 5, 1, 9, 'samples', 'length of the per-sensor median filter'),
+    ConfigKey.SONAR_INTERVAL_MS: ConfigKeyInfo(ConfigKey.SONAR_INTERVAL_MS, 33, 20, 1000, 'ms', "time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next; each sensor is read every 3 intervals)"),
+    ConfigKey.SONAR_MAX_RANGE_MM: ConfigKeyInfo(ConfigKey.SONAR_MAX_RANGE_MM, 5000, 200, 5000, 'mm', 'echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval)'),
+    ConfigKey.MEDIAN_WINDOW: ConfigKeyInfo(ConfigKey.MEDIAN_WINDOW, 3, 1, 9, 'samples', 'length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading of delay)'),
     ConfigKey.RAMP_UP_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_UP_PERMILLE_PER_S, 500, 1, 10000, 'permille/s', 'largest throttle increase rate'),
     ConfigKey.RAMP_DOWN_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_DOWN_PERMILLE_PER_S, 2000, 1, 20000, 'permille/s', 'largest throttle decrease rate (emergency_stop bypasses it)'),
     ConfigKey.COMMAND_TIMEOUT_MS: ConfigKeyInfo(ConfigKey.COMMAND_TIMEOUT_MS, 250, 50, 5000, 'ms', 'failsafe after this long without a valid MotorCommand'),

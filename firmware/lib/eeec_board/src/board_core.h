@@ -1,0 +1,73 @@
+// What both boards do the same way: the serial link (COBS frames of the
+// generated protocol), Identify at boot and on request, a heartbeat about
+// once a second, link counters, Event reports, config get/set against the
+// board's ConfigStore, loop timing and the watchdog.
+//
+// The sketch calls tick() once per loop() and drains next_frame(), which
+// handles the common messages itself and hands back only the ones the board
+// must deal with (MotorCommand, a Request for MotorStatus, ...).
+#ifndef EEEC_BOARD_CORE_H
+#define EEEC_BOARD_CORE_H
+
+#include <stdint.h>
+
+#include "config_store.h"
+#include "eeec_protocol.h"
+#include "eeec_time.h"
+
+namespace eeec {
+
+class BoardCore {
+public:
+    BoardCore(proto::BoardRole role, ConfigStore& config);
+
+    // Serial.begin, then Identify and Event(boot) frames.
+    void begin(uint32_t baud);
+    // Once per loop(): watchdog, loop timing, heartbeat, pending events.
+    void tick(uint32_t now_ms);
+    // Reads the UART; true when a frame the board must handle is ready
+    // (see frame()). Common messages are handled inside and not returned.
+    bool next_frame();
+    const proto::FrameDecoder& frame() const { return dec_; }
+
+    // Sending. Streams (readings, status, heartbeat) are droppable: when the
+    // TX buffer lacks room they are dropped and counted instead of stalling
+    // the loop. Replies and events wait for room (a few ms at most).
+    template <class M>
+    bool send(const M& m, bool droppable) {
+        const size_t n = proto::encode(m, seq_, tx_, sizeof tx_, static_cast<uint8_t>(role_));
+        return n && write(tx_, n, droppable, M::ID);
+    }
+    void event(proto::EventCode code, uint32_t detail);
+    void send_identify();
+    void send_heartbeat();
+    void send_link_counters();
+
+    uint32_t tx_dropped() const { return tx_dropped_; }
+    uint32_t rx_overruns() const { return rx_overruns_; }
+
+private:
+    bool write(const uint8_t* buf, size_t n, bool droppable, uint8_t msg_id);
+    bool handle_common();
+    void reply_config(uint8_t key, uint8_t result);
+
+    proto::BoardRole role_;
+    ConfigStore& config_;
+    proto::FrameDecoder dec_;
+    uint8_t tx_[proto::MAX_ENCODED];
+    uint8_t seq_;
+    Periodic heartbeat_;
+    uint32_t now_ms_;
+    uint32_t last_loop_us_;
+    uint16_t loop_max_us_;
+    uint32_t tx_dropped_;
+    uint32_t rx_overruns_;
+    uint32_t reported_mismatches_;
+    uint32_t reported_overruns_;
+    uint32_t reported_dropped_;
+    uint8_t last_dropped_id_;
+};
+
+}  // namespace eeec
+
+#endif

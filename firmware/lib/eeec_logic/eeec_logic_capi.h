@@ -1,0 +1,182 @@
+/* C ABI of the eeec firmware logic, for host programs (ctypes, C harnesses).
+ *
+ * Built as firmware/build/native/libeeec_fw_logic.so by `make -C firmware
+ * native-lib`. It wraps the very C++ classes the Arduino sketches run, so an
+ * emulated board behaves like the real one (same failsafe, same ramps, same
+ * sonar round robin, classification and median filter, same config
+ * validation) without a hand-kept copy of the logic.
+ *
+ * Conventions
+ *   - Times are plain uint32 clocks supplied by the caller (ms for the motor,
+ *     us for the sonar), free-running; wrap-around is handled.
+ *   - Throttle is signed permille: -1000 full reverse .. +1000 full forward.
+ *   - Handles come from *_create() and must be released with *_destroy().
+ *     The library keeps no global state; handles are independent but not
+ *     thread-safe (use each from one thread).
+ *   - All enum values below are the protocol's wire values
+ *     (protocol/messages.toml); the library's build checks them against the
+ *     generated header, so they cannot drift.
+ *   - Config keys are the protocol's ConfigKey numbers (sparse). A board has
+ *     eeec_config_key_count(board) keys; eeec_config_key_at(board, i) lists them.
+ *
+ * Motor board, typical use (Python ctypes):
+ *   m = lib.eeec_motor_create()                  # failsafe(boot) at t = 0
+ *   for t in (0, 20, 40):                        # a fresh command stream ...
+ *       lib.eeec_motor_command(m, t, EEEC_MODE_BRAKE, 0, 0)
+ *   lib.eeec_motor_command(m, 60, EEEC_MODE_REARM, 0, 0)   # ... then rearm
+ *   lib.eeec_motor_command(m, 80, EEEC_MODE_DRIVE, 400, 0) # every <= timeout
+ *   lib.eeec_motor_step(m, 81, byref(out))       # every loop tick: the pins
+ *   lib.eeec_motor_destroy(m)
+ */
+#ifndef EEEC_LOGIC_CAPI_H
+#define EEEC_LOGIC_CAPI_H
+
+#include <stdint.h>
+
+#if defined(__GNUC__)
+#define EEEC_API __attribute__((visibility("default")))
+#else
+#define EEEC_API
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Bumped whenever a signature, struct or meaning below changes.
+ * 2: protocol MotorMode commands, sparse protocol config keys, wire enum values. */
+#define EEEC_CAPI_VERSION 2
+EEEC_API int eeec_capi_version(void);
+
+/* ---- enums (wire values) ---- */
+/* FailsafeReason */
+#define EEEC_FS_NONE 0            /* armed */
+#define EEEC_FS_COMMAND_TIMEOUT 1 /* no valid command within command_timeout_ms */
+#define EEEC_FS_HOST_REQUEST 2    /* MotorCommand mode emergency_stop */
+#define EEEC_FS_BOOT 3            /* the board starts in failsafe and waits for rearm */
+#define EEEC_FS_WATCHDOG_RESET 4  /* the board restarted after a watchdog reset */
+/* MotorMode */
+#define EEEC_MODE_DRIVE 0          /* throttle through the ramps; brake_level > 0 acts as brake */
+#define EEEC_MODE_BRAKE 1          /* ramp to 0, then brake (if brake_level > 0) */
+#define EEEC_MODE_EMERGENCY_STOP 2 /* PWM 0 + brake at once, failsafe(host_request) */
+#define EEEC_MODE_REARM 3          /* leave failsafe if the command stream is fresh; stays stopped */
+/* what eeec_motor_command() did */
+#define EEEC_CMD_APPLIED 0
+#define EEEC_CMD_ARMED 1            /* rearm accepted */
+#define EEEC_CMD_ARM_REFUSED 2      /* rearm refused: too few/stale commands since the trip */
+#define EEEC_CMD_FAILSAFE_ENTERED 3 /* emergency_stop while armed */
+#define EEEC_CMD_INVALID 4          /* unknown mode: ignored */
+/* SonarStatus */
+#define EEEC_SONAR_OK 0
+#define EEEC_SONAR_NO_ECHO 1
+#define EEEC_SONAR_OUT_OF_RANGE 2
+#define EEEC_SONAR_TIMEOUT 3
+/* config result; the board maps it to the protocol's ConfigStatus
+ * (ok, unknown_key, and out_of_range for the last three) */
+#define EEEC_CFG_OK 0
+#define EEEC_CFG_UNKNOWN_KEY 1
+#define EEEC_CFG_OUT_OF_RANGE 2
+#define EEEC_CFG_NOT_ALLOWED 3
+#define EEEC_CFG_CONFLICT 4
+/* boards, for the config functions */
+#define EEEC_BOARD_THALAMUS 0
+#define EEEC_BOARD_MOTOR 1
+
+/* ---- configuration schema (both boards) ---- */
+/* Number of keys `board` has (0 for an unknown board). */
+EEEC_API int eeec_config_key_count(int board);
+/* Key number (protocol ConfigKey) of the index-th key of `board`, -1 if out of range. */
+EEEC_API int eeec_config_key_at(int board, int index);
+/* Protocol name of a key ("command_timeout_ms"...), NULL when `board` has no such key. */
+EEEC_API const char* eeec_config_key_name(int board, int key);
+/* Key number for a name, -1 when `board` has no such key. */
+EEEC_API int eeec_config_key_lookup(int board, const char* name);
+/* Range and default of a key; returns 0, or -1 when `board` has no such key. */
+EEEC_API int eeec_config_key_spec(int board, int key, int32_t* min, int32_t* max, int32_t* def);
+/* Human-readable name of an EEEC_CFG_* result. Static storage. */
+EEEC_API const char* eeec_config_result_name(int result);
+
+/* ---- motor board: failsafe + comfort ramp ---- */
+typedef struct eeec_motor eeec_motor;
+
+typedef struct eeec_motor_output {
+    int16_t applied_permille; /* signed duty applied now (negative = reverse) */
+    uint16_t pwm_permille;    /* 0..1000 duty on the PWM pin */
+    uint8_t reverse;          /* direction pin level (kept at standstill) */
+    uint8_t brake;            /* brake pin level (active high) */
+    uint8_t brake_level;      /* 0 released, the commanded level, 255 in failsafe/emergency/hold */
+    uint8_t armed;            /* 1 = armed, 0 = in failsafe */
+    uint8_t failsafe_reason;  /* EEEC_FS_*; EEEC_FS_NONE when armed */
+    uint8_t last_reason;      /* reason of the most recent trip (kept after re-arm) */
+    uint8_t mode;             /* EEEC_MODE_* of the command in force */
+    int16_t target_permille;  /* ramp target after caps (0 when braking/stopped) */
+    uint16_t trips;           /* failsafe trips since boot (boot itself not counted) */
+    uint32_t command_age_ms;  /* ms since the last valid command, 0xFFFFFFFF if none since the trip */
+} eeec_motor_output;
+
+/* Default configuration, in failsafe(boot) at time 0. NULL when out of memory. */
+EEEC_API eeec_motor* eeec_motor_create(void);
+EEEC_API void eeec_motor_destroy(eeec_motor* m);
+/* Restart in failsafe with a reset cause (EEEC_FS_BOOT or EEEC_FS_WATCHDOG_RESET). */
+EEEC_API void eeec_motor_boot(eeec_motor* m, uint32_t now_ms, uint8_t reason);
+/* Set a motor config key: EEEC_CFG_* (on EEEC_CFG_OK it applies at once). */
+EEEC_API int eeec_motor_config_set(eeec_motor* m, int key, int32_t value);
+/* Value of a motor config key (0 for an unknown key). */
+EEEC_API int32_t eeec_motor_config_get(const eeec_motor* m, int key);
+/* A valid MotorCommand arrived (mode EEEC_MODE_*, brake_level 0..255): EEEC_CMD_*. */
+EEEC_API int eeec_motor_command(eeec_motor* m, uint32_t now_ms, int mode, int16_t throttle_permille,
+                       int brake_level);
+/* Advance to now_ms (checks the command timeout, moves the ramp) and fill *out. */
+EEEC_API void eeec_motor_step(eeec_motor* m, uint32_t now_ms, eeec_motor_output* out);
+
+/* ---- wheel speed ---- */
+/* mm/s for `ticks` counted over `dt_us` with `um_per_tick` (0 when dt_us is 0).
+ * A tick is one period of encoder channel A (one rising edge). */
+EEEC_API int32_t eeec_wheel_speed_mm_s(int32_t ticks, uint32_t dt_us, uint32_t um_per_tick);
+
+/* ---- sonar ---- */
+/* Round-trip echo pulse width -> one-way distance in mm (rounded). */
+EEEC_API uint32_t eeec_sonar_echo_us_to_mm(uint32_t echo_us, uint16_t sound_speed_mps);
+/* Distance -> echo pulse width in us (rounded). */
+EEEC_API uint32_t eeec_sonar_mm_to_echo_us(uint32_t mm, uint16_t sound_speed_mps);
+
+typedef struct eeec_sonar_reading {
+    uint8_t sensor;       /* 0 front, 1 left, 2 right */
+    uint8_t status;       /* EEEC_SONAR_* */
+    uint16_t distance_mm; /* valid only when status == EEEC_SONAR_OK, else 0 */
+    uint32_t echo_us;     /* measured (or so far) pulse width, 0 when none */
+    uint32_t trigger_us;  /* when the ping was triggered */
+} eeec_sonar_reading;
+
+/* Classify a finished or ongoing echo. rose/fell: 0/1 with their edge times.
+ * Returns 1 and fills *out (sensor = 0) when the ping is over, 0 while waiting. */
+EEEC_API int eeec_sonar_classify(uint32_t trigger_us, int rose, uint32_t rise_us, int fell,
+                        uint32_t fall_us, uint32_t now_us, uint32_t echo_timeout_us,
+                        uint16_t min_mm, uint16_t max_mm, uint16_t sound_speed_mps,
+                        eeec_sonar_reading* out);
+
+/* Thalamus round robin + median filters, as the sonar board runs them. */
+typedef struct eeec_thalamus eeec_thalamus;
+/* poll() action kinds */
+#define EEEC_SONAR_ACT_IDLE 0
+#define EEEC_SONAR_ACT_TRIGGER_HIGH 1 /* clear the sensor's echo capture, raise its trigger */
+#define EEEC_SONAR_ACT_TRIGGER_LOW 2
+#define EEEC_SONAR_ACT_READING 3      /* *out holds a (median-filtered) reading */
+
+EEEC_API eeec_thalamus* eeec_thalamus_create(void);  /* 3 sensors, default config */
+EEEC_API void eeec_thalamus_destroy(eeec_thalamus* t);
+EEEC_API int eeec_thalamus_config_set(eeec_thalamus* t, int key, int32_t value); /* EEEC_CFG_* */
+EEEC_API int32_t eeec_thalamus_config_get(const eeec_thalamus* t, int key);
+/* Effective sonar parameters (after the config): ping interval, echo timeout, range. */
+EEEC_API void eeec_thalamus_params(const eeec_thalamus* t, uint32_t* interval_us, uint32_t* echo_timeout_us,
+                          uint16_t* min_mm, uint16_t* max_mm, uint16_t* sound_speed_mps);
+/* One scheduler step at now_us given the echo capture of the sensor in flight.
+ * Returns EEEC_SONAR_ACT_*; *sensor gets the sensor concerned. */
+EEEC_API int eeec_thalamus_poll(eeec_thalamus* t, uint32_t now_us, int rose, uint32_t rise_us, int fell,
+                       uint32_t fall_us, uint8_t* sensor, eeec_sonar_reading* out);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,89 @@
+#include "board_config.h"
+
+#include "eeec_protocol.h"
+#include "median.h"
+
+namespace eeec {
+
+namespace {
+
+typedef proto::ConfigKey K;
+
+uint8_t k(K key) { return static_cast<uint8_t>(key); }
+
+void spec_from_protocol(uint8_t key, ConfigKeySpec* s) {
+    proto::ConfigKeyInfo info;
+    if (proto::config_key_info(static_cast<K>(key), info)) {
+        s->min = info.min_value;
+        s->max = info.max_value;
+        s->def = info.default_value;
+    } else {
+        s->min = s->max = s->def = 0;
+    }
+}
+
+uint8_t thalamus_key_at(uint8_t i) {
+    switch (i) {
+        case 0: return k(K::sonar_interval_ms);
+        case 1: return k(K::sonar_max_range_mm);
+        default: return k(K::median_window);
+    }
+}
+
+bool thalamus_allowed(uint8_t key, int32_t v) {
+    if (key == k(K::median_window)) { return v >= 1 && v <= MedianFilter::MAX_WINDOW; }
+    if (key == k(K::sonar_max_range_mm)) { return v > EEEC_SONAR_MIN_RANGE_MM; }
+    return true;
+}
+
+uint8_t motor_key_at(uint8_t i) {
+    switch (i) {
+        case 0: return k(K::ramp_up_permille_per_s);
+        case 1: return k(K::ramp_down_permille_per_s);
+        case 2: return k(K::command_timeout_ms);
+        default: return k(K::status_interval_ms);
+    }
+}
+
+}  // namespace
+
+const ConfigSchema THALAMUS_SCHEMA = {3, thalamus_key_at, spec_from_protocol, thalamus_allowed, 0};
+const ConfigSchema MOTOR_SCHEMA = {4, motor_key_at, spec_from_protocol, 0, 0};
+
+SonarParams thalamus_sonar_params(const ConfigStore& c) {
+    SonarParams p;
+    p.interval_us = static_cast<uint32_t>(c.get(k(K::sonar_interval_ms))) * 1000u;
+    // a ping must be over before the next one is due
+    p.echo_timeout_us = EEEC_SONAR_ECHO_TIMEOUT_US < p.interval_us ? EEEC_SONAR_ECHO_TIMEOUT_US
+                                                                    : p.interval_us;
+    p.min_mm = EEEC_SONAR_MIN_RANGE_MM;
+    p.max_mm = static_cast<uint16_t>(c.get(k(K::sonar_max_range_mm)));
+    p.sound_speed_mps = EEEC_SOUND_SPEED_MPS;
+    p.enabled_mask = EEEC_SONAR_ENABLED_MASK;
+    return p;
+}
+
+uint8_t thalamus_median_window(const ConfigStore& c) {
+    return static_cast<uint8_t>(c.get(k(K::median_window)));
+}
+
+MotorParams motor_params(const ConfigStore& c) {
+    MotorParams p;
+    p.command_timeout_ms = static_cast<uint16_t>(c.get(k(K::command_timeout_ms)));
+    p.rearm_min_commands = EEEC_REARM_MIN_COMMANDS;
+    p.ramp_up_permille_per_s = static_cast<uint16_t>(c.get(k(K::ramp_up_permille_per_s)));
+    p.ramp_down_permille_per_s = static_cast<uint16_t>(c.get(k(K::ramp_down_permille_per_s)));
+    p.max_throttle_permille = EEEC_MAX_THROTTLE_PERMILLE;
+    return p;
+}
+
+MotorParams default_motor_params() {
+    const ConfigStore c(MOTOR_SCHEMA);
+    return motor_params(c);
+}
+
+uint16_t motor_status_interval_ms(const ConfigStore& c) {
+    return static_cast<uint16_t>(c.get(k(K::status_interval_ms)));
+}
+
+}  // namespace eeec

@@ -1,0 +1,47 @@
+// Optional per-sensor median filter over the last 1..9 readings.
+//
+// Invalid readings (no echo, out of range, timeout) take a slot in the window
+// but no part in the median. The output is valid when the newest reading is
+// valid or when valid readings are the majority of the window (so one
+// dropout between good echoes is bridged); otherwise the newest reading's
+// status passes through. With an even number of valid readings the lower
+// middle value is used: the closer obstacle is the safer guess.
+// Window 1 passes readings through unchanged. Odd windows (3, 5) are the
+// usual choice; even ones work, with the lower middle value.
+#ifndef EEEC_MEDIAN_H
+#define EEEC_MEDIAN_H
+
+#include <stdint.h>
+
+#include "sonar.h"
+
+namespace eeec {
+
+class MedianFilter {
+public:
+    static const uint8_t MAX_WINDOW = 9;
+
+    explicit MedianFilter(uint8_t window = 1);
+
+    // 1..MAX_WINDOW (otherwise returns false and keeps the old window).
+    // Changing the window clears the history.
+    bool set_window(uint8_t window);
+    uint8_t window() const { return window_; }
+    static bool window_ok(uint8_t window) { return window >= 1 && window <= MAX_WINDOW; }
+
+    void reset();
+
+    // Pushes a reading and returns the filtered one (same sensor/trigger time).
+    SonarReading push(const SonarReading& r);
+
+private:
+    uint8_t window_;
+    uint8_t fill_;
+    uint8_t head_;
+    uint16_t mm_[MAX_WINDOW];
+    bool valid_[MAX_WINDOW];
+};
+
+}  // namespace eeec
+
+#endif

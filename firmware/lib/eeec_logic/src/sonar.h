@@ -1,0 +1,118 @@
+// Sonar round-robin scheduler and echo classification (HC-SR04 style).
+//
+// One sensor pings at a time, `interval_us` apart (default 33 ms, enough for
+// the previous burst to die out so a neighbour's echo is not taken for ours).
+// The scheduler never blocks: poll() tells the glue to raise a trigger line,
+// drop it >= 10 us later, and finally hands back a reading once the echo pulse
+// has ended or the per-sensor timeout has passed. The echo edges are captured
+// by the glue in an interrupt (EchoCapture) and passed in.
+//
+// A missing echo is reported with its own status, never as distance 0.
+#ifndef EEEC_SONAR_H
+#define EEEC_SONAR_H
+
+#include <stdint.h>
+
+namespace eeec {
+
+enum SonarStatus {
+    SONAR_OK = 0,            // pulse measured, distance in [min_mm, max_mm]
+    SONAR_NO_ECHO = 1,       // echo line never rose within the timeout (sensor absent/dead)
+    SONAR_OUT_OF_RANGE = 2,  // pulse measured (or still high) beyond max_mm, or under min_mm
+    SONAR_TIMEOUT = 3        // echo rose but did not fall within the timeout
+};
+const uint8_t SONAR_STATUS_COUNT = 4;
+
+// Round-trip echo time -> one-way distance, rounded to the nearest mm.
+// sound_speed_mps: speed of sound in m/s (343 at 20 degC).
+uint32_t echo_us_to_mm(uint32_t echo_us, uint16_t sound_speed_mps);
+// Inverse: the echo pulse width a target at `mm` produces.
+uint32_t mm_to_echo_us(uint32_t mm, uint16_t sound_speed_mps);
+
+struct SonarParams {
+    uint32_t interval_us;      // between consecutive pings (any sensor)
+    uint32_t echo_timeout_us;  // from the trigger to the end of the echo
+    uint16_t min_mm;
+    uint16_t max_mm;
+    uint16_t sound_speed_mps;
+    uint8_t enabled_mask;      // bit i = sensor i takes part in the round robin
+};
+SonarParams default_sonar_params();  // 33 ms, 30 ms, 20..4000 mm, 343 m/s, all on
+
+// Echo edges of the sensor in flight, as captured by the echo interrupt.
+struct EchoCapture {
+    bool rose;
+    bool fell;
+    uint32_t rise_us;
+    uint32_t fall_us;
+};
+
+struct SonarReading {
+    uint8_t sensor;
+    uint8_t status;        // SonarStatus
+    uint16_t distance_mm;  // meaningful only when status == SONAR_OK (else 0)
+    uint32_t echo_us;      // measured pulse width (0 when none was measured)
+    uint32_t trigger_us;   // board time the ping was triggered
+};
+
+// Classifies a (possibly still open) echo at time `now_us`. Returns true and
+// fills `out` (sensor and trigger_us left to the caller) when the ping is
+// finished; false while it is still in progress.
+bool classify_echo(const SonarParams& p, uint32_t trigger_us, const EchoCapture& cap,
+                   uint32_t now_us, SonarReading* out);
+
+class SonarScheduler {
+public:
+    static const uint8_t MAX_SENSORS = 4;
+    static const uint32_t TRIGGER_PULSE_US = 10;
+    static const uint8_t NONE = 0xFF;
+
+    enum ActionKind {
+        IDLE = 0,       // nothing to do
+        TRIGGER_HIGH,   // clear sensor's EchoCapture, then raise its trigger line
+        TRIGGER_LOW,    // drop the trigger line
+        READING         // a reading was written to *out
+    };
+    struct Action {
+        uint8_t kind;    // ActionKind
+        uint8_t sensor;
+    };
+
+    explicit SonarScheduler(uint8_t sensor_count = 3);
+
+    // New parameters take effect from the next ping (a ping in flight finishes
+    // with the parameters it started with).
+    void configure(const SonarParams& p);
+    const SonarParams& params() const { return params_; }
+    uint8_t sensor_count() const { return count_; }
+
+    // Sensor whose echo is awaited (or whose trigger is high); NONE if idle.
+    uint8_t active() const { return phase_ == PHASE_IDLE ? NONE : active_; }
+
+    // Call as often as possible. `cap` is the capture of active() (ignored when idle).
+    Action poll(uint32_t now_us, const EchoCapture& cap, SonarReading* out);
+
+    // Readings per status since boot (diagnostics).
+    uint16_t status_count(uint8_t status) const {
+        return status < SONAR_STATUS_COUNT ? counts_[status] : 0;
+    }
+    uint32_t pings() const { return pings_; }
+
+private:
+    enum Phase { PHASE_IDLE, PHASE_TRIGGER, PHASE_WAIT };
+    uint8_t next_enabled(uint8_t after) const;
+
+    SonarParams params_;
+    SonarParams flight_;  // parameters of the ping in flight
+    uint8_t count_;
+    uint8_t phase_;
+    uint8_t active_;
+    bool started_;
+    uint32_t last_trigger_us_;
+    uint32_t pings_;
+    uint16_t counts_[SONAR_STATUS_COUNT];
+};
+
+}  // namespace eeec
+
+#endif

@@ -1,0 +1,234 @@
+// Motor board (Arduino Mega 2560): MotorCommand -> PWM, direction, brake.
+//
+// Thin glue: the failsafe state machine and the comfort ramps are in
+// lib/eeec_logic (unit-tested natively, and run by the bench through the C
+// API); the link, heartbeat, Identify and config handling in lib/eeec_board.
+//
+// PWM: Timer 4 in mode 14 (fast PWM, TOP = ICR4) at 20 kHz on OC4A (D6),
+// configured here rather than with analogWrite(), whose phase-correct 8-bit
+// mode at 490 Hz is audible and invisible to simavr. Brake: active high.
+// Watchdog: 250 ms; a watchdog reset comes back as failsafe(watchdog_reset).
+#include <Arduino.h>
+#include <avr/io.h>
+#include <avr/wdt.h>
+
+#include "board_boot.h"
+#include "board_config.h"
+#include "board_core.h"
+#include "eeec_protocol.h"
+#include "motor_logic.h"
+#include "pins.h"
+#include "wheel_speed.h"
+
+namespace P = eeec::proto;
+
+namespace {
+
+eeec::ConfigStore config(eeec::MOTOR_SCHEMA);
+eeec::BoardCore core(P::BoardRole::motor, config);
+eeec::MotorLogic logic;
+eeec::WheelSpeed wheel(EEEC_WHEEL_UM_PER_TICK);
+eeec::Periodic status_timer(50);
+eeec::Periodic led_blink(250);
+uint16_t applied_generation = 0xFFFF;
+bool was_armed = false;
+uint16_t last_command_seq = 0;
+uint8_t fear_level = 0;
+uint16_t pwm_now = 0xFFFF;  // forces the first write
+int16_t speed_mm_s = 0;
+int32_t odometer_mm = 0;
+
+// ---- encoder (channel A rising edges; B gives the direction in quadrature mode)
+volatile int32_t enc_ticks = 0;
+volatile int8_t enc_dir = 1;  // single channel: sign of the applied throttle
+volatile uint8_t* enc_b_in;
+uint8_t enc_b_mask;
+
+void isr_encoder() {
+#if EEEC_ENCODER_MODE == 2
+    enc_ticks += eeec::quadrature_step(true, (*enc_b_in & enc_b_mask) != 0);
+#else
+    enc_ticks += enc_dir;
+#endif
+}
+
+int32_t ticks_now() {
+    noInterrupts();
+    const int32_t t = enc_ticks;
+    interrupts();
+    return t;
+}
+
+// ---- PWM on Timer 4, mode 14 (WGM43:0 = 1110), prescaler 1
+void pwm_init() {
+    pinMode(MOTOR_PWM_PIN, OUTPUT);
+    digitalWrite(MOTOR_PWM_PIN, LOW);
+    TCCR4A = 0;
+    TCCR4B = 0;
+    TCNT4 = 0;
+    ICR4 = MOTOR_PWM_TOP;
+    OCR4A = 0;
+    TCCR4A = _BV(WGM41);
+    TCCR4B = _BV(WGM43) | _BV(WGM42) | _BV(CS40);
+}
+
+void pwm_write(uint16_t permille) {
+    if (permille == pwm_now) { return; }
+    pwm_now = permille;
+    if (permille == 0) {
+        // fast PWM with OCR = 0 still gives a 1-cycle pulse: disconnect OC4A instead
+        TCCR4A &= static_cast<uint8_t>(~(_BV(COM4A1) | _BV(COM4A0)));
+        digitalWrite(MOTOR_PWM_PIN, LOW);
+        return;
+    }
+    if (permille > 1000) { permille = 1000; }
+    // duty = (OCR4A + 1) / (TOP + 1)
+    uint32_t ocr = (static_cast<uint32_t>(permille) * (MOTOR_PWM_TOP + 1u) + 500u) / 1000u;
+    ocr = ocr ? ocr - 1u : 0u;
+    OCR4A = static_cast<uint16_t>(ocr);  // double-buffered: takes effect at BOTTOM
+    TCCR4A |= _BV(COM4A1);
+}
+
+// Pin levels last written (0xFF = unknown): outputs are written only when
+// they change, so the loop does not hammer the port registers.
+uint8_t brake_now = 0xFF;
+uint8_t dir_now = 0xFF;
+
+void write_pin(uint8_t pin, uint8_t level, uint8_t* last) {
+    if (*last == level) { return; }
+    *last = level;
+    digitalWrite(pin, level ? HIGH : LOW);
+}
+
+void apply_outputs(const eeec::MotorOutput& o) {
+    if (o.brake) {
+        pwm_write(0);  // stop driving before braking
+        write_pin(MOTOR_BRAKE_PIN, 1, &brake_now);
+    } else {
+        write_pin(MOTOR_BRAKE_PIN, 0, &brake_now);
+    }
+    write_pin(MOTOR_DIR_PIN, o.reverse ? 1 : 0, &dir_now);
+    if (!o.brake) { pwm_write(o.pwm_permille); }
+    enc_dir = o.reverse ? -1 : 1;
+}
+
+void track_failsafe() {
+    const eeec::Failsafe& fs = logic.failsafe();
+    if (fs.armed() == was_armed) { return; }
+    was_armed = fs.armed();
+    if (was_armed) {
+        core.event(P::EventCode::failsafe_cleared, 0);
+    } else {
+        core.event(P::EventCode::failsafe_entered, fs.reason());
+    }
+}
+
+void apply_config() {
+    logic.configure(eeec::motor_params(config));
+    status_timer.set_period(eeec::motor_status_interval_ms(config));
+    applied_generation = config.generation();
+}
+
+void send_status(bool droppable) {
+    const eeec::MotorOutput& o = logic.output();
+    const eeec::Failsafe& fs = logic.failsafe();
+    const uint32_t now = millis();
+    const uint32_t age = fs.command_age(now);
+    P::MotorStatus m = P::MotorStatus();
+    m.board_time_ms = now;
+    m.applied_permille = logic.applied();
+    m.target_permille = logic.target();
+    m.wheel_speed_mm_s = speed_mm_s;
+    m.odometer_mm = odometer_mm;
+    m.direction = o.pwm_permille == 0 ? P::Direction::stopped
+                  : o.reverse         ? P::Direction::reverse
+                                      : P::Direction::forward;
+    m.brake_state = o.brake ? P::BrakeState::applied : P::BrakeState::released;
+    m.brake_level = o.brake_level;
+    m.failsafe_state = fs.armed() ? P::FailsafeState::armed : P::FailsafeState::failsafe;
+    m.failsafe_reason = static_cast<P::FailsafeReason>(fs.reason());
+    m.command_age_ms = age > 0xFFFFu ? 0xFFFFu : static_cast<uint16_t>(age);
+    m.last_command_seq = last_command_seq;
+    m.fear_level = fear_level;
+    core.send(m, droppable);
+}
+
+void update_speed() {
+    const int32_t ticks = ticks_now();
+    int32_t v = wheel.update(ticks, micros());
+    if (v > 32767) { v = 32767; }
+    if (v < -32768) { v = -32768; }
+    speed_mm_s = static_cast<int16_t>(v);
+    odometer_mm = wheel.distance_mm(ticks);
+}
+
+void handle(const P::FrameDecoder& f) {
+    if (f.msg_id() == P::MotorCommand::ID) {
+        P::MotorCommand c;
+        if (!f.get(c)) { return; }
+        eeec::MotorCommandIn in;
+        in.mode = static_cast<uint8_t>(c.mode);
+        in.throttle_permille = c.throttle_permille;
+        in.brake_level = c.brake_level;
+        if (logic.command(in, millis()) == eeec::CMD_INVALID) { return; }
+        last_command_seq = c.command_seq;
+        fear_level = c.fear_level;
+        apply_outputs(logic.output());  // emergency_stop acts now, not at the next step
+        track_failsafe();
+    } else if (f.msg_id() == P::Request::ID) {
+        P::Request r;
+        if (f.get(r) && r.message_id == P::MotorStatus::ID) { send_status(false); }
+    }
+}
+
+}  // namespace
+
+void setup() {
+    // brake first: whatever happens next, the wheels do not turn
+    pinMode(MOTOR_BRAKE_PIN, OUTPUT);
+    write_pin(MOTOR_BRAKE_PIN, 1, &brake_now);
+    pinMode(MOTOR_DIR_PIN, OUTPUT);
+    write_pin(MOTOR_DIR_PIN, 0, &dir_now);
+    pwm_init();
+    pinMode(MOTOR_LED_PIN, OUTPUT);
+
+#if EEEC_ENCODER_MODE != 0
+    pinMode(ENCODER_A_PIN, INPUT_PULLUP);
+    pinMode(ENCODER_B_PIN, INPUT_PULLUP);
+    enc_b_in = portInputRegister(digitalPinToPort(ENCODER_B_PIN));
+    enc_b_mask = digitalPinToBitMask(ENCODER_B_PIN);
+    attachInterrupt(digitalPinToInterrupt(ENCODER_A_PIN), isr_encoder, RISING);
+#endif
+
+    apply_config();
+    const uint32_t now = millis();
+    logic.boot(now, eeec::watchdog_reset() ? eeec::FS_WATCHDOG_RESET : eeec::FS_BOOT);
+    apply_outputs(logic.output());
+    core.begin(MOTOR_SERIAL_BAUD);
+    core.event(P::EventCode::failsafe_entered, logic.failsafe().reason());
+    was_armed = false;
+    wheel.update(ticks_now(), micros());
+    status_timer.restart(now);
+    wdt_enable(WDTO_250MS);
+}
+
+void loop() {
+    uint32_t now_ms = millis();
+    core.tick(now_ms);
+    while (core.next_frame()) { handle(core.frame()); }
+    if (config.generation() != applied_generation) { apply_config(); }
+
+    now_ms = millis();
+    apply_outputs(logic.step(now_ms));
+    track_failsafe();
+
+    if (status_timer.due(now_ms)) {
+        update_speed();
+        send_status(true);
+    }
+
+    // LED: steady on = armed, 2 Hz blink = failsafe
+    if (led_blink.due(now_ms)) {
+        digitalWrite(MOTOR_LED_PIN, logic.failsafe().armed() ? HIGH : !digitalRead(MOTOR_LED_PIN));
+    }
+}

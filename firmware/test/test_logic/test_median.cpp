@@ -1,0 +1,87 @@
+#include "doctest_include.h"
+#include "median.h"
+
+using namespace eeec;
+
+namespace {
+SonarReading ok(uint16_t mm) {
+    SonarReading r = {0, SONAR_OK, mm, 0, 0};
+    return r;
+}
+SonarReading bad(uint8_t status = SONAR_NO_ECHO) {
+    SonarReading r = {0, status, 0, 0, 0};
+    return r;
+}
+}  // namespace
+
+TEST_CASE("windows 1..9 are accepted") {
+    MedianFilter f;
+    CHECK(f.window() == 1);
+    CHECK(f.set_window(3));
+    CHECK(f.set_window(9));
+    CHECK_FALSE(f.set_window(0));
+    CHECK_FALSE(f.set_window(10));
+    CHECK(f.window() == 9);
+}
+
+TEST_CASE("window 9 median and an even count of valid readings") {
+    MedianFilter f(9);
+    const uint16_t in[] = {900, 100, 800, 200, 700, 300, 600, 400, 500};
+    uint16_t out = 0;
+    for (unsigned i = 0; i < 9; ++i) { out = f.push(ok(in[i])).distance_mm; }
+    CHECK(out == 500);
+    MedianFilter g(4);
+    const uint16_t four[] = {400, 100, 300, 200};
+    for (unsigned i = 0; i < 4; ++i) { out = g.push(ok(four[i])).distance_mm; }
+    CHECK(out == 200);  // lower middle: the closer obstacle
+}
+
+TEST_CASE("window 1 passes readings through") {
+    MedianFilter f(1);
+    CHECK(f.push(ok(123)).distance_mm == 123);
+    CHECK(f.push(bad()).status == SONAR_NO_ECHO);
+}
+
+TEST_CASE("window 3 rejects a single spike") {
+    MedianFilter f(3);
+    CHECK(f.push(ok(1000)).distance_mm == 1000);
+    CHECK(f.push(ok(1010)).distance_mm == 1000);  // two values: the lower (closer) one
+    CHECK(f.push(ok(150)).distance_mm == 1000);   // spike
+    CHECK(f.push(ok(1020)).distance_mm == 1010);
+}
+
+TEST_CASE("window 5 median") {
+    MedianFilter f(5);
+    const uint16_t in[] = {500, 100, 400, 200, 300};
+    uint16_t out = 0;
+    for (unsigned i = 0; i < 5; ++i) { out = f.push(ok(in[i])).distance_mm; }
+    CHECK(out == 300);
+}
+
+TEST_CASE("one dropout between good echoes is bridged, a lasting one is reported") {
+    MedianFilter f(3);
+    f.push(ok(800));
+    f.push(ok(820));
+    SonarReading r = f.push(bad());
+    CHECK(r.status == SONAR_OK);  // 2 of 3 valid
+    CHECK(r.distance_mm == 800);
+    r = f.push(bad(SONAR_OUT_OF_RANGE));
+    CHECK(r.status == SONAR_OUT_OF_RANGE);  // 1 of 3 valid: the newest status passes
+    CHECK(r.distance_mm == 0);
+}
+
+TEST_CASE("a new obstacle after silence is reported at once") {
+    MedianFilter f(5);
+    for (int i = 0; i < 5; ++i) { f.push(bad(SONAR_OUT_OF_RANGE)); }
+    SonarReading r = f.push(ok(600));
+    CHECK(r.status == SONAR_OK);
+    CHECK(r.distance_mm == 600);
+}
+
+TEST_CASE("changing the window clears the history") {
+    MedianFilter f(3);
+    f.push(ok(100));
+    f.push(ok(100));
+    f.set_window(3);
+    CHECK(f.push(ok(900)).distance_mm == 900);
+}

@@ -1,0 +1,227 @@
+#include "doctest_include.h"
+#include "sonar.h"
+
+using namespace eeec;
+
+namespace {
+EchoCapture none() {
+    EchoCapture c = {false, false, 0, 0};
+    return c;
+}
+EchoCapture pulse(uint32_t rise, uint32_t fall) {
+    EchoCapture c = {true, true, rise, fall};
+    return c;
+}
+EchoCapture open(uint32_t rise) {
+    EchoCapture c = {true, false, rise, 0};
+    return c;
+}
+}  // namespace
+
+TEST_CASE("echo time converts to mm at the speed of sound") {
+    CHECK(echo_us_to_mm(5831, 343) == 1000);  // 1 m there and back
+    CHECK(echo_us_to_mm(0, 343) == 0);
+    CHECK(echo_us_to_mm(11662, 343) == 2000);
+    CHECK(echo_us_to_mm(5831, 331) == 965);  // colder air, slower sound
+    CHECK(mm_to_echo_us(1000, 343) == 5831);
+    // round trip is stable to the mm over the whole range
+    for (uint32_t mm = 0; mm <= 10000; mm += 7) {
+        CHECK(echo_us_to_mm(mm_to_echo_us(mm, 343), 343) == mm);
+    }
+}
+
+TEST_CASE("classify: a pulse in range is ok with its distance") {
+    SonarParams p = default_sonar_params();
+    SonarReading r;
+    REQUIRE(classify_echo(p, 0, pulse(500, 500 + 5831), 7000, &r));
+    CHECK(r.status == SONAR_OK);
+    CHECK(r.distance_mm == 1000);
+    CHECK(r.echo_us == 5831);
+}
+
+TEST_CASE("classify: no rising edge before the timeout is no_echo, never distance 0") {
+    SonarParams p = default_sonar_params();
+    SonarReading r;
+    CHECK_FALSE(classify_echo(p, 0, none(), p.echo_timeout_us - 1, &r));
+    REQUIRE(classify_echo(p, 0, none(), p.echo_timeout_us, &r));
+    CHECK(r.status == SONAR_NO_ECHO);
+    CHECK(r.status != SONAR_OK);
+    CHECK(r.echo_us == 0);
+}
+
+TEST_CASE("classify: too near or too far is out_of_range") {
+    SonarParams p = default_sonar_params();  // 20..4000 mm
+    SonarReading r;
+    REQUIRE(classify_echo(p, 0, pulse(400, 400 + 58), 1000, &r));  // ~10 mm
+    CHECK(r.status == SONAR_OUT_OF_RANGE);
+    REQUIRE(classify_echo(p, 0, pulse(400, 400 + mm_to_echo_us(4100, 343)), 30000, &r));
+    CHECK(r.status == SONAR_OUT_OF_RANGE);
+    REQUIRE(classify_echo(p, 0, pulse(400, 400 + mm_to_echo_us(4000, 343)), 30000, &r));
+    CHECK(r.status == SONAR_OK);
+    CHECK(r.distance_mm == 4000);
+}
+
+TEST_CASE("classify: an echo still high beyond max range ends early as out_of_range") {
+    // the HC-SR04's ~38 ms "heard nothing" pulse is recognised without waiting for it
+    SonarParams p = default_sonar_params();
+    const uint32_t max_us = mm_to_echo_us(p.max_mm, p.sound_speed_mps);
+    SonarReading r;
+    CHECK_FALSE(classify_echo(p, 0, open(450), 450 + max_us, &r));
+    REQUIRE(classify_echo(p, 0, open(450), 450 + max_us + 1, &r));
+    CHECK(r.status == SONAR_OUT_OF_RANGE);
+}
+
+TEST_CASE("classify: a late rise that does not end by the timeout is timeout") {
+    SonarParams p = default_sonar_params();
+    SonarReading r;
+    CHECK_FALSE(classify_echo(p, 0, open(28000), 29999, &r));
+    REQUIRE(classify_echo(p, 0, open(28000), 30000, &r));
+    CHECK(r.status == SONAR_TIMEOUT);
+    CHECK(r.echo_us == 2000);
+}
+
+TEST_CASE("classify works across the micros() wrap") {
+    SonarParams p = default_sonar_params();
+    SonarReading r;
+    const uint32_t t0 = 0xFFFFF000u;
+    REQUIRE(classify_echo(p, t0, pulse(t0 + 400, t0 + 400 + 5831), t0 + 7000, &r));
+    CHECK(r.status == SONAR_OK);
+    CHECK(r.distance_mm == 1000);
+}
+
+namespace {
+// Drives a scheduler through simulated time with ideal sensors.
+struct Rig {
+    SonarScheduler s;
+    EchoCapture cap[3];
+    uint32_t trig_high_at[3];
+    uint32_t echo_us[3];     // pulse width each sensor produces (0 = silent)
+    uint32_t triggers[3];
+    SonarReading last[16];
+    int n;
+    explicit Rig(uint8_t count = 3) : s(count), n(0) {
+        for (int i = 0; i < 3; ++i) {
+            cap[i] = none();
+            trig_high_at[i] = 0;
+            echo_us[i] = 5831;
+            triggers[i] = 0;
+        }
+    }
+    void run(uint32_t from, uint32_t to, uint32_t step = 4) {
+        for (uint32_t t = from; t != to; t += step) {
+            // the sensor answers 450 us after the trigger fell
+            for (int i = 0; i < 3; ++i) {
+                if (triggers[i] && echo_us[i] && !cap[i].rose && t - trig_high_at[i] >= 460) {
+                    cap[i].rose = true;
+                    cap[i].rise_us = t;
+                }
+                if (cap[i].rose && !cap[i].fell && t - cap[i].rise_us >= echo_us[i]) {
+                    cap[i].fell = true;
+                    cap[i].fall_us = t;
+                }
+            }
+            const uint8_t a = s.active();
+            SonarReading r;
+            SonarScheduler::Action act = s.poll(t, a < 3 ? cap[a] : none(), &r);
+            if (act.kind == SonarScheduler::TRIGGER_HIGH) {
+                cap[act.sensor] = none();
+                trig_high_at[act.sensor] = t;
+                ++triggers[act.sensor];
+            } else if (act.kind == SonarScheduler::READING && n < 16) {
+                last[n++] = r;
+            }
+        }
+    }
+};
+}  // namespace
+
+TEST_CASE("scheduler pings round robin, interval apart, one at a time") {
+    Rig rig;
+    rig.run(0, 33000 * 6);
+    CHECK(rig.triggers[0] == 2);
+    CHECK(rig.triggers[1] == 2);
+    CHECK(rig.triggers[2] == 2);
+    REQUIRE(rig.n == 6);
+    for (int i = 0; i < rig.n; ++i) {
+        CHECK(rig.last[i].sensor == i % 3);
+        CHECK(rig.last[i].status == SONAR_OK);
+        CHECK(rig.last[i].distance_mm >= 999);
+        CHECK(rig.last[i].distance_mm <= 1002);  // 4 us polling granularity
+        CHECK(rig.last[i].trigger_us == static_cast<uint32_t>(i) * 33000u);
+    }
+}
+
+TEST_CASE("scheduler raises the trigger at least 10 us, then drops it") {
+    SonarScheduler s(3);
+    SonarReading r;
+    SonarScheduler::Action a = s.poll(100, none(), &r);
+    CHECK(a.kind == SonarScheduler::TRIGGER_HIGH);
+    CHECK(a.sensor == 0);
+    CHECK(s.active() == 0);
+    CHECK(s.poll(105, none(), &r).kind == SonarScheduler::IDLE);
+    a = s.poll(110, none(), &r);
+    CHECK(a.kind == SonarScheduler::TRIGGER_LOW);
+    CHECK(a.sensor == 0);
+}
+
+TEST_CASE("a silent sensor reports no_echo after its timeout and the rotation goes on") {
+    Rig rig;
+    rig.echo_us[1] = 0;  // left sensor unplugged
+    rig.run(0, 33000 * 3);
+    REQUIRE(rig.n == 3);
+    CHECK(rig.last[0].status == SONAR_OK);
+    CHECK(rig.last[1].sensor == 1);
+    CHECK(rig.last[1].status == SONAR_NO_ECHO);
+    CHECK(rig.last[1].distance_mm == 0);
+    CHECK(rig.last[2].status == SONAR_OK);
+    CHECK(rig.s.status_count(SONAR_NO_ECHO) == 1);
+    CHECK(rig.s.status_count(SONAR_OK) == 2);
+}
+
+TEST_CASE("disabled sensors are skipped") {
+    Rig rig;
+    SonarParams p = default_sonar_params();
+    p.enabled_mask = 0x05;  // front and right
+    rig.s.configure(p);
+    rig.run(0, 33000 * 4);
+    CHECK(rig.triggers[0] == 2);
+    CHECK(rig.triggers[1] == 0);
+    CHECK(rig.triggers[2] == 2);
+}
+
+TEST_CASE("no sensor enabled means no ping") {
+    Rig rig;
+    SonarParams p = default_sonar_params();
+    p.enabled_mask = 0;
+    rig.s.configure(p);
+    rig.run(0, 100000);
+    CHECK(rig.s.pings() == 0);
+}
+
+TEST_CASE("the configured interval is used") {
+    Rig rig;
+    SonarParams p = default_sonar_params();
+    p.interval_us = 50000;
+    p.echo_timeout_us = 40000;
+    rig.s.configure(p);
+    rig.run(0, 300000);
+    CHECK(rig.s.pings() == 6);
+}
+
+TEST_CASE("a late poll starts the ping late instead of bunching pings") {
+    SonarScheduler s(3);
+    SonarReading r;
+    EchoCapture c = none();
+    CHECK(s.poll(0, c, &r).kind == SonarScheduler::TRIGGER_HIGH);
+    CHECK(s.poll(20, c, &r).kind == SonarScheduler::TRIGGER_LOW);
+    c = pulse(500, 1500);
+    CHECK(s.poll(1600, c, &r).kind == SonarScheduler::READING);
+    // loop stalled for 100 ms
+    CHECK(s.poll(100000, c, &r).kind == SonarScheduler::TRIGGER_HIGH);
+    CHECK(s.poll(100020, none(), &r).kind == SonarScheduler::TRIGGER_LOW);
+    CHECK(s.poll(100030 + 30000, none(), &r).kind == SonarScheduler::READING);
+    CHECK(r.status == SONAR_NO_ECHO);
+    // next ping one interval after the late one, not right away
+    CHECK(s.poll(132999, none(), &r).kind == SonarScheduler::IDLE);
+    CHECK(s.poll(133000, none(), &r).kind == SonarScheduler::TRIGGER_HIGH);
+}

@@ -1,0 +1,180 @@
+// Thalamus board (Arduino Mega 2560): three HC-SR04 sonars -> SonarReadings.
+//
+// Thin glue: the round robin, echo classification and median filter are in
+// lib/eeec_logic (unit-tested natively); the link, heartbeat, Identify and
+// config handling in lib/eeec_board. Echo edges are timed by external
+// interrupts (attachInterrupt CHANGE + micros()): no pulseIn(), no delay(),
+// the loop never blocks on a sensor.
+#include <Arduino.h>
+#include <avr/wdt.h>
+
+#include "board_config.h"
+#include "board_core.h"
+#include "eeec_protocol.h"
+#include "median.h"
+#include "pins.h"
+#include "sonar.h"
+
+namespace P = eeec::proto;
+using eeec::SonarReading;
+using eeec::SonarScheduler;
+
+namespace {
+
+const uint8_t N = THALAMUS_SONAR_COUNT;
+const uint8_t TRIG[N] = {SONAR_FRONT_TRIG_PIN, SONAR_LEFT_TRIG_PIN, SONAR_RIGHT_TRIG_PIN};
+const uint8_t ECHO[N] = {SONAR_FRONT_ECHO_PIN, SONAR_LEFT_ECHO_PIN, SONAR_RIGHT_ECHO_PIN};
+// consecutive no_echo/timeout readings after which a sensor is reported faulty
+const uint8_t FAULT_STREAK = 5;
+
+// Echo edges captured by the interrupts, per sensor.
+const uint8_t ROSE = 0x01;
+const uint8_t FELL = 0x02;
+struct EchoIsr {
+    volatile uint8_t flags;
+    volatile uint32_t rise_us;
+    volatile uint32_t fall_us;
+    volatile uint8_t* in;  // PINx register of the echo pin
+    uint8_t mask;
+};
+EchoIsr echo[N];
+
+inline void on_edge(EchoIsr& e) {
+    const uint32_t t = micros();
+    if (*e.in & e.mask) {
+        if (!(e.flags & ROSE)) { e.rise_us = t; e.flags = ROSE; }
+    } else if ((e.flags & (ROSE | FELL)) == ROSE) {
+        e.fall_us = t;
+        e.flags = ROSE | FELL;
+    }
+}
+void isr_front() { on_edge(echo[0]); }
+void isr_left() { on_edge(echo[1]); }
+void isr_right() { on_edge(echo[2]); }
+void (*const ISRS[N])() = {isr_front, isr_left, isr_right};
+
+eeec::ConfigStore config(eeec::THALAMUS_SCHEMA);
+eeec::BoardCore core(P::BoardRole::thalamus, config);
+SonarScheduler sched(N);
+eeec::MedianFilter filters[N];
+SonarReading latest[N];
+uint8_t bad_streak[N];
+uint8_t faulty_mask = 0;
+uint16_t applied_generation = 0xFFFF;
+eeec::Periodic led_blink(500);
+
+eeec::EchoCapture snapshot(uint8_t s) {
+    eeec::EchoCapture c = {false, false, 0, 0};
+    if (s >= N) { return c; }
+    noInterrupts();
+    const uint8_t f = echo[s].flags;
+    c.rise_us = echo[s].rise_us;
+    c.fall_us = echo[s].fall_us;
+    interrupts();
+    c.rose = f & ROSE;
+    c.fell = f & FELL;
+    return c;
+}
+
+void apply_config() {
+    sched.configure(eeec::thalamus_sonar_params(config));
+    const uint8_t w = eeec::thalamus_median_window(config);
+    for (uint8_t i = 0; i < N; ++i) {
+        if (filters[i].window() != w) { filters[i].set_window(w); }
+    }
+    applied_generation = config.generation();
+}
+
+P::SonarStatus wire_status(uint8_t s) { return static_cast<P::SonarStatus>(s); }
+
+void send_readings(uint32_t timestamp_us, uint8_t fresh_mask, bool droppable) {
+    P::SonarReadings m = P::SonarReadings();
+    m.timestamp_us = timestamp_us;
+    m.front_mm = latest[0].distance_mm;
+    m.left_mm = latest[1].distance_mm;
+    m.right_mm = latest[2].distance_mm;
+    m.front_status = wire_status(latest[0].status);
+    m.left_status = wire_status(latest[1].status);
+    m.right_status = wire_status(latest[2].status);
+    m.fresh_mask = fresh_mask;
+    core.send(m, droppable);
+}
+
+void publish(const SonarReading& raw) {
+    const uint8_t s = raw.sensor;
+    latest[s] = filters[s].push(raw);
+    send_readings(raw.trigger_us, static_cast<uint8_t>(1u << s), true);
+
+    // a sensor that keeps not answering is reported once, until it recovers
+    const uint8_t bit = static_cast<uint8_t>(1u << s);
+    if (raw.status == eeec::SONAR_NO_ECHO || raw.status == eeec::SONAR_TIMEOUT) {
+        if (bad_streak[s] < 0xFF) { ++bad_streak[s]; }
+        if (bad_streak[s] == FAULT_STREAK && !(faulty_mask & bit)) {
+            faulty_mask |= bit;
+            core.event(P::EventCode::sensor_fault, faulty_mask);
+        }
+    } else {
+        bad_streak[s] = 0;
+        faulty_mask &= static_cast<uint8_t>(~bit);
+    }
+}
+
+}  // namespace
+
+void setup() {
+    pinMode(THALAMUS_LED_PIN, OUTPUT);
+    for (uint8_t i = 0; i < N; ++i) {
+        pinMode(TRIG[i], OUTPUT);
+        digitalWrite(TRIG[i], LOW);
+        pinMode(ECHO[i], INPUT);  // HC-SR04 drives its echo line push-pull
+        echo[i].flags = 0;
+        echo[i].in = portInputRegister(digitalPinToPort(ECHO[i]));
+        echo[i].mask = digitalPinToBitMask(ECHO[i]);
+        latest[i].sensor = i;
+        latest[i].status = eeec::SONAR_NO_ECHO;  // nothing measured yet
+        latest[i].distance_mm = 0;
+        bad_streak[i] = 0;
+        attachInterrupt(digitalPinToInterrupt(ECHO[i]), ISRS[i], CHANGE);
+    }
+    apply_config();
+    core.begin(THALAMUS_SERIAL_BAUD);
+    wdt_enable(WDTO_250MS);
+}
+
+void loop() {
+    const uint32_t now_ms = millis();
+    core.tick(now_ms);
+    while (core.next_frame()) {
+        // the only board-specific request: the latest readings now (none fresh)
+        P::Request req;
+        if (core.frame().get(req) && req.message_id == P::SonarReadings::ID) {
+            send_readings(micros(), 0, false);
+        }
+    }
+    if (config.generation() != applied_generation) { apply_config(); }
+
+    SonarReading r;
+    const uint32_t now_us = micros();
+    const SonarScheduler::Action a = sched.poll(now_us, snapshot(sched.active()), &r);
+    switch (a.kind) {
+        case SonarScheduler::TRIGGER_HIGH:
+            noInterrupts();
+            echo[a.sensor].flags = 0;
+            interrupts();
+            digitalWrite(TRIG[a.sensor], HIGH);
+            break;
+        case SonarScheduler::TRIGGER_LOW:
+            digitalWrite(TRIG[a.sensor], LOW);
+            break;
+        case SonarScheduler::READING:
+            publish(r);
+            break;
+        default:
+            break;
+    }
+
+    // LED: blinks at 1 Hz while the loop runs; stays lit while a sensor is faulty
+    if (led_blink.due(now_ms)) {
+        digitalWrite(THALAMUS_LED_PIN, faulty_mask ? HIGH : !digitalRead(THALAMUS_LED_PIN));
+    }
+}
