@@ -1,0 +1,744 @@
+"""pty-mode emulations of the two boards, speaking the real protocol.
+
+Each board holds the master side of an `os.openpty()` pair and exposes the slave
+path (optionally behind a stable symlink), which the daemon opens exactly as it
+would open /dev/ttyACM0. Frames are built and parsed with `eeec.protocol`; the
+board logic that matters for safety runs in the firmware's own C++ through
+`sim_bench.fwlogic` (libeeec_fw_logic.so):
+
+  ThalamusBoard  the sonar round robin, echo classification and median filters
+                 (eeec_thalamus); echo edges come from the sonar model via a
+                 `sense(sensor) -> SonarReading` callable (usually `World.ping`).
+                 Sends Identify + Event(boot) at boot, SonarReadings after every
+                 ping, Heartbeat at its heartbeat period.
+  MotorBoard     failsafe + comfort ramp (eeec_motor): boots in failsafe (brake)
+                 until a re-arm, trips on the command timeout, emergency stop.
+                 Its pins are `actuation` (a `vehicle.Actuation`); the wheel
+                 encoder is fed with `feed_encoder(ticks)`. Sends MotorStatus every
+                 status period, Events on failsafe changes, Heartbeat.
+  PtyBench       one real-time thread that ticks motor -> World -> thalamus at
+                 1 kHz, the whole virtual vehicle behind two ptys.
+
+Both answer Request (Identify, Heartbeat, LinkCounters, MotorStatus), ConfigSet and
+ConfigGet, and count every rejected frame. Fault hooks for tests: `disconnect()` /
+`reconnect()` (link loss), `corrupt_tx` / `corrupt_rx` (probability of a bit flip
+per byte), `silent` (stop sending), `reboot()`.
+
+Everything a board does happens inside `poll(now)`, so the same boards can be ticked
+by PtyBench's thread or by any other single-threaded loop.
+"""
+from __future__ import annotations
+
+import errno
+import os
+import pathlib
+import re
+import subprocess
+import threading
+import time
+import tty
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from eeec import protocol as P
+from sim_bench import fwlogic
+from sim_bench.fwlogic import C, EchoCapture
+from sim_bench.sonar import SonarReading, SonarStatus
+from sim_bench.vehicle import BRAKE, Actuation
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+
+# firmware config results -> protocol ConfigStatus (the protocol has no finer reasons:
+# not_allowed and conflict are refusals of the value, i.e. out_of_range)
+_CFG_STATUS = {C["CFG_OK"]: P.ConfigStatus.OK, C["CFG_UNKNOWN_KEY"]: P.ConfigStatus.UNKNOWN_KEY}
+
+
+def firmware_version() -> tuple[int, int, int]:
+    """The firmware's version as its build defines it (EEEC_FW_MAJOR/MINOR/PATCH), else 0.1.0."""
+    found: dict[str, int] = {}
+    for path in sorted((REPO / "firmware" / "lib").glob("**/*.[ch]*")):
+        try:
+            text = path.read_text(errors="replace")
+        except OSError:
+            continue
+        for m in re.finditer(r"#define\s+EEEC_FW_(MAJOR|MINOR|PATCH)\s+(\d+)", text):
+            found.setdefault(m.group(1), int(m.group(2)))
+    if len(found) == 3:
+        return found["MAJOR"], found["MINOR"], found["PATCH"]
+    return 0, 1, 0
+
+
+def build_id() -> int:
+    """First 8 hex digits of the checked-out commit, 0 if unknown (as firmware/Makefile sets it)."""
+    try:
+        out = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short=8", "HEAD"], capture_output=True,
+                             text=True, timeout=5)
+        rev = out.stdout.strip()
+        return int(rev, 16) if out.returncode == 0 and re.fullmatch(r"[0-9a-f]{8}", rev) else 0
+    except (OSError, ValueError, subprocess.SubprocessError):
+        return 0
+
+
+# ------------------------------------------------------------------ the pty
+
+class PtyPort:
+    """The board's end of a pty pair. Raw mode; non-blocking; optional stable symlink."""
+
+    def __init__(self, link: str | os.PathLike[str] | None = None) -> None:
+        self.link = pathlib.Path(link) if link is not None else None
+        self.master: int | None = None
+        self._slave: int | None = None
+        self.slave_name = ""
+        self.open()
+
+    def open(self) -> None:
+        master, slave = os.openpty()
+        tty.setraw(slave)          # no echo, no line discipline: bytes are bytes
+        os.set_blocking(master, False)
+        self.master, self._slave = master, slave
+        self.slave_name = os.ttyname(slave)
+        if self.link is not None:
+            tmp = self.link.with_name(self.link.name + ".new")
+            tmp.unlink(missing_ok=True)
+            tmp.symlink_to(self.slave_name)
+            tmp.replace(self.link)   # atomic: an opener sees the old or the new pty, never none
+
+    @property
+    def path(self) -> str:
+        """What the daemon opens: the symlink if there is one, else /dev/pts/N."""
+        return str(self.link) if self.link is not None else self.slave_name
+
+    @property
+    def is_open(self) -> bool:
+        return self.master is not None
+
+    def close(self) -> None:
+        # the daemon's open file sees a hang-up, as when a USB cable is pulled
+        for fd in (self.master, self._slave):
+            if fd is not None:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        self.master = self._slave = None
+        if self.link is not None:
+            self.link.unlink(missing_ok=True)
+
+    def read(self) -> bytes:
+        if self.master is None:
+            return b""
+        chunks = []
+        while True:
+            try:
+                data = os.read(self.master, 4096)
+            except BlockingIOError:
+                break
+            except OSError as exc:
+                if exc.errno == errno.EIO:
+                    break           # nobody on the slave side right now
+                raise
+            if not data:
+                break
+            chunks.append(data)
+        return b"".join(chunks)
+
+    def write(self, data: bytes) -> bool:
+        """True if all bytes were queued; False (nothing partial kept) if the pty buffer is full."""
+        if self.master is None:
+            return False
+        try:
+            n = os.write(self.master, data)
+        except BlockingIOError:
+            return False
+        except OSError as exc:
+            if exc.errno in (errno.EIO, errno.EAGAIN):
+                return False
+            raise
+        if n < len(data):
+            # finish the frame so the stream stays framed (a short write is rare on a pty)
+            rest = data[n:]
+            deadline = time.monotonic() + 0.05
+            while rest and time.monotonic() < deadline:
+                try:
+                    rest = rest[os.write(self.master, rest):]
+                except BlockingIOError:
+                    time.sleep(0.0005)
+            return not rest
+        return True
+
+
+# ------------------------------------------------------------------ board base
+
+@dataclass
+class BoardCounters:
+    tx_frames: int = 0
+    tx_dropped: int = 0       # pty buffer full, or the board was told to be silent
+    tx_bytes_corrupted: int = 0
+    rx_bytes_corrupted: int = 0
+    rx_overruns: int = 0
+
+
+class EmulatedBoard:
+    role: P.BoardRole = P.BoardRole.UNKNOWN
+
+    def __init__(self, *, link: str | os.PathLike[str] | None = None, clock: Callable[[], float] = time.monotonic,
+                 rng: np.random.Generator | None = None, reset_cause: P.ResetCause = P.ResetCause.POWER_ON,
+                 fw_version: tuple[int, int, int] | None = None) -> None:
+        self.clock = clock
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.port = PtyPort(link)
+        self.fw_version = fw_version or firmware_version()
+        self.build_id = build_id()
+        self.lock = threading.RLock()
+        self.corrupt_tx = 0.0      # probability of a bit flip per byte sent
+        self.corrupt_rx = 0.0      # probability of a bit flip per byte received
+        self.silent = False        # send nothing (a hung UART, a crashed sketch's TX)
+        self.counters = BoardCounters()     # the emulation's own totals, kept across reboots
+        self.received: list[P.Frame] = []   # last frames from the host (tests); bounded
+        self._reset_cause = reset_cause
+        self._boot_pending = True
+        self._boot_t = clock()
+        self._loop_max_us = 0
+        self._next_heartbeat: float | None = None
+        self._last_dropped_id = 0
+        self._fresh_link_state()
+
+    def _fresh_link_state(self) -> None:
+        # what a reset board starts again from: its decoder and counters, its sequence number
+        self._decoder = P.Decoder()
+        self._seq = 0
+        self._reported_mismatches = 0
+        self._dropped_at_boot = self._reported_dropped = self.counters.tx_dropped
+
+    # -- time ----------------------------------------------------------------------
+    def board_ms(self, now: float) -> int:
+        return int((now - self._boot_t) * 1000.0) & 0xFFFFFFFF
+
+    def board_us(self, now: float) -> int:
+        return int((now - self._boot_t) * 1e6) & 0xFFFFFFFF
+
+    # -- the pty -------------------------------------------------------------------
+    @property
+    def path(self) -> str:
+        return self.port.path
+
+    def disconnect(self) -> None:
+        """Link loss: close the pty (the daemon's reads fail / see EOF)."""
+        with self.lock:
+            self.port.close()
+
+    def reconnect(self, *, reboot: bool = True) -> None:
+        """A new pty (a replugged cable); the symlink, if any, now points at it.
+        `reboot`: the board resets as an Arduino does when its USB port is opened."""
+        with self.lock:
+            self.port.close()
+            self.port.open()
+            self._decoder.reset()
+            if reboot:
+                self.reboot(P.ResetCause.EXTERNAL)
+
+    def reboot(self, cause: P.ResetCause = P.ResetCause.EXTERNAL) -> None:
+        with self.lock:
+            self._reset_cause = cause
+            self._boot_pending = True
+            self._boot_t = self.clock()
+            self._next_heartbeat = None
+            self._fresh_link_state()
+            self._on_reboot()
+
+    def close(self) -> None:
+        with self.lock:
+            self.port.close()
+            self._close_logic()
+
+    # -- the loop ------------------------------------------------------------------
+    def poll(self, now: float | None = None) -> None:
+        """Everything the board does up to `now`: boot messages, input, periodic output."""
+        with self.lock:
+            now = self.clock() if now is None else now
+            started = time.perf_counter()
+            if self._boot_pending:
+                self._boot_pending = False
+                self._boot(now)
+                # as BoardCore::begin: a lone delimiter ends any partial frame the host holds
+                if self.port.is_open and not self.silent:
+                    self.port.write(b"\x00")
+                self.send(self.identify())
+                self.event(now, P.EventCode.BOOT, int(self._reset_cause))
+                self._after_boot(now)
+            data = self.port.read()
+            if data and self.corrupt_rx > 0.0:
+                data = self._corrupt(data, self.corrupt_rx, "rx_bytes_corrupted")
+            for frame in self._decoder.feed(data) if data else ():
+                self.received.append(frame)
+                del self.received[:-200]
+                self._handle(frame, now)
+            self._tick(now)
+            if self._next_heartbeat is None or now >= self._next_heartbeat:
+                if self._next_heartbeat is not None:
+                    self.send(self.heartbeat(now))
+                    self._report_errors(now)
+                self._next_heartbeat = now + self._heartbeat_period()
+            self._loop_max_us = max(self._loop_max_us, int((time.perf_counter() - started) * 1e6))
+
+    def event(self, now: float, code: P.EventCode, detail: int = 0) -> bool:
+        return self.send(P.Event(board_time_ms=self.board_ms(now), code=code, detail=detail & 0xFFFFFFFF))
+
+    def send(self, msg: P.Message) -> bool:
+        if self.silent or not self.port.is_open:
+            self.counters.tx_dropped += 1
+            self._last_dropped_id = msg.ID
+            return False
+        wire = P.encode(msg, seq=self._seq, sender=self.role)
+        self._seq = (self._seq + 1) & 0xFF
+        if self.corrupt_tx > 0.0:
+            wire = self._corrupt(wire, self.corrupt_tx, "tx_bytes_corrupted")
+        if self.port.write(wire):
+            self.counters.tx_frames += 1
+            return True
+        self.counters.tx_dropped += 1
+        self._last_dropped_id = msg.ID
+        return False
+
+    def _report_errors(self, now: float) -> None:
+        # as BoardCore::tick: errors are reported once per heartbeat at most
+        c = self._decoder.counters
+        if c.schema_mismatches != self._reported_mismatches:
+            self._reported_mismatches = c.schema_mismatches
+            mm = self._decoder.schema_mismatch
+            foreign = mm.remote_hash16 if mm is not None else 0
+            self.event(now, P.EventCode.SCHEMA_MISMATCH, (foreign << 16) | P.SCHEMA_HASH16)
+        if self.counters.tx_dropped != self._reported_dropped:
+            self._reported_dropped = self.counters.tx_dropped
+            self.event(now, P.EventCode.TX_DROPPED, self._last_dropped_id)
+
+    # -- messages every board sends --------------------------------------------------
+    def identify(self) -> P.Identify:
+        major, minor, patch = self.fw_version
+        return P.Identify(role=self.role, fw_major=major, fw_minor=minor, fw_patch=patch, build_id=self.build_id,
+                          schema_hash=P.SCHEMA_HASH, reset_cause=self._reset_cause)
+
+    def heartbeat(self, now: float) -> P.Heartbeat:
+        c = self._decoder.counters
+        hb = P.Heartbeat(uptime_ms=self.board_ms(now), rx_ok=c.frames_ok & 0xFFFF, rx_errors=c.rejected & 0xFFFF,
+                         loop_max_us=min(self._loop_max_us, 0xFFFF), free_ram=4096)
+        self._loop_max_us = 0
+        return hb
+
+    def link_counters(self) -> P.LinkCounters:
+        c = self._decoder.counters
+        foreign = self._decoder.schema_mismatch.remote_hash16 if self._decoder.schema_mismatch else 0
+        return P.LinkCounters(frames_ok=c.frames_ok, crc_errors=c.crc_errors, cobs_errors=c.cobs_errors,
+                              length_errors=c.length_errors, oversize=c.oversize,
+                              schema_mismatches=c.schema_mismatches, unknown_ids=c.unknown_ids,
+                              invalid_fields=c.invalid_fields, seq_gaps=c.seq_gaps, seq_lost=c.seq_lost,
+                              resyncs=c.resyncs, rx_overruns=self.counters.rx_overruns,
+                              tx_dropped=(self.counters.tx_dropped - self._dropped_at_boot) & 0xFFFFFFFF,
+                              last_foreign_schema=foreign)
+
+    @property
+    def rx_counters(self) -> P.DecoderCounters:
+        """The board's receive counters since its last (re)boot, as LinkCounters reports them."""
+        return self._decoder.counters
+
+    # -- handling --------------------------------------------------------------------
+    def _handle(self, frame: P.Frame, now: float) -> None:
+        msg = frame.message
+        if isinstance(msg, P.Request):
+            reply = self._reply_to_request(msg.message_id, now)
+            if reply is not None:
+                self.send(reply)
+        elif isinstance(msg, (P.ConfigSet, P.ConfigGet)):
+            reply = self._config(msg, now)
+            if reply is not None:
+                self.send(reply)
+        else:
+            self._handle_own(msg, now)
+
+    def _reply_to_request(self, message_id: int, now: float) -> P.Message | None:
+        if message_id == P.Identify.ID:
+            return self.identify()
+        if message_id == P.Heartbeat.ID:
+            return self.heartbeat(now)
+        if message_id == P.LinkCounters.ID:
+            return self.link_counters()
+        return None
+
+    def _config(self, msg: P.ConfigSet | P.ConfigGet, now: float) -> P.ConfigValue | None:
+        key = int(msg.key)    # protocol ConfigKey numbers are the firmware's key numbers
+        if key not in self._fw_key_numbers():
+            return P.ConfigValue(key=key, value=0, status=P.ConfigStatus.UNKNOWN_KEY)
+        if isinstance(msg, P.ConfigSet):
+            result = self._config_set(key, msg.value)
+            status = _CFG_STATUS.get(result, P.ConfigStatus.OUT_OF_RANGE)
+            reply = P.ConfigValue(key=key, value=self._config_get(key), status=status)
+            if status is P.ConfigStatus.OK:
+                self.send(reply)      # the reply first, then the event, as BoardCore does
+                self.event(now, P.EventCode.CONFIG_CHANGED, key)
+                return None
+            return reply
+        return P.ConfigValue(key=key, value=self._config_get(key), status=P.ConfigStatus.OK)
+
+    def _corrupt(self, data: bytes, prob: float, counter: str) -> bytes:
+        hits = np.flatnonzero(self.rng.random(len(data)) < prob)
+        if hits.size == 0:
+            return data
+        buf = bytearray(data)
+        for i in hits:
+            buf[i] ^= 1 << int(self.rng.integers(8))
+        setattr(self.counters, counter, getattr(self.counters, counter) + int(hits.size))
+        return bytes(buf)
+
+    def _heartbeat_period(self) -> float:
+        return fwlogic.build_constant("EEEC_HEARTBEAT_MS") / 1000.0
+
+    # -- for subclasses ----------------------------------------------------------------
+    logic: fwlogic.MotorLogic | fwlogic.ThalamusLogic
+
+    def _fw_key_numbers(self) -> set[int]:
+        return {spec.key for spec in self.logic.keys.values()}
+
+    def _config_set(self, key: int | str, value: int) -> int:
+        return self.logic.config_set(key, value)
+
+    def _config_get(self, key: int | str) -> int:
+        return self.logic.config_get(key)
+
+    def _boot(self, now: float) -> None:
+        pass
+
+    def _after_boot(self, now: float) -> None:
+        pass
+
+    def _on_reboot(self) -> None:
+        pass
+
+    def _tick(self, now: float) -> None:
+        pass
+
+    def _handle_own(self, msg: P.Message, now: float) -> None:
+        pass
+
+    def _close_logic(self) -> None:
+        pass
+
+
+# ------------------------------------------------------------------ thalamus
+
+class ThalamusBoard(EmulatedBoard):
+    """The sonar board. `sense(sensor)` pings the world's sonar model at the trigger."""
+
+    role = P.BoardRole.THALAMUS
+    ECHO_RISE_US = 450          # HC-SR04: the echo line rises after the 8-cycle burst has gone out
+    NO_TARGET_PULSE_US = 38000  # HC-SR04: nothing heard -> a ~38 ms pulse
+    FAULT_STREAK = 5            # consecutive no_echo/timeout readings -> Event(sensor_fault), as the sketch
+
+    def __init__(self, sense: Callable[[int], SonarReading], **kw) -> None:
+        self.sense = sense
+        self.logic = fwlogic.ThalamusLogic()
+        super().__init__(**kw)
+        self._reset_state()
+        self.readings_sent = 0
+        self.last_model: list[SonarReading | None] = [None, None, None]
+
+    def _reset_state(self) -> None:
+        self._capture = EchoCapture()
+        self._edges: tuple[int | None, int | None] = (None, None)   # planned rise/fall (board us)
+        # before a sensor's first reading: nothing heard yet
+        self._latest = [(int(SonarStatus.NO_ECHO), 0)] * 3
+        self._bad_streak = [0, 0, 0]
+        self.faulty_mask = 0
+
+    def _on_reboot(self) -> None:
+        self.logic.close()
+        self.logic = fwlogic.ThalamusLogic()
+        self._reset_state()
+
+    def _close_logic(self) -> None:
+        self.logic.close()
+
+    def _tick(self, now: float) -> None:
+        us = self.board_us(now)
+        for _ in range(8):   # a few scheduler actions can be due at one instant
+            cap = self._capture_at(us)
+            kind, sensor, reading = self.logic.poll(us, cap)
+            if kind == C["SONAR_ACT_TRIGGER_HIGH"]:
+                self._trigger(sensor, us)
+            elif kind == C["SONAR_ACT_READING"] and reading is not None:
+                self._publish(reading, now)
+            elif kind == C["SONAR_ACT_IDLE"]:
+                break
+
+    def _trigger(self, sensor: int, us: int) -> None:
+        model = self.sense(sensor)
+        self.last_model[sensor] = model
+        rise = (us + self.ECHO_RISE_US) & 0xFFFFFFFF
+        if model.status is SonarStatus.NO_ECHO:
+            self._edges = (None, None)                       # lost echo: the line never rises
+        elif model.echo_us > 0:
+            self._edges = (rise, (rise + model.echo_us) & 0xFFFFFFFF)
+        else:
+            self._edges = (rise, (rise + self.NO_TARGET_PULSE_US) & 0xFFFFFFFF)
+
+    def _capture_at(self, us: int) -> EchoCapture:
+        rise, fall = self._edges
+        rose = rise is not None and _reached(us, rise)
+        fell = rose and fall is not None and _reached(us, fall)
+        return EchoCapture(rose, rise or 0, fell, fall or 0)
+
+    def _publish(self, r: fwlogic.FwSonarReading, now: float) -> None:
+        if r.sensor < 3:
+            self._latest[r.sensor] = (r.status, r.distance_mm if r.status == C["SONAR_OK"] else 0)
+            self._track_fault(r, now)
+        (fs, fd), (ls, ld), (rs, rd) = self._latest
+        msg = P.SonarReadings(timestamp_us=r.trigger_us, front_mm=fd, left_mm=ld, right_mm=rd,
+                              front_status=P.SonarStatus(fs), left_status=P.SonarStatus(ls),
+                              right_status=P.SonarStatus(rs), fresh_mask=P.SonarMask(1 << r.sensor))
+        if self.send(msg):
+            self.readings_sent += 1
+
+    def _track_fault(self, r: fwlogic.FwSonarReading, now: float) -> None:
+        # as the sketch: a sensor that keeps not answering is reported once, until it recovers
+        bit = 1 << r.sensor
+        if r.status in (C["SONAR_NO_ECHO"], C["SONAR_TIMEOUT"]):
+            self._bad_streak[r.sensor] += 1
+            if self._bad_streak[r.sensor] == self.FAULT_STREAK and not self.faulty_mask & bit:
+                self.faulty_mask |= bit
+                self.event(now, P.EventCode.SENSOR_FAULT, self.faulty_mask)
+        else:
+            self._bad_streak[r.sensor] = 0
+            self.faulty_mask &= ~bit
+
+
+def _reached(now: int, deadline: int) -> bool:
+    return ((now - deadline) & 0xFFFFFFFF) < 0x80000000
+
+
+# ------------------------------------------------------------------ motor
+
+class MotorBoard(EmulatedBoard):
+    """The motor board: pins out as `actuation`, encoder in via `feed_encoder`."""
+
+    role = P.BoardRole.MOTOR
+
+    def __init__(self, **kw) -> None:
+        self.logic = fwlogic.MotorLogic()
+        # the firmware's build-time wheel calibration (no ConfigKey for it)
+        self.um_per_tick = fwlogic.build_constant("EEEC_WHEEL_UM_PER_TICK")
+        super().__init__(**kw)
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        self.output: fwlogic.MotorOutput | None = None
+        self.actuation: Actuation = BRAKE       # what the pins drive; braked until the logic says otherwise
+        self.last_command_seq = 0
+        self.fear_level = 0
+        self.command_effects: list[int] = []    # C["CMD_*"] of every command, newest last (bounded)
+        self._was_armed = False
+        self._ticks_in: int | None = None
+        self._ticks = 0                         # signed count (direction from the direction pin)
+        self._speed_ticks = 0
+        self._speed_t: float | None = None
+        self._next_status: float | None = None
+        self._wheel_speed = 0
+
+    def _on_reboot(self) -> None:
+        self._reset_state()
+
+    def _boot(self, now: float) -> None:
+        reason = C["FS_WATCHDOG_RESET"] if self._reset_cause == P.ResetCause.WATCHDOG else C["FS_BOOT"]
+        self.logic.boot(self.board_ms(now), reason)
+        self.output = self.logic.step(self.board_ms(now))
+
+    def _after_boot(self, now: float) -> None:
+        # the sketch reports the boot failsafe at once; the first status follows right away
+        self.event(now, P.EventCode.FAILSAFE_ENTERED, self.output.failsafe_reason if self.output else 0)
+
+    def _close_logic(self) -> None:
+        self.logic.close()
+
+    # -- the plant side --------------------------------------------------------------
+    def feed_encoder(self, ticks: int) -> None:
+        """The wheel encoder's running edge count (monotonic, as the vehicle model gives it)."""
+        with self.lock:
+            if self._ticks_in is not None and ticks > self._ticks_in:
+                reverse = self.output.reverse if self.output is not None else False
+                self._ticks += -(ticks - self._ticks_in) if reverse else (ticks - self._ticks_in)
+            self._ticks_in = ticks
+
+    # -- protocol ---------------------------------------------------------------------
+    def _handle_own(self, msg: P.Message, now: float) -> None:
+        if not isinstance(msg, P.MotorCommand):
+            return
+        effect = self.logic.command(self.board_ms(now), int(msg.mode), msg.throttle_permille, msg.brake_level)
+        self.command_effects.append(effect)
+        del self.command_effects[:-100]
+        if effect == C["CMD_INVALID"]:
+            return
+        self.last_command_seq = msg.command_seq
+        self.fear_level = msg.fear_level
+
+    def _reply_to_request(self, message_id: int, now: float) -> P.Message | None:
+        if message_id == P.MotorStatus.ID:
+            return self.status(now)
+        return super()._reply_to_request(message_id, now)
+
+    def _tick(self, now: float) -> None:
+        ms = self.board_ms(now)
+        out = self.logic.step(ms)
+        self.output = out
+        # brake pin high at level 0 would be a digital brake: full
+        brake = (out.brake_level / 255.0 if out.brake_level else 1.0) if out.brake else 0.0
+        self.actuation = Actuation.from_pins(out.pwm_permille, not out.reverse, brake)
+        if out.armed != self._was_armed:
+            if out.armed:
+                self.event(now, P.EventCode.FAILSAFE_CLEARED, 0)
+            else:
+                self.event(now, P.EventCode.FAILSAFE_ENTERED, int(out.failsafe_reason))
+            self._was_armed = out.armed
+        period = self.logic.config_get("status_interval_ms") / 1000.0
+        if self._next_status is None or now >= self._next_status:
+            self._update_speed(now)
+            self.send(self.status(now))
+            # a fixed rate that keeps its phase, resynced when more than a period late (eeec::Periodic)
+            self._next_status = now + period if self._next_status is None else self._next_status + period
+            if now >= self._next_status:
+                self._next_status = now + period
+
+    def _update_speed(self, now: float) -> None:
+        # once per status period, like a sketch sampling its tick counter at a steady rate
+        if self._speed_t is not None and now > self._speed_t:
+            self._wheel_speed = fwlogic.wheel_speed_mm_s(self._ticks - self._speed_ticks,
+                                                         int((now - self._speed_t) * 1e6), self.um_per_tick)
+        self._speed_t, self._speed_ticks = now, self._ticks
+
+    def status(self, now: float) -> P.MotorStatus:
+        out = self.output or self.logic.step(self.board_ms(now))
+        um = self.um_per_tick
+        if out.pwm_permille == 0:
+            direction = P.Direction.STOPPED
+        else:
+            direction = P.Direction.REVERSE if out.reverse else P.Direction.FORWARD
+        age = out.command_age_ms
+        return P.MotorStatus(
+            board_time_ms=self.board_ms(now), applied_permille=out.applied_permille,
+            target_permille=max(-1000, min(1000, out.target_permille)),
+            wheel_speed_mm_s=max(-0x8000, min(0x7FFF, self._wheel_speed)),
+            odometer_mm=max(-0x80000000, min(0x7FFFFFFF, self._ticks * um // 1000)),
+            direction=direction, brake_state=P.BrakeState.APPLIED if out.brake else P.BrakeState.RELEASED,
+            brake_level=out.brake_level,
+            failsafe_state=P.FailsafeState.ARMED if out.armed else P.FailsafeState.FAILSAFE,
+            failsafe_reason=P.FailsafeReason(out.failsafe_reason),
+            command_age_ms=min(age, 0xFFFF), last_command_seq=self.last_command_seq, fear_level=self.fear_level)
+
+
+# ------------------------------------------------------------------ the bench
+
+class PtyBench:
+    """A World and both boards on one real-time thread: motor -> world -> thalamus each tick.
+
+        bench = PtyBench(load_scenario("leader_calm").build(auto_sonar=False), link_dir=tmp)
+        with bench:                       # starts the thread
+            run_daemon(bench.thalamus.path, bench.motor.path)
+        bench.world.state                 # ground truth (gap, collision, ...)
+
+    `freeze_until_armed`: the world's clock stands still until the motor board is first
+    armed, so a scenario starts when the host's command stream is up, not at boot.
+    Each tick: the world steps under the pins set at the previous tick, the encoder is fed,
+    then the motor and the thalamus boards run (the thalamus pings the world as it is now).
+    `on_tick(now, world_state, motor_board)` callbacks run on the bench thread each tick
+    (keep them short: e.g. append ground truth to a log).
+    """
+
+    def __init__(self, world, *, link_dir: str | os.PathLike[str] | None = None, period_s: float = 0.001,
+                 clock: Callable[[], float] = time.monotonic, freeze_until_armed: bool = False,
+                 seed: int = 0, max_step_s: float = 0.05) -> None:
+        world.auto_sonar = False   # the thalamus emulation keeps the firmware's schedule
+        self.world = world
+        self.clock = clock
+        self.period_s = period_s
+        self.max_step_s = max_step_s
+        self.freeze_until_armed = freeze_until_armed
+        links = pathlib.Path(link_dir) if link_dir is not None else None
+        rngs = [np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(9, k))) for k in range(2)]
+        self.motor = MotorBoard(link=links / "motor" if links else None, clock=clock, rng=rngs[0])
+        self.thalamus = ThalamusBoard(world.ping, link=links / "thalamus" if links else None, clock=clock,
+                                      rng=rngs[1])
+        self.on_tick: list[Callable[[float, object, MotorBoard], None]] = []
+        self.started_t: float | None = None    # wall time the world started moving
+        self.overruns = 0                      # ticks later than max_step_s
+        self.ticks = 0
+        self._last: float | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.error: BaseException | None = None
+
+    def tick(self, now: float | None = None) -> None:
+        """One bench step: the world moves under the pins held since the last tick (zero-order
+        hold), the encoder is read at `now`, then the boards run at `now`."""
+        now = self.clock() if now is None else now
+        dt = 0.0 if self._last is None else now - self._last
+        self._last = now
+        if dt > self.max_step_s:
+            self.overruns += 1
+            dt = self.max_step_s
+        moving = not self.freeze_until_armed or self.started_t is not None or \
+            (self.motor.output is not None and self.motor.output.armed)
+        if moving:
+            if self.started_t is None:
+                self.started_t = now
+            state = self.world.step(dt, self.motor.actuation) if dt > 0.0 else self.world.state
+        else:
+            state = self.world.state
+        self.motor.feed_encoder(state.ego.encoder_ticks)
+        self.motor.poll(now)
+        self.thalamus.poll(now)
+        self.ticks += 1
+        for cb in self.on_tick:
+            cb(now, state, self.motor)
+
+    def start(self) -> "PtyBench":
+        if self._thread is not None:
+            return self
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="eeec-pty-bench", daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        nxt = self.clock()
+        try:
+            while not self._stop.is_set():
+                self.tick()
+                nxt += self.period_s
+                delay = nxt - self.clock()
+                if delay > 0:
+                    time.sleep(delay)
+                else:
+                    nxt = self.clock()   # late: do not try to catch up in a burst
+        except BaseException as exc:  # surfaced to the owner via .error / stop()
+            self.error = exc
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
+        if self.error is not None:
+            err, self.error = self.error, None
+            raise RuntimeError("the pty bench thread failed") from err
+
+    def close(self) -> None:
+        try:
+            self.stop()
+        finally:
+            self.motor.close()
+            self.thalamus.close()
+
+    def __enter__(self) -> "PtyBench":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.close()

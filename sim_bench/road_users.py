@@ -1,0 +1,243 @@
+"""Other road users of the paper's prototype tests (section 6), seeded and I/O-free.
+
+  StationaryHazard      6 A: a box in the lane
+  HumanDrivenVehicle    6 B: a leader (or a neighbour in another lane) whose driver picks
+                        random accelerations within comfort bounds, with sudden brakes
+                        as a Poisson process; calm and aggressive profiles differ mainly
+                        in how often and how hard those brakes are (the paper tells the
+                        two apart "on the basis of the high and low number of sudden brakes")
+  Pedestrian            6 C: steps out at a given moment a given distance ahead of the
+                        ego, then stands in the lane or walks across it
+
+Every user has `step(t, dt, ego_x)`, `box()` (its footprint, None while absent) and
+`speed_mps`. Random choices come only from the numpy Generator each user is given, at
+event times that do not depend on dt, so one seed gives the same traffic.
+Positions: x of the front face along the road, y of the centre to the left (metres).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from sim_bench.sonar import Box
+from sim_bench.vehicle import G, ParamError, bounded, check_params
+
+
+class RoadUser(Protocol):
+    name: str
+
+    def step(self, t: float, dt: float, ego_x: float) -> None: ...
+
+    def box(self) -> Box | None: ...
+
+    @property
+    def speed_mps(self) -> float: ...
+
+
+class StationaryHazard:
+    def __init__(self, x_rear: float, *, length_m: float = 0.3, width_m: float = 0.5,
+                 y_m: float = 0.0, name: str = "hazard") -> None:
+        self.name = name
+        self._box = Box(x_rear, x_rear + length_m, y_m - width_m / 2.0, y_m + width_m / 2.0)
+
+    def step(self, t: float, dt: float, ego_x: float) -> None:
+        pass
+
+    def box(self) -> Box | None:
+        return self._box
+
+    @property
+    def speed_mps(self) -> float:
+        return 0.0
+
+
+@dataclass(frozen=True)
+class DriverProfile:
+    """How a human drives: random comfortable accelerations plus sudden brakes."""
+
+    name: str = "calm"
+    accel_max_mps2: float = bounded(0.5, 0.0, 10.0, doc="largest random acceleration (comfort)")
+    decel_max_mps2: float = bounded(0.5, 0.0, 10.0, doc="largest random deceleration (comfort)")
+    change_rate_hz: float = bounded(0.5, 0.0, 100.0, lo_open=True, doc="Poisson rate of new accelerations")
+    speed_gain_per_s: float = bounded(0.5, 0.0, 100.0, doc="pull toward the cruise speed")
+    accel_sd_mps2: float = bounded(0.3, 0.0, 10.0, doc="spread of the random acceleration")
+    brake_rate_hz: float = bounded(1.0 / 30.0, 0.0, 10.0, doc="Poisson rate of sudden brakes")
+    brake_decel_min_mps2: float = bounded(1.0, 0.0, 20.0)
+    brake_decel_max_mps2: float = bounded(2.0, 0.0, 20.0)
+    brake_duration_min_s: float = bounded(0.5, 0.0, 60.0)
+    brake_duration_max_s: float = bounded(1.5, 0.0, 60.0)
+
+    def __post_init__(self) -> None:
+        check_params(self)
+        for lo, hi in (("brake_decel_min_mps2", "brake_decel_max_mps2"),
+                       ("brake_duration_min_s", "brake_duration_max_s")):
+            if getattr(self, lo) > getattr(self, hi):
+                reason = f"must be <= {hi} ({getattr(self, hi)!r})"
+                raise ParamError(f"DriverProfile.{lo} = {getattr(self, lo)!r}: {reason}", param=lo,
+                                 value=getattr(self, lo), reason=reason)
+
+
+# Scaled to the 1-3 m/s platform. Calm: gentle, a sudden brake every ~30 s.
+# Aggressive: harder random accelerations, a sudden brake every ~4 s at 3-6 m/s^2
+# (tyre-limited on wet/icy roads) -- the "high number of sudden brakes" of section 6 B.
+PROFILES: dict[str, DriverProfile] = {
+    "calm": DriverProfile(),
+    "aggressive": DriverProfile(
+        name="aggressive", accel_max_mps2=1.5, decel_max_mps2=1.5, change_rate_hz=1.0,
+        speed_gain_per_s=0.8, accel_sd_mps2=0.8, brake_rate_hz=0.25,
+        brake_decel_min_mps2=3.0, brake_decel_max_mps2=6.0,
+        brake_duration_min_s=0.3, brake_duration_max_s=1.0),
+}
+
+
+@dataclass(frozen=True)
+class BrakeEvent:
+    t: float
+    decel_mps2: float
+    duration_s: float
+
+
+class HumanDrivenVehicle:
+    """A kinematic car with a random human driver; speed stays within [0, v_max]."""
+
+    def __init__(self, x_front: float, speed_mps: float, profile: DriverProfile, rng: np.random.Generator,
+                 *, v_max_mps: float = 3.0, cruise_mps: float | None = None, mu: float = 0.8,
+                 length_m: float = 0.5, width_m: float = 0.3, y_m: float = 0.0, name: str = "leader",
+                 start_t: float = 0.0) -> None:
+        if not 0.0 <= speed_mps <= v_max_mps:
+            raise ParamError(f"{name}.speed_mps = {speed_mps!r}: must be in [0, v_max_mps = {v_max_mps!r}]")
+        self.name = name
+        self.profile = profile
+        self.rng = rng
+        self.x = float(x_front)
+        self.v = float(speed_mps)
+        self.a = 0.0
+        self.v_max = float(v_max_mps)
+        self.cruise = float(speed_mps if cruise_mps is None else cruise_mps)
+        self.mu = mu
+        self.length, self.width, self.y = length_m, width_m, y_m
+        self.brake_events: list[BrakeEvent] = []
+        self._target_a = 0.0
+        self._next_change = start_t + self._exp(profile.change_rate_hz)
+        self._next_brake = start_t + self._exp(profile.brake_rate_hz)
+        self._brake_until = -math.inf
+        self._brake_decel = 0.0
+        self._pick_accel()
+
+    def _exp(self, rate: float) -> float:
+        # always one draw, so the stream does not depend on which rates are zero
+        u = self.rng.exponential(1.0)
+        return u / rate if rate > 0.0 else math.inf
+
+    def _pick_accel(self) -> None:
+        p = self.profile
+        a = p.speed_gain_per_s * (self.cruise - self.v) + p.accel_sd_mps2 * self.rng.standard_normal()
+        self._target_a = min(p.accel_max_mps2, max(-p.decel_max_mps2, a))
+
+    @property
+    def braking(self) -> bool:
+        return self._brake_decel > 0.0
+
+    def step(self, t: float, dt: float, ego_x: float) -> None:
+        p = self.profile
+        end = t + dt
+        # events due within this step take effect now (event times do not depend on dt)
+        while self._next_change <= end:
+            self._pick_accel()
+            self._next_change += self._exp(p.change_rate_hz)
+        while self._next_brake <= end:
+            decel = self.rng.uniform(p.brake_decel_min_mps2, p.brake_decel_max_mps2)
+            duration = self.rng.uniform(p.brake_duration_min_s, p.brake_duration_max_s)
+            decel = min(decel, self.mu * G)   # the tyres limit any brake
+            self.brake_events.append(BrakeEvent(self._next_brake, decel, duration))
+            self._brake_until = self._next_brake + duration
+            self._brake_decel = decel
+            self._next_brake += self._exp(p.brake_rate_hz)
+        if t >= self._brake_until:
+            self._brake_decel = 0.0
+        a = -self._brake_decel if self.braking else self._target_a
+        a = max(a, -self.mu * G)
+        v = min(self.v_max, max(0.0, self.v + a * dt))
+        self.a = (v - self.v) / dt if dt > 0.0 else 0.0
+        self.x += v * dt
+        self.v = v
+
+    def box(self) -> Box | None:
+        return Box.around(self.x, self.length, self.y, self.width)
+
+    @property
+    def speed_mps(self) -> float:
+        return self.v
+
+
+@dataclass(frozen=True)
+class PedestrianParams:
+    appear_t_s: float = bounded(3.0, 0.0, doc="when the pedestrian steps out")
+    ahead_m: float = bounded(4.0, 0.0, lo_open=True, doc="distance ahead of the ego's front at that moment")
+    mode: str = "stand"           # "stand": stops in the lane; "cross": walks on across it
+    start_y_m: float = bounded(-0.8, -20.0, 20.0, doc="where it steps out from (right kerb < 0)")
+    stop_y_m: float = bounded(0.0, -20.0, 20.0, doc="where a standing pedestrian stops")
+    walk_speed_mps: float = bounded(1.2, 0.0, 5.0, lo_open=True)
+    width_m: float = bounded(0.4, 0.0, lo_open=True)
+    depth_m: float = bounded(0.3, 0.0, lo_open=True)
+    gone_after_m: float = bounded(1.5, 0.0, doc="a crossing pedestrian leaves beyond |y| = this")
+
+    def __post_init__(self) -> None:
+        check_params(self)
+        if self.mode not in ("stand", "cross"):
+            reason = "must be 'stand' or 'cross'"
+            raise ParamError(f"PedestrianParams.mode = {self.mode!r}: {reason}", param="mode", value=self.mode,
+                             reason=reason)
+
+
+class Pedestrian:
+    """Absent until appear_t, then placed ahead_m in front of the ego and walking."""
+
+    def __init__(self, params: PedestrianParams, name: str = "pedestrian") -> None:
+        self.name = name
+        self.params = params
+        self.x_rear: float | None = None
+        self.y = params.start_y_m
+        self.vy = 0.0
+        self.appeared_t: float | None = None
+        self.gone = False
+
+    def step(self, t: float, dt: float, ego_x: float) -> None:
+        p = self.params
+        if self.gone:
+            return
+        if self.x_rear is None:
+            if t + dt < p.appear_t_s:
+                return
+            self.x_rear = ego_x + p.ahead_m
+            self.appeared_t = t + dt
+            return
+        goal = p.stop_y_m if p.mode == "stand" else math.copysign(p.gone_after_m + 1.0, -p.start_y_m or 1.0)
+        dy = goal - self.y
+        step = min(abs(dy), p.walk_speed_mps * dt)
+        self.vy = math.copysign(step / dt, dy) if dt > 0.0 and step > 0.0 else 0.0
+        self.y += math.copysign(step, dy)
+        if p.mode == "cross" and abs(self.y) > p.gone_after_m and self.y * p.start_y_m < 0.0:
+            self.gone = True
+
+    def box(self) -> Box | None:
+        if self.x_rear is None or self.gone:
+            return None
+        p = self.params
+        return Box(self.x_rear, self.x_rear + p.depth_m, self.y - p.width_m / 2.0, self.y + p.width_m / 2.0)
+
+    @property
+    def speed_mps(self) -> float:
+        return 0.0
+
+
+def lateral_overlap(box: Box, y_centre: float, width: float) -> bool:
+    """Does `box` overlap a lane of `width` centred on y_centre (i.e. is it in the ego's path)?"""
+    return box.y_right < y_centre + width / 2.0 and box.y_left > y_centre - width / 2.0
+
+
+__all__ = ["RoadUser", "StationaryHazard", "DriverProfile", "PROFILES", "BrakeEvent", "HumanDrivenVehicle",
+           "PedestrianParams", "Pedestrian", "lateral_overlap"]

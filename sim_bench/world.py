@@ -1,0 +1,137 @@
+"""The bench's world: the ego vehicle, the road users and the ego's sonars on one clock.
+
+`World.step(dt, actuation)` advances everything in fixed sub-steps of `world.dt`
+(default 1 ms) and returns a `WorldState` with the ground truth a test or a log wants:
+the gap to the nearest object in the ego's path, its speed, the TTC, collision.
+
+Sonar pings either run on the world's own round-robin schedule (`auto_sonar=True`:
+controller-free tests, SUMO-style co-simulation), showing up in `WorldState.readings`,
+or are asked for one at a time with `world.ping(sensor)` by a board emulation that keeps
+the firmware's schedule itself (the pty bench).
+
+No I/O, no wall clock, no controller: whoever drives it supplies `Actuation`s (a test
+directly, or the motor-board emulation's outputs).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from sim_bench.road_users import RoadUser, lateral_overlap
+from sim_bench.sonar import Box, SonarArray, SonarReading
+from sim_bench.vehicle import COAST, Actuation, ParamError, Vehicle, VehicleState
+
+__all__ = ["World", "WorldState", "Actuation", "COAST"]
+
+
+@dataclass(frozen=True)
+class WorldState:
+    t: float
+    ego: VehicleState
+    gap_m: float | None              # nearest in-path object's rear face - ego front (None: nothing ahead)
+    lead: str | None                 # that object's name
+    lead_speed_mps: float | None
+    closing_speed_mps: float         # ego speed - lead speed (> 0: closing); 0 when nothing ahead
+    ttc_s: float | None              # gap / closing speed while closing, else None
+    collided: bool                   # latched at the first contact (gap <= 0)
+    collision_t: float | None
+    impact_speed_mps: float | None   # closing speed at that contact
+    readings: tuple[SonarReading, ...] = ()   # auto-sonar pings fired during the last step
+
+
+class World:
+    def __init__(self, ego: Vehicle, road_users: Sequence[RoadUser] = (), sonars: SonarArray | None = None,
+                 *, sonar_rng: np.random.Generator | None = None, dt: float = 0.001,
+                 auto_sonar: bool = True, name: str = "") -> None:
+        if not 0.0 < dt <= 0.1:
+            raise ParamError(f"World.dt = {dt!r}: must be in (0, 0.1] s", param="dt", value=dt)
+        self.name = name
+        self.ego = ego
+        self.users = list(road_users)
+        self.sonars = sonars or SonarArray()
+        self.sonar_rng = sonar_rng if sonar_rng is not None else np.random.default_rng(0)
+        self.dt = dt
+        self.auto_sonar = auto_sonar
+        self.t = 0.0
+        self.collision_t: float | None = None
+        self.impact_speed: float | None = None
+        self._readings: list[SonarReading] = []
+        self._last = self._measure(())
+
+    # -- driving it ---------------------------------------------------------------
+    def step(self, dt: float, actuation: Actuation = COAST) -> WorldState:
+        """Advances by dt (in sub-steps of at most self.dt) with the ego's inputs held."""
+        if not dt >= 0.0 or not math.isfinite(dt):
+            raise ParamError(f"dt = {dt!r}: must be a finite number >= 0", param="dt", value=dt)
+        fired: list[SonarReading] = []
+        n = math.ceil(dt / self.dt - 1e-9) if dt > 0.0 else 0
+        for _ in range(n):
+            fired.extend(self._substep(dt / n, actuation))
+        self._last = self._measure(tuple(fired))
+        return self._last
+
+    def ping(self, sensor: int) -> SonarReading:
+        """One ping of sensor `sensor` now (for a board emulation that keeps its own schedule)."""
+        return self.sonars.ping(sensor, self.t, self.ego.x, self.boxes(), self.sonar_rng)
+
+    @property
+    def state(self) -> WorldState:
+        return self._last
+
+    def boxes(self) -> list[Box]:
+        return [b for u in self.users if (b := u.box()) is not None]
+
+    def user(self, name: str) -> RoadUser:
+        for u in self.users:
+            if u.name == name:
+                return u
+        raise KeyError(name)
+
+    # -- internals ----------------------------------------------------------------
+    def _substep(self, h: float, actuation: Actuation) -> list[SonarReading]:
+        ego_x = self.ego.x
+        for u in self.users:
+            u.step(self.t, h, ego_x)
+        self.ego.step(h, actuation)
+        self.t += h
+        self._contact()
+        if not self.auto_sonar:
+            return []
+        return [self.sonars.ping(i, t, self.ego.x, self.boxes(), self.sonar_rng)
+                for t, i in self.sonars.schedule.due(self.t)]
+
+    def _in_path(self) -> list[tuple[float, RoadUser]]:
+        ego = self.ego
+        rear = ego.x - ego.params.length_m
+        out = []
+        for u in self.users:
+            b = u.box()
+            if b is None or not lateral_overlap(b, 0.0, ego.params.width_m) or b.x_front <= rear:
+                continue
+            out.append((b.x_rear - ego.x, u))
+        return out
+
+    def _contact(self) -> None:
+        for gap, u in self._in_path():
+            if gap <= 0.0:
+                if self.collision_t is None:
+                    self.collision_t = self.t
+                    self.impact_speed = self.ego.v - u.speed_mps
+                # objects are not pushed: the ego stays in contact behind them
+                self.ego.hold_behind(self.ego.x + gap, u.speed_mps)
+
+    def _measure(self, readings: tuple[SonarReading, ...]) -> WorldState:
+        ahead = self._in_path()
+        gap: float | None = None
+        lead: RoadUser | None = None
+        if ahead:
+            gap, lead = min(ahead, key=lambda gu: gu[0])
+        v = self.ego.v
+        lead_v = lead.speed_mps if lead is not None else None
+        closing = v - lead_v if lead_v is not None else 0.0
+        ttc = gap / closing if gap is not None and closing > 0.0 and gap > 0.0 else None
+        return WorldState(self.t, self.ego.state, gap, lead.name if lead else None, lead_v, closing, ttc,
+                          self.collision_t is not None, self.collision_t, self.impact_speed, readings)

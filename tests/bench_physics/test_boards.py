@@ -1,0 +1,413 @@
+"""The pty-mode board emulations, talked to over their ptys with eeec.link as the daemon would.
+
+Most tests drive the boards with a hand-moved clock (exact, repeatable board timing);
+one runs the whole PtyBench in real time.
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+import pytest
+
+from eeec import protocol as P
+from sim_bench import fwlogic
+from sim_bench.boards import MotorBoard, PtyBench, ThalamusBoard
+from sim_bench.road_users import StationaryHazard
+from sim_bench.sonar import SonarArray, SonarParams
+from sim_bench.vehicle import Vehicle, VehicleParams
+from sim_bench.world import World
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def run(board, clock, seconds: float, step: float = 0.001) -> None:
+    for _ in range(round(seconds / step)):
+        clock.advance(step)
+        board.poll()
+
+
+def settle() -> None:
+    time.sleep(0.05)   # let the link's reader thread pick up what the board wrote
+
+
+def of(messages, cls):
+    return [m for m in messages if isinstance(m, cls)]
+
+
+def hazard_world(distance: float = 2.5) -> World:
+    ego = Vehicle(VehicleParams())
+    return World(ego, [StationaryHazard(distance)], SonarArray(SonarParams()),
+                 sonar_rng=np.random.default_rng(3), auto_sonar=False)
+
+
+# ------------------------------------------------------------------ thalamus
+
+def test_thalamus_identifies_itself_and_reports_every_ping(clock, open_link, drain):
+    world = hazard_world(2.5)
+    board = ThalamusBoard(world.ping, clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 3.1)
+    settle()
+    msgs = drain(link)
+    ident = of(msgs, P.Identify)[0]
+    assert ident.role == P.BoardRole.THALAMUS and ident.schema_hash == P.SCHEMA_HASH
+    assert (ident.fw_major, ident.fw_minor, ident.fw_patch) == board.fw_version
+    boot = of(msgs, P.Event)[0]
+    assert boot.code == P.EventCode.BOOT and boot.detail == P.ResetCause.POWER_ON
+
+    readings = of(msgs, P.SonarReadings)
+    interval_ms = board.logic.config_get("sonar_interval_ms")
+    assert len(readings) == pytest.approx(3100 / interval_ms, abs=2)
+    steps = np.diff([r.timestamp_us for r in readings])
+    assert np.all(np.abs(steps - interval_ms * 1000) <= 1000)         # one ping per interval
+    order = [int(r.fresh_mask) for r in readings[:6]]
+    assert order == [1, 2, 4, 1, 2, 4]                                 # front, left, right
+    fronts = [r for r in readings[6:] if r.fresh_mask == P.SonarMask.FRONT]
+    assert all(r.front_status == P.SonarStatus.OK for r in fronts)
+    assert all(abs(r.front_mm - 2500) < 60 for r in fronts)
+    assert all(r.left_status == P.SonarStatus.OUT_OF_RANGE for r in readings[6:])
+    assert len(of(msgs, P.Heartbeat)) == 3
+
+
+def test_thalamus_applies_the_firmware_range_limit(clock, open_link, drain):
+    # the model's sonar (10 m) sees the hazard; the firmware's sonar_max_range_mm does not accept it
+    max_m = fwlogic.config_keys(fwlogic.BOARD_THALAMUS)["sonar_max_range_mm"].default / 1000.0
+    assert SonarParams().max_range_m > max_m + 0.5
+    board = ThalamusBoard(hazard_world(max_m + 0.5).ping, clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 1.0)
+    settle()
+    fronts = [r for r in of(drain(link), P.SonarReadings) if r.fresh_mask == P.SonarMask.FRONT]
+    assert fronts and all(r.front_status == P.SonarStatus.OUT_OF_RANGE and r.front_mm == 0 for r in fronts)
+
+
+def test_thalamus_lost_echoes_become_no_echo(clock, open_link, drain):
+    world = hazard_world(2.0)
+    world.sonars = SonarArray(SonarParams(dropout_prob=1.0))
+    board = ThalamusBoard(world.ping, clock=clock)
+    link = open_link(board.path)
+    board.logic.config_set("median_window", 1)
+    run(board, clock, 2.0)
+    settle()
+    msgs = drain(link)
+    fronts = [r for r in of(msgs, P.SonarReadings) if r.fresh_mask == P.SonarMask.FRONT]
+    assert fronts and all(r.front_status == P.SonarStatus.NO_ECHO for r in fronts)
+    # five lost echoes in a row: the sensor is reported faulty, once
+    faults = [e for e in of(msgs, P.Event) if e.code == P.EventCode.SENSOR_FAULT]
+    assert [e.detail for e in faults] == [int(P.SonarMask.FRONT)]
+
+
+def test_config_changes_the_ping_interval_and_bad_values_are_refused(clock, open_link, drain):
+    board = ThalamusBoard(hazard_world().ping, clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 0.1)
+    link.send(P.ConfigSet(key=P.ConfigKey.SONAR_INTERVAL_MS, value=100))
+    link.send(P.ConfigSet(key=P.ConfigKey.SONAR_INTERVAL_MS, value=5))          # below the minimum
+    link.send(P.ConfigGet(key=P.ConfigKey.COMMAND_TIMEOUT_MS))                   # a motor key
+    link.send(P.ConfigGet(key=99))                                               # nobody's key
+    settle()
+    run(board, clock, 1.0)
+    settle()
+    msgs = drain(link)
+    answers = of(msgs, P.ConfigValue)
+    assert [(a.key, a.value, a.status) for a in answers] == [
+        (P.ConfigKey.SONAR_INTERVAL_MS, 100, P.ConfigStatus.OK),
+        (P.ConfigKey.SONAR_INTERVAL_MS, 100, P.ConfigStatus.OUT_OF_RANGE),
+        (P.ConfigKey.COMMAND_TIMEOUT_MS, 0, P.ConfigStatus.UNKNOWN_KEY),
+        (99, 0, P.ConfigStatus.UNKNOWN_KEY)]
+    assert any(e.code == P.EventCode.CONFIG_CHANGED for e in of(msgs, P.Event))
+    late = of(msgs, P.SonarReadings)[-5:]
+    assert statistics.median(np.diff([r.timestamp_us for r in late])) == pytest.approx(100_000, abs=1500)
+
+
+# ------------------------------------------------------------------ motor
+
+def command(link, mode, throttle=0, brake=0, seq=[0]):
+    seq[0] += 1
+    link.send(P.MotorCommand(command_seq=seq[0] & 0xFFFF, mode=mode, throttle_permille=throttle, brake_level=brake))
+
+
+def stream(link, board, clock, seconds, mode, throttle=0, brake=0, period=0.02):
+    for _ in range(round(seconds / period)):
+        command(link, mode, throttle, brake)
+        settle_short()
+        run(board, clock, period)
+
+
+def settle_short() -> None:
+    time.sleep(0.002)
+
+
+def rearm(link, board, clock) -> None:
+    stream(link, board, clock, 0.1, P.MotorMode.BRAKE, brake=255)
+    command(link, P.MotorMode.REARM)
+    settle_short()
+    run(board, clock, 0.02)
+
+
+def test_motor_brakes_from_boot_until_rearmed(clock, open_link, drain):
+    board = MotorBoard(clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 0.5)
+    assert board.actuation.brake == 1.0 and board.actuation.duty_permille == 0
+    stream(link, board, clock, 0.3, P.MotorMode.DRIVE, throttle=500)     # driving without a rearm
+    assert board.actuation.brake == 1.0 and board.actuation.duty_permille == 0
+    settle()
+    statuses = of(drain(link), P.MotorStatus)
+    assert len(statuses) == pytest.approx(0.8 / 0.05, abs=2)
+    assert all(s.failsafe_state == P.FailsafeState.FAILSAFE and s.failsafe_reason == P.FailsafeReason.BOOT
+               and s.brake_state == P.BrakeState.APPLIED and s.applied_permille == 0 for s in statuses)
+
+
+def test_motor_follows_the_throttle_through_the_ramp_after_rearm(clock, open_link, drain):
+    board = MotorBoard(clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 0.1)
+    rearm(link, board, clock)
+    assert board.output.armed
+    assert board.actuation.duty_permille == 0      # stays stopped until the next drive command
+    up = board.logic.config_get("ramp_up_permille_per_s")
+    stream(link, board, clock, 0.6, P.MotorMode.DRIVE, throttle=500)
+    applied = board.actuation.duty_permille
+    assert applied == pytest.approx(up * 0.6, abs=up * 0.05)         # ramp-limited, not a jump
+    assert board.actuation.brake == 0.0
+    stream(link, board, clock, 0.6, P.MotorMode.DRIVE, throttle=500)
+    assert board.actuation.duty_permille == 500                        # reached the target
+    settle()
+    msgs = drain(link)
+    statuses = [s for s in of(msgs, P.MotorStatus) if s.failsafe_state == P.FailsafeState.ARMED]
+    applied_seq = [s.applied_permille for s in statuses]
+    assert applied_seq == sorted(applied_seq) and applied_seq[-1] == 500
+    assert statuses[-1].target_permille == 500 and statuses[-1].direction == P.Direction.FORWARD
+    assert statuses[-1].last_command_seq > 0
+    assert any(e.code == P.EventCode.FAILSAFE_CLEARED for e in of(msgs, P.Event))
+
+
+def driving_motor(clock, open_link, throttle=400):
+    """A motor board re-armed and driving steadily at `throttle`, with its host link."""
+    board = MotorBoard(clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 0.05)
+    rearm(link, board, clock)
+    stream(link, board, clock, 1.0, P.MotorMode.DRIVE, throttle=throttle)
+    assert board.actuation.duty_permille == throttle
+    return board, link
+
+
+def test_motor_fails_safe_after_the_command_timeout_and_says_why(clock, open_link, drain):
+    board, link = driving_motor(clock, open_link)
+    drain(link, timeout=0.1)
+    timeout_s = board.logic.config_get("command_timeout_ms") / 1000.0
+    run(board, clock, timeout_s - 0.05)                                 # commands stopped
+    assert board.actuation.duty_permille == 400
+    run(board, clock, 0.1)
+    assert board.actuation.duty_permille == 0 and board.actuation.brake == 1.0
+    run(board, clock, 0.2)
+    settle()
+    msgs = drain(link)
+    entered = [e for e in of(msgs, P.Event) if e.code == P.EventCode.FAILSAFE_ENTERED]
+    assert [e.detail for e in entered] == [P.FailsafeReason.COMMAND_TIMEOUT]
+    last = of(msgs, P.MotorStatus)[-1]
+    assert last.failsafe_state == P.FailsafeState.FAILSAFE
+    assert last.failsafe_reason == P.FailsafeReason.COMMAND_TIMEOUT
+    assert last.brake_state == P.BrakeState.APPLIED and last.applied_permille == 0
+
+
+def test_configured_command_timeout_is_obeyed(clock, open_link, drain):
+    board = MotorBoard(clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 0.05)
+    link.send(P.ConfigSet(key=P.ConfigKey.COMMAND_TIMEOUT_MS, value=250))
+    link.send(P.ConfigSet(key=P.ConfigKey.RAMP_UP_PERMILLE_PER_S, value=0))    # out of range
+    settle_short()
+    run(board, clock, 0.02)
+    settle()
+    answers = of(drain(link), P.ConfigValue)
+    assert (answers[0].value, answers[0].status) == (250, P.ConfigStatus.OK)
+    default_up = fwlogic.config_keys(fwlogic.BOARD_MOTOR)["ramp_up_permille_per_s"].default
+    assert (answers[1].value, answers[1].status) == (default_up, P.ConfigStatus.OUT_OF_RANGE)
+    rearm(link, board, clock)
+    stream(link, board, clock, 0.3, P.MotorMode.DRIVE, throttle=300)   # the last one 20 ms ago
+    run(board, clock, 0.2)
+    assert board.output.armed
+    run(board, clock, 0.04)
+    assert not board.output.armed
+
+
+def test_emergency_stop_cuts_the_motor_at_once(clock, open_link, drain):
+    board, link = driving_motor(clock, open_link)
+    command(link, P.MotorMode.EMERGENCY_STOP)
+    settle_short()
+    run(board, clock, 0.001)
+    assert board.actuation.duty_permille == 0 and board.actuation.brake == 1.0
+    stream(link, board, clock, 0.2, P.MotorMode.DRIVE, throttle=400)   # still braked until rearm
+    assert board.actuation.duty_permille == 0
+    link.send(P.Request(message_id=P.MotorStatus.ID))
+    settle_short()
+    run(board, clock, 0.001)
+    settle()
+    last = of(drain(link), P.MotorStatus)[-1]
+    assert last.failsafe_reason == P.FailsafeReason.HOST_REQUEST
+
+
+def test_motor_status_reports_the_encoder(clock, open_link, drain):
+    board = MotorBoard(clock=clock)
+    link = open_link(board.path)
+    um = board.um_per_tick
+    assert VehicleParams().tick_length_m == pytest.approx(um * 1e-6, rel=1e-3)   # plant and firmware agree
+    board.feed_encoder(0)
+    run(board, clock, 0.1)
+    rearm(link, board, clock)
+    ticks = 0
+    for _ in range(100):            # 1 s at 100 ticks/s, driving forward
+        command(link, P.MotorMode.DRIVE, 300)
+        settle_short()
+        for _ in range(10):
+            ticks += 1 if _ % 10 == 0 else 0
+            board.feed_encoder(ticks)
+            run(board, clock, 0.001)
+    link.send(P.Request(message_id=P.MotorStatus.ID))
+    settle_short()
+    run(board, clock, 0.001)
+    settle()
+    last = of(drain(link), P.MotorStatus)[-1]
+    assert last.odometer_mm == pytest.approx(ticks * um / 1000, abs=um / 1000)
+    assert last.wheel_speed_mm_s == pytest.approx(100 * um / 1000, rel=0.25)
+
+
+# ------------------------------------------------------------------ link faults
+
+def test_corrupted_bytes_are_rejected_and_counted_by_the_host(clock, open_link, drain):
+    board = ThalamusBoard(hazard_world().ping, clock=clock, rng=np.random.default_rng(5))
+    link = open_link(board.path)
+    board.corrupt_tx = 0.01
+    run(board, clock, 6.0)
+    settle()
+    good = of(drain(link), P.SonarReadings)
+    c = link.counters
+    assert board.counters.tx_bytes_corrupted > 0
+    assert c.crc_errors + c.cobs_errors + c.length_errors + c.invalid_fields > 0
+    sent = 6000 / board.logic.config_get("sonar_interval_ms")
+    assert 0.5 * sent < len(good) < sent - 1      # most frames still get through, the bad ones do not
+
+
+def test_corrupted_commands_are_rejected_and_counted_by_the_board(clock, open_link, drain):
+    board = MotorBoard(clock=clock, rng=np.random.default_rng(2))
+    link = open_link(board.path)
+    run(board, clock, 0.01)
+    board.corrupt_rx = 0.01
+    for _ in range(200):
+        link.send(P.Heartbeat(uptime_ms=1))
+    settle()
+    run(board, clock, 0.01)
+    board.corrupt_rx = 0.0
+    link.send(P.Request(message_id=P.LinkCounters.ID))
+    settle()
+    run(board, clock, 0.01)
+    settle()
+    counters = of(drain(link), P.LinkCounters)[-1]
+    assert counters.crc_errors + counters.cobs_errors + counters.length_errors > 0
+    assert 100 < counters.frames_ok < 201
+    assert counters.resyncs > 0
+
+
+def test_a_foreign_schema_is_reported_once(clock, open_link, drain):
+    board = MotorBoard(clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 0.01)
+    for seq in range(3):
+        link._write(P.encode_raw(P.Heartbeat.ID, P.Heartbeat(uptime_ms=1).pack(), seq, schema_hash16=0x1234))
+    settle()
+    run(board, clock, 2.5)            # reported with the next heartbeat, not once per frame
+    settle()
+    events = [e for e in of(drain(link), P.Event) if e.code == P.EventCode.SCHEMA_MISMATCH]
+    assert [e.detail for e in events] == [(0x1234 << 16) | P.SCHEMA_HASH16]
+    assert board.rx_counters.schema_mismatches == 3
+
+
+def test_link_loss_and_replug_through_a_stable_path(clock, open_link, drain, tmp_path):
+    board = MotorBoard(clock=clock, link=tmp_path / "motor")
+    link = open_link(str(tmp_path / "motor"))
+    run(board, clock, 0.2)
+    settle()
+    assert of(drain(link), P.MotorStatus)
+    board.disconnect()
+    deadline = time.monotonic() + 3.0
+    while link.connected and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not link.connected
+    assert not (tmp_path / "motor").exists()
+    run(board, clock, 0.2)                      # the board goes on without a host: it counts drops
+    assert board.counters.tx_dropped > 0
+    board.reconnect()
+    assert link.reopen()
+    time.sleep(0.05)
+    link.send(P.Request(message_id=P.Identify.ID))
+    settle_short()
+    run(board, clock, 0.01)
+    settle()
+    ident = of(drain(link), P.Identify)[-1]
+    assert ident.role == P.BoardRole.MOTOR and ident.reset_cause == P.ResetCause.EXTERNAL
+    # a rebooted board starts its counters afresh and boots braked again
+    assert board.rx_counters.frames_ok == 1
+    assert board.actuation.brake == 1.0 and not board.output.armed
+
+
+def test_a_silent_board_sends_nothing(clock, open_link, drain):
+    board = ThalamusBoard(hazard_world().ping, clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 0.2)
+    board.silent = True
+    silent_from_us, sent = board.board_us(clock.t), board.counters.tx_frames
+    run(board, clock, 1.0)
+    assert board.counters.tx_frames == sent and board.counters.tx_dropped > 0
+    board.silent = False
+    back_from_us = board.board_us(clock.t)
+    run(board, clock, 0.3)
+    settle()
+    stamps = [r.timestamp_us for r in of(drain(link), P.SonarReadings)]
+    # nothing from the silent second (a ping triggered just before the end may be sent after it)
+    last_ping_us = back_from_us - board.logic.params()["echo_timeout_us"] - 1000
+    assert not [t for t in stamps if silent_from_us <= t < last_ping_us]
+    assert [t for t in stamps if t >= back_from_us]                          # and it talks again after
+
+
+# ------------------------------------------------------------------ the bench, real time
+
+def test_pty_bench_closes_the_loop_in_real_time(open_link, drain, tmp_path):
+    world = hazard_world(3.0)
+    with PtyBench(world, link_dir=tmp_path, freeze_until_armed=True) as bench:
+        thalamus = open_link(str(tmp_path / "thalamus"))
+        motor = open_link(str(tmp_path / "motor"))
+        ident = thalamus.request(P.Identify, timeout=1.0)
+        assert ident is not None and ident.role == P.BoardRole.THALAMUS
+        # no median filter: the reported front gap then lags the truth by one sample at most
+        ack = thalamus.request(P.ConfigValue, send=P.ConfigSet(key=P.ConfigKey.MEDIAN_WINDOW, value=1))
+        assert ack is not None and ack.status == P.ConfigStatus.OK and ack.value == 1
+        assert world.t == 0.0                              # frozen until the motor is armed
+        for mode, n in ((P.MotorMode.BRAKE, 5), (P.MotorMode.REARM, 1)):
+            for _ in range(n):
+                command(motor, mode, 0, 255 if mode == P.MotorMode.BRAKE else 0)
+                time.sleep(0.02)
+        drain(motor, timeout=0.01, max_s=0.05)
+        drain(thalamus, timeout=0.01, max_s=0.05)
+        statuses, readings = [], []
+        for _ in range(75):                                # 1.5 s of driving at 40 %
+            command(motor, P.MotorMode.DRIVE, 400)
+            time.sleep(0.02)
+            statuses += of(drain(motor, timeout=0.0, max_s=0.0), P.MotorStatus)
+            readings += of(drain(thalamus, timeout=0.0, max_s=0.0), P.SonarReadings)
+        state = world.state
+        assert world.t > 1.0
+        assert state.ego.speed_mps > 0.3 and state.gap_m < 3.0 and not state.collided
+        status = statuses[-1]
+        assert status.failsafe_state == P.FailsafeState.ARMED and status.applied_permille == 400
+        assert status.wheel_speed_mm_s == pytest.approx(state.ego.speed_mps * 1000, rel=0.3, abs=80)
+        fronts = [r for r in readings if r.fresh_mask == P.SonarMask.FRONT and r.front_status == P.SonarStatus.OK]
+        assert fronts and fronts[-1].front_mm < fronts[0].front_mm <= 3050     # the hazard comes closer
+        assert fronts[-1].front_mm == pytest.approx(state.gap_m * 1000, abs=200)
+        time.sleep(0.6)                                    # commands stopped: failsafe brakes
+        assert bench.motor.actuation.brake == 1.0
+    assert bench.ticks > 500

@@ -1,0 +1,79 @@
+"""The World: gap, TTC, collisions and sonar readings from ground truth, controller-free."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim_bench.road_users import StationaryHazard
+from sim_bench.sonar import SonarArray, SonarParams, SonarStatus
+from sim_bench.vehicle import BRAKE, COAST, Actuation, Vehicle, VehicleParams
+from sim_bench.world import World
+
+
+def hazard_world(distance: float, speed: float, **sonar) -> World:
+    ego = Vehicle(VehicleParams(), speed_mps=speed)
+    return World(ego, [StationaryHazard(distance)], SonarArray(SonarParams(**sonar)),
+                 sonar_rng=np.random.default_rng(1))
+
+
+def test_gap_and_ttc_follow_the_approach():
+    world = hazard_world(8.0, 2.0)
+    cruise = Actuation(int(VehicleParams().duty_for_speed(2.0) * 1000))
+    s = world.step(1.0, cruise)
+    assert s.lead == "hazard" and s.lead_speed_mps == 0.0
+    assert s.gap_m == pytest.approx(6.0, abs=0.05)
+    assert s.closing_speed_mps == pytest.approx(2.0, abs=0.02)
+    assert s.ttc_s == pytest.approx(s.gap_m / s.closing_speed_mps)
+    assert not s.collided
+
+
+def test_driving_into_the_hazard_is_a_collision_and_the_car_stays_behind_it():
+    world = hazard_world(2.0, 2.0)
+    states = [world.step(0.01, Actuation(600)) for _ in range(300)]
+    hit = next(s for s in states if s.collided)
+    assert hit.gap_m <= 1e-9
+    assert hit.impact_speed_mps > 1.5
+    assert states[-1].collided and states[-1].collision_t == hit.collision_t   # latched
+    assert all(s.gap_m >= -0.01 for s in states)                               # not driven through
+
+
+def test_braking_in_time_avoids_the_hazard():
+    world = hazard_world(3.0, 2.0)
+    states = [world.step(0.01, BRAKE) for _ in range(300)]
+    assert not states[-1].collided
+    assert states[-1].ego.speed_mps == 0.0
+    assert states[-1].gap_m == pytest.approx(3.0 - 2.0 ** 2 / (2 * 0.8 * 9.81), abs=0.1)
+
+
+def test_front_sonar_reads_the_gap_on_the_firmware_schedule():
+    world = hazard_world(6.0, 1.0, dropout_prob=0.0)
+    readings = []
+    for _ in range(1000):
+        s = world.step(0.001, COAST)
+        readings += [(r, s.gap_m) for r in s.readings]
+    assert [r.name for r, _ in readings[:3]] == ["front", "left", "right"]
+    assert len(readings) == pytest.approx(1.0 / SonarParams().interval_s, abs=1)
+    fronts = [(r, gap) for r, gap in readings if r.name == "front"]
+    assert all(r.status is SonarStatus.OK and r.distance_m == pytest.approx(gap, abs=0.05) for r, gap in fronts)
+    assert all(r.status is SonarStatus.OUT_OF_RANGE for r, _ in readings if r.name != "front")
+
+
+def test_ping_on_demand_for_a_board_emulation():
+    world = hazard_world(4.0, 0.0, dropout_prob=0.0)
+    world.auto_sonar = False
+    assert world.step(0.5, COAST).readings == ()
+    r = world.ping(0)
+    assert r.status is SonarStatus.OK and r.distance_m == pytest.approx(4.0, abs=0.03)
+
+
+def test_nothing_ahead_means_no_gap_and_no_ttc():
+    world = World(Vehicle(speed_mps=1.0), [])
+    s = world.step(0.1, COAST)
+    assert s.gap_m is None and s.ttc_s is None and s.closing_speed_mps == 0.0 and not s.collided
+
+
+def test_objects_outside_the_lane_are_not_in_the_path():
+    ego = Vehicle(speed_mps=2.0)
+    world = World(ego, [StationaryHazard(1.0, y_m=0.7, name="kerb")])
+    s = world.step(2.0, Actuation(500))
+    assert s.gap_m is None and not s.collided
