@@ -1,0 +1,135 @@
+"""`eeec approach`: run EEEC_Agent on a built-in approach to a stationary hazard.
+
+A vehicle starts `--from` metres before a stationary hazard at `--speed` m/s and
+applies the agent's commands with simple kinematics (the brake decelerates at
+`--brake-decel`, otherwise the commanded acceleration is applied). Prints a table
+of time, gap, speed, fear intensity, level and rule: a row every `--every`
+seconds and at every change of level or rule. Exit status: 0 when the vehicle
+stopped short of the hazard, 1 on a collision, 2 on bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from typing import Iterator
+
+from .controller import Percept
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a number >= 0")
+    return value
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "approach", help="run EEEC_Agent approaching a stationary hazard",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--speed", type=_non_negative, default=2.0, help="initial speed, m/s (default 2)")
+    p.add_argument("--from", dest="start", metavar="METRES", type=_positive, default=12.0,
+                   help="initial gap to the hazard, m (default 12)")
+    p.add_argument("--config", metavar="PATH", help="amygdala config TOML (default: shipped defaults)")
+    p.add_argument("--model", metavar="PATH", help="fuzzy model TOML (default: shipped model)")
+    p.add_argument("--backend", choices=("fast", "skfuzzy"), default="fast", help="fuzzy backend (default fast)")
+    p.add_argument("--hz", type=_positive, default=30.0, help="control tick rate, Hz (default 30)")
+    p.add_argument("--brake-decel", type=_positive, default=3.0,
+                   help="deceleration of the simulated brake, m/s^2 (default 3)")
+    p.add_argument("--every", type=_non_negative, default=0.25,
+                   help="print a row every this many seconds, plus at each level/rule change (default 0.25; 0 = every tick)")
+    p.add_argument("--max-time", type=_positive, default=60.0, help="give up after this many seconds (default 60)")
+    p.set_defaults(func=run)
+    return p
+
+
+@dataclass(frozen=True)
+class Row:
+    t: float
+    gap_m: float
+    speed_mps: float
+    fear_intensity: float
+    level_name: str
+    rule: int
+    brake: bool
+
+
+def simulate(agent, speed: float, start: float, hz: float = 30.0, brake_decel: float = 3.0,
+             max_time: float = 60.0) -> Iterator[Row]:
+    """Yields one Row per tick until the vehicle has stood still for 1 s, hits the
+    hazard (gap 0), or `max_time` passes."""
+    dt = 1.0 / hz
+    gap, v, t, still = start, speed, 0.0, 0.0
+    agent.reset()
+    while t <= max_time:
+        d = agent.step(Percept(front_m=gap, ego_speed_mps=v, closing_speed_mps=v), t)
+        c = d.command
+        yield Row(t, gap, v, d.details["fear_intensity"], d.details["level_name"], d.details["rule"], c.brake > 0)
+        if gap <= 0.0:
+            return
+        accel = -brake_decel if c.brake > 0 else c.accel_mps2
+        v_next = max(0.0, v + accel * dt)
+        gap = max(0.0, gap - 0.5 * (v + v_next) * dt)
+        v = v_next
+        t += dt
+        still = still + dt if v == 0.0 else 0.0
+        if still >= 1.0:
+            return
+
+
+def run(args: argparse.Namespace) -> int:
+    from .amygdala import ConfigError, EEECAgent, load_config
+    from .fuzzy import ModelError, load_model
+
+    try:
+        config = load_config(args.config)
+        model = load_model(args.model) if args.model else None
+        agent = EEECAgent(config, model=model, backend=args.backend)
+    except ConfigError as exc:
+        print(f"eeec approach: invalid config: {exc}", file=sys.stderr)
+        return 2
+    except ModelError as exc:
+        print(f"eeec approach: invalid fuzzy model: {exc}", file=sys.stderr)
+        return 2
+
+    print(f"# EEEC_Agent approaching a stationary hazard from {args.start:g} m at {args.speed:g} m/s "
+          f"({args.hz:g} Hz, brake {args.brake_decel:g} m/s^2, backend {args.backend})")
+    print(f"{'t_s':>6} {'gap_m':>6} {'v_mps':>6} {'fear':>6}  {'level':<9} rule")
+    last: Row | None = None
+    printed_at = -1e9
+    prev_key = None
+    for row in simulate(agent, args.speed, args.start, args.hz, args.brake_decel, args.max_time):
+        key = (row.level_name, row.rule)
+        if key != prev_key or row.t - printed_at >= args.every - 1e-9:
+            print(_fmt(row))
+            printed_at = row.t
+        prev_key, last = key, row
+    assert last is not None  # simulate() yields at least one row
+    if printed_at != last.t:
+        print(_fmt(last))
+    sys.stdout.flush()
+    if last.gap_m <= 0.0:
+        print(f"# COLLISION at t = {last.t:.2f} s, speed {last.speed_mps:.2f} m/s")
+        return 1
+    state = "stopped" if last.speed_mps == 0.0 else "still moving"
+    print(f"# {state} {last.gap_m:.2f} m before the hazard at t = {last.t:.2f} s")
+    return 0
+
+
+def _fmt(r: Row) -> str:
+    return (f"{r.t:6.2f} {r.gap_m:6.2f} {r.speed_mps:6.2f} {r.fear_intensity:6.3f}  "
+            f"{r.level_name:<9} {r.rule}{' brake' if r.brake else ''}")

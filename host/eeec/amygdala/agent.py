@@ -1,0 +1,87 @@
+"""EEEC_Agent: the artificial amygdala as a `eeec.controller.Controller`.
+
+One tick: appraise the percept (six FIS inputs) -> three FIS outputs -> fear
+potential and intensity -> level (with downward hysteresis) -> traffic-pattern
+learner (rule iv) -> driving rule i/ii/iii (a started brake is held while still
+moving inside the required gap) -> Command. No I/O and no clock: time
+comes only from `t`, so a run is reproducible from its percepts.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from ..controller import Decision, Percept
+from .appraisal import appraise
+from .config import Config, load_config
+from .fear import FearComputer
+from .learning import TrafficPatternLearner
+from .levels import LevelTracker
+from .rules import Rule, command_for, keep_braking, select_rule
+
+__all__ = ["EEECAgent", "DETAIL_KEYS"]
+
+# The stable keys of Decision.details (run logs rely on them), in log order.
+DETAIL_KEYS = (
+    "imp_goal", "ach_goal", "distance_in", "speed_in", "sor", "proximity",
+    "undesirability", "likelihood", "ig", "fear_potential", "fear_intensity",
+    "level", "level_name", "rule", "learned_mode", "switches_in_window",
+    "gap_m", "approach_speed_mps", "ssd_m", "required_gap_m",
+)
+
+
+class EEECAgent:
+    name = "eeec"
+
+    def __init__(self, config: Config | None = None, model=None, backend: str = "fast") -> None:
+        """`model`: an `eeec.fuzzy` Model (None = the shipped default);
+        `backend`: "fast" (the control loop) or "skfuzzy" (the slow reference)."""
+        from ..fuzzy import load_model, make_engine  # the fuzzy package is only needed here
+
+        self.config = config if config is not None else load_config()
+        self.model = model if model is not None else load_model()
+        self.backend = backend
+        self._fear = FearComputer(make_engine(self.model, backend), self.config.fear)
+        lv, ln = self.config.levels, self.config.learning
+        self._levels = LevelTracker(lv.boundaries, lv.hysteresis)
+        self._learner = TrafficPatternLearner(ln.window_s, ln.switch_threshold, ln.hold_s)
+        self._braking = False
+
+    def reset(self) -> None:
+        self._levels.reset()
+        self._learner.reset()
+        self._braking = False
+
+    def step(self, percept: Percept, t: float) -> Decision:
+        cfg = self.config
+        a = appraise(percept, cfg.appraisal)
+        f = self._fear.compute(a)
+        level = self._levels.update(f.fear_intensity)
+        learned = self._learner.update(level, t)
+        rule = select_rule(level, learned.learned)
+        if self._braking and cfg.rules.hold_brake and keep_braking(a.gap_m, a.ego_speed_mps, a.required_gap_m, cfg.rules):
+            rule = Rule.BRAKE
+        self._braking = rule == Rule.BRAKE
+        command = command_for(rule, level, a.gap_m, a.ego_speed_mps, a.required_gap_m, a.ach_goal, cfg.rules)
+        details: dict[str, Any] = {
+            "imp_goal": a.imp_goal,
+            "ach_goal": a.ach_goal,
+            "distance_in": a.distance,
+            "speed_in": a.speed,
+            "sor": a.sense_of_reality,
+            "proximity": a.proximity,
+            "undesirability": f.undesirability,
+            "likelihood": f.likelihood,
+            "ig": f.ig,
+            "fear_potential": f.fear_potential,
+            "fear_intensity": f.fear_intensity,
+            "level": int(level),
+            "level_name": level.label,
+            "rule": int(rule),
+            "learned_mode": learned.learned,
+            "switches_in_window": learned.switches_in_window,
+            "gap_m": a.gap_m,
+            "approach_speed_mps": a.approach_speed_mps,
+            "ssd_m": a.ssd_m,
+            "required_gap_m": a.required_gap_m,
+        }
+        return Decision(command=command, details=details)

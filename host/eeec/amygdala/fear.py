@@ -1,0 +1,95 @@
+"""Fear-Potential and Fear-Intensity: the OCC traceability algorithm (paper section 4.1).
+
+    If Prospect and Undesirable:  Fear-Potential = f_F(|Desire|, Likelihood, Ig)
+    If Fear-Potential > Fear-Threshold:  Fear-Intensity = Fear-Potential - Fear-Threshold
+    Else Fear-Intensity = 0
+
+The paper leaves f_F open. Here, with U', L', Ig' the FIS outputs stretched onto [0, 1]:
+
+    Fear-Potential = phi(U') * phi(L') * phi(Ig'),   phi(x) = 1 - (1 - x)^k   (k = `lift`, 2)
+
+- a product: zero when any factor is zero (no fear of a harmless, impossible or
+  unreal prospect: the "If Prospect and Undesirable" guard), one at (1, 1, 1);
+- monotone in each factor, bounded in [0, 1];
+- phi is concave, so a near, certain, very undesirable collision at crawling
+  speed, where Table 3 only gives Medium likelihood (L' = 0.5), still reaches
+  High fear (phi(0.5) = 0.75), as the prototype felt in section 6 A;
+- phi's slope is at most k, so the centroid ripple of the Mamdani systems (a
+  min/max/centroid FIS is not exactly monotone) is passed on at most k-fold, and
+  a small factor keeps the potential small (a geometric mean, the other natural
+  choice, lifts a 0.02 wiggle at L' ~ 0 into a 0.1 jump of fear).
+
+The stretch: when only the lowest output term fires, a centroid lies between the
+centroid of that term (firing fully) and the middle of its support (firing barely);
+that band carries no gradation (it even moves the wrong way) and reads 0. The band
+of the highest term reads 1. For the shipped models: 0.125 -> 0, 0.875 -> 1.
+See docs/appraisal.md for the reasoning and the calibration.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .appraisal import Appraisal
+from .config import FearConfig
+
+__all__ = ["FearResult", "FearComputer", "stretch_range", "fear_potential", "fear_intensity"]
+
+SYSTEMS = ("undesirability", "likelihood", "ig")
+
+
+@dataclass(frozen=True, slots=True)
+class FearResult:
+    undesirability: float   # raw FIS outputs
+    likelihood: float
+    ig: float
+    fear_potential: float
+    fear_intensity: float
+
+
+def stretch_range(system) -> tuple[float, float]:
+    """(reads 0, reads 1) for an `eeec.fuzzy` System's output: the middles of the
+    lowest and highest output terms' supports (clipped to the universe)."""
+    out = system.output
+    lo_u, hi_u = out.universe
+    first, last = out.terms[0], out.terms[-1]
+    lo = (max(first.a, lo_u) + min(first.c, hi_u)) / 2.0
+    hi = (max(last.a, lo_u) + min(last.c, hi_u)) / 2.0
+    if not lo < hi:  # exotic term layout: fall back to the universe
+        return lo_u, hi_u
+    return lo, hi
+
+
+def fear_potential(u: float, l: float, ig: float, lift: float) -> float:
+    """f_F on already-stretched factors in [0, 1]."""
+    return (1.0 - (1.0 - u) ** lift) * (1.0 - (1.0 - l) ** lift) * (1.0 - (1.0 - ig) ** lift)
+
+
+def fear_intensity(potential: float, threshold: float) -> float:
+    return potential - threshold if potential > threshold else 0.0
+
+
+class FearComputer:
+    """Appraisal -> FIS outputs -> Fear-Potential -> Fear-Intensity, for one engine."""
+
+    def __init__(self, engine, cfg: FearConfig) -> None:
+        self.engine = engine
+        self.cfg = cfg
+        systems = [engine.model.system(s) for s in SYSTEMS]
+        if cfg.stretch_outputs:
+            self.ranges = tuple(stretch_range(s) for s in systems)
+        else:
+            self.ranges = tuple(s.output.universe for s in systems)
+        self._stretch = tuple((lo, 1.0 / (hi - lo)) for lo, hi in self.ranges)
+
+    def _stretched(self, k: int, y: float) -> float:
+        lo, inv = self._stretch[k]
+        s = (y - lo) * inv
+        return 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
+
+    def compute(self, a: Appraisal) -> FearResult:
+        ev = self.engine.evaluate
+        u = float(ev("undesirability", a.imp_goal, a.ach_goal))
+        l = float(ev("likelihood", a.distance, a.speed))
+        ig = float(ev("ig", a.sense_of_reality, a.proximity))
+        p = fear_potential(self._stretched(0, u), self._stretched(1, l), self._stretched(2, ig), self.cfg.lift)
+        return FearResult(u, l, ig, p, fear_intensity(p, self.cfg.threshold))
