@@ -22,7 +22,7 @@ from typing import Callable, TypeVar
 
 import serial
 
-from eeec.protocol import BoardRole, Decoder, Frame, Message, Request, SchemaMismatch, encode
+from eeec.protocol import BoardRole, Decoder, DecoderCounters, Frame, Message, Request, SchemaMismatch, encode
 
 M = TypeVar("M", bound=Message)
 
@@ -32,21 +32,9 @@ class LinkError(OSError):
 
 
 @dataclass
-class LinkCounters:
+class LinkCounters(DecoderCounters):
     """One link's counters: the decoder's, plus transport-level ones."""
 
-    frames_ok: int = 0
-    crc_errors: int = 0
-    cobs_errors: int = 0
-    length_errors: int = 0
-    oversize: int = 0
-    schema_mismatches: int = 0
-    unknown_ids: int = 0
-    invalid_fields: int = 0
-    seq_gaps: int = 0
-    seq_lost: int = 0
-    resyncs: int = 0
-    bytes_in: int = 0
     bytes_out: int = 0
     frames_out: int = 0
     queue_drops: int = 0   # frames dropped because nobody read the queue
@@ -300,13 +288,9 @@ class Link:
     @property
     def counters(self) -> LinkCounters:
         """A snapshot of this link's counters."""
-        d = self.decoder.counters
-        return LinkCounters(
-            frames_ok=d.frames_ok, crc_errors=d.crc_errors, cobs_errors=d.cobs_errors, length_errors=d.length_errors,
-            oversize=d.oversize, schema_mismatches=d.schema_mismatches, unknown_ids=d.unknown_ids,
-            invalid_fields=d.invalid_fields, seq_gaps=d.seq_gaps, seq_lost=d.seq_lost, resyncs=d.resyncs,
-            bytes_in=d.bytes_in, bytes_out=self._bytes_out, frames_out=self._frames_out,
-            queue_drops=self._queue_drops, connects=self._connects, disconnects=self._disconnects)
+        decoded = {f.name: getattr(self.decoder.counters, f.name) for f in fields(DecoderCounters)}
+        return LinkCounters(**decoded, bytes_out=self._bytes_out, frames_out=self._frames_out,
+                            queue_drops=self._queue_drops, connects=self._connects, disconnects=self._disconnects)
 
     @property
     def schema_mismatch(self) -> SchemaMismatch | None:
