@@ -1,0 +1,1 @@
+"""The `eeec run` daemon: percept builder, actuation, link supervision and the main loop."""

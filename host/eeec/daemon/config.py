@@ -1,0 +1,246 @@
+"""Daemon configuration: timeouts, speed-loop gains, motor constant, percept and log options.
+
+A TOML file overrides the defaults section by section; every key is checked
+(unknown keys, wrong types and out-of-range values are refused with the key
+and the value named), so a typo never silently falls back to a default.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from typing import Any
+
+
+class ConfigError(ValueError):
+    """An invalid daemon configuration; the message names the key and the value."""
+
+
+@dataclass(frozen=True)
+class Timeouts:
+    sonar_loss_s: float = 0.3        # no valid SonarReadings for this long -> brake
+    motor_status_loss_s: float = 0.5  # no MotorStatus for this long -> the motor link is stale
+    identify_s: float = 2.0          # time a board gets to answer Identify
+    heartbeat_period_s: float = 0.1  # host heartbeat to both boards
+    command_period_s: float = 0.1    # re-send the current command at least this often
+    fresh_frames_to_rearm: int = 3   # consecutive valid sonar frames before re-arming
+    # commands the motor firmware must see after a trip before it accepts a rearm
+    # (its Failsafe rearm_min_commands, default 3)
+    rearm_min_commands: int = 3
+    # what a stale link/lost data commands: emergency_stop (PWM off at once, full brake)
+    # or brake (the firmware's comfort ramp-down, then the brake)
+    loss_brake_mode: str = "emergency_stop"
+
+
+@dataclass(frozen=True)
+class Reconnect:
+    backoff_initial_s: float = 0.1
+    backoff_max_s: float = 2.0
+
+
+@dataclass(frozen=True)
+class SpeedLoop:
+    # motor constant: steady-state wheel speed per permille of throttle (feedforward)
+    motor_mps_per_permille: float = 0.004
+    # throttle needed to overcome static friction/drag at any non-zero target speed
+    deadband_permille: float = 40.0
+    kp_permille_per_mps: float = 250.0
+    ki_permille_per_m: float = 150.0
+    integrator_limit_permille: float = 300.0
+    max_speed_mps: float = 3.0
+    throttle_min_permille: int = 0      # 0: never reverse to slow down (coast or brake)
+    throttle_max_permille: int = 1000
+    # how far the target speed may run ahead of the measured speed (anti-windup)
+    max_lead_mps: float = 0.5
+    # with no acceleration asked, the target may exceed the measured speed by this much
+    hold_tolerance_mps: float = 0.1
+    brake_permille: int = 1000         # brake strength for a plain brake request at level 1.0
+
+
+@dataclass(frozen=True)
+class PerceptCfg:
+    window_s: float = 0.5             # least-squares window for the closing speed (>= 3 front pings)
+    min_samples: int = 3              # fewer valid samples -> closing speed from ego speed
+    jump_m: float = 0.6               # a reading this far off the prediction is a new object
+    agreement_tolerance_m: float = 0.25  # residual at which agreement has dropped to half
+    # agreement of a new object's first echo: the thalamus's median filter has already
+    # demanded a majority of pings, so it is good but not yet confirmed evidence
+    new_object_agreement: float = 0.8
+    max_range_m: float = 10.0         # echoes beyond this are treated as "nothing ahead"
+    ego_window_s: float = 0.25        # least-squares window of the odometer for the ego speed
+
+
+@dataclass(frozen=True)
+class LogCfg:
+    path: str = ""                    # run-log CSV; "" = no log unless --log
+    fsync: bool = False               # fsync each row (slower; survives power loss)
+    status_period_s: float = 0.2      # live status line refresh (TTY only)
+
+
+@dataclass(frozen=True)
+class BoardSettings:
+    """Runtime settings pushed to the boards after they identify (protocol ConfigKey names).
+
+    Names and ranges come from protocol/messages.toml (eeec.protocol.CONFIG_KEYS);
+    an empty table leaves the board's own defaults."""
+
+    thalamus: tuple[tuple[str, int], ...] = ()
+    motor: tuple[tuple[str, int], ...] = ()
+
+
+@dataclass(frozen=True)
+class DaemonConfig:
+    timeouts: Timeouts = field(default_factory=Timeouts)
+    reconnect: Reconnect = field(default_factory=Reconnect)
+    speed_loop: SpeedLoop = field(default_factory=SpeedLoop)
+    percept: PerceptCfg = field(default_factory=PerceptCfg)
+    log: LogCfg = field(default_factory=LogCfg)
+    boards: BoardSettings = field(default_factory=BoardSettings)
+
+
+# (section, key) -> allowed strings
+_CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("timeouts", "loss_brake_mode"): ("emergency_stop", "brake"),
+}
+
+# (section, key) -> (minimum, maximum) inclusive; None = unbounded
+_RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
+    ("timeouts", "sonar_loss_s"): (0.02, 10.0),
+    ("timeouts", "motor_status_loss_s"): (0.02, 10.0),
+    ("timeouts", "identify_s"): (0.05, 60.0),
+    ("timeouts", "heartbeat_period_s"): (0.01, 5.0),
+    ("timeouts", "command_period_s"): (0.01, 0.24),  # below the firmware's 250 ms failsafe
+    ("timeouts", "fresh_frames_to_rearm"): (1, 100),
+    ("timeouts", "rearm_min_commands"): (1, 100),
+    ("reconnect", "backoff_initial_s"): (0.01, 10.0),
+    ("reconnect", "backoff_max_s"): (0.01, 60.0),
+    ("speed_loop", "motor_mps_per_permille"): (1e-6, 1.0),
+    ("speed_loop", "deadband_permille"): (0.0, 1000.0),
+    ("speed_loop", "kp_permille_per_mps"): (0.0, 1e5),
+    ("speed_loop", "ki_permille_per_m"): (0.0, 1e5),
+    ("speed_loop", "integrator_limit_permille"): (0.0, 1000.0),
+    ("speed_loop", "max_speed_mps"): (0.0, 50.0),
+    ("speed_loop", "throttle_min_permille"): (-1000, 0),
+    ("speed_loop", "throttle_max_permille"): (0, 1000),
+    ("speed_loop", "max_lead_mps"): (0.0, 50.0),
+    ("speed_loop", "hold_tolerance_mps"): (0.0, 50.0),
+    ("speed_loop", "brake_permille"): (1, 1000),
+    ("percept", "window_s"): (0.05, 5.0),
+    ("percept", "min_samples"): (2, 100),
+    ("percept", "jump_m"): (0.01, 100.0),
+    ("percept", "agreement_tolerance_m"): (0.001, 100.0),
+    ("percept", "new_object_agreement"): (0.0, 1.0),
+    ("percept", "max_range_m"): (0.1, 100.0),
+    ("percept", "ego_window_s"): (0.05, 5.0),
+    ("log", "status_period_s"): (0.01, 60.0),
+}
+
+
+def _check_value(section: str, key: str, value: Any, default: Any) -> Any:
+    where = f"[{section}] {key} = {value!r}"
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: expected true or false")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: expected an integer")
+    elif isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where}: expected a number")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f"{where}: expected a finite number")
+    elif isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string")
+        choices = _CHOICES.get((section, key))
+        if choices and value not in choices:
+            raise ConfigError(f"{where}: expected one of {', '.join(choices)}")
+        return value
+    lo, hi = _RANGES.get((section, key), (None, None))
+    if lo is not None and value < lo or hi is not None and value > hi:
+        raise ConfigError(f"{where}: out of range [{lo}, {hi}]")
+    return value
+
+
+def _boards(table: Any) -> BoardSettings:
+    from eeec.protocol import CONFIG_KEYS, ConfigKey
+
+    if not isinstance(table, dict):
+        raise ConfigError(f"boards = {table!r}: expected tables [boards.thalamus] / [boards.motor]")
+    # which board takes which key: the protocol documents it per key; the firmware
+    # answers unknown_key for the other board's keys, so the split is by name here
+    motor_keys = {"ramp_up_permille_per_s", "ramp_down_permille_per_s", "command_timeout_ms", "status_interval_ms"}
+    out: dict[str, tuple[tuple[str, int], ...]] = {}
+    for role, settings in table.items():
+        if role not in ("thalamus", "motor"):
+            raise ConfigError(f"[boards.{role}]: unknown board (known: thalamus, motor)")
+        if not isinstance(settings, dict):
+            raise ConfigError(f"boards.{role} = {settings!r}: expected a table")
+        pairs = []
+        for key, value in settings.items():
+            where = f"[boards.{role}] {key} = {value!r}"
+            try:
+                info = CONFIG_KEYS[ConfigKey[key.upper()]]
+            except KeyError:
+                known = ", ".join(k.name.lower() for k in CONFIG_KEYS)
+                raise ConfigError(f"{where}: unknown setting (known: {known})") from None
+            if (key in motor_keys) != (role == "motor"):
+                raise ConfigError(f"{where}: not a {role} board setting")
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"{where}: expected an integer ({info.unit})")
+            if not info.min <= value <= info.max:
+                raise ConfigError(f"{where}: out of range [{info.min}, {info.max}] {info.unit}")
+            pairs.append((key, value))
+        out[role] = tuple(pairs)
+    return BoardSettings(**out)
+
+
+def config_from_dict(data: dict[str, Any]) -> DaemonConfig:
+    """Builds a DaemonConfig from parsed TOML, validating every key."""
+    base = DaemonConfig()
+    sections = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+    updates: dict[str, Any] = {}
+    for section, table in data.items():
+        if section == "boards":
+            updates["boards"] = _boards(table)
+            continue
+        if section not in sections:
+            raise ConfigError(f"unknown section [{section}] (known: {', '.join(sections)})")
+        if not isinstance(table, dict):
+            raise ConfigError(f"{section} = {table!r}: expected a table [{section}]")
+        current = sections[section]
+        known = {f.name: getattr(current, f.name) for f in dataclasses.fields(current)}
+        changes = {}
+        for key, value in table.items():
+            if key not in known:
+                raise ConfigError(f"[{section}] {key} = {value!r}: unknown key "
+                                  f"(known: {', '.join(known)})")
+            changes[key] = _check_value(section, key, value, known[key])
+        updates[section] = dataclasses.replace(current, **changes)
+    cfg = dataclasses.replace(base, **updates)
+    rc = cfg.reconnect
+    if rc.backoff_max_s < rc.backoff_initial_s:
+        raise ConfigError(f"[reconnect] backoff_max_s = {rc.backoff_max_s!r}: "
+                          f"below backoff_initial_s = {rc.backoff_initial_s!r}")
+    return cfg
+
+
+def load_config(path: str | os.PathLike[str] | None) -> DaemonConfig:
+    """Loads and validates a daemon config file; None = defaults."""
+    if path is None:
+        return DaemonConfig()
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"config file {os.fspath(path)!r} not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {os.fspath(path)!r}: invalid TOML: {exc}") from None
+    try:
+        return config_from_dict(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{os.fspath(path)}: {exc}") from None

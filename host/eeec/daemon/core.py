@@ -1,0 +1,366 @@
+"""The daemon's main loop: sonar frame -> percept -> controller -> motor command.
+
+Drive states (the motor board is only ever driven in RUNNING):
+  WAITING  no fresh sonar data, a link down, or just started: every command
+           sent is a safety brake (which also builds the command stream the
+           firmware wants to see before it accepts a re-arm)
+  ARMING   enough consecutive valid frames and a live motor link: a rearm was
+           sent; the state waits for a MotorStatus that postdates it and is armed
+  RUNNING  every sonar frame produces a drive or brake command from the controller
+
+Anything that makes the data stale (no valid front echo for sonar_loss_s, a
+disconnect, motor status lost, a failsafe the host did not ask for) sends a
+brake at once, logs why and drops back to WAITING; the links reconnect with
+backoff on their own, and driving resumes only after fresh valid data and a
+successful re-arm.
+"""
+from __future__ import annotations
+
+import math
+import queue
+import sys
+import threading
+import time
+from typing import Any, Callable, Mapping, TextIO
+
+from eeec.controller import Command, Controller, Decision
+from eeec.runlog import EEEC_COLUMNS, RunLogWriter
+
+from . import wire
+from .actuation import MODE_BRAKE, MODE_EMERGENCY, MODE_REARM, Actuation, SpeedController
+from .config import DaemonConfig
+from .percept import EgoSpeed, PerceptBuilder, SonarFrame
+from .ports import Inbound, PortFactory
+from .status import StatusLine
+from .supervisor import UP, IdentityMismatch, LinkSupervisor, Note
+
+WAITING, ARMING, RUNNING = "waiting", "arming", "running"
+VALID_FRONT = ("ok", "out_of_range")  # out_of_range = nothing ahead: valid data
+REARM_RETRY_S = 0.3
+
+
+class Daemon:
+    def __init__(self, controller: Controller, cfg: DaemonConfig,
+                 ports: Mapping[str, tuple[str, PortFactory]], log: RunLogWriter | None = None,
+                 status: StatusLine | None = None, clock: Callable[[], float] = time.monotonic,
+                 err: TextIO | None = None, started: float | None = None) -> None:
+        self.controller, self.cfg, self.log, self.clock = controller, cfg, log, clock
+        self.status = status
+        self.err = err or sys.stderr
+        self.inbox: "queue.Queue[Inbound]" = queue.Queue()
+        self.sups = {role: LinkSupervisor(role, device, factory, self.inbox, cfg, clock)
+                     for role, (device, factory) in ports.items()}
+        self.thalamus, self.motor = self.sups["thalamus"], self.sups["motor"]
+        self.builder = PerceptBuilder(cfg.percept)
+        self.speed = SpeedController(cfg.speed_loop)
+        self.ego = EgoSpeed(cfg.percept.ego_window_s)
+        self.ego_speed = 0.0
+        self.sonar_clock = wire.Unwrapper(1 << 32, 1e-6)
+        self.motor_clock = wire.Unwrapper(1 << 32, 1e-3)
+        self.stop_event = threading.Event()
+        self.state = WAITING
+        self.fresh_frames = 0
+        self.last_valid_sonar = -math.inf
+        self.motor_status: wire.MotorState | None = None
+        self.motor_status_t = -math.inf
+        self.command_seq = 0
+        self.commands_since_trip = 0
+        self.last_command_t = -math.inf
+        self.last_act: Actuation | None = None
+        self.rearm_seq: int | None = None
+        self.rearm_t = -math.inf
+        self.running_since_seq = 0
+        self.emergency_latched = False   # we asked for emergency_stop: failsafe expected
+        self.fear_level = 0
+        self.next_heartbeat = 0.0
+        self.loop_max_us = 0
+        self.tick = 0
+        self.started = clock() if started is None else started   # host_time_s origin
+        self.exit_code = 0
+        self.last_row: dict[str, Any] = {}
+
+    # ------------------------------------------------------------------ lifecycle
+    def request_stop(self) -> None:
+        self.stop_event.set()
+
+    def run(self) -> int:
+        """Runs until request_stop(); returns the exit code (0, or 2 for a refused board)."""
+        try:
+            while not self.stop_event.is_set():
+                t_loop = self.clock()
+                for sup in self.sups.values():
+                    self._notes(sup.maintain(t_loop))
+                try:
+                    item = self.inbox.get(timeout=0.01)
+                except queue.Empty:
+                    item = None
+                t_loop = self.clock()     # loop_max_us: work, not waiting
+                if item is not None:
+                    self._handle(item)
+                    # drain a burst (e.g. after a reconnect) before the periodic work
+                    while not self.stop_event.is_set():
+                        try:
+                            self._handle(self.inbox.get_nowait())
+                        except queue.Empty:
+                            break
+                self._periodic(self.clock())
+                self.loop_max_us = max(self.loop_max_us, int((self.clock() - t_loop) * 1e6))
+        except IdentityMismatch as exc:
+            self._event("identity_mismatch", str(exc))
+            print(f"eeec run: refused: {exc}", file=self.err)
+            self.exit_code = 2
+        finally:
+            self._shutdown()
+        return self.exit_code
+
+    def _shutdown(self) -> None:
+        now = self.clock()
+        if self.motor.port is not None:
+            # the vehicle must not keep going once nobody is driving it
+            self._send_motor(self._safety_brake(), now)
+        self._event("shutdown", f"state {self.state}, {self.tick} ticks")
+        for sup in self.sups.values():
+            sup.close()
+        if self.status:
+            self.status.close()
+        if self.log:
+            self.log.close()
+
+    # ------------------------------------------------------------------ events
+    def _event(self, name: str, detail: str = "") -> None:
+        if self.log:
+            self.log.event(self.clock() - self.started, name, detail)
+        if self.status:
+            self.status.message(f"[{name}] {detail}")
+
+    def _notes(self, notes: list[Note]) -> None:
+        for n in notes:
+            self._event(n.name, n.detail)
+            if n.name == "disconnect":
+                self._link_lost(n.role)
+
+    def _link_lost(self, role: str) -> None:
+        if role == "motor":
+            self.motor_status = None
+            self.commands_since_trip = 0
+        self._to_waiting(f"{role} link lost", sensors_stale=role == "thalamus")
+
+    def _to_waiting(self, why: str, sensors_stale: bool = False) -> None:
+        if sensors_stale:
+            self.fresh_frames = 0     # driving resumes only after new consecutive valid frames
+        if self.state != WAITING:
+            self._event("stop", why)
+            self.state = WAITING
+            self.rearm_seq = None
+            self._send_motor(self._safety_brake(), self.clock())
+
+    # ------------------------------------------------------------------ inbound
+    def _handle(self, item: Inbound) -> None:
+        sup = self.sups.get(item.role)
+        if sup is None or not sup.accept(item):
+            return
+        if item.msg is None:
+            self._notes(sup.drop(self.clock(), item.error or "closed"))
+            return
+        sup.last_rx = item.t_rx
+        msg = wire.decode(item.msg)
+        if isinstance(msg, wire.Identity):
+            was_up = sup.up
+            self._notes(sup.on_identity(msg, item.t_rx))
+            if sup.up and not was_up:
+                if item.role == "motor":
+                    self.commands_since_trip = 0
+                    self.ego.reset()
+                for key, value in getattr(self.cfg.boards, item.role):
+                    self._notes(sup.send(wire.config_set(key, value), item.t_rx))
+            if was_up and msg.reset_cause != "unknown" and item.role == "motor":
+                # the motor board rebooted under us: it is in failsafe again
+                self._to_waiting("motor board reset")
+            return
+        if sup.state != UP:
+            return  # nothing counts before the board has identified itself
+        if isinstance(msg, wire.Sonar) and item.role == "thalamus":
+            self._on_sonar(msg, item.t_rx)
+        elif isinstance(msg, wire.MotorState) and item.role == "motor":
+            self._on_motor_status(msg, item.t_rx)
+        elif isinstance(msg, wire.ConfigAck):
+            self._event("config", f"{item.role}: {msg.key} = {msg.value} ({msg.status})")
+        elif isinstance(msg, wire.BoardEvent):
+            self._event("board_event", f"{item.role}: {msg.code} detail={msg.detail}")
+
+    def _on_motor_status(self, st: wire.MotorState, t_rx: float) -> None:
+        self.motor_status, self.motor_status_t = st, t_rx
+        self.ego_speed = self.ego.update(self.motor_clock.unwrap(st.board_time_raw), st.odometer_m, st.speed_mps)
+        seq_after = (lambda s: s is not None and wire.seq_newer_or_equal(st.last_command_seq, s))
+        if self.state == ARMING and seq_after(self.rearm_seq):
+            if not st.failsafe:
+                self.state = RUNNING
+                self.running_since_seq = st.last_command_seq
+                self.emergency_latched = False
+                self.speed.reset(self.ego_speed)
+                self._event("armed", f"motor armed (command {st.last_command_seq})")
+            elif t_rx - self.rearm_t > REARM_RETRY_S:
+                self._send_rearm(t_rx)
+        elif self.state == RUNNING and st.failsafe and \
+                wire.seq_newer_or_equal(st.last_command_seq, self.running_since_seq):
+            if self.emergency_latched and st.failsafe_reason == "host_request":
+                return  # the emergency stop we asked for; re-armed when the agent lets go
+            self._event("failsafe", f"motor board in failsafe: {st.failsafe_reason}")
+            self.commands_since_trip = 0
+            self.state = WAITING
+            self.rearm_seq = None
+
+    def _on_sonar(self, s: wire.Sonar, t_rx: float) -> None:
+        self.tick += 1
+        valid = s.front_status in VALID_FRONT
+        board_t = self.sonar_clock.unwrap(s.timestamp_raw)
+        ego = self.ego_speed if self.motor_status is not None else 0.0
+        frame = SonarFrame(board_t, s.front_m if s.front_status == "ok" else None,
+                           s.left_m if s.left_status == "ok" else None,
+                           s.right_m if s.right_status == "ok" else None,
+                           front_fresh=s.front_fresh, front_clear=s.front_status == "out_of_range")
+        percept = self.builder.update(frame, ego)
+        if valid:
+            self.last_valid_sonar = t_rx
+            self.fresh_frames += 1
+        else:
+            self.fresh_frames = 0
+        decision = self.controller.step(percept, t_rx)
+        level = decision.details.get("level")
+        if isinstance(level, (int, float)) and not isinstance(level, bool) and level == level:
+            self.fear_level = max(0, min(4, int(level)))
+        act = self._actuation(decision, ego, t_rx)
+        self._send_motor(act, self.clock())
+        t_sent = self.clock()
+        self._maybe_arm(t_sent)
+        self._log_tick(t_rx, t_sent, board_t, s, percept, decision, act, valid)
+
+    # ------------------------------------------------------------------ decisions
+    def _actuation(self, decision: Decision, ego: float, t: float) -> Actuation:
+        if self.state != RUNNING:
+            return self._safety_brake() if self.state == WAITING else self._hold_brake()
+        cmd: Command = decision.command
+        if self.emergency_latched and not cmd.emergency:
+            # leaving an emergency stop: the board is in failsafe(host_request); hold the
+            # brake until the firmware has seen its command stream, then rearm (_maybe_arm)
+            self.state = WAITING
+            self.emergency_latched = False
+            return self._hold_brake()
+        act = self.speed.actuate(cmd, ego, t)
+        if act.mode == MODE_EMERGENCY:
+            self.emergency_latched = True
+        return act
+
+    def _safety_brake(self) -> Actuation:
+        mode = self.cfg.timeouts.loss_brake_mode
+        return Actuation(mode, 0, self.cfg.speed_loop.brake_permille, 0.0)
+
+    def _hold_brake(self) -> Actuation:
+        return Actuation(MODE_BRAKE, 0, self.cfg.speed_loop.brake_permille, 0.0)
+
+    def _rearm_actuation(self) -> Actuation:
+        return Actuation(MODE_REARM, 0, self.cfg.speed_loop.brake_permille, 0.0)
+
+    def _maybe_arm(self, now: float) -> None:
+        if self.state != WAITING or not self.motor.up or self.motor_status is None:
+            return
+        if self.fresh_frames < self.cfg.timeouts.fresh_frames_to_rearm:
+            return
+        if now - self.motor_status_t > self.cfg.timeouts.motor_status_loss_s:
+            return
+        if self.commands_since_trip < self.cfg.timeouts.rearm_min_commands:
+            return  # the firmware wants a live command stream before a rearm
+        self.state = ARMING
+        self._send_rearm(now)
+
+    def _send_rearm(self, now: float) -> None:
+        self._send_motor(self._rearm_actuation(), now)
+        self.rearm_seq = self.command_seq
+        self.rearm_t = now
+        self._event("rearm", f"command {self.command_seq}")
+
+    # ------------------------------------------------------------------ outbound
+    def _send_motor(self, act: Actuation, now: float) -> None:
+        if self.motor.port is None:
+            return
+        self.command_seq = (self.command_seq + 1) & 0xFFFF
+        msg = wire.motor_command(self.command_seq, act.mode, act.throttle_permille,
+                                 act.brake_permille, self.fear_level)
+        notes = self.motor.send(msg, now)
+        if act.mode == MODE_REARM:
+            # after the rearm the board is stopped; hold the brake until armed is seen
+            act = self._hold_brake()
+        self.last_act = act
+        self.last_command_t = now
+        if not notes:
+            if act.mode == MODE_EMERGENCY and (self.motor_status is None or not self.motor_status.failsafe):
+                self.commands_since_trip = 0   # this one trips the failsafe: the stream starts after it
+            else:
+                self.commands_since_trip += 1
+        self._notes(notes)
+
+    def _periodic(self, now: float) -> None:
+        to = self.cfg.timeouts
+        if self.state in (RUNNING, ARMING) and now - self.last_valid_sonar > to.sonar_loss_s:
+            self.fresh_frames = 0
+            age = now - self.last_valid_sonar
+            self._to_waiting(f"no valid sonar data for {age * 1000:.0f} ms", sensors_stale=True)
+        if self.state == RUNNING and now - self.motor_status_t > to.motor_status_loss_s:
+            self._to_waiting(f"no MotorStatus for {(now - self.motor_status_t) * 1000:.0f} ms")
+        if self.motor.port is not None and now - self.last_command_t >= to.command_period_s:
+            if self.state == RUNNING and self.last_act is not None:
+                self._send_motor(self.last_act, now)
+            elif self.state == ARMING:
+                self._send_motor(self._hold_brake(), now)
+            else:
+                self._send_motor(self._safety_brake(), now)
+        if now >= self.next_heartbeat:
+            self.next_heartbeat = now + to.heartbeat_period_s
+            self._heartbeat(now)
+        if self.status:
+            self.status.update(now, {**self.last_row, "state": self.state,
+                                     "thalamus": self.thalamus.state, "motor": self.motor.state})
+
+    def _heartbeat(self, now: float) -> None:
+        ok = sum(s.counters().ok for s in self.sups.values())
+        errors = sum(s.counters().crc_errors + s.counters().other_errors for s in self.sups.values())
+        msg = wire.heartbeat(int((now - self.started) * 1000), ok, errors, self.loop_max_us)
+        self.loop_max_us = 0
+        for sup in self.sups.values():
+            if sup.up:
+                self._notes(sup.send(msg, now))
+
+    # ------------------------------------------------------------------ log
+    def _log_tick(self, t_rx: float, t_sent: float, board_t: float, s: "wire.Sonar", percept: Any,
+                  decision: Decision, act: Actuation, valid: bool) -> None:
+        cmd = decision.command
+        row: dict[str, Any] = {
+            "host_time_s": t_rx - self.started, "board_time_s": board_t, "tick": self.tick,
+            "front_m": s.front_m if s.front_status == "ok" else None, "front_status": s.front_status,
+            "front_fresh": s.front_fresh,
+            "left_m": s.left_m if s.left_status == "ok" else None, "left_status": s.left_status,
+            "right_m": s.right_m if s.right_status == "ok" else None, "right_status": s.right_status,
+            "ego_speed_mps": percept.ego_speed_mps, "closing_speed_mps": percept.closing_speed_mps,
+            "confidence": percept.confidence,
+            "controller": getattr(self.controller, "name", type(self.controller).__name__),
+            "target_accel_mps2": cmd.accel_mps2, "brake_request": cmd.brake,
+            "target_speed_mps": act.target_speed_mps, "throttle_permille": act.throttle_permille,
+            "brake_permille": act.brake_permille,
+            "mode": act.mode if self.motor.port is not None else "none",
+            "fear_level_sent": self.fear_level, "daemon_state": self.state,
+            "motor_failsafe": (None if self.motor_status is None else
+                               (self.motor_status.failsafe_reason if self.motor_status.failsafe else "armed")),
+            "latency_ms": (t_sent - t_rx) * 1000.0,
+        }
+        for key in EEEC_COLUMNS:
+            if key in decision.details:
+                value = decision.details[key]
+                if isinstance(value, (bool, int)):   # bools and IntEnums as plain numbers
+                    value = int(value)
+                row[key] = value
+        for role, sup in self.sups.items():
+            c = sup.counters()
+            row[f"{role}_ok"], row[f"{role}_crc_errors"], row[f"{role}_seq_gaps"] = c.ok, c.crc_errors, c.seq_gaps
+        self.last_row = row
+        if self.log:
+            self.log.tick(row)

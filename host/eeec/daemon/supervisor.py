@@ -1,0 +1,187 @@
+"""Link health: one supervisor per board connects, identifies, watches and reconnects.
+
+States: DOWN (closed; the next open attempt waits for the backoff) ->
+IDENTIFYING (open; Identify requested, the answer is checked) -> UP.
+Any read/write error or an identify timeout closes the port and goes back
+to DOWN with an exponential backoff. A board whose Identify names the wrong
+role or a different protocol schema is refused: that is a wiring or
+firmware mistake no retry can fix, so it is fatal (the CLI exits 2).
+"""
+from __future__ import annotations
+
+import queue
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from . import wire
+from .config import DaemonConfig
+from .ports import Inbound, LinkCounts, Port, PortFactory, Reader
+
+DOWN, IDENTIFYING, UP = "down", "identifying", "up"
+
+
+class IdentityMismatch(RuntimeError):
+    """A board is not the one expected (role, schema); the daemon refuses to drive it."""
+
+
+@dataclass(frozen=True)
+class Note:
+    """Something the supervisor wants logged as an event."""
+
+    name: str
+    detail: str
+    role: str = ""
+
+
+class LinkSupervisor:
+    def __init__(self, role: str, device: str, factory: PortFactory, inbox: "queue.Queue[Inbound]",
+                 cfg: DaemonConfig, clock: Callable[[], float]) -> None:
+        self.role, self.device, self.factory, self.inbox = role, device, factory, inbox
+        self.cfg, self.clock = cfg, clock
+        self.state = DOWN
+        self.port: Port | None = None
+        self.reader: Reader | None = None
+        self.generation = 0
+        self.identity: wire.Identity | None = None
+        self.backoff = cfg.reconnect.backoff_initial_s
+        self.next_attempt = 0.0
+        self.identify_deadline = 0.0
+        self.next_identify_request = 0.0
+        self.last_rx = float("-inf")
+        self.connects = 0
+        self.disconnects = 0
+        self._counts_base = LinkCounts()   # totals of closed connections
+        self._last_error = ""
+        self._open_failed_logged = False
+
+    # -- counters over all connections of this run ------------------------------
+    def counters(self) -> LinkCounts:
+        cur = self.port.counters() if self.port is not None else LinkCounts()
+        b = self._counts_base
+        return LinkCounts(b.ok + cur.ok, b.crc_errors + cur.crc_errors, b.seq_gaps + cur.seq_gaps,
+                          b.other_errors + cur.other_errors,
+                          b.schema_mismatches + cur.schema_mismatches,
+                          cur.last_foreign_schema or b.last_foreign_schema)
+
+    @property
+    def up(self) -> bool:
+        return self.state == UP
+
+    # -- state machine ----------------------------------------------------------
+    def maintain(self, now: float) -> list[Note]:
+        """Opens when due, re-requests Identify, times identification out."""
+        notes: list[Note] = []
+        if self.state == DOWN and now >= self.next_attempt:
+            notes += self._try_open(now)
+        elif self.state == IDENTIFYING:
+            if now >= self.identify_deadline:
+                counts = self.port.counters() if self.port else LinkCounts()
+                if counts.schema_mismatches and counts.ok == 0:
+                    raise IdentityMismatch(
+                        f"{self.role} board on {self.device} speaks another protocol schema "
+                        f"(its hash16 0x{counts.last_foreign_schema:04x}, ours "
+                        f"0x{wire.SCHEMA_HASH & 0xFFFF:04x}): flash matching firmware")
+                notes += self.drop(now, "no Identify answer within "
+                                        f"{self.cfg.timeouts.identify_s:g} s")
+            elif now >= self.next_identify_request:
+                self._send_quiet(wire.request_identify())
+                self.next_identify_request = now + 0.25
+        return notes
+
+    def _try_open(self, now: float) -> list[Note]:
+        port = self.factory()
+        try:
+            port.open()
+        except OSError as exc:
+            self.next_attempt = now + self.backoff
+            self.backoff = min(self.backoff * 2, self.cfg.reconnect.backoff_max_s)
+            err = str(exc) or type(exc).__name__
+            if not self._open_failed_logged or err != self._last_error:
+                self._open_failed_logged = True
+                self._last_error = err
+                return [Note("open_failed", f"{self.role} {self.device}: {err}", self.role)]
+            return []
+        self._open_failed_logged = False
+        self.port = port
+        self.generation += 1
+        self.state = IDENTIFYING
+        self.identity = None
+        self.identify_deadline = now + self.cfg.timeouts.identify_s
+        self.next_identify_request = now
+        self.reader = Reader(self.role, self.generation, port, self.inbox, self.clock)
+        self.reader.start()
+        self.connects += 1
+        self._send_quiet(wire.request_identify())
+        self.next_identify_request = now + 0.25
+        name = "connect" if self.connects == 1 else "reconnect"
+        return [Note(name, f"{self.role} {self.device} opened (attempt {self.generation})", self.role)]
+
+    def drop(self, now: float, why: str) -> list[Note]:
+        """Closes the connection after an error; the next open waits for the backoff."""
+        if self.state == DOWN:
+            return []
+        self.close()
+        self.disconnects += 1
+        self.next_attempt = now + self.backoff
+        self.backoff = min(self.backoff * 2, self.cfg.reconnect.backoff_max_s)
+        return [Note("disconnect", f"{self.role} {self.device}: {why}", self.role)]
+
+    def close(self) -> None:
+        if self.reader is not None:
+            self.reader.stop()
+        if self.port is not None:
+            c = self.counters()
+            self._counts_base = c
+            try:
+                self.port.close()
+            except OSError:
+                pass
+        if self.reader is not None and self.reader.is_alive():
+            self.reader.join(timeout=0.5)
+        self.port, self.reader = None, None
+        self.state = DOWN
+
+    # -- traffic ------------------------------------------------------------------
+    def accept(self, item: Inbound) -> bool:
+        """True if the item belongs to the current connection (older ones are stale)."""
+        return item.generation == self.generation and self.port is not None
+
+    def on_identity(self, ident: "wire.Identity", now: float) -> list[Note]:
+        problems = []
+        if ident.role != self.role:
+            problems.append(f"it says it is the {ident.role} board")
+        if ident.schema_hash != wire.SCHEMA_HASH:
+            problems.append(f"its schema hash is 0x{ident.schema_hash:08x}, ours 0x{wire.SCHEMA_HASH:08x}")
+        if problems:
+            raise IdentityMismatch(f"{self.device} was given as the {self.role} board, but "
+                                   + " and ".join(problems)
+                                   + f" (firmware {ident.version}); check the wiring/ports and the firmware")
+        first = self.identity is None
+        self.identity = ident
+        if self.state == IDENTIFYING:
+            self.state = UP
+            self.backoff = self.cfg.reconnect.backoff_initial_s
+            return [Note("identified", f"{self.role} {self.device}: firmware {ident.version} "
+                                       f"build {ident.build_id:08x} reset {ident.reset_cause}", self.role)]
+        if not first:
+            # an unsolicited Identify on a live link: the board rebooted
+            return [Note("board_reset", f"{self.role}: {ident.reset_cause}", self.role)]
+        return []
+
+    def send(self, msg: Any, now: float) -> list[Note]:
+        """Sends on an open port; a failure drops the link (and is reported)."""
+        if self.port is None:
+            return []
+        try:
+            self.port.send(msg)
+        except (OSError, ValueError) as exc:
+            return self.drop(now, f"write failed: {exc}")
+        return []
+
+    def _send_quiet(self, msg: Any) -> None:
+        # identify requests during IDENTIFYING: a failure shows up in the reader
+        try:
+            if self.port is not None:
+                self.port.send(msg)
+        except (OSError, ValueError):
+            pass

@@ -1,0 +1,153 @@
+"""Protocol messages <-> the daemon's own small types (SI units, plain strings).
+
+The only module of the daemon that knows the generated protocol classes, so
+the loop reads as control logic and the unit tests can check the conversion.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from eeec import protocol as proto
+
+SCHEMA_HASH: int = proto.SCHEMA_HASH
+
+_MODES = {
+    "drive": proto.MotorMode.DRIVE,
+    "brake": proto.MotorMode.BRAKE,
+    "emergency_stop": proto.MotorMode.EMERGENCY_STOP,
+    "rearm": proto.MotorMode.REARM,
+}
+
+
+def _name(value: Any, enum_cls: type) -> str:
+    """Lower-case enum name; an unknown raw number reads 'unknown(<n>)'."""
+    try:
+        return enum_cls(value).name.lower()
+    except ValueError:
+        return f"unknown({int(value)})"
+
+
+@dataclass(frozen=True)
+class Identity:
+    role: str
+    version: str
+    build_id: int
+    schema_hash: int
+    reset_cause: str
+
+
+@dataclass(frozen=True)
+class Sonar:
+    timestamp_raw: int       # board micros(), wraps at 2^32
+    front_m: float
+    left_m: float
+    right_m: float
+    front_status: str
+    left_status: str
+    right_status: str
+    front_fresh: bool
+
+
+@dataclass(frozen=True)
+class MotorState:
+    board_time_raw: int      # board millis(), wraps at 2^32
+    speed_mps: float
+    applied_permille: int
+    brake_applied: bool
+    failsafe: bool
+    failsafe_reason: str
+    command_age_ms: int
+    last_command_seq: int
+    odometer_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class BoardEvent:
+    code: str
+    detail: int
+
+
+@dataclass(frozen=True)
+class ConfigAck:
+    key: str
+    value: int
+    status: str
+
+
+@dataclass(frozen=True)
+class Beat:
+    uptime_ms: int
+
+
+def decode(msg: Any) -> Identity | Sonar | MotorState | BoardEvent | ConfigAck | Beat | None:
+    """The daemon's view of one decoded protocol message (None: not of interest)."""
+    if isinstance(msg, proto.SonarReadings):
+        fresh = int(msg.fresh_mask)
+        return Sonar(int(msg.timestamp_us), msg.front_mm / 1000.0, msg.left_mm / 1000.0,
+                     msg.right_mm / 1000.0, _name(msg.front_status, proto.SonarStatus),
+                     _name(msg.left_status, proto.SonarStatus), _name(msg.right_status, proto.SonarStatus),
+                     bool(fresh & int(proto.SonarMask.FRONT)))
+    if isinstance(msg, proto.MotorStatus):
+        return MotorState(int(msg.board_time_ms), msg.wheel_speed_mm_s / 1000.0, int(msg.applied_permille),
+                          int(msg.brake_state) == int(proto.BrakeState.APPLIED),
+                          int(msg.failsafe_state) == int(proto.FailsafeState.FAILSAFE),
+                          _name(msg.failsafe_reason, proto.FailsafeReason),
+                          int(msg.command_age_ms), int(msg.last_command_seq), msg.odometer_mm / 1000.0)
+    if isinstance(msg, proto.Identify):
+        return Identity(_name(msg.role, proto.BoardRole), f"{msg.fw_major}.{msg.fw_minor}.{msg.fw_patch}",
+                        int(msg.build_id), int(msg.schema_hash), _name(msg.reset_cause, proto.ResetCause))
+    if isinstance(msg, proto.Event):
+        return BoardEvent(_name(msg.code, proto.EventCode), int(msg.detail))
+    if isinstance(msg, proto.ConfigValue):
+        return ConfigAck(_name(msg.key, proto.ConfigKey), int(msg.value), _name(msg.status, proto.ConfigStatus))
+    if isinstance(msg, proto.Heartbeat):
+        return Beat(int(msg.uptime_ms))
+    return None
+
+
+def motor_command(seq: int, mode: str, throttle_permille: int, brake_permille: int,
+                  fear_level: int) -> Any:
+    throttle = max(-1000, min(1000, int(throttle_permille)))
+    brake = max(0, min(255, round(brake_permille * 255 / 1000)))
+    if brake_permille > 0 and brake == 0:
+        brake = 1
+    return proto.MotorCommand(command_seq=seq & 0xFFFF, mode=_MODES[mode], throttle_permille=throttle,
+                              brake_level=brake, fear_level=max(0, min(4, int(fear_level))))
+
+
+def config_set(key: str, value: int) -> Any:
+    return proto.ConfigSet(key=proto.ConfigKey[key.upper()], value=int(value))
+
+
+def request_identify() -> Any:
+    return proto.Request(message_id=proto.Identify.ID)
+
+
+def heartbeat(uptime_ms: int, rx_ok: int, rx_errors: int, loop_max_us: int) -> Any:
+    return proto.Heartbeat(uptime_ms=uptime_ms & 0xFFFFFFFF, rx_ok=rx_ok & 0xFFFF,
+                           rx_errors=rx_errors & 0xFFFF, loop_max_us=min(loop_max_us, 0xFFFF),
+                           free_ram=0)
+
+
+def seq_newer_or_equal(a: int, b: int) -> bool:
+    """a is b or later in 16-bit sequence arithmetic."""
+    return ((a - b) & 0xFFFF) < 0x8000
+
+
+class Unwrapper:
+    """Turns a wrapping board counter into monotonic seconds (a backwards jump = a reboot)."""
+
+    def __init__(self, modulus: int, scale_s: float) -> None:
+        self.modulus, self.scale = modulus, scale_s
+        self._last: int | None = None
+        self._offset = 0
+
+    def unwrap(self, raw: int) -> float:
+        if self._last is not None and raw < self._last:
+            back = self._last - raw
+            if back > self.modulus // 2:
+                self._offset += self.modulus    # counter wrapped
+            # else: the board restarted; time restarts too (the percept builder resets)
+        self._last = raw
+        return (raw + self._offset) * self.scale

@@ -1,0 +1,161 @@
+"""HIL rig: the real firmware ELFs in simavr, the physics on their pins.
+
+The motor ELF's PWM duty, direction and brake pins (read back by the harness)
+drive the World; the World's sonar model sets the echo distance each thalamus
+sonar sees, and the ego's wheel speed sets the encoder pulse rate. The
+daemon opens the boards' UART ptys through stable symlinks (like
+/dev/serial/by-id/...), so a board restarted by a fault test reappears on the
+same path.
+
+Only the boards' pins are visible here, so "armed" means the brake pin is low
+(the motor firmware holds the brake in failsafe and releases it only when
+armed and driving).
+"""
+from __future__ import annotations
+
+import pathlib
+import tempfile
+import threading
+from typing import Any
+
+from eeec import protocol as P
+from sim_bench.avr import SENSORS, AvrBoard
+from sim_bench.sonar import SonarStatus
+from sim_bench.vehicle import Actuation
+from sim_bench.world import World
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+DEFAULT_ELVES = {b: REPO / "firmware" / "build" / f"{b}.elf" for b in ("thalamus", "motor")}
+NOTHING_AHEAD_M = 20.0     # an echo from beyond any sonar's range: the firmware says out_of_range
+FEED_PERIOD_S = 0.005      # how often distances and the encoder rate are updated
+
+
+def _link(path: pathlib.Path, target: str) -> None:
+    tmp = path.with_name(path.name + ".new")
+    tmp.unlink(missing_ok=True)
+    tmp.symlink_to(target)
+    tmp.replace(path)      # atomic: an opener sees the old or the new pty, never none
+
+
+class HilRig:
+    mode = "hil"
+
+    def __init__(self, world: World, *, elves: dict[str, pathlib.Path] | None = None,
+                 harness: pathlib.Path | None = None, seed: int = 0,
+                 link_dir: pathlib.Path | None = None) -> None:
+        world.auto_sonar = False          # the thalamus firmware pings on its own schedule
+        self.elves = {k: pathlib.Path(v) for k, v in (elves or DEFAULT_ELVES).items()}
+        for board, elf in self.elves.items():
+            if not elf.exists():
+                raise FileNotFoundError(f"{board} firmware {elf} not built: run make -C firmware")
+        self.harness = harness
+        self.link_dir = pathlib.Path(link_dir or tempfile.mkdtemp(prefix="eeec-hil-"))
+        self.link_dir.mkdir(parents=True, exist_ok=True)
+        self._lock = threading.Lock()
+        self.motor = AvrBoard(self.elves["motor"], "motor", harness)
+        self.thalamus: AvrBoard | None = None
+        self._start_thalamus()
+        self.motor_path = str(self.link_dir / "motor")
+        _link(pathlib.Path(self.motor_path), self.motor.pty_path)
+        self.thalamus_path = str(self.link_dir / "thalamus")
+        self._tick_len = world.ego.params.tick_length_m
+        self._next_feed = 0.0
+        self._sent_dist: dict[str, int | None] = {}
+        self._sent_rate: float | None = None
+        self.feed_errors = 0
+        self._seen_brake = False
+
+    def _start_thalamus(self) -> None:
+        self.thalamus = AvrBoard(self.elves["thalamus"], "thalamus", self.harness)
+        self._sent_dist = {}
+        _link(self.link_dir / "thalamus", self.thalamus.pty_path)
+
+    # -- physics side ---------------------------------------------------------------
+    def poll(self, now: float, world: World) -> Any:
+        from sim_bench.bench import MotorPins
+
+        pwm = self.motor.pwm
+        brake = self.motor.brake
+        duty = pwm.permille if pwm is not None else 0
+        reverse = bool(pwm.direction) if pwm is not None else False
+        braking = brake is None or brake == 1     # no report yet: the board is still booting
+        if braking:
+            self._seen_brake = True
+        act = Actuation.from_pins(min(1000, max(0, duty)), not reverse, 1.0 if braking else 0.0)
+        # before setup() runs the brake pin is an input (reads low): that is not "armed"
+        return MotorPins(act, self._seen_brake and not braking)
+
+    def feed(self, now: float, world: World, encoder_ticks: int, speed_mps: float) -> None:
+        if now < self._next_feed:
+            return
+        self._next_feed = now + FEED_PERIOD_S
+        with self._lock:
+            rate = abs(speed_mps) / self._tick_len
+            if self._sent_rate is None or abs(rate - self._sent_rate) > max(0.5, 0.002 * rate):
+                self.motor.set_encoder_rate(rate)
+                self._sent_rate = rate
+            thal = self.thalamus
+            if thal is None or not thal.alive:
+                return
+            for i, name in enumerate(SENSORS):
+                r = world.ping(i)
+                if r.status == SonarStatus.OK:
+                    mm: int | None = r.distance_mm
+                elif r.status == SonarStatus.NO_ECHO:
+                    mm = None                                  # a lost echo: the line never rises
+                else:
+                    far = r.true_range_m if r.true_range_m is not None else NOTHING_AHEAD_M
+                    mm = int(round(min(max(far, NOTHING_AHEAD_M), 100.0) * 1000))
+                if self._sent_dist.get(name, -1) == mm:
+                    continue
+                thal.set_distance(name, None if mm is None else mm / 1000.0)
+                self._sent_dist[name] = mm
+
+    # -- faults -------------------------------------------------------------------------
+    def close_thalamus(self) -> None:
+        with self._lock:
+            if self.thalamus is not None:
+                self.thalamus.close()        # simavr exits: the pty goes away
+                self.thalamus = None
+            (self.link_dir / "thalamus").unlink(missing_ok=True)
+
+    def reopen_thalamus(self) -> None:
+        with self._lock:
+            self._start_thalamus()
+
+    def set_corruption(self, prob_per_byte: float) -> None:
+        raise NotImplementedError("byte corruption is a pty-mode fault (the simavr UART has no hook for it)")
+
+    def command_timeout_s(self) -> float:
+        # the ELF's setting is not visible from the pins; the protocol's documented default
+        return P.CONFIG_KEYS[P.ConfigKey.COMMAND_TIMEOUT_MS].default / 1000.0
+
+    def board_time_s(self) -> float | None:
+        """The motor board's emulated clock (simavr may run slower than the wall under load)."""
+        return self.motor.board_time_us() / 1e6
+
+    def brake_edges(self) -> list[float]:
+        """Board times (s) at which the motor's brake pin went high."""
+        return [e.t_us / 1e6 for e in self.motor.events("pin") if e.is_pin("brake", 1) and e.t_us is not None]
+
+    def counters(self) -> dict[str, Any]:
+        stats = {}
+        for name, b in (("thalamus", self.thalamus), ("motor", self.motor)):
+            try:
+                if b is not None and b.alive:
+                    st = b.stats()
+                    stats[name] = {"board_s": st.get("t_us", 0) / 1e6, "wall_s": st.get("wall_us", 0) / 1e6}
+            except Exception:  # noqa: BLE001 - diagnostics only
+                pass
+        return {"feed_errors": self.feed_errors, "harness": stats}
+
+    def close(self) -> None:
+        with self._lock:
+            for b in (self.thalamus, self.motor):
+                if b is not None:
+                    try:
+                        b.close()
+                    except OSError:
+                        pass
+            for name in ("thalamus", "motor"):
+                (self.link_dir / name).unlink(missing_ok=True)

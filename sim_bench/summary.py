@@ -1,0 +1,190 @@
+"""What a bench run came to: ground truth from the physics + the daemon's run log.
+
+Safety figures (collision, gaps, TTC, deceleration) come from the World, never
+from the daemon's own belief; the fear/rule/learner figures and the link
+counters come from the daemon's run log.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Iterable, Sequence
+
+from eeec.runlog import RunLog
+
+LEVEL_KEYS = ["very_low", "low", "medium", "high", "very_high"]
+
+
+@dataclass(frozen=True)
+class TruthSample:
+    """The World at one bench step (plus what the motor board drove)."""
+
+    t_s: float                  # scenario time
+    ego_x_m: float
+    ego_speed_mps: float
+    ego_accel_mps2: float       # over the last bench step
+    gap_m: float | None         # to the nearest in-path object; None = nothing ahead
+    lead_speed_mps: float | None
+    ttc_s: float | None
+    collided: bool
+    pwm_permille: int           # signed duty the motor board drove
+    brake: float                # brake output in [0, 1]
+    armed: bool                 # motor board out of failsafe
+
+
+def write_truth(samples: Sequence[TruthSample], path: str | os.PathLike[str]) -> None:
+    names = [f.name for f in fields(TruthSample)]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(names)
+        for s in samples:
+            w.writerow(["" if v is None else (int(v) if isinstance(v, bool) else
+                                              f"{v:.6g}" if isinstance(v, float) else v)
+                        for v in (getattr(s, n) for n in names)])
+
+
+def _periods(times: Sequence[float], flags: Sequence[bool]) -> list[list[float]]:
+    out: list[list[float]] = []
+    start: float | None = None
+    for t, on in zip(times, flags):
+        if on and start is None:
+            start = t
+        elif not on and start is not None:
+            out.append([round(start, 3), round(t, 3)])
+            start = None
+    if start is not None and times:
+        out.append([round(start, 3), round(times[-1], 3)])
+    return out
+
+
+def _decels(truth: Sequence[TruthSample], window_s: float = 0.05) -> list[float]:
+    """Deceleration as the speed drop over ~window_s (robust to one-step spikes)."""
+    out: list[float] = []
+    j = 0
+    for i, s in enumerate(truth):
+        while truth[j].t_s < s.t_s - window_s:
+            j += 1
+        dt = s.t_s - truth[j].t_s
+        if dt >= window_s * 0.5:
+            a = (s.ego_speed_mps - truth[j].ego_speed_mps) / dt
+            if a < 0:
+                out.append(-a)
+    return out
+
+
+def _num(v: Any) -> float | None:
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
+
+
+def scenario_ticks(log: RunLog, offset_s: float, end_s: float | None = None) -> list[dict[str, Any]]:
+    """Tick rows with `t_s` (scenario time = host_time_s + offset_s) inside [0, end_s]."""
+    out = []
+    for r in log.ticks:
+        t = r["host_time_s"] + offset_s
+        if t >= 0.0 and (end_s is None or t <= end_s):
+            out.append({**r, "t_s": t})
+    return out
+
+
+def summarise(truth: Sequence[TruthSample], log: RunLog | None, *, scenario: str = "", seed: int | None = None,
+              mode: str = "pty", events: Iterable[dict[str, Any]] = (), log_offset_s: float = 0.0) -> dict[str, Any]:
+    """The summary dict printed by `eeec bench` (the --json keys first).
+
+    `log_offset_s` maps the daemon's host_time_s to scenario time; only ticks of the
+    scenario (after the start, before the end) count for levels, rules and periods."""
+    gaps = [s.gap_m for s in truth if s.gap_m is not None]
+    ttcs = [s.ttc_s for s in truth if s.ttc_s is not None]
+    decels = _decels(truth)
+    collided = any(s.collided for s in truth)
+    first_contact = next((s.t_s for s in truth if s.collided), None)
+
+    time_at_level = {k: 0.0 for k in LEVEL_KEYS}
+    rule_switches = 0
+    aggressive: list[list[float]] = []
+    link: dict[str, Any] = {}
+    level_order: list[str] = []
+    ticks = 0
+    end = truth[-1].t_s if truth else None
+    rows = scenario_ticks(log, log_offset_s, end) if log is not None else []
+    if rows:
+        ticks = len(rows)
+        t = [r["t_s"] for r in rows]
+        for i, r in enumerate(rows):
+            lv = _num(r.get("level"))
+            dt = (t[i + 1] - t[i]) if i + 1 < len(rows) else 0.0
+            if lv is not None and 0 <= int(lv) < len(LEVEL_KEYS):
+                time_at_level[LEVEL_KEYS[int(lv)]] += dt
+                name = LEVEL_KEYS[int(lv)]
+                if not level_order or level_order[-1] != name:
+                    level_order.append(name)
+        rules = [_num(r.get("rule")) for r in rows]
+        known = [x for x in rules if x is not None]
+        rule_switches = sum(1 for a, b in zip(known, known[1:]) if a != b)
+        learned = [bool(_num(r.get("learned_mode"))) for r in rows]
+        aggressive = _periods(t, learned)
+    if log is not None and log.ticks:
+        last = log.ticks[-1]
+        for role in ("thalamus", "motor"):
+            link[role] = {k: int(_num(last.get(f"{role}_{k}")) or 0) for k in ("ok", "crc_errors", "seq_gaps")}
+    if log is not None:
+        counts: dict[str, int] = {}
+        for e in log.events:
+            counts[e.name] = counts.get(e.name, 0) + 1
+        link["events"] = counts
+    return {
+        "collision": collided,
+        "min_gap_m": round(min(gaps), 4) if gaps else None,
+        "min_ttc_s": round(min(ttcs), 4) if ttcs else None,
+        "max_decel_mps2": round(max(decels), 4) if decels else 0.0,
+        "time_at_level_s": {k: round(v, 3) for k, v in time_at_level.items()},
+        "rule_switches": rule_switches,
+        "aggressive_periods": aggressive,
+        "link": link,
+        # more context (not in the fixed --json contract, but kept in it)
+        "scenario": scenario,
+        "seed": seed,
+        "mode": mode,
+        "duration_s": round(truth[-1].t_s, 3) if truth else 0.0,
+        "ticks": ticks,
+        "collision_t_s": first_contact,
+        "final_speed_mps": round(truth[-1].ego_speed_mps, 4) if truth else None,
+        "final_gap_m": (round(truth[-1].gap_m, 4) if truth and truth[-1].gap_m is not None else None),
+        "level_order": level_order,
+        "bench_events": list(events),
+    }
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """Human-readable summary for the terminal."""
+    def f(v: Any, unit: str = "", nd: int = 2) -> str:
+        return "-" if v is None else f"{v:.{nd}f}{unit}"
+
+    lines = [
+        f"scenario      {s['scenario']} (seed {s['seed']}, {s['mode']} mode, {s['duration_s']:.1f} s, "
+        f"{s['ticks']} ticks)",
+        f"collision     {'YES at %.2f s' % s['collision_t_s'] if s['collision'] else 'no'}",
+        f"min gap       {f(s['min_gap_m'], ' m')}    final gap {f(s['final_gap_m'], ' m')}    "
+        f"final speed {f(s['final_speed_mps'], ' m/s')}",
+        f"min TTC       {f(s['min_ttc_s'], ' s')}",
+        f"max decel     {f(s['max_decel_mps2'], ' m/s²')}",
+        "fear levels   " + "  ".join(f"{k.replace('_', ' ')} {v:.1f}s" for k, v in s["time_at_level_s"].items()),
+        f"level order   {' -> '.join(s['level_order']) or '-'}",
+        f"rule switches {s['rule_switches']}",
+        f"aggressive    {len(s['aggressive_periods'])} period(s): "
+        + (", ".join(f"{a:.1f}-{b:.1f}s" for a, b in s["aggressive_periods"]) or "none"),
+    ]
+    link = s.get("link", {})
+    for role in ("thalamus", "motor"):
+        if role in link:
+            c = link[role]
+            lines.append(f"link {role:<8} ok {c['ok']}  crc errors {c['crc_errors']}  seq gaps {c['seq_gaps']}")
+    if link.get("events"):
+        lines.append("daemon events " + ", ".join(f"{k} x{v}" for k, v in sorted(link["events"].items())))
+    for e in s.get("bench_events", []):
+        lines.append(f"bench event   {e.get('t_s', 0):.2f}s {e.get('name')} {e.get('detail', '')}")
+    return "\n".join(lines)
+
+
+__all__ = ["TruthSample", "summarise", "format_summary", "write_truth", "LEVEL_KEYS", "asdict"]

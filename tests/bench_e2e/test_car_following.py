@@ -1,0 +1,50 @@
+"""Paper 6 B: car following behind a human-driven leader (pty mode)."""
+from __future__ import annotations
+
+import pytest
+
+from .conftest import hm_switch_times
+
+pytestmark = pytest.mark.slow
+SEEDS = (1, 2, 3)
+DURATION = 20.0
+
+
+def learned_rows(run):
+    return [r for r in run.rows if r.get("learned_mode")]
+
+
+def check_aggressive_run(run) -> None:
+    assert not run.summary["collision"], run.describe()
+    periods = run.summary["aggressive_periods"]
+    assert periods, "the learner never marked the leader aggressive\n" + run.describe()
+    # it learned during a phase of frequent High<->Medium switches: the learner's window
+    # before the period starts holds several of them
+    switches = hm_switch_times(run.rows)
+    window = float(run.log.meta.get("learning_window_s", 5.0))
+    start = periods[0][0]
+    before = [t for t in switches if start - window - 0.5 <= t <= start + 0.2]
+    assert len(before) >= 2, f"switches {switches} period {periods[0]}\n" + run.describe()
+    # while learned, rule ii holds (rule iii only where fear is High or Very High)
+    for r in learned_rows(run):
+        assert r["rule"] == 2 or (r["rule"] == 3 and r["level"] >= 3), (r, run.describe())
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_aggressive_leader_is_learned_and_rule_ii_holds(bench_run, seed):
+    check_aggressive_run(bench_run("leader_aggressive", seed=seed, duration=DURATION))
+
+
+def test_calm_leader_gives_fewer_aggressive_periods(bench_run):
+    calm = [bench_run("leader_calm", seed=s, duration=DURATION) for s in SEEDS[:1]]
+    aggressive = [bench_run("leader_aggressive", seed=s, duration=DURATION) for s in SEEDS]
+    for run in calm:
+        assert not run.summary["collision"], run.describe()
+
+    def learned_s(run):
+        return sum(b - a for a, b in run.summary["aggressive_periods"])
+
+    calm_mean = sum(learned_s(r) for r in calm) / len(calm)
+    aggressive_mean = sum(learned_s(r) for r in aggressive) / len(aggressive)
+    assert aggressive_mean > 0
+    assert calm_mean < aggressive_mean, (calm_mean, aggressive_mean, [r.describe() for r in calm])

@@ -1,0 +1,36 @@
+"""The same acceptance runs with the real firmware ELFs in simavr (1 seed each)."""
+from __future__ import annotations
+
+import pytest
+
+from sim_bench.bench import Fault
+
+from .test_car_following import check_aggressive_run
+from .test_faults import check_sigkill
+from .test_pedestrian import check_pedestrian_run
+from .test_stationary_hazard import check_hazard_run
+
+pytestmark = [pytest.mark.hil, pytest.mark.slow]
+
+
+@pytest.fixture(scope="module")
+def hil(bench_run, firmware_elves, avr_harness):
+    def run(scenario, seed, duration, **kw):
+        return bench_run(scenario, seed, duration, hil=True, elves=firmware_elves, harness=avr_harness, **kw)
+    return run
+
+
+def test_hil_stationary_hazard(hil):
+    check_hazard_run(hil("stationary_hazard_10m", 1, 14.0))
+
+
+def test_hil_aggressive_leader(hil):
+    check_aggressive_run(hil("leader_aggressive", 1, 20.0))
+
+
+def test_hil_pedestrian(hil):
+    check_pedestrian_run(hil("pedestrian", 1, 12.0))
+
+
+def test_hil_sigkill_of_the_daemon_lets_the_motor_firmware_brake(hil):
+    check_sigkill(hil("stationary_hazard_10m", 3, 4.0, faults=(Fault("sigkill_daemon", 1.5, when_driving=True),)))

@@ -1,0 +1,340 @@
+"""In-memory fake boards behind the daemon's Port interface (protocol messages, real time).
+
+FakeThalamus sends SonarReadings every `period_s` from a distance function of time;
+FakeMotor keeps the firmware's failsafe rules (boots in failsafe, re-arms only after
+a stream of >= 3 commands, trips after 250 ms without one, emergency_stop trips it)
+and reports MotorStatus every 50 ms. Both answer Request(Identify).
+"""
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import pytest
+
+from eeec import protocol as proto
+from eeec.controller import Command, Decision, Percept
+from eeec.daemon.ports import LinkCounts
+
+
+class FakeBoard:
+    role = proto.BoardRole.UNKNOWN
+
+    def __init__(self, schema_hash: int = proto.SCHEMA_HASH, role: proto.BoardRole | None = None) -> None:
+        self.schema_hash = schema_hash
+        self.claimed_role = role if role is not None else self.role
+        self.out: "queue.Queue[object]" = queue.Queue()
+        self.unplugged = False     # open() fails while True
+        self.connected = False
+        self.sent_to_host = 0
+        self.received: list[tuple[float, object]] = []
+        self.lock = threading.Lock()
+        self.opens = 0
+
+    # -- Port side ----------------------------------------------------------
+    def attach(self) -> None:
+        if self.unplugged:
+            raise OSError(f"[Errno 2] could not open port: {self.role.name.lower()} unplugged")
+        with self.lock:
+            self.out = queue.Queue()
+            self.connected = True
+            self.opens += 1
+
+    def detach(self) -> None:
+        self.connected = False
+
+    def to_host(self, msg: object) -> None:
+        if self.connected:
+            self.out.put(msg)
+            self.sent_to_host += 1
+
+    def from_host(self, msg: object) -> None:
+        self.received.append((time.monotonic(), msg))
+        if isinstance(msg, proto.Request) and msg.message_id == proto.Identify.ID:
+            self.to_host(proto.Identify(role=self.claimed_role, fw_major=0, fw_minor=1, fw_patch=0,
+                                        build_id=0xABCD1234, schema_hash=self.schema_hash,
+                                        reset_cause=proto.ResetCause.POWER_ON))
+        self.on_message(msg)
+
+    def on_message(self, msg: object) -> None:
+        pass
+
+    def unplug(self) -> None:
+        """The USB cable is pulled: the open port fails, reopening fails."""
+        self.unplugged = True
+        self.connected = False
+
+    def replug(self) -> None:
+        self.unplugged = False
+
+    def commands(self) -> list[tuple[float, proto.MotorCommand]]:
+        return [(t, m) for t, m in self.received if isinstance(m, proto.MotorCommand)]
+
+
+class FakePort:
+    def __init__(self, name: str, board: FakeBoard) -> None:
+        self.name, self.board = name, board
+        self._open = False
+
+    def open(self) -> None:
+        self.board.attach()
+        self._open = True
+        self._q = self.board.out
+
+    def close(self) -> None:
+        self._open = False
+        self.board.detach()
+
+    def _check(self) -> None:
+        if not self._open or not self.board.connected or self._q is not self.board.out:
+            raise OSError("device disconnected")
+
+    def send(self, msg: object) -> None:
+        self._check()
+        self.board.from_host(msg)
+
+    def recv(self, timeout: float) -> object | None:
+        deadline = time.monotonic() + timeout
+        while True:
+            self._check()
+            try:
+                return self._q.get(timeout=min(0.01, max(0.0, deadline - time.monotonic())))
+            except queue.Empty:
+                if time.monotonic() >= deadline:
+                    return None
+
+    def counters(self) -> LinkCounts:
+        return LinkCounts(ok=self.board.sent_to_host)
+
+
+class FakeThalamus(FakeBoard):
+    role = proto.BoardRole.THALAMUS
+
+    def __init__(self, distance: Callable[[float], float | None], period_s: float = 0.05, **kw) -> None:
+        super().__init__(**kw)
+        self.distance = distance
+        self.period_s = period_s
+        self.paused = False
+        self.t0 = time.monotonic()
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.period_s):
+            if self.paused or not self.connected:
+                continue
+            t = time.monotonic() - self.t0
+            d = self.distance(t)
+            ok = d is not None
+            self.to_host(proto.SonarReadings(
+                timestamp_us=int(t * 1e6) & 0xFFFFFFFF, front_mm=int(d * 1000) if ok else 0,
+                left_mm=0, right_mm=0,
+                front_status=proto.SonarStatus.OK if ok else proto.SonarStatus.OUT_OF_RANGE,
+                left_status=proto.SonarStatus.OUT_OF_RANGE, right_status=proto.SonarStatus.OUT_OF_RANGE,
+                fresh_mask=proto.SonarMask.FRONT))
+
+    def stop(self) -> None:
+        self._stop.set()
+
+
+class FakeMotor(FakeBoard):
+    role = proto.BoardRole.MOTOR
+    TIMEOUT_S = 0.25
+
+    def __init__(self, **kw) -> None:
+        super().__init__(**kw)
+        self.failsafe = True
+        self.reason = proto.FailsafeReason.BOOT
+        self.streak = 0
+        self.last_cmd_t = -1e9
+        self.last_seq = 0
+        self.speed = 0.0
+        self.odometer = 0.0
+        self.throttle = 0
+        self.braking = True
+        self.trips: list[tuple[float, proto.FailsafeReason]] = []
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _trip(self, reason: proto.FailsafeReason) -> None:
+        if not self.failsafe:
+            self.trips.append((time.monotonic(), reason))
+        self.failsafe, self.reason, self.streak = True, reason, 0
+
+    def on_message(self, msg: object) -> None:
+        if not isinstance(msg, proto.MotorCommand):
+            return
+        now = time.monotonic()
+        self.streak = self.streak + 1 if now - self.last_cmd_t <= self.TIMEOUT_S else 1
+        self.last_cmd_t, self.last_seq = now, msg.command_seq
+        mode = proto.MotorMode(msg.mode)
+        if mode == proto.MotorMode.REARM:
+            if self.failsafe and self.streak >= 3:
+                self.failsafe, self.reason = False, proto.FailsafeReason.NONE
+        elif mode == proto.MotorMode.EMERGENCY_STOP:
+            self._trip(proto.FailsafeReason.HOST_REQUEST)
+        if self.failsafe or mode != proto.MotorMode.DRIVE:
+            self.throttle, self.braking = 0, True
+        else:
+            self.throttle, self.braking = msg.throttle_permille, msg.brake_level > 0
+
+    def _run(self) -> None:
+        dt = 0.01
+        n = 0
+        while not self._stop.wait(dt):
+            now = time.monotonic()
+            if not self.failsafe and now - self.last_cmd_t > self.TIMEOUT_S:
+                self._trip(proto.FailsafeReason.COMMAND_TIMEOUT)
+                self.throttle, self.braking = 0, True
+            if self.braking:
+                self.speed = max(0.0, self.speed - 3.0 * dt)
+            else:
+                self.speed += (self.throttle * 0.004 - self.speed) * dt / 0.3
+            self.odometer += self.speed * dt
+            n += 1
+            if n % 5 == 0 and self.connected:
+                self.to_host(proto.MotorStatus(
+                    board_time_ms=int(now * 1000) & 0xFFFFFFFF, applied_permille=self.throttle,
+                    target_permille=self.throttle, wheel_speed_mm_s=int(self.speed * 1000),
+                    odometer_mm=int(self.odometer * 1000), direction=proto.Direction.FORWARD if self.speed > 0 else proto.Direction.STOPPED,
+                    brake_state=proto.BrakeState.APPLIED if self.braking else proto.BrakeState.RELEASED,
+                    brake_level=255 if self.braking else 0,
+                    failsafe_state=proto.FailsafeState.FAILSAFE if self.failsafe else proto.FailsafeState.ARMED,
+                    failsafe_reason=self.reason, command_age_ms=min(65535, int((now - self.last_cmd_t) * 1000)),
+                    last_command_seq=self.last_seq, fear_level=0))
+
+    def stop(self) -> None:
+        self._stop.set()
+
+
+@dataclass
+class ScriptedController:
+    """Accelerates gently; brakes (emergency below 0.5 m) when the gap is under 1 m."""
+
+    name: str = "scripted"
+    steps: list[tuple[float, Percept]] = field(default_factory=list)
+
+    def reset(self) -> None:
+        self.steps.clear()
+
+    def step(self, percept: Percept, t: float) -> Decision:
+        self.steps.append((t, percept))
+        if percept.front_m is not None and percept.front_m < 1.0:
+            return Decision(Command(-3.0, brake=1.0, emergency=percept.front_m < 0.5), {"level": 4})
+        return Decision(Command(0.5), {"level": 0, "rule": 1})
+
+
+@pytest.fixture
+def fakes():
+    made: list[FakeBoard] = []
+
+    class Factory:
+        Thalamus = FakeThalamus
+        Motor = FakeMotor
+        Port = FakePort
+        Controller = ScriptedController
+
+        @staticmethod
+        def thalamus(*a, **kw) -> FakeThalamus:
+            b = FakeThalamus(*a, **kw)
+            made.append(b)
+            return b
+
+        @staticmethod
+        def motor(**kw) -> FakeMotor:
+            b = FakeMotor(**kw)
+            made.append(b)
+            return b
+
+    yield Factory
+    for b in made:
+        b.stop()
+
+
+class PtyBoard:
+    """A minimal board on a real pty: answers Identify, optionally streams frames (for CLI tests)."""
+
+    def __init__(self, role: proto.BoardRole, schema_hash: int = proto.SCHEMA_HASH,
+                 stream: Callable[[float], object | None] | None = None, period_s: float = 0.05) -> None:
+        import os
+        import tty
+
+        self.master, slave = os.openpty()
+        tty.setraw(slave)
+        self.path = os.ttyname(slave)
+        self._slave = slave
+        self.role, self.schema_hash, self.stream, self.period_s = role, schema_hash, stream, period_s
+        self.decoder = proto.Decoder()
+        self.received: list[object] = []
+        self._seq = 0
+        self._stop = threading.Event()
+        self._t0 = time.monotonic()
+        self.threads = [threading.Thread(target=self._read, daemon=True),
+                        threading.Thread(target=self._stream, daemon=True)]
+        for t in self.threads:
+            t.start()
+
+    def send(self, msg: object) -> None:
+        import os
+
+        os.write(self.master, proto.encode(msg, self._seq, sender=self.role))
+        self._seq = (self._seq + 1) & 0xFF
+
+    def _read(self) -> None:
+        import os
+        import select
+
+        while not self._stop.is_set():
+            r, _, _ = select.select([self.master], [], [], 0.05)
+            if not r:
+                continue
+            try:
+                data = os.read(self.master, 4096)
+            except OSError:
+                return
+            for frame in self.decoder.feed(data):
+                self.received.append(frame.message)
+                m = frame.message
+                if isinstance(m, proto.Request) and m.message_id == proto.Identify.ID:
+                    self.send(proto.Identify(role=self.role, fw_major=0, fw_minor=1, fw_patch=0, build_id=1,
+                                             schema_hash=self.schema_hash, reset_cause=proto.ResetCause.POWER_ON))
+
+    def _stream(self) -> None:
+        while self.stream is not None and not self._stop.wait(self.period_s):
+            msg = self.stream(time.monotonic() - self._t0)
+            if msg is not None:
+                try:
+                    self.send(msg)
+                except OSError:
+                    return
+
+    def close(self) -> None:
+        import os
+
+        self._stop.set()
+        for t in self.threads:
+            t.join(1)
+        for fd in (self.master, self._slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
+@pytest.fixture
+def pty_boards():
+    made: list[PtyBoard] = []
+
+    def make(*a, **kw) -> PtyBoard:
+        b = PtyBoard(*a, **kw)
+        made.append(b)
+        return b
+
+    yield make
+    for b in made:
+        b.close()
