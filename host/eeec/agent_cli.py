@@ -1,8 +1,10 @@
 """`eeec approach`: run EEEC_Agent on a built-in approach to a stationary hazard.
 
 A vehicle starts `--from` metres before a stationary hazard at `--speed` m/s and
-applies the agent's commands with simple kinematics (the brake decelerates at
-`--brake-decel`, otherwise the commanded acceleration is applied). Prints a table
+applies the agent's commands with simple kinematics: the brake decelerates at
+`--brake-decel` at once; a commanded acceleration is reached with a first-order
+lag of `--lag` seconds (the motor board's throttle ramps and the daemon's speed
+loop: about 0.5 s on the bench). Prints a table
 of time, gap, speed, fear intensity, level and rule: a row every `--every`
 seconds and at every change of level or rule. Exit status: 0 when the vehicle
 stopped short of the hazard, 1 on a collision, 2 on bad input.
@@ -50,6 +52,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--hz", type=_positive, default=30.0, help="control tick rate, Hz (default 30)")
     p.add_argument("--brake-decel", type=_positive, default=3.0,
                    help="deceleration of the simulated brake, m/s^2 (default 3)")
+    p.add_argument("--lag", type=_non_negative, default=0.5,
+                   help="time constant of the drive's response to an acceleration command, s (default 0.5; 0 = instant)")
     p.add_argument("--every", type=_non_negative, default=0.25,
                    help="print a row every this many seconds, plus at each level/rule change (default 0.25; 0 = every tick)")
     p.add_argument("--max-time", type=_positive, default=60.0, help="give up after this many seconds (default 60)")
@@ -69,11 +73,12 @@ class Row:
 
 
 def simulate(agent, speed: float, start: float, hz: float = 30.0, brake_decel: float = 3.0,
-             max_time: float = 60.0) -> Iterator[Row]:
+             max_time: float = 60.0, lag: float = 0.5) -> Iterator[Row]:
     """Yields one Row per tick until the vehicle has stood still for 1 s, hits the
     hazard (gap 0), or `max_time` passes."""
     dt = 1.0 / hz
     gap, v, t, still = start, speed, 0.0, 0.0
+    accel = 0.0   # what the drive delivers now
     agent.reset()
     while t <= max_time:
         d = agent.step(Percept(front_m=gap, ego_speed_mps=v, closing_speed_mps=v), t)
@@ -81,7 +86,10 @@ def simulate(agent, speed: float, start: float, hz: float = 30.0, brake_decel: f
         yield Row(t, gap, v, d.details["fear_intensity"], d.details["level_name"], d.details["rule"], c.brake > 0)
         if gap <= 0.0:
             return
-        accel = -brake_decel if c.brake > 0 else c.accel_mps2
+        if c.brake > 0:
+            accel = -brake_decel
+        else:
+            accel += (c.accel_mps2 - accel) * (min(1.0, dt / lag) if lag > 0 else 1.0)
         v_next = max(0.0, v + accel * dt)
         gap = max(0.0, gap - 0.5 * (v + v_next) * dt)
         v = v_next
@@ -107,12 +115,12 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
     print(f"# EEEC_Agent approaching a stationary hazard from {args.start:g} m at {args.speed:g} m/s "
-          f"({args.hz:g} Hz, brake {args.brake_decel:g} m/s^2, backend {args.backend})")
+          f"({args.hz:g} Hz, brake {args.brake_decel:g} m/s^2, drive lag {args.lag:g} s, backend {args.backend})")
     print(f"{'t_s':>6} {'gap_m':>6} {'v_mps':>6} {'fear':>6}  {'level':<9} rule")
     last: Row | None = None
     printed_at = -1e9
     prev_key = None
-    for row in simulate(agent, args.speed, args.start, args.hz, args.brake_decel, args.max_time):
+    for row in simulate(agent, args.speed, args.start, args.hz, args.brake_decel, args.max_time, args.lag):
         key = (row.level_name, row.rule)
         if key != prev_key or row.t - printed_at >= args.every - 1e-9:
             print(_fmt(row))

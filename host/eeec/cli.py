@@ -20,13 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="eeec", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     for name, modname in COMMANDS.items():
-        try:
-            module = importlib.import_module(modname)
-        except ModuleNotFoundError as exc:  # TEMPORARY during bring-up; removed before release
-            if not (exc.name and modname.startswith(exc.name)):
-                raise
-            continue
-        module.add_parser(sub)
+        importlib.import_module(modname).add_parser(sub)
     return parser
 
 

@@ -60,7 +60,7 @@ def test_integers_are_accepted_for_floats():
     ({"fear": {"stretch_outputs": 1}}, "fear.stretch_outputs = 1: expected true or false"),
     ({"learning": {"switch_threshold": 2.5}}, "learning.switch_threshold = 2.5: expected an integer"),
     ({"learning": {"switch_threshold": 0}}, "learning.switch_threshold = 0: must be >= 1"),
-    ({"rules": {"accel_low_mps2": 0.5}}, "rules.accel_high_mps2 = 0.05: must be >= rules.accel_low_mps2"),
+    ({"rules": {"accel_low_mps2": 2.0}}, "rules.accel_high_mps2 = 1.5: must be >= rules.accel_low_mps2"),
     ({"rules": {"brake_decel_mps2": 0.01}}, "rules.brake_decel_mps2 = 0.01: the brake must"),
 ])
 def test_invalid_config_names_key_and_value(data, message):

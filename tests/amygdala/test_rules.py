@@ -20,15 +20,22 @@ def test_rule_selection(level, learned, rule):
 
 
 def test_rule_i_accelerates_high_and_decelerates_low():
-    clear = command_for(Rule.GENTLE, L.LOW, None, 1.0, 3.0, 1.0, R)
-    assert clear.accel_mps2 == R.accel_high_mps2 == 0.05 and clear.brake == 0.0
+    # far below the cruise speed with nothing ahead: the rule's full rate
+    clear = command_for(Rule.GENTLE, L.LOW, None, 0.5, 3.0, 1.0, R)
+    assert clear.accel_mps2 == R.accel_high_mps2 == 1.5 and clear.brake == 0.0
     inside = command_for(Rule.GENTLE, L.LOW, 2.0, 1.0, 3.0, 0.0, R)
-    assert inside.accel_mps2 == -R.decel_low_mps2 == -0.03
+    assert inside.accel_mps2 == -R.decel_low_mps2 == -0.9
 
 
 def test_rule_ii_accelerates_low_and_decelerates_high():
-    assert command_for(Rule.CAUTIOUS, L.MEDIUM, None, 1.0, 3.0, 1.0, R).accel_mps2 == R.accel_low_mps2 == 0.03
-    assert command_for(Rule.CAUTIOUS, L.MEDIUM, 2.0, 1.0, 3.0, 0.0, R).accel_mps2 == -R.decel_high_mps2 == -0.05
+    assert command_for(Rule.CAUTIOUS, L.MEDIUM, None, 1.0, 3.0, 1.0, R).accel_mps2 == R.accel_low_mps2 == 0.9
+    assert command_for(Rule.CAUTIOUS, L.MEDIUM, 2.0, 1.0, 3.0, 0.0, R).accel_mps2 == -R.decel_high_mps2 == -1.5
+
+
+def test_the_rates_are_the_papers_per_tick_values():
+    # 0.05 / 0.03 m/s per control tick (one sonar frame, 33 ms apart: 30 per second)
+    assert R.accel_high_mps2 == R.decel_high_mps2 == pytest.approx(0.05 * 30)
+    assert R.accel_low_mps2 == R.decel_low_mps2 == pytest.approx(0.03 * 30)
 
 
 def test_between_required_and_comfortable_gap_speed_is_held():
@@ -61,7 +68,7 @@ def test_closed_loop_approach_stops_short_of_the_hazard(make_agent, speed, start
     # the agent's commands applied with a 3 m/s^2 brake at 30 Hz: no collision up to 3 m/s
     rows = list(simulate(make_agent(), speed, start, hz=30.0, brake_decel=3.0, max_time=60.0))
     last = rows[-1]
-    assert last.speed_mps == 0.0 and last.gap_m > 0.3, (speed, start, last)
+    assert last.speed_mps < 1e-9 and last.gap_m > 0.3, (speed, start, last)
 
 
 @pytest.mark.parametrize("speed", [1.0, 2.0, 3.0])

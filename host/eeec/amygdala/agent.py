@@ -58,10 +58,12 @@ class EEECAgent:
         level = self._levels.update(f.fear_intensity)
         learned = self._learner.update(level, t)
         rule = select_rule(level, learned.learned)
-        if self._braking and cfg.rules.hold_brake and keep_braking(a.gap_m, a.ego_speed_mps, a.required_gap_m, cfg.rules):
+        if self._braking and cfg.rules.hold_brake and keep_braking(a.gap_m, a.ego_speed_mps, a.required_gap_m, cfg.rules,
+                                                                 percept.closing_speed_mps):
             rule = Rule.BRAKE
         self._braking = rule == Rule.BRAKE
-        command = command_for(rule, level, a.gap_m, a.ego_speed_mps, a.required_gap_m, a.ach_goal, cfg.rules)
+        command = command_for(rule, level, a.gap_m, a.ego_speed_mps, a.required_gap_m, a.ach_goal, cfg.rules,
+                              closing_mps=percept.closing_speed_mps)
         details: dict[str, Any] = {
             "imp_goal": a.imp_goal,
             "ach_goal": a.ach_goal,

@@ -91,14 +91,21 @@ class RulesConfig:
     """Driving rules i-iii and how they become a Command."""
 
     v_max_mps: float = _num(3.0, 0.0, None, lo_open=True)       # cruise speed
-    accel_high_mps2: float = _num(0.05, 0.0, None, lo_open=True)  # rule i
-    accel_low_mps2: float = _num(0.03, 0.0, None, lo_open=True)   # rule ii
-    decel_low_mps2: float = _num(0.03, 0.0, None, lo_open=True)   # rule i
-    decel_high_mps2: float = _num(0.05, 0.0, None, lo_open=True)  # rule ii
+    # The paper's rates (0.05 high, 0.03 low) read as speed changes per 30 Hz control tick
+    # (one sonar frame): 1.5 / 0.9 m/s^2. As m/s^2 the prototype could not follow a human
+    # driver (docs/appraisal.md section 8; paper-literal-rates.toml).
+    accel_high_mps2: float = _num(1.5, 0.0, None, lo_open=True)  # rule i
+    accel_low_mps2: float = _num(0.9, 0.0, None, lo_open=True)   # rule ii
+    decel_low_mps2: float = _num(0.9, 0.0, None, lo_open=True)   # rule i
+    decel_high_mps2: float = _num(1.5, 0.0, None, lo_open=True)  # rule ii
     # Deceleration the hardware brake gives (reported as accel_mps2 under rule iii).
     brake_decel_mps2: float = _num(3.0, 0.0, None, lo_open=True)
     # Rules i/ii track v_max with acceleration (v_max - v) / this, capped by the rule's rates.
     cruise_time_constant_s: float = _num(1.0, 0.0, None, lo_open=True)
+    # Between the required gap and a fully achieved safety goal, rules i/ii follow an obstacle
+    # whose gap opens faster than this (a leader pulling away), toward its speed; below it
+    # (sensor noise on a stationary obstacle) they hold the speed.
+    follow_opening_mps: float = _num(0.2, 0.0, None)
     # Below this speed the vehicle counts as stopped (ends a held brake, see hold_brake).
     stop_speed_mps: float = _num(0.02, 0.0, None)
     # Once rule iii brakes, keep braking while still moving inside the required gap,
@@ -110,8 +117,8 @@ class RulesConfig:
 class LearningConfig:
     """Rule iv: the traffic-pattern learner."""
 
-    window_s: float = _num(5.0, 0.0, None, lo_open=True)
-    switch_threshold: int = _int(4, 1, None)
+    window_s: float = _num(15.0, 0.0, None, lo_open=True)
+    switch_threshold: int = _int(3, 1, None)
     hold_s: float = _num(6.0, 0.0, None)
 
 
