@@ -3,8 +3,10 @@
     result = run_bench(BenchOptions("stationary_hazard_10m", seed=1, out_dir="runs/x"))
     result.summary["collision"]
 
-One physics thread ticks at 1 kHz: the motor board's outputs drive the World,
-the World feeds the boards' sensors (sonar echoes, wheel encoder). The boards
+One physics thread ticks at 1 kHz: the World steps under the motor board's
+outputs held since the previous tick, feeds the boards' sensors (wheel encoder,
+sonar echoes), then the boards run and set the outputs for the next step (the
+order of `sim_bench.boards.PtyBench.tick`). The boards
 are either the Python emulations of `sim_bench.boards` (pty mode: the firmware's
 C++ logic through ctypes) or the real firmware ELFs in simavr
 (`sim_bench.hil`, --hil). Either way the daemon is THE daemon: a subprocess
@@ -33,7 +35,7 @@ from typing import Any, Callable, ClassVar, Protocol
 from sim_bench.cli import DEFAULT_SCENARIO, FAULT_KINDS  # the embedded default, fault names
 from sim_bench.scenario import Scenario, load_scenario
 from sim_bench.summary import TruthSample, summarise, write_truth
-from sim_bench.vehicle import Actuation
+from sim_bench.vehicle import BRAKE as BRAKE_PINS, Actuation
 from sim_bench.world import World
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -59,11 +61,13 @@ class Rig(Protocol):
     thalamus_path: str
     motor_path: str
 
-    def poll(self, now: float, world: World) -> MotorPins:
-        """Runs the boards up to `now` and returns the motor board's outputs."""
-
     def feed(self, now: float, world: World, encoder_ticks: int, speed_mps: float) -> None:
-        """Sensors after the physics step: wheel encoder (count and speed) and sonar echoes."""
+        """Sensors after the physics step: wheel encoder (count and speed) and sonar echoes.
+        Called before `poll` each tick, so the boards run on this tick's sensor values."""
+
+    def poll(self, now: float, world: World) -> MotorPins:
+        """Runs the boards up to `now` and returns the motor board's outputs (they drive the
+        World until the next tick)."""
 
     def close_thalamus(self) -> None:
         """Fault: the thalamus's serial device goes away (USB cable pulled)."""
@@ -117,6 +121,7 @@ class BenchOptions:
     out_dir: str | pathlib.Path | None = None
     faults: list[Fault] = field(default_factory=list)
     daemon_config: str | pathlib.Path | None = None
+    agent_config: str | pathlib.Path | None = None  # amygdala config TOML (eeec run --agent-config)
     daemon_args: list[str] = field(default_factory=list)
     plots: bool = True
     elves: dict[str, pathlib.Path] | None = None     # HIL: firmware ELFs (default firmware/build)
@@ -179,22 +184,24 @@ class Physics(threading.Thread):
     def run(self) -> None:
         nxt = self.clock()
         last = nxt
+        # what the motor board drives until it is next polled: the World steps under the pins
+        # held since the previous tick (zero-order hold, as PtyBench.tick does)
+        pins = MotorPins(BRAKE_PINS, False)
         try:
             while not self.stop_flag.is_set():
                 now = self.clock()
-                pins = self.rig.poll(now, self.world)
                 # a late tick steps the whole gap (the boards held their outputs meanwhile), so
                 # world time stays on the wall clock; only absurd stalls are cut short
                 dt = min(now - last, 0.5)
                 if now - last > 0.05:
                     self.overruns += 1
                 last = now
-                if self.started_wall is None and self._ready(now, pins):
-                    self.started_wall = now
                 if self.started_wall is not None:
                     prev_v = self.world.ego.v
                     st = self.world.step(dt, pins.actuation) if dt > 0 else self.world.state
                     ticks = int(self._hold_ticks) + st.ego.encoder_ticks
+                    # the sensors first, then the boards: the motor board must not measure a
+                    # stalled interval against an encoder count from before the stall
                     self.rig.feed(now, self.world, ticks, st.ego.speed_mps)
                     accel = (st.ego.speed_mps - prev_v) / dt if dt > 0 else 0.0
                     with self.lock:
@@ -207,6 +214,9 @@ class Physics(threading.Thread):
                     # held: the vehicle "rolls" at v0 as far as the encoder can tell
                     self._hold_ticks += self.v0 * dt / self._tick_len
                     self.rig.feed(now, self.world, int(self._hold_ticks), self.v0)
+                pins = self.rig.poll(now, self.world)
+                if self.started_wall is None and self._ready(now, pins):
+                    self.started_wall = now
                 nxt += self.period_s
                 delay = nxt - self.clock()
                 if delay > 0:
@@ -252,13 +262,14 @@ class PtyRig:
     def poll(self, now: float, world: World) -> MotorPins:
         with self._lock:
             self.motor.poll(now)
+            # the thalamus pings the World as it is after this tick's step
+            self.thalamus.poll(now)
             out = self.motor.output
             return MotorPins(self.motor.actuation, bool(out is not None and out.armed))
 
     def feed(self, now: float, world: World, encoder_ticks: int, speed_mps: float) -> None:
         with self._lock:
             self.motor.feed_encoder(encoder_ticks)
-            self.thalamus.poll(now)
 
     def close_thalamus(self) -> None:
         with self._lock:
@@ -300,10 +311,12 @@ class PtyRig:
 # ------------------------------------------------------------------ the daemon process
 
 def daemon_command(thalamus: str, motor: str, log: pathlib.Path, config: str | os.PathLike | None,
-                   extra: list[str]) -> list[str]:
+                   extra: list[str], agent_config: str | os.PathLike | None = None) -> list[str]:
     cmd = [sys.executable, "-m", "eeec.cli", "run", "--thalamus", thalamus, "--motor", motor, "--log", str(log)]
     if config:
         cmd += ["--config", str(config)]
+    if agent_config:
+        cmd += ["--agent-config", str(agent_config)]
     return cmd + list(extra)
 
 
@@ -385,7 +398,7 @@ def run_bench(opts: BenchOptions, on_start: Callable[[Physics, DaemonProcess], N
     try:
         physics.start()
         daemon = DaemonProcess(daemon_command(rig.thalamus_path, rig.motor_path, log_path, opts.daemon_config,
-                                              opts.daemon_args), out)
+                                              opts.daemon_args, opts.agent_config), out)
         deadline = time.monotonic() + START_TIMEOUT_S
         while physics.started_wall is None:
             if physics.error is not None:

@@ -600,16 +600,22 @@ class MotorBoard(EmulatedBoard):
             self._was_armed = out.armed
         period = self.logic.config_get("status_interval_ms") / 1000.0
         if self._next_status is None or now >= self._next_status:
-            self._update_speed(now)
+            self._update_speed(now, period)
             self.send(self.status(now))
             # a fixed rate that keeps its phase, resynced when more than a period late (eeec::Periodic)
             self._next_status = now + period if self._next_status is None else self._next_status + period
             if now >= self._next_status:
                 self._next_status = now + period
 
-    def _update_speed(self, now: float) -> None:
-        # once per status period, like a sketch sampling its tick counter at a steady rate
-        if self._speed_t is not None and now > self._speed_t:
+    def _update_speed(self, now: float, period: float) -> None:
+        # once per status period, like a sketch sampling its tick counter at a steady rate. The
+        # status rate keeps its phase, so a status sent late (the bench thread stalled) is followed
+        # by one due early; over that short interval one encoder tick would read as an outlier
+        # (a 10 mm tick in 5 ms = 2 m/s). An AVR loop never stalls like that: an interval shorter
+        # than half a period keeps the last speed and the next measurement spans both.
+        if self._speed_t is not None and now - self._speed_t < 0.5 * period:
+            return
+        if self._speed_t is not None:
             self._wheel_speed = fwlogic.wheel_speed_mm_s(self._ticks - self._speed_ticks,
                                                          int((now - self._speed_t) * 1e6), self.um_per_tick)
         self._speed_t, self._speed_ticks = now, self._ticks

@@ -81,15 +81,15 @@ class DriverProfile:
 
 
 # Scaled to the 1-3 m/s platform. Calm: gentle, a sudden brake every ~30 s.
-# Aggressive: harder random accelerations, a sudden brake every ~4 s at 3-6 m/s^2
+# Aggressive: harder random accelerations, a sudden brake every ~2 s at 4-7.5 m/s^2, often to a stop
 # (tyre-limited on wet/icy roads) -- the "high number of sudden brakes" of section 6 B.
 PROFILES: dict[str, DriverProfile] = {
     "calm": DriverProfile(),
     "aggressive": DriverProfile(
         name="aggressive", accel_max_mps2=1.5, decel_max_mps2=1.5, change_rate_hz=1.0,
-        speed_gain_per_s=0.8, accel_sd_mps2=0.8, brake_rate_hz=0.25,
-        brake_decel_min_mps2=3.0, brake_decel_max_mps2=6.0,
-        brake_duration_min_s=0.3, brake_duration_max_s=1.0),
+        speed_gain_per_s=0.8, accel_sd_mps2=0.8, brake_rate_hz=0.5,
+        brake_decel_min_mps2=4.0, brake_decel_max_mps2=7.5,
+        brake_duration_min_s=0.5, brake_duration_max_s=1.2),
 }
 
 
@@ -144,11 +144,13 @@ class HumanDrivenVehicle:
     def step(self, t: float, dt: float, ego_x: float) -> None:
         p = self.profile
         end = t + dt
-        # events due within this step take effect now (event times do not depend on dt)
-        while self._next_change <= end:
-            self._pick_accel()
-            self._next_change += self._exp(p.change_rate_hz)
-        while self._next_brake <= end:
+        # events due within this step take effect now, in time order, so the random stream
+        # (and every event time) does not depend on dt
+        while min(self._next_change, self._next_brake) <= end:
+            if self._next_change <= self._next_brake:
+                self._pick_accel()
+                self._next_change += self._exp(p.change_rate_hz)
+                continue
             decel = self.rng.uniform(p.brake_decel_min_mps2, p.brake_decel_max_mps2)
             duration = self.rng.uniform(p.brake_duration_min_s, p.brake_duration_max_s)
             decel = min(decel, self.mu * G)   # the tyres limit any brake

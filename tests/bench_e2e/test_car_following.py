@@ -7,11 +7,7 @@ from .conftest import hm_switch_times
 
 pytestmark = pytest.mark.slow
 SEEDS = (1, 2, 3)
-DURATION = 20.0
-
-
-def learned_rows(run):
-    return [r for r in run.rows if r.get("learned_mode")]
+DURATION = 30.0
 
 
 def check_aggressive_run(run) -> None:
@@ -25,9 +21,15 @@ def check_aggressive_run(run) -> None:
     start = periods[0][0]
     before = [t for t in switches if start - window - 0.5 <= t <= start + 0.2]
     assert len(before) >= 2, f"switches {switches} period {periods[0]}\n" + run.describe()
-    # while learned, rule ii holds (rule iii only where fear is High or Very High)
-    for r in learned_rows(run):
-        assert r["rule"] == 2 or (r["rule"] == 3 and r["level"] >= 3), (r, run.describe())
+    # while learned, rule ii holds: rule iii only where fear is High or Very High, or while
+    # a brake begun there is held to the stop (rules.hold_brake)
+    prev_rule = None
+    for r in run.rows:
+        if r.get("learned_mode") and r.get("rule") is not None:
+            ok = r["rule"] == 2 or (r["rule"] == 3 and (r["level"] >= 3 or prev_rule == 3))
+            assert ok, (r, run.describe())
+        if r.get("rule") is not None:
+            prev_rule = r["rule"]
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -5,7 +5,7 @@ import pytest
 
 from sim_bench.bench import Fault
 
-from .test_car_following import check_aggressive_run
+from .test_car_following import DURATION as CAR_FOLLOWING_S, check_aggressive_run
 from .test_faults import check_sigkill
 from .test_pedestrian import check_pedestrian_run
 from .test_stationary_hazard import check_hazard_run
@@ -25,7 +25,7 @@ def test_hil_stationary_hazard(hil):
 
 
 def test_hil_aggressive_leader(hil):
-    check_aggressive_run(hil("leader_aggressive", 1, 20.0))
+    check_aggressive_run(hil("leader_aggressive", 1, CAR_FOLLOWING_S))
 
 
 def test_hil_pedestrian(hil):

@@ -38,7 +38,7 @@ def test_aggressive_drivers_brake_suddenly_much_more_often_than_calm_ones():
     seconds = 300.0
     calm = [len(drive("calm", s, seconds)[0].brake_events) for s in range(5)]
     aggressive = [len(drive("aggressive", s, seconds)[0].brake_events) for s in range(5)]
-    # Poisson rates 1/30 Hz vs 1/4 Hz: ~10 vs ~75 events per run
+    # Poisson rates 1/30 Hz vs 1/2 Hz: ~10 vs ~150 events per run
     assert np.mean(aggressive) > 4 * np.mean(calm)
     assert min(aggressive) > max(calm)
     assert np.mean(aggressive) / seconds == pytest.approx(PROFILES["aggressive"].brake_rate_hz, rel=0.15)

@@ -5,7 +5,7 @@ import pathlib
 
 import pytest
 
-from sim_bench.road_users import HumanDrivenVehicle, Pedestrian, StationaryHazard
+from sim_bench.road_users import PROFILES, HumanDrivenVehicle, Pedestrian, StationaryHazard
 from sim_bench.scenario import ScenarioError, list_scenarios, load_scenario
 from sim_bench.vehicle import COAST
 
@@ -65,7 +65,7 @@ def test_same_seed_same_traffic_other_seed_other_traffic():
 def test_pedestrian_scenario_is_random_in_time_distance_and_behaviour():
     sc = load_scenario("pedestrian")
     draws = [sc.draw(seed=s)["road_users"][0] for s in range(30)]
-    assert all(3.0 <= d["appear_t_s"] <= 8.0 and 2.0 <= d["ahead_m"] <= 5.0 for d in draws)
+    assert all(3.0 <= d["appear_t_s"] <= 8.0 and 1.6 <= d["ahead_m"] <= 2.4 for d in draws)
     assert {d["mode"] for d in draws} == {"stand", "cross"}
     assert isinstance(sc.build().user("pedestrian"), Pedestrian)
 
@@ -154,7 +154,7 @@ def test_a_profile_table_overrides_a_base_profile(tmp_path):
     path = write(tmp_path, "custom", "[[road_users]]\nkind = 'leader'\ngap_m = 7\n"
                                      "profile = { base = 'aggressive', brake_rate_hz = 1.0 }\n")
     prof = load_scenario(path).build().user("leader").profile
-    assert prof.brake_rate_hz == 1.0 and prof.brake_decel_min_mps2 == 3.0
+    assert prof.brake_rate_hz == 1.0 and prof.brake_decel_min_mps2 == PROFILES["aggressive"].brake_decel_min_mps2
 
 
 def test_a_scenario_variant_is_checked_like_a_file():
