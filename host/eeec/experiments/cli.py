@@ -1,0 +1,98 @@
+"""`eeec experiment NAME`: reproduce the paper's experiments as data, plots and reports.
+
+    eeec experiment type2 --reps 10 --jobs 2 --out runs/experiments --seed 1
+    eeec experiment all --out docs/results      # also writes docs/results.md
+
+Each experiment writes <out>/<name>/{ticks.csv, summary.csv, *.png, report.md};
+`all` also writes <out>/index.md and <out>.md (the page beside the folder).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import shlex
+import sys
+import time
+
+EXPERIMENTS = ("type1", "type2", "type3a", "type3b", "type3c")
+DEFAULT_OUT = "runs/experiments"
+
+
+def default_jobs() -> int:
+    # kept here (not imported from .runner) so building the `eeec` parser stays cheap
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "experiment", help="reproduce the paper's experiments (data, plots, reports)",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("name", choices=(*EXPERIMENTS, "all"), help="which experiment")
+    p.add_argument("--reps", type=int, default=None,
+                   help="repetitions per setup (default: the paper's: 50 for type2, 5/5/10 for type3)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help=f"worker processes (default: all cores, here {default_jobs()})")
+    p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
+    p.add_argument("--seed", type=int, default=1, help="base seed; run i uses a seed derived from it and i")
+    p.add_argument("--hil", action="store_true",
+                   help="type3: run the real firmware in simavr instead of the board emulations")
+    p.add_argument("--keep-runs", action="store_true",
+                   help="type3: keep every bench run's folder (run log, ground truth) under <out>/<name>/runs")
+    p.add_argument("--no-progress", action="store_true", help="no progress output on stderr")
+    p.set_defaults(func=main)
+    return p
+
+
+def _module(name: str):
+    import importlib
+    return importlib.import_module(f"eeec.experiments.{name}")
+
+
+def command_line(args: argparse.Namespace, name: str) -> str:
+    parts = ["eeec", "experiment", name]
+    if args.reps is not None:
+        parts += ["--reps", str(args.reps)]
+    parts += ["--out", str(args.out), "--seed", str(args.seed)]
+    if args.hil:
+        parts.append("--hil")
+    return shlex.join(parts)
+
+
+def run_one(name: str, args: argparse.Namespace, jobs: int) -> "object":
+    from .common import Context
+    from .publish import write_report
+
+    out = pathlib.Path(args.out)
+    ctx = Context(out=out / name, seed=args.seed, jobs=jobs, reps=args.reps, hil=args.hil,
+                  progress=not args.no_progress, keep_runs=args.keep_runs, command=command_line(args, name))
+    t0 = time.monotonic()
+    outcome = _module(name).run(ctx)
+    outcome.wall_s = time.monotonic() - t0
+    write_report(outcome, ctx)
+    return outcome
+
+
+def main(args: argparse.Namespace) -> int:
+    from .publish import write_index
+
+    jobs = args.jobs if args.jobs and args.jobs > 0 else default_jobs()
+    if args.reps is not None and args.reps < 1:
+        print(f"eeec experiment: --reps {args.reps}: must be at least 1", file=sys.stderr)
+        return 2
+    names = EXPERIMENTS if args.name == "all" else (args.name,)
+    t0 = time.monotonic()
+    outcomes = []
+    for name in names:
+        outcome = run_one(name, args, jobs)
+        outcomes.append(outcome)
+        print(f"{name}: {outcome.wall_s:.1f} s -> {pathlib.Path(args.out) / name / 'report.md'}",
+              file=sys.stderr)
+    if args.name == "all":
+        total = time.monotonic() - t0
+        index, page = write_index(outcomes, pathlib.Path(args.out), command_line(args, "all"), total, jobs)
+        print(f"all: {total:.1f} s -> {index}, {page}", file=sys.stderr)
+    return 0

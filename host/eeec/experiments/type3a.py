@@ -1,0 +1,9 @@
+"""`eeec experiment type3a`: see `type3.py`."""
+from __future__ import annotations
+
+from .common import Context, Outcome
+from .type3 import run as _run
+
+
+def run(ctx: Context) -> Outcome:
+    return _run(ctx, "type3a")

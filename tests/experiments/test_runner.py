@@ -1,0 +1,55 @@
+"""Per-run seeds, run ordering and the progress output."""
+from __future__ import annotations
+
+import io
+
+from eeec.experiments.progress import Progress
+from eeec.experiments.runner import derive_seed, make_specs, run_specs
+
+
+def _square(spec):
+    return spec.index, spec.seed, spec.params["x"] ** 2
+
+
+def test_seeds_depend_on_base_name_and_index_only():
+    assert derive_seed(1, "type2", 3) == derive_seed(1, "type2", 3)
+    seeds = {derive_seed(1, "type2", i) for i in range(200)}
+    assert len(seeds) == 200
+    assert derive_seed(2, "type2", 0) != derive_seed(1, "type2", 0)
+    assert derive_seed(1, "type3a", 0) != derive_seed(1, "type2", 0)
+
+
+def test_results_come_back_in_run_order_whatever_the_jobs():
+    specs = make_specs("t", 7, [{"x": x} for x in range(9)])
+    serial = run_specs(_square, specs, jobs=1, label="t", progress=False)
+    parallel = run_specs(_square, specs, jobs=2, label="t", progress=False)
+    assert serial == parallel
+    assert [r[0] for r in serial] == list(range(9))
+    assert [r[2] for r in serial] == [x * x for x in range(9)]
+
+
+def test_progress_prints_plain_lines_when_not_a_terminal():
+    buf = io.StringIO()
+    bar = Progress("demo", 20, stream=buf)
+    for _ in range(20):
+        bar.update()
+    bar.close()
+    lines = buf.getvalue().splitlines()
+    assert lines[0] == "demo: 20 runs"
+    assert lines[-1].startswith("demo: 20/20 runs")
+    assert "\r" not in buf.getvalue()
+    assert len(lines) <= 12   # a line per tenth, not per run
+
+
+def test_progress_redraws_one_line_on_a_terminal():
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+    buf = Tty()
+    bar = Progress("demo", 3, stream=buf)
+    for _ in range(3):
+        bar.update()
+    bar.close()
+    text = buf.getvalue()
+    assert text.count("\r") >= 3 and text.endswith("\n")
+    assert "[" + "#" * 28 + "]" in text
