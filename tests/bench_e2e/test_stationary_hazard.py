@@ -22,7 +22,11 @@ def check_hazard_run(run) -> None:
     assert top is not None, run.describe()
     assert first["very_low"] < first["low"] < first["medium"] < top, run.describe()
     # and the gap was closing while it did: distance at the first L > at the first M > at the first H/VH
-    gap_at = {t: r["front_m"] for r in run.rows for t in [r["t_s"]]}
+    # (the last distance measured at that tick: a dropped echo repeats the prediction, front_m None)
+    gap_at, last = {}, None
+    for r in run.rows:
+        last = r["front_m"] if r.get("front_m") is not None else last
+        gap_at[r["t_s"]] = last
     assert gap_at[first["low"]] > gap_at[first["medium"]] > gap_at[top], run.describe()
 
 
