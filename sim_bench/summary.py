@@ -45,7 +45,8 @@ def write_truth(samples: Sequence[TruthSample], path: str | os.PathLike[str]) ->
                         for v in (getattr(s, n) for n in names)])
 
 
-def _periods(times: Sequence[float], flags: Sequence[bool]) -> list[list[float]]:
+def flag_periods(times: Sequence[float], flags: Sequence[bool]) -> list[list[float]]:
+    """[start, end] of every run of set flags (end: the first unset sample, or the last time)."""
     out: list[list[float]] = []
     start: float | None = None
     for t, on in zip(times, flags):
@@ -123,7 +124,7 @@ def summarise(truth: Sequence[TruthSample], log: RunLog | None, *, scenario: str
         known = [x for x in rules if x is not None]
         rule_switches = sum(1 for a, b in zip(known, known[1:]) if a != b)
         learned = [bool(_num(r.get("learned_mode"))) for r in rows]
-        aggressive = _periods(t, learned)
+        aggressive = flag_periods(t, learned)
     if log is not None and log.ticks:
         last = log.ticks[-1]
         for role in ("thalamus", "motor"):

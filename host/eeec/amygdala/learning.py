@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from .levels import FearLevel
 
-__all__ = ["LearnerState", "TrafficPatternLearner"]
+__all__ = ["LearnerState", "TrafficPatternLearner", "learner_side"]
 
 
 @dataclass(frozen=True)
@@ -30,8 +30,8 @@ class LearnerState:
     switched: bool             # this tick was a switch
 
 
-def _side(level: FearLevel) -> int:
-    """0 = below Medium, 1 = Medium, 2 = High or Very High."""
+def learner_side(level: FearLevel | int) -> int:
+    """0 = below Medium, 1 = Medium, 2 = High or Very High: a switch is 1 <-> 2."""
     return 2 if level >= FearLevel.HIGH else (1 if level == FearLevel.MEDIUM else 0)
 
 
@@ -60,7 +60,7 @@ class TrafficPatternLearner:
         if self._last_t is not None and t < self._last_t:
             raise ValueError(f"learner time went backwards: t = {t!r} after {self._last_t!r}")
         self._last_t = t
-        side = _side(level)
+        side = learner_side(level)
         switched = self._prev_side is not None and {side, self._prev_side} == {1, 2}
         self._prev_side = side
         horizon = t - self.window_s

@@ -18,7 +18,7 @@ from eeec.controller import Percept
 from . import netlogo
 
 M_PER_PATCH = netlogo.PATCH_FT * 0.3048            # 30.48 m
-MPS_PER_SPEED = netlogo.MPH_PER_SPEED * netlogo.MPH_TO_MPS / 1.0   # patches/tick -> m/s via mph
+MPS_PER_SPEED = netlogo.MPH_PER_SPEED * netlogo.MPH_TO_MPS   # patches/tick -> m/s via mph
 
 # The appraisal's parameters for the NetLogo road (everything not named keeps the
 # shipped amygdala default). Eq. 2's t and a; the SSD margin is one patch (a

@@ -50,7 +50,6 @@ WORLD_PATCHES = 51          # pxcor -25 .. 25
 MIN_PXCOR = -25
 PATCH_FT = 100.0            # section 4.2.1: each patch represents 100 feet
 MPH_PER_SPEED = 100.0       # 1 patch/tick shown as 100 mph
-FT_PER_M = 1 / 0.3048
 MPH_TO_MPS = 0.44704
 TICK_S = PATCH_FT / (MPH_PER_SPEED * 5280 / 3600)   # 0.6818 s: 1 patch at 100 mph
 REACTION_TIME_S = 0.423     # fitted to Table 11's SSD column (see module docstring)

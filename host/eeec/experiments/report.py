@@ -41,3 +41,8 @@ def link(prefix: str, filename: str, text: str | None = None) -> str:
 
 def command_block(command: str) -> str:
     return f"```sh\n{command}\n```"
+
+
+def command_section(command: str) -> str:
+    """The opening of a report: the command that made it (empty when unknown)."""
+    return f"Command:\n\n{command_block(command)}" if command else ""

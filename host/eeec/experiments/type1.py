@@ -18,7 +18,7 @@ from eeec.fuzzy import SYSTEM_NAMES, load_model, make_engine, model_path
 
 from . import paper, plots
 from .common import Context, Outcome
-from .report import command_block, image, link, num, table
+from .report import command_section, image, link, num, table
 from .tidy import write_csv
 
 NAME = "type1"
@@ -194,7 +194,7 @@ def run(ctx: Context) -> Outcome:
     fear_boundaries = load_config().levels.boundaries
 
     def render(prefix: str) -> str:
-        parts = [f"Command:\n\n{command_block(ctx.command)}" if ctx.command else ""]
+        parts = [command_section(ctx.command)]
         parts.append("### Table 2: undesirability validation cases\n")
         parts.append(
             f"Error = ours - paper. Max |error|: default model {num(headline['table2_max_abs_error_default'])} "

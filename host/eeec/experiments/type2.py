@@ -16,7 +16,7 @@ from scipy import stats
 from . import netlogo, paper, plots
 from .common import Context, Outcome
 from .netfear import NetLogoFear
-from .report import command_block, image, link, num, table
+from .report import command_section, image, link, num, table
 from .runner import RunSpec, derive_seed, run_specs
 from .tidy import write_csv
 
@@ -250,7 +250,7 @@ def run(ctx: Context) -> Outcome:
     headline["collisions_ssd_rule_runs"] = sum(1 for x in summaries if x["rule"] == "ssd" and x["collisions"])
 
     def render(prefix: str) -> str:
-        parts = [f"Command:\n\n{command_block(ctx.command)}" if ctx.command else ""]
+        parts = [command_section(ctx.command)]
         parts.append(f"{len(paper.TABLE7)} setups x {reps} repetitions x {paper.TICKS} ticks, for each of the "
                      f"two bullet rules below; tidy data in {link(prefix, 'ticks.csv')} (one row per tick per "
                      f"run) and {link(prefix, 'summary.csv')} (one row per run). Speeds in patches/tick "

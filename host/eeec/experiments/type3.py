@@ -23,9 +23,12 @@ from typing import Any, Callable
 
 import numpy as np
 
+from eeec.amygdala.learning import learner_side
+from sim_bench.summary import flag_periods
+
 from . import paper, plots
 from .common import Context, Outcome
-from .report import command_block, image, link, num, table
+from .report import command_section, image, link, num, table
 from .runner import RunSpec, default_jobs, derive_seed, run_specs
 from .scenarios import variant
 from .tidy import write_csv
@@ -43,11 +46,6 @@ class Study:
     reps: int                                 # the paper's repetitions per arm
     duration_s: float                         # kept short: bench runs are real time
     overrides: dict[str, Any] = field(default_factory=dict)
-
-
-def _cruise_speed() -> float:
-    from eeec.amygdala.config import load_config
-    return load_config().rules.v_max_mps
 
 
 STUDIES = {
@@ -73,10 +71,14 @@ TICK_COLUMNS = ["arm", "rep", "seed", "t_s", "front_m", "gap_m", "speed_mps", "s
 # --------------------------------------------------------------------------- one bench run
 
 @functools.lru_cache(maxsize=1)
-def _rules():
-    """The driving rules' rates of the shipped amygdala config (what the daemon runs)."""
+def _config():
+    """The shipped amygdala config (what the daemon runs): rates, levels, learner."""
     from eeec.amygdala.config import load_config
-    return load_config().rules
+    return load_config()
+
+
+def _rules():
+    return _config().rules
 
 
 def _rates(rule: float | None) -> tuple[float | None, float | None]:
@@ -190,24 +192,15 @@ def analyse_3a(run: dict) -> dict[str, Any]:
 
 
 def _side(level: float | None) -> int:
-    """The learner's view: 0 below Medium, 1 Medium, 2 High or Very High."""
+    """The learner's view of a logged level (no level: below Medium)."""
     if level is None or math.isnan(level):
         return 0
-    return 2 if level >= 3 else (1 if level == 2 else 0)
+    return learner_side(int(level))
 
 
 def periods(rows: list[dict], key: str) -> list[tuple[float, float]]:
-    out, start = [], None
-    for r in rows:
-        on = bool(r[key])
-        if on and start is None:
-            start = r["t_s"]
-        elif not on and start is not None:
-            out.append((start, r["t_s"]))
-            start = None
-    if start is not None and rows:
-        out.append((start, rows[-1]["t_s"]))
-    return out
+    """(start, end) of every stretch of rows where `key` is set (the bench summary's rule)."""
+    return [tuple(p) for p in flag_periods([r["t_s"] for r in rows], [bool(r[key]) for r in rows])]
 
 
 def analyse_3b(run: dict) -> dict[str, Any]:
@@ -303,7 +296,7 @@ def run_study(ctx: Context, study: Study) -> tuple[list[dict], list[dict], list[
     scen_dir = ctx.out / "scenarios"
     specs = []
     for scenario, arm in study.arms:
-        over = {k: ({kk: (round(0.9 * _cruise_speed(), 3) if vv == "<cruise>" else vv) for kk, vv in v.items()}
+        over = {k: ({kk: (round(0.9 * _rules().v_max_mps, 3) if vv == "<cruise>" else vv) for kk, vv in v.items()}
                     if isinstance(v, dict) else v) for k, v in study.overrides.items()}
         path = variant(scenario, over, scen_dir, study.name)
         for rep in range(1, reps + 1):
@@ -342,8 +335,7 @@ def report_3a(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
         _, g = _series(run, "gap_m")
         axes[0].plot(t, f, lw=1.0, label=f"rep {run['rep']}")
         axes[1].plot(t, g, lw=1.0)
-    from eeec.amygdala.config import load_config
-    bounds = load_config().levels.boundaries
+    bounds = _config().levels.boundaries
     for b in bounds:
         axes[0].axhline(b, color="grey", lw=0.5, ls=":")
     axes[0].set_ylabel("fear intensity")
@@ -384,8 +376,7 @@ def report_3a(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
         headline[f"mean_gap_first_{n.lower().replace(' ', '_')}_m"] = float(np.mean(vals)) if vals else None
 
     def render(prefix: str) -> str:
-        parts = [f"Command:\n\n{command_block(ctx.command)}" if ctx.command else ""]
-        parts.append(_setup_text(ctx, study, runs))
+        parts = _report_head(ctx, study, runs)
         parts.append("### Distance at which each fear level is first reached\n")
         parts.append("Ground-truth gap at the first sonar frame whose fear level is at least the named level "
                      "(Very Low: the gap at the start). The paper's figure 14 gives one run: 0.1 (Very Low) "
@@ -448,8 +439,7 @@ def report_3b(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
         headline[f"{key}_min_gap_m"] = min((s["min_gap_m"] for s in ss if s["min_gap_m"] is not None), default=None)
 
     def render(prefix: str) -> str:
-        parts = [f"Command:\n\n{command_block(ctx.command)}" if ctx.command else ""]
-        parts.append(_setup_text(ctx, study, runs))
+        parts = _report_head(ctx, study, runs)
         parts.append("### Per run\n")
         parts.append("High<->Medium switches: tick-to-tick changes between Medium and High-or-Very-High (what rule "
                      "iv counts); learned periods: stretches in which the learner holds rule ii (leader aggressive "
@@ -487,9 +477,7 @@ def report_3b(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
 
 def _learning_text(by: dict[str, list[dict]]) -> str:
     """Why rule iv did or did not engage, from the runs themselves."""
-    from eeec.amygdala.config import load_config
-    cfg = load_config()
-    ln, rules = cfg.learning, cfg.rules
+    ln, rules = _config().learning, _rules()
     aggr = by.get("aggressive", [])
     learned = sum(1 for s in aggr if s["learned_periods"])
     text = (f"Rule iv engages after {ln.switch_threshold} High<->Medium switches within {ln.window_s:g} s "
@@ -543,8 +531,7 @@ def report_3c(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
     }
 
     def render(prefix: str) -> str:
-        parts = [f"Command:\n\n{command_block(ctx.command)}" if ctx.command else ""]
-        parts.append(_setup_text(ctx, study, runs))
+        parts = _report_head(ctx, study, runs)
         parts.append("### Delays and stopping margin\n")
         parts.append("Times from the moment the pedestrian steps out (ground truth): to the first echo of it, to "
                      "the first sonar frame whose decision is rule iii (brake command), to the motor board's "
@@ -590,6 +577,11 @@ firmware reports echoes beyond `sonar_max_range_mm` (default {rng.default} mm, p
 mm) as out of range, so nothing farther than {metres:g} m reaches the agent: fear cannot rise at the
 10 m and 6 m of figure 14, and the 7 m initial gap of the car-following test starts out unseen.
 """
+
+
+def _report_head(ctx: Context, study: Study, runs: list[dict]) -> list[str]:
+    """The start of every Type 3 report: the command, then how the runs were set up."""
+    return [command_section(ctx.command), _setup_text(ctx, study, runs)]
 
 
 def _setup_text(ctx: Context, study: Study, runs: list[dict]) -> str:
