@@ -16,6 +16,8 @@ import warnings
 import numpy as np
 from skfuzzy import control as ctrl
 
+from eeec.amygdala import FearComputer, appraise, load_config
+from eeec.controller import Percept
 from eeec.fuzzy import SYSTEM_NAMES, load_model, make_engine
 from eeec.fuzzy.reference import build_control_system
 
@@ -56,15 +58,22 @@ def main(argv: list[str] | None = None) -> int:
     rng = np.random.default_rng(2024)
     print(f"model {model.name}; numpy {np.__version__}; python {sys.version.split()[0]}")
 
-    # 1. one fear step = the three systems for one sample (what the controller does per tick)
-    steps = rng.random((400, 6))
+    # 1. one fear step as the agent does it per tick: the three systems for one sample plus
+    #    the combination (stretch, f_F, threshold), i.e. FearComputer.compute on an appraisal
+    cfg = load_config()
+    percepts = [Percept(front_m=float(g), ego_speed_mps=float(v), closing_speed_mps=float(c),
+                        confidence=float(k))
+                for g, v, c, k in zip(rng.uniform(0, 12, 400), rng.uniform(0, 4, 400),
+                                      rng.uniform(-2, 4, 400), rng.random(400))]
+    steps = [(appraise(p, cfg.appraisal),) for p in percepts]
+    fear_fast, fear_ref = FearComputer(fast, cfg.fear), FearComputer(ref, cfg.fear)
     for row in steps[:3]:          # warm up (skfuzzy builds its systems lazily)
-        fast.evaluate_all(*row), ref.evaluate_all(*row)
-    t_fast = per_call(fast.evaluate_all, steps, repeat=5)
-    t_ref = per_call(ref.evaluate_all, steps[:40], repeat=1)
-    print("\n[1] one fear step (3 systems, 1 sample, scalar inputs)")
-    print(f"    fast     {t_fast * 1e6:9.1f} us/step   (median of 5 passes over 400 random steps)")
-    print(f"    skfuzzy  {t_ref * 1e6:9.1f} us/step   (40 random steps, element-wise control API)")
+        fear_fast.compute(*row), fear_ref.compute(*row)
+    t_fast = per_call(fear_fast.compute, steps, repeat=5)
+    t_ref = per_call(fear_ref.compute, steps[:40], repeat=1)
+    print("\n[1] one full fear step (3 systems + f_F and threshold, 1 sample, scalar inputs)")
+    print(f"    fast     {t_fast * 1e6:9.1f} us/step   (median of 5 passes over 400 random percepts)")
+    print(f"    skfuzzy  {t_ref * 1e6:9.1f} us/step   (40 random percepts, element-wise control API)")
     print(f"    speed ratio fast/skfuzzy: {t_ref / t_fast:,.0f}x")
 
     # 2. a batch of samples, all three systems, array inputs
