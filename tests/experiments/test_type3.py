@@ -67,3 +67,12 @@ def test_type3c_brakes_for_the_pedestrian(tmp_path, run_experiment):
     assert float(run["stopping_margin_m"]) > 0.0
     headline = json.loads((out / "headline.json").read_text())
     assert headline["runs_braking"] == 1
+
+
+@pytest.mark.hil
+def test_type3c_with_hil_runs_the_real_firmware(tmp_path, run_experiment, firmware_elves, avr_harness):
+    out = run_experiment("type3c", tmp_path, "--reps", "1", "--seed", "1", "--hil")
+    (run,) = _summary(out)
+    assert run["mode"] == "hil"
+    assert run["collision"] == "0" and float(run["stopping_margin_m"]) > 0.0
+    assert 0.0 <= float(run["brake_command_delay_s"]) < 1.0
