@@ -43,6 +43,7 @@ from typing import Any, Callable, ClassVar, Protocol
 from eeec.daemon.supervisor import IdentityMismatch
 from sim_bench.defaults import DEFAULT_SCENARIO, FAULT_KINDS
 from sim_bench.scenario import Scenario, load_scenario
+from sim_bench.sonar import SonarArray, corner_mounts
 from sim_bench.summary import TruthSample, summarise, write_truth
 from sim_bench.vehicle import BRAKE as BRAKE_PINS, Actuation
 from sim_bench.world import World
@@ -166,6 +167,7 @@ class BenchResult:
 
 # ------------------------------------------------------------------ one bench step
 
+OVERRUN_S = 0.05   # real time: a physics step this late counts as an overrun (the summary's physics_overruns)
 STILL_MPS = 0.02   # end_when_stopped_s: the ego counts as standing still below this
 
 
@@ -302,7 +304,7 @@ class Physics(threading.Thread):
                 # a late tick steps the whole gap (the boards held their outputs meanwhile), so
                 # world time stays on the wall clock; only absurd stalls are cut short
                 dt = min(now - last, 0.5)
-                if now - last > 0.05:
+                if now - last > OVERRUN_S:
                     self.overruns += 1
                 last = now
                 self.loop.tick(now, dt)
@@ -350,7 +352,9 @@ class EmulatedRig:
             link_dir.mkdir(parents=True, exist_ok=True)
             ports = {role: {"link": link_dir / role} for role in ("motor", "thalamus")}
         self.motor = MotorBoard(clock=clock, rng=rngs[0], **ports["motor"])
-        self.thalamus = ThalamusBoard(world.ping, clock=clock, rng=rngs[1], **ports["thalamus"])
+        self.thalamus = ThalamusBoard(world.ping, clock=clock, rng=rngs[1],
+                                      no_target_pulse_us=int(round(world.sonars.params.no_target_pulse_ms * 1000)),
+                                      **ports["thalamus"])
         self.thalamus_path = self.thalamus.path
         self.motor_path = self.motor.path
         self._lock = threading.Lock()     # fault calls come from the orchestrator thread
@@ -618,6 +622,16 @@ class _FaultPlan:
             last.t_s > self.collision_at + after_s
 
 
+def _side_sonar_heading(opts: BenchOptions) -> float | None:
+    """The side-sonar heading the controller's config declares (None: the paper's sideways sonars)."""
+    from eeec.daemon.assemble import is_eeec, make_controller
+
+    if not is_eeec(opts.controller):
+        return None
+    controller = make_controller(opts.controller, str(opts.model) if opts.model else None, opts.agent_config)
+    return getattr(controller, "side_sonar_heading_deg", None)
+
+
 def run_bench(opts: BenchOptions, on_start: Callable[[Any, Any], None] | None = None) -> BenchResult:
     """One run. `on_start(loop_or_physics, daemon)` is called when the scenario clock starts."""
     sc = opts.scenario if isinstance(opts.scenario, Scenario) else load_scenario(opts.scenario)
@@ -626,6 +640,11 @@ def run_bench(opts: BenchOptions, on_start: Callable[[Any, Any], None] | None = 
     out = pathlib.Path(opts.out_dir) if opts.out_dir else _default_out(opts, sc, seed)
     out.mkdir(parents=True, exist_ok=True)
     world = sc.build(seed, auto_sonar=False)
+    heading = _side_sonar_heading(opts)
+    if heading is not None:
+        # the controller's side sonars sit at the front corners, angled off the nose (the agent's
+        # intrusion option): the virtual car is built as its config describes it
+        world.sonars = SonarArray(world.sonars.params, corner_mounts(heading, world.ego.params.width_m))
     run = _run_realtime if opts.realtime else _run_lockstep
     return run(opts, sc, seed, duration, out, world, on_start)
 

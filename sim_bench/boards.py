@@ -467,8 +467,10 @@ class ThalamusBoard(EmulatedBoard):
     NO_TARGET_PULSE_US = 38000  # HC-SR04: nothing heard -> a ~38 ms pulse
     FAULT_STREAK = 5            # consecutive no_echo/timeout readings -> Event(sensor_fault), as the sketch
 
-    def __init__(self, sense: Callable[[int], SonarReading], **kw) -> None:
+    def __init__(self, sense: Callable[[int], SonarReading], no_target_pulse_us: int | None = None, **kw) -> None:
         self.sense = sense
+        if no_target_pulse_us is not None:
+            self.NO_TARGET_PULSE_US = int(no_target_pulse_us)
         self.logic = fwlogic.ThalamusLogic()
         super().__init__(**kw)
         self._reset_state()

@@ -32,6 +32,7 @@ import os
 import sys
 
 from eeec.daemon.assemble import CONTROLLER_HELP, controller_arg
+from eeec.argtypes import whole_number
 from sim_bench.defaults import DEFAULT_SCENARIO, FAULT_KINDS
 
 JSON_KEYS = ["collision", "impact_speed_mps", "min_gap_m", "min_ttc_s", "max_decel_mps2", "time_at_level_s",
@@ -57,14 +58,7 @@ def _fault(text: str):
                                          f"{', '.join(FAULT_KINDS)})") from None
 
 
-def _jobs(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--jobs {text!r}: must be a whole number >= 1") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--jobs {n}: must be >= 1 (the worker processes of a sweep)")
-    return n
+_jobs = whole_number("--jobs", 1, "the worker processes of a sweep")
 
 
 def _duration(text: str) -> float:

@@ -51,6 +51,7 @@ class Suite:
     sonar: dict[str, dict[str, Any]]
     scenarios: tuple[SuiteScenario, ...]
     source: str = ""
+    target: tuple[int, float] | None = None    # (runs, minutes): the wall-time goal the page checks
 
     def narrowed(self, controllers: Iterable[str] | None = None, seeds: Iterable[int] | None = None,
                  scenarios: Iterable[str] | None = None, sonar: Iterable[str] | None = None) -> "Suite":
@@ -72,7 +73,7 @@ class Suite:
         return Suite(self.name, self.description, ctrls,
                      tuple(seeds) if seeds is not None else self.seeds,
                      {k: self.sonar[k] for k in pick(list(self.sonar), sonar, "sonar condition")},
-                     pick(self.scenarios, scenarios, "scenario"), self.source)
+                     pick(self.scenarios, scenarios, "scenario"), self.source, self.target)
 
 
 def _check_controllers(names: Iterable[str], where: str) -> None:
@@ -104,7 +105,7 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
     except tomllib.TOMLDecodeError as exc:
         raise CompareError(f"{path.name}: not valid TOML: {exc}") from None
     where = path.name
-    known = {"description", "controllers", "seeds", "sonar", "scenarios"}
+    known = {"description", "controllers", "seeds", "sonar", "scenarios", "target"}
     for key in raw:
         if key not in known:
             raise CompareError(f"{where}: unknown key {key!r} (known: {', '.join(sorted(known))})")
@@ -152,8 +153,17 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
             except ScenarioError as exc:
                 raise CompareError(f"{w} ({cond} sonar): {exc}") from None
         scenarios.append(item)
+    target = raw.get("target")
+    if target is not None:
+        ok = (isinstance(target, dict) and set(target) == {"runs", "minutes"}
+              and isinstance(target["runs"], int) and not isinstance(target["runs"], bool) and target["runs"] > 0
+              and isinstance(target["minutes"], (int, float)) and not isinstance(target["minutes"], bool)
+              and target["minutes"] > 0)
+        if not ok:
+            raise CompareError(f"{where}: target = {target!r}: must be {{ runs = N > 0, minutes = M > 0 }}")
+        target = (int(target["runs"]), float(target["minutes"]))
     return Suite(path.stem, str(raw.get("description", "")), tuple(controllers), seeds, sonar,
-                 tuple(scenarios), str(path))
+                 tuple(scenarios), str(path), target)
 
 
 def scenario_for(item: SuiteScenario, sonar: dict[str, Any]):
@@ -227,6 +237,22 @@ class CompareResult:
     @property
     def errors(self) -> list[dict[str, Any]]:
         return [r for r in self.rows if r.get("status") != "ok"]
+
+
+def load_result(out_dir: str | os.PathLike) -> CompareResult:
+    """An earlier comparison's rows (DIR/runs.csv) with its suite, to report beside another."""
+    path = pathlib.Path(out_dir) / "runs.csv"
+    if not path.is_file():
+        raise CompareError(f"{out_dir}: no runs.csv (run eeec compare --out {out_dir} first)")
+    meta, rows = _read_rows(path)
+    if "suite" not in meta:
+        raise CompareError(f"{path}: no '# suite=' line: not a comparison's rows")
+    suite = load_suite(meta["suite"])
+    seeds = tuple(sorted({int(r["seed"]) for r in rows}))
+    controllers = tuple(c for c in suite.controllers if any(r["controller"] == c for r in rows))
+    import dataclasses
+
+    return CompareResult(dataclasses.replace(suite, seeds=seeds or suite.seeds, controllers=controllers), path, rows)
 
 
 def _read_rows(path: pathlib.Path) -> tuple[dict[str, str], list[dict[str, Any]]]:

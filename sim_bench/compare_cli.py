@@ -27,7 +27,7 @@ def _names(text: str) -> list[str]:
 
 
 def main(args: argparse.Namespace) -> int:
-    from sim_bench.compare import CompareError, load_suite, run_compare
+    from sim_bench.compare import CompareError, load_result, load_suite, run_compare
     from sim_bench.sweep import SweepError, parse_seeds
 
     try:
@@ -48,6 +48,11 @@ def main(args: argparse.Namespace) -> int:
         except ControllerError as exc:
             print(f"eeec compare: {exc}", file=sys.stderr)
             return 2
+    try:   # read now, so a wrong --also fails before the runs
+        also = [load_result(d) for d in args.also or ()]
+    except CompareError as exc:
+        print(f"eeec compare: --also: {exc}", file=sys.stderr)
+        return 2
     from sim_bench.bench import REPO
     from eeec.experiments.jobs import default_jobs
 
@@ -78,7 +83,7 @@ def main(args: argparse.Namespace) -> int:
     report = args.report or os.path.join(out, "comparison.md")
     cmd = "eeec compare " + " ".join(a for a in sys.argv[2:]) if len(sys.argv) > 1 and sys.argv[1] == "compare" \
         else "eeec compare"
-    write_report(res, report, command=cmd.strip(), crosscheck=cross)
+    write_report(res, report, command=cmd.strip(), crosscheck=cross, also=also)
     print(f"runs          {res.ran} run now, {res.resumed} resumed, {len(res.errors)} errors, "
           f"{res.wall_s / 60:.1f} min")
     print(f"rows          {res.csv_path}")
@@ -99,6 +104,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", metavar="A-B", help="seeds (default: the suite's, 1-100)")
     p.add_argument("--jobs", type=_jobs, metavar="N", help="worker processes (default: all cores)")
     p.add_argument("--out", metavar="DIR", help="rows, example traces, errors (default runs/compare-SUITE)")
+    p.add_argument("--also", metavar="DIR", action="append",
+                   help="also show the paper-6C figure of another comparison's rows (e.g. docs/pedestrian: "
+                        "6C over 1,000 seeds); repeatable")
     p.add_argument("--report", metavar="FILE", help="the Markdown report (default DIR/comparison.md)")
     p.add_argument("--sumo-check", action="store_true", help="add the SUMO cross-check of IDM and ACC")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

@@ -116,8 +116,9 @@ def _identical(res: CompareResult) -> dict[str, tuple[int, int]]:
     return out
 
 
-ORACLE_PHYSICAL, ORACLE_SENSOR = "oracle-physical", "oracle-sensor"
-CLASSES = ("unavoidable", "sensor-limited", "decision-limited")
+from sim_bench.honest import CLASSES, ORACLE_PHYSICAL, ORACLE_SENSOR, classify  # noqa: E402
+
+PAPER_6C = "6c_pedestrian"      # the suite entry that is the paper's section 6 C test
 
 
 def collision_classes(res: CompareResult) -> dict[tuple[str, str], dict[str, Any]]:
@@ -128,26 +129,113 @@ def collision_classes(res: CompareResult) -> dict[tuple[str, str], dict[str, Any
 
     if ORACLE_PHYSICAL not in res.suite.controllers or ORACLE_SENSOR not in res.suite.controllers:
         return {}
-    ok = {(r["scenario"], r["sonar"], r["seed"], r["controller"]): r for r in res.rows if r.get("status") == "ok"}
     out: dict[tuple[str, str], dict[str, Any]] = {}
-    for (sc, cond, seed, c), r in ok.items():
+    for (sc, cond, seed, c), cls in classify(res.rows).items():
         cell = out.setdefault((c, cond), {"runs": 0, **{k: 0 for k in CLASSES}, "unclassified": 0})
         cell["runs"] += 1
-        if not r["collision"]:
-            continue
-        phys, sens = ok.get((sc, cond, seed, ORACLE_PHYSICAL)), ok.get((sc, cond, seed, ORACLE_SENSOR))
-        if phys is None or sens is None:
+        if cls is None:
             cell["unclassified"] += 1
-        elif phys["collision"]:
-            cell["unavoidable"] += 1
-        elif sens["collision"]:
-            cell["sensor-limited"] += 1
-        else:
-            cell["decision-limited"] += 1
+        elif cls != "none":
+            cell[cls] += 1
     for cell in out.values():
         for k in CLASSES:
             cell[f"{k}_ci"] = wilson(cell[k], cell["runs"])
     return out
+
+
+def classes_per_scenario(res: CompareResult) -> list[str]:
+    """One row per scenario and sonar condition, one column per controller: collisions as
+    total (unavoidable / sensor-limited / decision-limited)."""
+    suite = res.suite
+    cls = classify(res.rows)
+    L = ["| scenario | sonar | " + " | ".join(f"`{c}`" for c in suite.controllers) + " |",
+         "|---|---|" + "---|" * len(suite.controllers)]
+    for item in suite.scenarios:
+        for cond in suite.sonar:
+            cells = []
+            for c in suite.controllers:
+                ks = [v for k, v in cls.items() if k[0] == item.id and k[1] == cond and k[3] == c]
+                hit = [v for v in ks if v != "none"]
+                if not ks:
+                    cells.append("–")
+                elif not hit:
+                    cells.append(f"0/{len(ks)}")
+                else:
+                    cells.append(f"{len(hit)}/{len(ks)} (" + "/".join(str(hit.count(k)) for k in CLASSES) + ")")
+            L.append(f"| {item.id} | {cond} | " + " | ".join(cells) + " |")
+    L.append("")
+    return L
+
+
+SIDE = "eeec-side"
+
+
+def side_intrusion(res: CompareResult) -> list[str]:
+    """`eeec-side` against `eeec`, run for run (same scenario, sonar and seed): collisions either
+    way, the runs one avoided and the other did not, hard brakes and first brakes (a brake where
+    the other drove on is a false brake where nobody crossed)."""
+    suite = res.suite
+    if SIDE not in suite.controllers or EEEC not in suite.controllers:
+        return []
+    keyed = {(r["scenario"], r["sonar"], int(float(r["seed"])), r["controller"]): r
+             for r in res.rows if r.get("status") == "ok"}
+    L = ["| scenario | sonar | pairs | collisions `eeec` | collisions `eeec-side` | avoided only with it | "
+         "hit only with it | hard brakes / run, off / on | runs braking, off / on |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for item in suite.scenarios:
+        for cond in suite.sonar:
+            pairs = [(keyed[k], keyed[(*k[:3], SIDE)]) for k in keyed
+                     if k[0] == item.id and k[1] == cond and k[3] == EEEC and (*k[:3], SIDE) in keyed]
+            if not pairs:
+                continue
+            n = len(pairs)
+            off = sum(int(a["collision"] or 0) for a, _ in pairs)
+            on = sum(int(b["collision"] or 0) for _, b in pairs)
+            gained = sum(1 for a, b in pairs if int(a["collision"] or 0) and not int(b["collision"] or 0))
+            lost = sum(1 for a, b in pairs if int(b["collision"] or 0) and not int(a["collision"] or 0))
+            hard = [sum(float(r["hard_brakes"] or 0) for r in side) / n for side in zip(*pairs)]
+            braking = [sum(1 for r in side if r.get("first_brake_t_s") not in (None, "")) for side in zip(*pairs)]
+            L.append(f"| {item.id} | {cond} | {n} | {off} | {on} | {gained} | {lost} | {hard[0]:.2f} / {hard[1]:.2f} | "
+                     f"{braking[0]} / {braking[1]} |")
+    L.append("")
+    return L
+
+
+def classes_of(res: CompareResult) -> bool:
+    return ORACLE_PHYSICAL in res.suite.controllers and ORACLE_SENSOR in res.suite.controllers
+
+
+def _paper_6c(res: CompareResult, fig_dir: pathlib.Path, tag: str = "") -> list[str]:
+    """The honest figure for the paper's 6 C: classes with Wilson intervals beside the paper's row and
+    the paper's sample size, the stopping-margin quantiles and their distribution."""
+    from sim_bench.honest import margin_figure, section
+
+    suite, seeds = res.suite, res.suite.seeds
+    n_paper = int(paper_6c_row()[2])
+    small = (f"; the first rows are seeds {seeds[0]}-{seeds[n_paper - 1]} alone, the paper's sample size"
+             if len(seeds) > n_paper else "")
+    L = [f"### The paper's 6 C over {len(seeds)} seeds\n",
+         f"The paper ran its pedestrian test {n_paper} times and reports no collision. Here the same test "
+         f"(`{PAPER_6C}`) over seeds {seeds[0]}-{seeds[-1]}, classed as above{small}. Stopping margin: the "
+         "ground-truth closest approach of the runs without contact (5th percentile and median).\n"]
+    for cond in suite.sonar:
+        fig_name = f"margins-{PAPER_6C}{tag}-{cond}.png"
+        margin_figure(res.rows, PAPER_6C, cond, suite.controllers, fig_dir / fig_name,
+                      title=f"{PAPER_6C}, {cond} sonar, seeds {seeds[0]}-{seeds[-1]}")
+        if len(suite.sonar) > 1:
+            L.append(f"{cond} sonar:\n")
+        L.extend(section(res.rows, PAPER_6C, cond, suite.controllers, seeds, paper_row=paper_6c_row(),
+                         figure=f"![stopping margins]({fig_dir.name}/{fig_name})"))
+    return L
+
+
+def paper_6c_row() -> list[str]:
+    """The paper's own sample for 6 C: its repetitions; it reports no collision ("each time")."""
+    from eeec.experiments import paper
+
+    n = paper.TYPE3C["reps"]
+    return ["the paper, section 6 C", "EEEC_Agent (the prototype)", str(n), f"0/{n} (\"each time\" avoided)",
+            "–", "–", "–", "–", "–"]
 
 
 def losses(res: CompareResult, tab) -> list[str]:
@@ -194,7 +282,9 @@ def losses(res: CompareResult, tab) -> list[str]:
 
 
 def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = "",
-                 crosscheck: list[dict[str, Any]] | None = None) -> pathlib.Path:
+                 crosscheck: list[dict[str, Any]] | None = None,
+                 also: list[CompareResult] | None = None) -> pathlib.Path:
+    """`also`: other comparisons' results (load_result) whose paper-6C figure the page shows too."""
     from eeec.daemon.assemble import CONTROLLERS
     from sim_bench import ncap
 
@@ -218,12 +308,14 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
     if ran:
         per = wall / ran
         jobs = sorted({i["jobs"] for i in inv})
-        minimum = 5 * 10 * 100     # the issue's floor: 5 controllers x 10 scenarios x 100 seeds
-        L.append(f"Wall time: {wall / 60:.1f} min for {ran} runs on {'/'.join(map(str, jobs))} worker "
-                 f"process(es) ({len(inv)} invocation(s)), {per:.3f} s per run: "
-                 f"{'within' if wall <= 1800 else 'over'} the 30 min target for this suite. At that rate "
-                 f"{minimum} runs (5 controllers x 10 scenarios x 100 seeds, one sonar condition) take "
-                 f"{minimum * per / 60:.0f} min.\n")
+        line = (f"Wall time: {wall / 60:.1f} min for {ran} runs on {'/'.join(map(str, jobs))} worker "
+                f"process(es) ({len(inv)} invocation(s)), {per:.3f} s per run.")
+        if suite.target:
+            runs_goal, minutes = suite.target
+            need = runs_goal * per / 60
+            line += (f" The suite's goal is {runs_goal} runs in {minutes:g} min or less; at the measured rate they "
+                     f"take {need:.1f} min: {'within' if need <= minutes else 'over'} the goal.")
+        L.append(line + "\n")
     from sim_bench.sonar import FIRMWARE_PING_INTERVAL_S
 
     front_cycle = 3 * FIRMWARE_PING_INTERVAL_S   # the round robin front, left, right
@@ -240,6 +332,21 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
              f"{ncap.START_TTC_S * ncap.K / front_cycle:.0f} front-sonar readings (one every {front_cycle:.3f} s) "
              "for the whole test. The baselines' parameters follow the same rule (data files in "
              "`host/eeec/baselines/data/`).\n")
+    if any(item.scenario.startswith("comparison/cp") for item in suite.scenarios):
+        near, far = ncap.CP["cpna"], ncap.CP["cpfa"]
+        L.append(f"The Car-to-Pedestrian crossing tests scale the same way: CPNA, an adult from the nearside (the "
+                 f"right kerb) at {near[1]:g} km/h ({ncap.speed(near[1]):.3f} m/s) starting {near[2]:g} m "
+                 f"({near[2] * ncap.K:.2f} m) from the ego's path, and CPFA, from the farside at {far[1]:g} km/h "
+                 f"({ncap.speed(far[1]):.3f} m/s) from {far[2]:g} m ({far[2] * ncap.K:.2f} m); the dummy "
+                 f"{ncap.EPTA_WIDTH_M:g} x {ncap.EPTA_DEPTH_M:g} m becomes {ncap.EPTA_WIDTH_M * ncap.K:.2f} x "
+                 f"{ncap.EPTA_DEPTH_M * ncap.K:.2f} m. Unbraked, the ego meets it at TTC {ncap.CP_START_TTC_S:g} s "
+                 "with its centre at " + ", ".join(f"{int(f * 100)}" for f in ncap.CP_IMPACT_FRACTIONS) +
+                 " % of the ego's width from the side it comes from. The protocol runs CPNA-25, CPNA-75 and "
+                 "CPFA-50; the other three complete the grid. The start and acceleration distances are the "
+                 "protocol's as we know them: the protocol document could not be consulted offline "
+                 "(`sim_bench/ncap.py`). Like every controller here, the ego drives itself: it is not held at "
+                 "the test speed by a robot driver until it brakes, so it may reach the line earlier or later "
+                 "than the unbraked timing.\n")
     from sim_bench.sonar import SonarParams
 
     base = SonarParams()
@@ -286,6 +393,24 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
                      f"{100 * cell[f'{k}_ci'][1]:.1f})" for k in CLASSES]
             L.append(f"| `{c}` | {cond} | {cell['runs']} | " + " | ".join(parts) + " |")
         L.append("")
+    if classes:
+        L.append("### Per scenario\n")
+        L.append("Collisions out of runs, and in brackets unavoidable / sensor-limited / decision-limited:\n")
+        L.extend(classes_per_scenario(res))
+        if any(item.id == PAPER_6C for item in suite.scenarios):
+            L.extend(_paper_6c(res, fig_dir))
+    for other in also or ():
+        if classes_of(other) and any(item.id == PAPER_6C for item in other.suite.scenarios):
+            L.append(f"## The paper's 6 C over more seeds (suite `{other.suite.name}`)\n")
+            L.append(f"From `{other.csv_path.as_posix()}`, the rows of `eeec compare --suite {other.suite.name}`:\n")
+            L.extend(_paper_6c(other, fig_dir, tag=f"-{other.suite.name}"))
+    side = side_intrusion(res)
+    if side:
+        L.append("## Side intrusion on and off\n")
+        L.append(f"`{SIDE}` is `{EEEC}` with the side-sonar intrusion option (beyond the paper, off by default; "
+                 "`docs/appraisal.md` section 11), its side sonars at the front corners. Run for run on the same "
+                 "scenario, sonar and seed:\n")
+        L.extend(side)
     L.append("## Summary per controller\n")
     for cond in suite.sonar:
         L.append(f"### {cond} sonar\n")

@@ -1,8 +1,8 @@
 """The limits a controller is measured against: two oracles, both Controllers in the registry.
 
   oracle-physical  ground-truth perception on the lockstep bench: every object's true box and its
-                   path (a pedestrian's scripted walk, to its stop in the lane or across it; a
-                   vehicle at its present velocity); brakes at the tyre limit the moment any
+                   path (a pedestrian's scripted walk, to its stop in the lane or across it, a
+                   Euro NCAP dummy's start and walk; a vehicle at its present velocity); brakes at the tyre limit the moment any
                    object's path meets the ego's within the prediction horizon (the time to stop
                    plus 1 s). Where it collides, the collision was unavoidable.
   oracle-sensor    the agent's own percept (the same sonar frames); brakes at the tyre limit at the
@@ -16,7 +16,7 @@ oracle needs the World, which only the lockstep bench can hand it (`needs_world`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from eeec.baselines.actuator import load_actuator, to_command
@@ -25,15 +25,31 @@ from sim_bench.road_users import lateral_overlap
 from sim_bench.vehicle import G
 
 
+def sensing_latency_s() -> float:
+    """From a front echo to full brake, as the platform is built (protocol defaults, VehicleParams):
+    the front sonar's revisit (the round robin of 3: the oracle decides only when an echo comes,
+    so it must brake one echo early), the median filter's lag ((window - 1) / 2 revisits: a closing
+    object's median is that many pings old), one control tick (a sonar frame), the actuator's dead
+    time, the brake's lag and the motor's (the drive keeps pulling while its duty decays)."""
+    from eeec.protocol import CONFIG_KEYS, ConfigKey
+    from sim_bench.vehicle import VehicleParams
+
+    tick = CONFIG_KEYS[ConfigKey.SONAR_INTERVAL_MS].default / 1000.0
+    revisit = 3 * tick
+    median_lag = (CONFIG_KEYS[ConfigKey.MEDIAN_WINDOW].default - 1) / 2.0 * revisit
+    vp = VehicleParams()
+    return revisit + median_lag + tick + vp.dead_time_s + vp.brake_lag_s + vp.motor_lag_s
+
+
 @dataclass(frozen=True)
 class OracleParams:
     set_speed_mps: float = 3.0     # the platform's cruise, as every controller's
     cruise_gain: float = 0.4
     cruise_max_accel_mps2: float = 1.0
-    latency_s: float = 0.2         # echo -> full brake: a front-sonar cycle (0.1 s), a tick, the firmware, the brake lag
+    latency_s: float = field(default_factory=sensing_latency_s)   # echo -> full brake (0.32 s as shipped)
     margin_m: float = 0.1
     horizon_extra_s: float = 1.0   # prediction beyond the time to stop
-    step_s: float = 0.02
+    fine_step_s: float = 0.002     # sideways-path sampling inside the lengthwise overlap window
 
 
 def stopping_distance(v: float, decel: float, p: OracleParams) -> float:
@@ -64,9 +80,13 @@ class _Oracle:
         return Decision(cmd, {"oracle_brake": int(brake), "conflict_m": conflict_m})
 
 
-def _lateral_path(user: Any, box: Any):
+def _lateral_path(user: Any, box: Any, t: float):
     """The object's sideways displacement after tau seconds: a pedestrian's true script (walk to
-    its stop in the lane, or on across and away), anything else none."""
+    its stop in the lane, or on across and away; a Euro NCAP dummy's start, acceleration and
+    walk), anything else none."""
+    predict = getattr(user, "predict_dy", None)
+    if predict is not None:
+        return lambda tau: predict(t, tau)
     params = getattr(user, "params", None)
     if params is None or not hasattr(params, "walk_speed_mps"):
         return lambda tau: 0.0
@@ -90,13 +110,22 @@ class PhysicalOracle(_Oracle):
     def __init__(self, params: OracleParams | None = None) -> None:
         super().__init__(params)
         self.world: Any = None
+        self._braking = False
 
-    def conflict(self) -> float | None:
-        """How far the ego's front travels, at its present speed, before it first overlaps an
-        object's predicted box (None: no conflict within the horizon)."""
+    def reset(self) -> None:
+        self._braking = False
+
+    def conflict(self, v_eval: float | None = None) -> float | None:
+        """How far the ego's front travels, at its present speed (or `v_eval`), before it first
+        overlaps an object's predicted box (None: no conflict within the horizon).
+
+        Along the road both move at constant speed, so the time window in which the ego's body
+        overlaps the box lengthwise is exact; only inside it is the sideways path sampled, every
+        `fine_step_s` (a pedestrian crossing at 1.5 m/s moves 3 mm per sample): a grazing
+        contact at the far edge of the lane is not stepped over."""
         w = self.world
         ego = w.ego
-        v = max(ego.v, 0.0)
+        v = max(ego.v if v_eval is None else v_eval, 0.0)
         mu_g = ego.mu * G
         horizon = v / mu_g + self.p.horizon_extra_s
         half, length = ego.params.width_m / 2.0, ego.params.length_m
@@ -105,19 +134,27 @@ class PhysicalOracle(_Oracle):
             box = u.box()
             if box is None:
                 continue
-            vx = u.speed_mps
-            path_y = _lateral_path(u, box)
-            tau = 0.0
-            while tau <= horizon:
-                xf = ego.x + v * tau
-                x0, x1 = box.x_rear + vx * tau, box.x_front + vx * tau
+            rel = v - u.speed_mps                   # closing speed along the road
+            # lengthwise overlap: box.x_rear + vx tau <= front(tau) and box.x_front + vx tau >= front(tau) - length
+            lo_gap, hi_gap = box.x_rear - ego.x, box.x_front + length - ego.x
+            if rel > 1e-9:
+                t0, t1 = lo_gap / rel, hi_gap / rel
+            elif lo_gap <= 0.0 <= hi_gap:
+                t0, t1 = 0.0, horizon                # alongside and not closing: overlapping throughout
+            else:
+                continue
+            t0, t1 = max(t0, 0.0), min(t1, horizon)
+            if t0 > t1:
+                continue
+            path_y = _lateral_path(u, box, w.t)
+            n = max(1, int(math.ceil((t1 - t0) / self.p.fine_step_s)))
+            for i in range(n + 1):
+                tau = t0 + (t1 - t0) * i / n
                 dy = path_y(tau)
-                y0, y1 = box.y_right + dy, box.y_left + dy
-                if x0 <= xf and x1 >= xf - length and y0 < half and y1 > -half:
-                    d = max(0.0, x0 - ego.x)
+                if box.y_right + dy < half and box.y_left + dy > -half:
+                    d = max(0.0, box.x_rear - ego.x)
                     best = d if best is None else min(best, d)
                     break
-                tau += self.p.step_s
         return best
 
     def step(self, percept: Percept, t: float) -> Decision:
@@ -125,7 +162,16 @@ class PhysicalOracle(_Oracle):
             raise RuntimeError("oracle-physical needs the World: run it on the lockstep bench (eeec bench, "
                                "eeec compare), not on a vehicle or the real-time bench")
         ego = self.world.ego
-        return self._decide(max(ego.v, 0.0), self.conflict(), ego.mu * G, at_once=True)
+        v = max(ego.v, 0.0)
+        conflict = self.conflict()
+        if conflict is None and self._braking and v < self.p.set_speed_mps:
+            # releasing the brake means driving on toward the cruise speed: keep braking while that
+            # would still meet the object (else a stop short of a standing pedestrian turns into a
+            # creep toward it, the prediction at a crawl never reaching it within the horizon)
+            conflict = self.conflict(self.p.set_speed_mps)
+        decision = self._decide(v, conflict, ego.mu * G, at_once=True)
+        self._braking = bool(decision.details["oracle_brake"])
+        return decision
 
 
 class SensorOracle(_Oracle):

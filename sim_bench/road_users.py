@@ -8,6 +8,9 @@
                         two apart "on the basis of the high and low number of sudden brakes")
   Pedestrian            6 C: steps out at a given moment a given distance ahead of the
                         ego, then stands in the lane or walks across it
+  CrossingPedestrian    Euro NCAP CPNA / CPFA: walks across the ego's path, timed so that
+                        without braking the ego's front meets it at a given point of its
+                        width (sim_bench/ncap.py)
 
 Every user has `step(t, dt, ego_x)`, `box()` (its footprint, None while absent) and
 `speed_mps`. Random choices come only from the numpy Generator each user is given, at
@@ -234,6 +237,70 @@ class Pedestrian:
     @property
     def speed_mps(self) -> float:
         return 0.0
+
+
+class CrossingPedestrian:
+    """A pedestrian target on a fixed line across the road, as in Euro NCAP's CPNA/CPFA tests.
+
+    It stands at `y_start` until `t_start`, reaches `walk_speed` over `accel_distance` at a
+    constant acceleration, then walks on at that speed across the road and leaves beyond
+    `y_end`. The scenario loader computes `t_start` so that an ego at constant speed would
+    reach the line when the pedestrian's centre is at the impact point (the protocol's
+    definition of the 25/50/75 % tests). `x_rear` is the face the ego meets."""
+
+    def __init__(self, x_rear: float, y_start: float, y_end: float, t_start: float, walk_speed_mps: float,
+                 accel_distance_m: float, *, width_m: float = 0.1, depth_m: float = 0.06,
+                 name: str = "pedestrian") -> None:
+        self.name = name
+        self.x_rear = float(x_rear)
+        self.y0, self.y_end = float(y_start), float(y_end)
+        self.direction = 1.0 if y_end > y_start else -1.0
+        self.t0, self.v_walk, self.d_acc = float(t_start), float(walk_speed_mps), float(accel_distance_m)
+        self.width, self.depth = width_m, depth_m
+        self.y, self.vy = self.y0, 0.0
+        self.gone = False
+
+    @staticmethod
+    def travel_time(distance_m: float, walk_speed_mps: float, accel_distance_m: float) -> float:
+        """Time to cover `distance_m` from rest: constant acceleration over accel_distance, then walking."""
+        d_acc = min(accel_distance_m, distance_m)
+        a = walk_speed_mps ** 2 / (2.0 * accel_distance_m) if accel_distance_m > 0.0 else math.inf
+        t_acc = math.sqrt(2.0 * d_acc / a) if math.isfinite(a) else 0.0
+        return t_acc + max(0.0, distance_m - accel_distance_m) / walk_speed_mps
+
+    def _walked(self, t: float) -> float:
+        """Distance walked t seconds after the start."""
+        if t <= 0.0:
+            return 0.0
+        if self.d_acc <= 0.0:
+            return self.v_walk * t
+        a = self.v_walk ** 2 / (2.0 * self.d_acc)
+        t_acc = self.v_walk / a
+        if t <= t_acc:
+            return 0.5 * a * t * t
+        return self.d_acc + self.v_walk * (t - t_acc)
+
+    def predict_dy(self, t: float, tau: float) -> float:
+        """Its scripted sideways displacement from time t to t + tau (the physical oracle's path)."""
+        return self.direction * (self._walked(t + tau - self.t0) - self._walked(t - self.t0))
+
+    def step(self, t: float, dt: float, ego_x: float) -> None:
+        if self.gone:
+            return
+        y = self.y0 + self.direction * self._walked(t + dt - self.t0)
+        self.vy = (y - self.y) / dt if dt > 0.0 else 0.0
+        self.y = y
+        if (self.y - self.y_end) * self.direction > 0.0:
+            self.gone = True
+
+    def box(self) -> Box | None:
+        if self.gone:
+            return None
+        return Box(self.x_rear, self.x_rear + self.depth, self.y - self.width / 2.0, self.y + self.width / 2.0)
+
+    @property
+    def speed_mps(self) -> float:
+        return 0.0      # along the road
 
 
 class ScriptedVehicle:

@@ -43,7 +43,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from sim_bench.road_users import PROFILES, DriverProfile, HumanDrivenVehicle, Pedestrian, PedestrianParams, \
+from sim_bench.road_users import CrossingPedestrian, PROFILES, DriverProfile, HumanDrivenVehicle, Pedestrian, PedestrianParams, \
     StationaryHazard
 from sim_bench.sonar import SonarArray, SonarParams, default_mounts
 from sim_bench.vehicle import ParamError, Vehicle, VehicleParams, surface_mu
@@ -217,6 +217,17 @@ _KINDS: dict[str, dict[str, _Key]] = {
         "cut_out_at_s": _Key(_NUM, None, check=_non_negative),
         "cut_out_lateral_mps": _Key(_NUM, 1.0, check=_positive),
         "cut_out_to_m": _Key(_NUM, 0.7),
+        "name": _Key((str,), None, randomisable=False),
+    },
+    "crossing_pedestrian": {   # Euro NCAP CPNA / CPFA (sim_bench/ncap.py writes the shipped ones)
+        "side": _Key((str,), "near", check=lambda v: None if v in ("near", "far") else "must be 'near' or 'far'"),
+        "impact_fraction": _Key(_NUM, 0.5, check=lambda v: None if 0.0 <= v <= 1.0 else "must be in [0, 1]"),
+        "impact_ttc_s": _Key(_NUM, 4.0, check=_positive),        # the ego at its start speed meets the line then
+        "start_lateral_m": _Key(_NUM, 0.7, check=_positive),     # start, from the ego's centre line
+        "walk_speed_mps": _Key(_NUM, 0.278, check=_positive),
+        "accel_distance_m": _Key(_NUM, 0.2, check=_non_negative),
+        "width_m": _Key(_NUM, 0.1, check=_positive),
+        "depth_m": _Key(_NUM, 0.06, check=_positive),
         "name": _Key((str,), None, randomisable=False),
     },
     "pedestrian": {
@@ -424,6 +435,32 @@ class Scenario:
                                cut_out_lateral_mps=spec["cut_out_lateral_mps"], cut_out_to_m=spec["cut_out_to_m"],
                                mu=mu)
 
+    def _make_crossing(self, spec: dict[str, Any], where: str, ego: Vehicle) -> CrossingPedestrian:
+        """Near side = the right kerb (y < 0, right-hand traffic), far side = the left. The impact
+        point is `impact_fraction` of the ego's width from the side the pedestrian comes from."""
+        if ego.v <= 0.0:
+            raise ScenarioError(f"{self._where(where)}: a crossing pedestrian is timed on the ego's start speed, "
+                                f"which is {ego.v:g} m/s (set ego.speed_mps > 0)")
+        w = ego.params.width_m
+        sign = -1.0 if spec["side"] == "near" else 1.0         # the side it starts on
+        y_start = sign * spec["start_lateral_m"]
+        y_impact = sign * (w / 2.0 - spec["impact_fraction"] * w)
+        if abs(y_start) <= w / 2.0:
+            raise ScenarioError(f"{self._where(where + '.start_lateral_m')} = {spec['start_lateral_m']!r}: "
+                                f"must be beyond the ego's half width ({w / 2.0:g} m)")
+        t_walk = CrossingPedestrian.travel_time(abs(y_impact - y_start), spec["walk_speed_mps"],
+                                                spec["accel_distance_m"])
+        t_start = spec["impact_ttc_s"] - t_walk
+        if t_start < 0.0:
+            raise ScenarioError(f"{self._where(where + '.impact_ttc_s')} = {spec['impact_ttc_s']!r}: the "
+                                f"pedestrian needs {t_walk:.2f} s to reach the impact point")
+        x_line = ego.x + ego.v * spec["impact_ttc_s"]
+        spec["t_start_s"] = round(t_start, 4)
+        spec["y_impact_m"] = round(y_impact, 4)
+        return CrossingPedestrian(x_line, y_start, -y_start, t_start, spec["walk_speed_mps"],
+                                  spec["accel_distance_m"], width_m=spec["width_m"], depth_m=spec["depth_m"],
+                                  name=spec["name"] or "pedestrian")
+
     def _make_user(self, kind: str, spec: dict[str, Any], where: str, draw: _Draw, ego: Vehicle, mu: float,
                    rng: np.random.Generator) -> Any:
         if kind == "stationary_hazard":
@@ -431,6 +468,8 @@ class Scenario:
                                     y_m=spec["lane_offset_m"], name=spec["name"] or "hazard")
         if kind == "target":
             return self._make_target(spec, where, ego, mu)
+        if kind == "crossing_pedestrian":
+            return self._make_crossing(spec, where, ego)
         if kind == "pedestrian":
             params = {k: v for k, v in spec.items() if k != "name"}
             try:

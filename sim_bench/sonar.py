@@ -71,6 +71,8 @@ class SonarParams:
     interval_s: float = bounded(FIRMWARE_PING_INTERVAL_S, 0.0, 10.0, lo_open=True,
                                 doc="between consecutive pings of any sensor (the firmware's sonar_interval_ms)")
     sound_speed_mps: float = bounded(343.0, 300.0, 400.0, doc="for the echo pulse width")
+    no_target_pulse_ms: float = bounded(38.0, 1.0, 1000.0, doc="the echo pulse of a ping that heard nothing "
+                                        "(HC-SR04: ~38 ms; a high-range sensor's outlasts its range's round trip)")
 
     def __post_init__(self) -> None:
         check_params(self)
@@ -85,11 +87,12 @@ class SonarMount:
     name: str
     x_m: float = 0.0          # along the road from the ego's front bumper (negative = behind it)
     y_m: float = 0.0          # to the left of the ego's centre line
-    heading_deg: int = 0      # 0 front, 90 left, -90 right, 180 back
+    heading_deg: float = 0    # 0 front, 90 left, -90 right, 180 back; any angle in (-180, 180]
 
     def __post_init__(self) -> None:
-        if self.heading_deg not in (0, 90, -90, 180):
-            raise ParamError(f"SonarMount({self.name}).heading_deg = {self.heading_deg!r}: must be 0, 90, -90 or 180")
+        h = self.heading_deg
+        if isinstance(h, bool) or not isinstance(h, (int, float)) or not -180.0 < h <= 180.0:
+            raise ParamError(f"SonarMount({self.name}).heading_deg = {h!r}: must be a number in (-180, 180]")
 
 
 def default_mounts(ego_length_m: float = 0.5, ego_width_m: float = 0.3) -> tuple[SonarMount, ...]:
@@ -98,6 +101,14 @@ def default_mounts(ego_length_m: float = 0.5, ego_width_m: float = 0.3) -> tuple
     return (SonarMount("front", 0.0, 0.0, 0),
             SonarMount("left", mid, ego_width_m / 2.0, 90),
             SonarMount("right", mid, -ego_width_m / 2.0, -90))
+
+
+def corner_mounts(side_heading_deg: float, ego_width_m: float = 0.3) -> tuple[SonarMount, ...]:
+    """Front, and the side sonars at the front corners angled `side_heading_deg` off the nose
+    (left +, right -): the layout the agent's side-intrusion option assumes (docs/appraisal.md)."""
+    return (SonarMount("front", 0.0, 0.0, 0),
+            SonarMount("left", 0.0, ego_width_m / 2.0, side_heading_deg),
+            SonarMount("right", 0.0, -ego_width_m / 2.0, -side_heading_deg))
 
 
 @dataclass(frozen=True)
@@ -119,6 +130,8 @@ class SonarReading:
 def beam_range(mount: SonarMount, ego_x: float, ego_y: float, box: Box, half_angle_deg: float) -> float | None:
     """Range from the sonar to the nearest point of `box` inside its beam cone, or None."""
     sx, sy = ego_x + mount.x_m, ego_y + mount.y_m
+    if mount.heading_deg not in (0, 90, -90, 180):
+        return _oblique_range(mount.heading_deg, sx, sy, box, half_angle_deg)
     # the box in the sensor's frame: a = along the beam axis, c = across it
     if mount.heading_deg == 0:
         a0, a1, c0, c1 = box.x_rear - sx, box.x_front - sx, box.y_right - sy, box.y_left - sy
@@ -137,6 +150,60 @@ def beam_range(mount: SonarMount, ego_x: float, ego_y: float, box: Box, half_ang
     if a > a1:
         return None
     return math.hypot(a, c_near)
+
+
+def _oblique_range(heading_deg: float, sx: float, sy: float, box: Box, half_angle_deg: float) -> float | None:
+    """beam_range for a sensor at any angle: the box (a rectangle in the sensor's frame) clipped to
+    the beam's wedge, then the nearest point of what is left (polygon clipping, exact)."""
+    h = math.radians(heading_deg)
+    ch, sh = math.cos(h), math.sin(h)
+    poly = []
+    for x, y in ((box.x_rear, box.y_right), (box.x_front, box.y_right), (box.x_front, box.y_left),
+                 (box.x_rear, box.y_left)):
+        dx, dy = x - sx, y - sy
+        poly.append((dx * ch + dy * sh, -dx * sh + dy * ch))   # (along the axis, across it)
+    tan_half = math.tan(math.radians(half_angle_deg))
+    for sign in (1.0, -1.0):                                   # keep a * tan - sign * c >= 0
+        poly = _clip(poly, lambda p, s=sign: p[0] * tan_half - s * p[1])
+        if not poly:
+            return None
+    if _contains(poly, (0.0, 0.0)):
+        return 0.0
+    return min(_segment_distance(poly[i], poly[(i + 1) % len(poly)]) for i in range(len(poly)))
+
+
+def _clip(poly: list[tuple[float, float]], f) -> list[tuple[float, float]]:
+    """Sutherland-Hodgman: the part of a convex polygon where f >= 0 (f linear)."""
+    out: list[tuple[float, float]] = []
+    for i, p in enumerate(poly):
+        q = poly[(i + 1) % len(poly)]
+        fp, fq = f(p), f(q)
+        if fp >= 0.0:
+            out.append(p)
+        if (fp >= 0.0) != (fq >= 0.0):
+            u = fp / (fp - fq)
+            out.append((p[0] + u * (q[0] - p[0]), p[1] + u * (q[1] - p[1])))
+    return out
+
+
+def _contains(poly: list[tuple[float, float]], pt: tuple[float, float]) -> bool:
+    if len(poly) < 3:
+        return False
+    signs = set()
+    for i, p in enumerate(poly):
+        q = poly[(i + 1) % len(poly)]
+        cross = (q[0] - p[0]) * (pt[1] - p[1]) - (q[1] - p[1]) * (pt[0] - p[0])
+        if cross != 0.0:
+            signs.add(cross > 0.0)
+    return len(signs) <= 1
+
+
+def _segment_distance(p: tuple[float, float], q: tuple[float, float]) -> float:
+    """Distance from the origin to the segment pq."""
+    dx, dy = q[0] - p[0], q[1] - p[1]
+    den = dx * dx + dy * dy
+    u = 0.0 if den <= 0.0 else max(0.0, min(1.0, -(p[0] * dx + p[1] * dy) / den))
+    return math.hypot(p[0] + u * dx, p[1] + u * dy)
 
 
 class Sonar:

@@ -20,6 +20,8 @@ class Percept:
     confidence: float = 1.0        # sensor confidence in [0, 1] (echo validity, agreement)
     left_m: float | None = None
     right_m: float | None = None
+    left_fresh: bool = True        # this tick's frame updated the left / right reading
+    right_fresh: bool = True
 
 
 @dataclass(frozen=True)

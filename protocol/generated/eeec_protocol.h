@@ -25,8 +25,8 @@
 namespace eeec {
 namespace proto {
 
-static const uint32_t SCHEMA_HASH = 0xB378A9D6UL;  ///< full hash of the definition (Identify)
-static const uint16_t SCHEMA_HASH16 = 0xA9D6u;  ///< low 16 bits, in every frame header
+static const uint32_t SCHEMA_HASH = 0xA748D13AUL;  ///< full hash of the definition (Identify)
+static const uint16_t SCHEMA_HASH16 = 0xD13Au;  ///< low 16 bits, in every frame header
 static const uint8_t PROTOCOL_VERSION = 1;
 static const uint8_t HEADER_SIZE = 6;
 static const uint8_t MAX_PAYLOAD = 64;
@@ -265,7 +265,7 @@ inline const char* to_string(FailsafeReason v) {
 /// Runtime-tunable settings. default/min/max are the firmware's accepted range; unit is documentation.
 enum class ConfigKey : uint8_t {
     sonar_interval_ms = 1,  ///< time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next; each sensor is read every 3 intervals)
-    sonar_max_range_mm = 2,  ///< echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval)
+    sonar_max_range_mm = 2,  ///< echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval; beyond 5 m the echo timeout grows to the round trip, so raise sonar_interval_ms above it, 60 for 10 m, and use a sensor that sees that far: an HC-SR04's 38 ms no-target pulse reads as 6.5 m)
     median_window = 3,  ///< length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading of delay)
     ramp_up_permille_per_s = 4,  ///< largest throttle increase rate
     ramp_down_permille_per_s = 5,  ///< largest throttle decrease rate (emergency_stop bypasses it)
@@ -443,7 +443,7 @@ inline ConfigKey config_key_at(uint8_t index) {
 inline bool config_key_info(ConfigKey k, ConfigKeyInfo& out) {
     switch (k) {
         case ConfigKey::sonar_interval_ms: out.default_value = 33L; out.min_value = 20L; out.max_value = 1000L; return true;  // ms
-        case ConfigKey::sonar_max_range_mm: out.default_value = 5000L; out.min_value = 200L; out.max_value = 5000L; return true;  // mm
+        case ConfigKey::sonar_max_range_mm: out.default_value = 5000L; out.min_value = 200L; out.max_value = 10000L; return true;  // mm
         case ConfigKey::median_window: out.default_value = 3L; out.min_value = 1L; out.max_value = 9L; return true;  // samples
         case ConfigKey::ramp_up_permille_per_s: out.default_value = 500L; out.min_value = 1L; out.max_value = 10000L; return true;  // permille/s
         case ConfigKey::ramp_down_permille_per_s: out.default_value = 2000L; out.min_value = 1L; out.max_value = 20000L; return true;  // permille/s
@@ -1231,7 +1231,7 @@ inline const char* message_name(uint8_t msg_id) {
 
 struct Schema {
     enum : uint8_t { HEADER_SIZE = 6, MAX_PAYLOAD = 64 };
-    enum : uint16_t { HASH16 = 0xA9D6u };
+    enum : uint16_t { HASH16 = 0xD13Au };
     static FrameError check(uint8_t id, const uint8_t* p, uint8_t len) { return check_payload(id, p, len); }
 };
 

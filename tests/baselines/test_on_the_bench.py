@@ -65,7 +65,7 @@ def test_a_baseline_run_has_no_fear_plots(tmp_path):
 
 def test_type3_experiments_take_a_controller_and_type1_refuses_one(tmp_path):
     p = subprocess.run([sys.executable, "-m", "eeec.cli", "experiment", "type3c", "--controller", "aeb", "--reps", "1",
-                        "--jobs", "1", "--out", str(tmp_path), "--no-progress"], capture_output=True, text=True,
+                        "--wide-seeds", "0", "--jobs", "1", "--out", str(tmp_path), "--no-progress"], capture_output=True, text=True,
                        timeout=600)
     assert p.returncode == 0, p.stderr
     assert "--controller aeb" in (tmp_path / "type3c" / "report.md").read_text()

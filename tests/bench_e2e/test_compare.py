@@ -93,3 +93,37 @@ def test_bad_input_names_what_is_wrong(tmp_path):
     params.write_text("delta = -1\n")
     p = eeec("compare", "--controllers", f"idm:{params}", "--seeds", "1", "--scenarios", "ccrs")
     assert p.returncode == 2 and "delta = -1" in p.stderr
+    bad.write_text('controllers = ["idm"]\ntarget = { runs = 0, minutes = 5 }\n[[scenarios]]\nid = "a"\nscenario = "pedestrian"\n')
+    with pytest.raises(CompareError, match=r"target = .*must be \{ runs = N > 0, minutes = M > 0 \}"):
+        load_suite(bad)
+
+
+def test_the_crossing_page_classes_collisions_and_sets_side_intrusion_against_the_paper_agent(tmp_path):
+    """Seed 9106 of 6C (the issue's collision) and seed 3, every controller of the crossing suite:
+    the page's class table and its on/off table are the rows' numbers."""
+    import dataclasses
+
+    from sim_bench import honest
+
+    suite = dataclasses.replace(load_suite("crossing").narrowed(scenarios=["6c_pedestrian"]), seeds=(3, 9106))
+    res = run_compare(suite, tmp_path, jobs=2)
+    assert all(r["status"] == "ok" for r in res.rows)
+    by = {(r["controller"], r["seed"]): r for r in res.rows}
+    assert by[("eeec", 9106)]["collision"] and not by[("eeec-side", 9106)]["collision"]
+    cls = honest.classify(res.rows)
+    assert cls[("6c_pedestrian", "nominal", 9106, "eeec")] in ("sensor-limited", "decision-limited")
+    page = write_report(res, tmp_path / "crossing.md").read_text()
+    on_off = next(ln for ln in page.splitlines() if ln.startswith("| 6c_pedestrian | nominal | 2 |"))
+    # pairs, collisions off, collisions on, avoided only with it, hit only with it
+    assert on_off.startswith("| 6c_pedestrian | nominal | 2 | 1 | 0 | 1 | 0 |"), on_off
+    assert "## Side intrusion on and off" in page and "### The paper's 6 C over 2 seeds" in page
+    assert (tmp_path / "crossing-figures" / "margins-6c_pedestrian-nominal.png").exists()
+    # another comparison's rows (here: the same) shown beside, as docs/comparison.md shows docs/pedestrian's
+    from sim_bench.compare import load_result
+
+    other = load_result(tmp_path)
+    assert other.suite.name == "crossing" and other.suite.seeds == (3, 9106)
+    page2 = write_report(res, tmp_path / "c2.md", also=[other]).read_text()
+    assert "## The paper's 6 C over more seeds (suite `crossing`)" in page2
+    with pytest.raises(CompareError, match="no runs.csv"):
+        load_result(tmp_path / "nowhere")

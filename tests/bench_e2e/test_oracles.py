@@ -25,7 +25,9 @@ def run(tmp_path, sc, controller):
 
 def test_where_stopping_is_possible_the_physical_oracle_stops(tmp_path):
     s = run(tmp_path, standing_pedestrian(2.0), "oracle-physical")
-    assert not s["collision"] and s["final_speed_mps"] < 0.05 and s["min_gap_m"] < 1.0
+    assert not s["collision"] and s["final_speed_mps"] < 0.05 and s["min_gap_m"] < 2.0
+    # and it stays stopped while the pedestrian stands there: no creep toward it
+    assert s["final_gap_m"] == pytest.approx(s["min_gap_m"], abs=0.01)
 
 
 def test_a_pedestrian_inside_the_braking_distance_is_unavoidable(tmp_path):
@@ -49,3 +51,40 @@ def test_the_physical_oracle_refuses_a_real_time_run_and_parameters(tmp_path):
 
     with pytest.raises(RuntimeError, match="lockstep bench"):
         c.step(Percept(front_m=1.0, ego_speed_mps=1.0, closing_speed_mps=1.0), 0.0)
+
+
+@pytest.mark.parametrize("name", ["cpna_75", "cpfa_25"])
+def test_the_physical_oracle_reads_a_crossing_dummys_script_and_stops(tmp_path, name):
+    """Euro NCAP crossing: the dummy stands still, then accelerates across. The oracle predicts
+    its scripted walk (not its present velocity, which is zero at the kerb) and stops for it."""
+    for seed in (1, 2, 3):
+        s = run_bench(BenchOptions(f"comparison/{name}", seed=seed, out_dir=tmp_path / f"{name}-{seed}",
+                                   plots=False, controller="oracle-physical")).summary
+        assert not s["collision"], (name, seed)
+
+
+def test_side_intrusion_builds_corner_sonars_and_stops_for_the_issue_s_pedestrian(tmp_path):
+    """Seed 9106 of the 6C pedestrian (issue 14): the paper's agent sees it with the front sonar
+    0.8 m ahead at 2.9 m/s and hits it; with the side-intrusion option the right corner sonar sees
+    it walk toward the lane and the agent stops short."""
+    seen = {}
+
+    def on_start(loop, daemon):
+        seen["headings"] = [s.mount.heading_deg for s in loop.world.sonars.sonars]
+
+    plain = run_bench(BenchOptions("pedestrian", seed=9106, out_dir=tmp_path / "plain", plots=False,
+                                   controller="eeec")).summary
+    side = run_bench(BenchOptions("pedestrian", seed=9106, out_dir=tmp_path / "side", plots=False,
+                                  controller="eeec-side"), on_start=on_start).summary
+    assert plain["collision"] and plain["impact_object"] == "pedestrian"
+    assert not side["collision"] and side["min_gap_m"] > 0.2
+    assert seen["headings"] == [0, 30.0, -30.0]
+
+
+def test_the_physical_oracle_does_not_step_over_a_grazing_contact(tmp_path):
+    """Seed 334 of 6C: a fast walker would just be leaving the lane as the ego arrives, a contact
+    at the lane's far edge that lasts a few milliseconds of prediction time. An oracle that
+    sampled its prediction every 20 ms saw it on alternate ticks only and hit at 2.8 m/s."""
+    s = run_bench(BenchOptions("pedestrian", seed=334, out_dir=tmp_path / "p334", plots=False,
+                               controller="oracle-physical")).summary
+    assert not s["collision"]

@@ -67,3 +67,45 @@ def test_ghost_echoes_only_when_asked_and_never_beyond_the_truth():
         assert b.status == SonarStatus.OK and b.distance_m <= 3.0 + 0.05
         ghosts += b.distance_m < 2.9
     assert 80 < ghosts < 160       # about 30 % of 400
+
+
+@pytest.mark.parametrize("name", [f"{t}_{p}" for t in ncap.CP for p in (25, 50, 75)])
+def test_crossing_pedestrian_meets_an_unbraked_ego_at_the_impact_point(name):
+    """Euro NCAP CPNA/CPFA: with no braking the ego's front meets the dummy at TTC 4 s, the
+    dummy's centre at 25/50/75 % of the ego's width from the side it comes from."""
+    from sim_bench.vehicle import Actuation
+
+    side, walk_kmh, start_m, acc_m, _ = ncap.CP[name.split("_")[0]]
+    frac = int(name.split("_")[1]) / 100.0
+    speeds = set()
+    for seed in (1, 2, 3):
+        w = load_scenario(f"comparison/{name}").build(seed)
+        ped = w.user("pedestrian")
+        assert ped.y0 == pytest.approx((-1 if side == "near" else 1) * start_m * ncap.K)
+        assert ped.v_walk == pytest.approx(ncap.speed(walk_kmh))
+        half = w.ego.params.width_m / 2.0
+        entry = -half if side == "near" else half          # the edge it crosses first
+        want_y = entry + (1 if side == "near" else -1) * frac * w.ego.params.width_m
+        speeds.add(w.ego.v)
+        v0 = w.ego.v
+        hold = Actuation(int(round(w.ego.params.duty_for_speed(v0) * 1000)), 0.0)   # the ego cruises on
+        while not w.state.collided and w.t < 6.0:
+            w.step(0.001, hold)
+        assert w.state.collided and w.impact_object == "pedestrian"
+        assert w.collision_t == pytest.approx(ncap.CP_START_TTC_S, abs=0.02)
+        assert ped.y == pytest.approx(want_y, abs=0.01)
+        assert w.impact_speed == pytest.approx(v0, rel=2e-3)   # it walks across, not along
+    assert len(speeds) > 1
+
+
+def test_crossing_pedestrian_walks_at_the_protocol_speed_after_its_acceleration_distance():
+    from sim_bench.road_users import CrossingPedestrian
+
+    p = CrossingPedestrian(5.0, -0.7, 0.7, 1.0, 0.278, 0.2)
+    t, dt = 0.0, 0.001
+    while t < 1.0 + 2 * 0.2 / 0.278 + 0.01:
+        p.step(t, dt, 0.0)
+        t += dt
+    assert p.vy == pytest.approx(0.278, rel=1e-3)
+    assert p.y - p.y0 == pytest.approx(0.2 + 0.278 * 0.01, abs=2e-3)
+    assert CrossingPedestrian.travel_time(0.5, 0.278, 0.2) == pytest.approx(2 * 0.2 / 0.278 + 0.3 / 0.278)

@@ -144,5 +144,41 @@ def test_bad_sonar_parameters_are_named():
         SonarParams(half_angle_deg=95)
     with pytest.raises(ParamError, match="min_range_m = 5.0: must be < max_range_m"):
         SonarParams(min_range_m=5.0, max_range_m=4.0)
-    with pytest.raises(ParamError, match="heading_deg = 45"):
-        SonarMount("diag", heading_deg=45)
+    with pytest.raises(ParamError, match=r"heading_deg = 200: must be a number in \(-180, 180\]"):
+        SonarMount("diag", heading_deg=200)
+    SonarMount("corner", heading_deg=30)      # any angle in range is a sensor at that angle
+
+
+def test_an_oblique_beam_agrees_with_the_axis_aligned_geometry():
+    """The general (clipped-wedge) geometry gives the exact axis-aligned ranges at 0/90/-90/180 deg,
+    on random boxes and mounts (the fast path the paper's layout uses)."""
+    import random
+
+    from sim_bench.sonar import Box, _oblique_range, beam_range
+
+    rnd = random.Random(7)
+    seen = 0
+    for _ in range(5000):
+        m = SonarMount("s", rnd.uniform(-1, 1), rnd.uniform(-1, 1), rnd.choice([0, 90, -90, 180]))
+        x0, y0 = rnd.uniform(-3, 3), rnd.uniform(-3, 3)
+        b = Box(x0, x0 + rnd.uniform(0.05, 1.0), y0, y0 + rnd.uniform(0.05, 1.0))
+        fast = beam_range(m, 0.0, 0.0, b, 15.0)
+        general = _oblique_range(m.heading_deg, m.x_m, m.y_m, b, 15.0)
+        assert (fast is None) == (general is None)
+        if fast is not None:
+            seen += 1
+            assert general == pytest.approx(fast, abs=1e-9)
+    assert seen > 200
+
+
+def test_a_corner_sonar_sees_a_kerbside_pedestrian_the_front_beam_does_not():
+    from sim_bench.sonar import Box, beam_range, corner_mounts, default_mounts
+
+    ped = Box(1.6, 1.9, -1.2, -0.8)            # 1.6 m ahead, on the right kerb
+    front, _, right = default_mounts()
+    assert beam_range(front, 0.0, 0.0, ped, 15.0) is None
+    assert beam_range(right, 0.0, 0.0, ped, 15.0) is None          # the paper's sideways sonar
+    c_front, c_left, c_right = corner_mounts(30.0)
+    r = beam_range(c_right, 0.0, 0.0, ped, 15.0)
+    assert r is not None and 1.6 < r < 2.0
+    assert beam_range(c_left, 0.0, 0.0, ped, 15.0) is None

@@ -31,3 +31,35 @@ def test_results_page_links_into_the_results_folder(tmp_path):
     assert (out / ".gitignore").read_text().splitlines()[1:] == ["type2/ticks.csv"]
     assert "`results/type2/ticks.csv`" in text
     assert "| type2 | statistic of type2 | 1.00 | 2.00 |" in text
+
+
+def test_the_discrepancies_are_computed_not_typed(monkeypatch):
+    """Every number in "Where we cannot match the paper" comes from paper.py, the models,
+    netlogo.py or the config: change one and the text changes with it."""
+    from eeec.experiments import netlogo, paper, publish, type1, type2
+
+    text = publish.discrepancies()
+    assert f"within {type1.TOLERANCE:g}" in text
+    assert f"{len(type1.missed_rows('paper-table1'))}\nrows" in text or \
+        f"misses these {len(type1.missed_rows('paper-table1'))}" in text
+    rec = type2.reconstruction()
+    monkeypatch.setattr(netlogo, "REACTION_TIME_S", 0.5)
+    assert publish.discrepancies() != text and "(we use\n0.5 s" in publish.discrepancies()
+    monkeypatch.setattr(paper, "TYPE3B", dict(paper.TYPE3B, aggressive_switch_window_ms=(100, 200)))
+    assert "between 100 and\n200 ms" in publish.discrepancies()
+    assert type2.reconstruction() != rec
+
+
+def test_the_page_does_not_depend_on_the_wall_clock(tmp_path):
+    """Same results, other wall times and worker counts: the same bytes (the times go to index.md)."""
+    pages = []
+    for k, (wall, jobs) in enumerate(((1.5, 2), (99.0, 1))):
+        out = tmp_path / f"r{k}" / "docs" / "results"
+        outcomes = [_outcome("type1"), _outcome("type2")]
+        for o in outcomes:
+            o.wall_s = wall
+            write_report(o, Context(out=out / o.name, jobs=jobs))
+        index, page = write_index(outcomes, out, "eeec experiment all --out docs/results --seed 1", wall * 3, jobs)
+        pages.append(page.read_bytes())
+        assert f"{wall * 3:.1f}" in index.read_text()
+    assert pages[0] == pages[1]

@@ -10,14 +10,18 @@ def test_table2_default_model_within_0_01_of_the_paper_on_both_backends():
     rows = [r for r in type1.table2_rows() if r["variant"] == "eeec-table2"]
     assert len(rows) == 2 * len(paper.TABLE2)
     for r in rows:
-        assert abs(r["error"]) <= 0.01 + 1e-9, r
+        assert type1.within(r["error"]), r
         assert r["our_term"] == r["paper_term"], r
 
 
 def test_table1_as_printed_misses_exactly_the_rows_its_rules_contradict():
     rows = [r for r in type1.table2_rows() if r["variant"] == "paper-table1" and r["backend"] == "fast"]
-    missed = sorted(r["test"] for r in rows if abs(r["error"]) > 0.01 + 1e-9)
+    missed = sorted(r["test"] for r in rows if not type1.within(r["error"]))
     assert missed == [5, 8, 11, 14]
+    # exactly the cases with AchGoal = 1 decided by the rules where the two models differ
+    changed = {(i, a) for i, a, _, _ in type1.differing_rules()}
+    assert {a for _, a in changed} == {"VHAG"} and len(changed) == 3
+    assert {t[0] for t in paper.TABLE2 if t[2] == 1.0 and t[1] >= 0.4} == set(missed)
 
 
 def test_level_ranges_cover_the_universe_in_order():
@@ -41,6 +45,14 @@ def test_type1_outcome_has_headline_highlights(tmp_path):
                                       for h in outcome.highlights)
     assert outcome.headline["table2_max_abs_error_default"] <= 0.01 + 1e-9
     assert all(p.exists() for p in outcome.files)
+    # the page's count is the rows' count, by the same rule (issue 12: page said 9, data said 10)
+    rows = [r for r in type1.table2_rows() if r["variant"] == "paper-table1" and r["backend"] == "fast"]
+    n = sum(1 for r in rows if type1.within(r["error"]))
+    assert outcome.headline["table2_rows_within_0.01_paper_table1"] == n
+    page = outcome.render("")
+    assert f"({n}/{len(rows)} rows within 0.01" in page
+    assert any(s == "Table 2: cases within 0.01 with Table 1 exactly as printed" and ours.startswith(f"{n}/")
+               for s, ours, _ in outcome.highlights)
 
 
 def test_type1_writes_report_surfaces_and_csv(tmp_path, run_experiment):

@@ -98,6 +98,34 @@ TEST_CASE("keys of the other board and unknown keys are rejected") {
     CHECK(c.get(200) == 0);
 }
 
+TEST_CASE("the echo timeout grows with a range beyond 5 m, within the ping interval") {
+    ConfigStore c(THALAMUS_SCHEMA);
+    CHECK(thalamus_sonar_params(c).echo_timeout_us == EEEC_SONAR_ECHO_TIMEOUT_US);   // 5 m: unchanged
+    REQUIRE(c.set(key(P::ConfigKey::sonar_max_range_mm), 10000) == CFG_OK);
+    REQUIRE(c.set(key(P::ConfigKey::sonar_interval_ms), 60) == CFG_OK);
+    SonarParams p = thalamus_sonar_params(c);
+    CHECK(p.max_mm == 10000u);
+    CHECK(p.echo_timeout_us == mm_to_echo_us(10000u, EEEC_SOUND_SPEED_MPS) + 1000u);   // 59.3 ms
+    CHECK(p.echo_timeout_us > 59000u);
+    CHECK(p.echo_timeout_us < p.interval_us);
+    // a 9.5 m echo classifies as a distance, not a timeout
+    SonarReading r;
+    EchoCapture cap = {true, true, 100u, 100u + mm_to_echo_us(9500u, EEEC_SOUND_SPEED_MPS)};
+    REQUIRE(classify_echo(p, 0u, cap, 59000u, &r));
+    CHECK(r.status == SONAR_OK);
+    CHECK(r.distance_mm >= 9499u);
+    CHECK(r.distance_mm <= 9501u);
+    // nothing within 10 m: a pulse still high past the farthest echo is out_of_range, not a timeout
+    EchoCapture open = {true, false, 450u, 0u};
+    const uint32_t past = 450u + mm_to_echo_us(10000u, EEEC_SOUND_SPEED_MPS) + 1u;
+    REQUIRE(past < p.echo_timeout_us);
+    REQUIRE(classify_echo(p, 0u, open, past, &r));
+    CHECK(r.status == SONAR_OUT_OF_RANGE);
+    // with the default interval the timeout stays inside it
+    REQUIRE(c.set(key(P::ConfigKey::sonar_interval_ms), 33) == CFG_OK);
+    CHECK(thalamus_sonar_params(c).echo_timeout_us == 33000u);
+}
+
 TEST_CASE("the echo timeout shrinks to a short ping interval") {
     ConfigStore c(THALAMUS_SCHEMA);
     REQUIRE(c.set(key(P::ConfigKey::sonar_interval_ms), 20) == CFG_OK);

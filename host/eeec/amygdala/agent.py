@@ -8,12 +8,14 @@ comes only from `t`, so a run is reproducible from its percepts.
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from ..controller import Decision, Percept
 from .appraisal import appraise
 from .config import Config, load_config
 from .fear import FearComputer
+from .intrusion import IntrusionTracker
 from .learning import TrafficPatternLearner
 from .levels import LevelTracker
 from .rules import Rule, command_for, keep_braking, select_rule
@@ -47,14 +49,35 @@ class EEECAgent:
         self._levels = LevelTracker(lv.boundaries, lv.hysteresis)
         self._learner = TrafficPatternLearner(ln.window_s, ln.switch_threshold, ln.hold_s)
         self._braking = False
+        ic = self.config.intrusion
+        self._intrusion = IntrusionTracker(ic) if ic.enabled else None
+        if ic.enabled:
+            # the side sonars' layout the option assumes: the bench builds the virtual car from it
+            self.side_sonar_heading_deg = ic.side_heading_deg
+            self.log_columns = type(self).log_columns + ("intrusion_m",)
 
     def reset(self) -> None:
         self._levels.reset()
         self._learner.reset()
         self._braking = False
+        if self._intrusion is not None:
+            self._intrusion.reset()
+
+    def _with_intrusion(self, percept: Percept, t: float) -> tuple[Percept, float | None]:
+        """The percept the appraisal sees: the front gap, or nearer, an object walking into the path."""
+        hit = self._intrusion.update(t, percept.ego_speed_mps, {"left": percept.left_m, "right": percept.right_m},
+                                     {"left": percept.left_fresh, "right": percept.right_fresh})
+        if hit is None or (percept.front_m is not None and percept.front_m <= hit.ahead_m):
+            return percept, None if hit is None else hit.ahead_m
+        v = percept.ego_speed_mps
+        return dataclasses.replace(percept, front_m=hit.ahead_m, closing_speed_mps=v,
+                                   confidence=max(percept.confidence, self.config.intrusion.confidence)), hit.ahead_m
 
     def step(self, percept: Percept, t: float) -> Decision:
         cfg = self.config
+        intrusion_m = None
+        if self._intrusion is not None:
+            percept, intrusion_m = self._with_intrusion(percept, t)
         a = appraise(percept, cfg.appraisal)
         f = self._fear.compute(a)
         level = self._levels.update(f.fear_intensity)
@@ -88,4 +111,6 @@ class EEECAgent:
             "ssd_m": a.ssd_m,
             "required_gap_m": a.required_gap_m,
         }
+        if self._intrusion is not None:
+            details["intrusion_m"] = intrusion_m
         return Decision(command=command, details=details)

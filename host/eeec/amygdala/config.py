@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 __all__ = [
-    "AppraisalConfig", "FearConfig", "LevelsConfig", "RulesConfig", "LearningConfig",
+    "AppraisalConfig", "FearConfig", "LevelsConfig", "RulesConfig", "LearningConfig", "IntrusionConfig",
     "Config", "ConfigError", "load_config", "config_from_dict", "DEFAULT_CONFIG_NAME",
 ]
 
@@ -123,12 +123,35 @@ class LearningConfig:
 
 
 @dataclass(frozen=True)
+class IntrusionConfig:
+    """Side-sonar intrusion (beyond the paper; off by default): an object a side sonar sees
+    closing on the ego faster than the ego's own motion explains is walking toward its path,
+    and counts as an obstacle at its distance ahead before it enters the front beam
+    (docs/appraisal.md, "Side intrusion")."""
+
+    enabled: bool = False
+    # The side sonars sit at the front corners, their axes this far off the nose (left +, right -).
+    # The bench builds the virtual car from this value when the option is on.
+    side_heading_deg: float = _num(30.0, 15.0, 90.0)
+    # Range-rate excess (m/s) beyond -v cos(heading) that marks an object moving toward the path.
+    # A still object anywhere in the beam shows at most v (cos(h - half) - cos h), about 0.3 m/s at
+    # 3 m/s for 30 +- 15 deg: the default sits above that.
+    min_excess_mps: float = _num(0.35, 0.0, None, lo_open=True)
+    window_s: float = _num(0.35, 0.0, 2.0, lo_open=True)          # range-rate fit window
+    min_samples: int = _int(2, 2, 20)                              # fresh side pings in the fit
+    max_range_m: float = _num(3.0, 0.0, None, lo_open=True)       # side echoes beyond this are ignored
+    hold_s: float = _num(0.5, 0.0, 5.0)                            # an intrusion stands this long after it was last seen
+    confidence: float = _num(0.8, 0.0, 1.0)                        # the percept confidence an intrusion carries
+
+
+@dataclass(frozen=True)
 class Config:
     appraisal: AppraisalConfig = field(default_factory=AppraisalConfig)
     fear: FearConfig = field(default_factory=FearConfig)
     levels: LevelsConfig = field(default_factory=LevelsConfig)
     rules: RulesConfig = field(default_factory=RulesConfig)
     learning: LearningConfig = field(default_factory=LearningConfig)
+    intrusion: IntrusionConfig = field(default_factory=IntrusionConfig)
 
     def __post_init__(self) -> None:
         # Checks that involve several keys; the per-key checks run in the loader

@@ -87,6 +87,8 @@ CONTROLLERS: dict[str, ControllerSpec] = {s.name: s for s in (
                    _eeec("eeec-paper-rates", config_default="paper-literal-rates.toml"), eeec=True),
     ControllerSpec("eeec-table1", "EEEC_Agent with Table 1's rules as printed",
                    _eeec("eeec-table1", model_default="paper-table1"), eeec=True),
+    ControllerSpec("eeec-side", "EEEC_Agent with the side-sonar intrusion option (beyond the paper; side "
+                   "sonars at the front corners)", _eeec("eeec-side", config_default="side-intrusion.toml"), eeec=True),
     ControllerSpec("idm", "Intelligent Driver Model (Treiber et al. 2000)",
                    _baseline("idm", "idm", "IDMController", "IDMParams", "idm")),
     ControllerSpec("acc", "ACC after Milanes & Shladover 2014, as SUMO's MSCFModel_ACC",

@@ -221,7 +221,8 @@ class DaemonCore:
         frame = SonarFrame(board_t, s.front_m if s.front_status == "ok" else None,
                            s.left_m if s.left_status == "ok" else None,
                            s.right_m if s.right_status == "ok" else None,
-                           front_fresh=s.front_fresh, front_clear=s.front_status == "out_of_range")
+                           front_fresh=s.front_fresh, front_clear=s.front_status == "out_of_range",
+                           left_fresh=s.left_fresh, right_fresh=s.right_fresh)
         percept = self.builder.update(frame, ego)
         if valid:
             self.last_valid_sonar = t_rx

@@ -42,6 +42,8 @@ class SonarFrame:
     right_m: float | None = None
     front_fresh: bool = True    # False: the front distance is repeated from an earlier ping
     front_clear: bool = False   # no echo because nothing is within range (not a sensor failure)
+    left_fresh: bool = True     # this frame's ping updated the left / right distance
+    right_fresh: bool = True
 
 
 @dataclass(frozen=True)
@@ -103,7 +105,8 @@ class PerceptBuilder:
             closing = ego_speed_mps  # the stationary prior follows the ego speed
         return Percept(front_m=front, ego_speed_mps=ego_speed_mps, closing_speed_mps=closing,
                        confidence=confidence, left_m=self._valid(frame.left_m),
-                       right_m=self._valid(frame.right_m))
+                       right_m=self._valid(frame.right_m), left_fresh=frame.left_fresh,
+                       right_fresh=frame.right_fresh)
 
     def update(self, frame: SonarFrame, ego_speed_mps: float) -> Percept:
         cfg = self.cfg
@@ -156,6 +159,8 @@ class PerceptBuilder:
             confidence=confidence,
             left_m=self._valid(frame.left_m),
             right_m=self._valid(frame.right_m),
+            left_fresh=frame.left_fresh,
+            right_fresh=frame.right_fresh,
         )
 
 

@@ -47,6 +47,8 @@ class Sonar:
     left_status: str
     right_status: str
     front_fresh: bool
+    left_fresh: bool = True
+    right_fresh: bool = True
 
 
 @dataclass(frozen=True)
@@ -87,7 +89,8 @@ def decode(msg: Any) -> Identity | Sonar | MotorState | BoardEvent | ConfigAck |
         return Sonar(int(msg.timestamp_us), msg.front_mm / 1000.0, msg.left_mm / 1000.0,
                      msg.right_mm / 1000.0, _name(msg.front_status, proto.SonarStatus),
                      _name(msg.left_status, proto.SonarStatus), _name(msg.right_status, proto.SonarStatus),
-                     bool(fresh & int(proto.SonarMask.FRONT)))
+                     bool(fresh & int(proto.SonarMask.FRONT)), bool(fresh & int(proto.SonarMask.LEFT)),
+                     bool(fresh & int(proto.SonarMask.RIGHT)))
     if isinstance(msg, proto.MotorStatus):
         return MotorState(int(msg.board_time_ms), msg.wheel_speed_mm_s / 1000.0, int(msg.applied_permille),
                           int(msg.brake_state) == int(proto.BrakeState.APPLIED),

@@ -14,11 +14,12 @@ import shlex
 import sys
 import time
 
+from eeec.argtypes import whole_number
 from eeec.daemon.assemble import CONTROLLER_HELP, controller_arg
 
 from .jobs import default_jobs
 
-EXPERIMENTS = ("type1", "type2", "type3a", "type3b", "type3c")
+EXPERIMENTS = ("type1", "type2", "type3a", "type3b", "type3c", "sensitivity")
 DEFAULT_OUT = "runs/experiments"
 
 
@@ -43,6 +44,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--controller", default="eeec", type=controller_arg, metavar="NAME[:FILE]",
                    help="type3: the controller on the bench (type1 and type2 test EEEC's own FIS and fear; "
                         f"default eeec). {CONTROLLER_HELP}")
+    p.add_argument("--wide-seeds", type=_wide_seeds, default=1000, metavar="N",
+                   help="type3c: also run seeds 1..N of the controller and both oracles in virtual time, every "
+                        "collision classed unavoidable / sensor-limited / decision-limited (default 1000; "
+                        "resumable under OUT/type3c/wide; 0 skips it)")
     p.add_argument("--no-progress", action="store_true", help="no progress output on stderr")
     p.set_defaults(func=main)
     return p
@@ -64,7 +69,12 @@ def command_line(args: argparse.Namespace, name: str) -> str:
         parts.append("--realtime")
     if args.controller != "eeec":
         parts += ["--controller", args.controller]
+    if args.wide_seeds != 1000 and name in ("type3c", "all"):
+        parts += ["--wide-seeds", str(args.wide_seeds)]
     return shlex.join(parts)
+
+
+_wide_seeds = whole_number("--wide-seeds", 0)
 
 
 def run_one(name: str, args: argparse.Namespace, jobs: int) -> "object":
@@ -73,7 +83,7 @@ def run_one(name: str, args: argparse.Namespace, jobs: int) -> "object":
 
     out = pathlib.Path(args.out)
     ctx = Context(out=out / name, seed=args.seed, jobs=jobs, reps=args.reps, hil=args.hil,
-                  realtime=args.realtime, controller=args.controller,
+                  realtime=args.realtime, controller=args.controller, wide_seeds=args.wide_seeds,
                   progress=not args.no_progress, keep_runs=args.keep_runs, command=command_line(args, name))
     t0 = time.monotonic()
     outcome = _module(name).run(ctx)

@@ -17,6 +17,9 @@ class Context:
     controller: str = "eeec"   # type3: --controller NAME[:FILE] on the bench (type1/type2 are EEEC's own)
     progress: bool = True
     keep_runs: bool = False    # type3: keep each bench run's folder (run log, truth) under <out>/<name>/runs
+    daemon_config: str | None = None   # type3: a daemon config for the bench runs (board settings; sensitivity)
+    scenario_overrides: dict = field(default_factory=dict)   # type3: merged into every scenario (sensitivity)
+    wide_seeds: int = 1000     # type3c: seeds 1..N of the agent and both oracles, collisions by class (0: none)
     command: str = ""          # the command line that produced the results
 
     def reps_or(self, paper_reps: int) -> int:

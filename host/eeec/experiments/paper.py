@@ -64,6 +64,8 @@ FEAR_TABLES = {"Table 11": TABLE11, "Table 12": TABLE12, "Table 13": TABLE13}
 TYPE3A_LEVELS = [("Very Low", 10.0, 0.10, 0), ("Low", 6.0, 0.25, 165),
                  ("Medium", 4.0, 0.50, 183), ("Very High", 2.0, 0.71, 240)]
 TYPE3A_REPS = 5
+TYPE3A_START_GAP_M = (5.0, 17.0)     # "almost between 5 meters to 17 meters"
+# The paper does not report collisions for 6 A (nor for 6 B); only 6 C says each run avoided one.
 TYPE3B = dict(initial_gap_m=7.0, speed_range_mps=(1.0, 3.0), reps=5,
               rule1_accel_mps2=0.05, rule1_decel_mps2=0.03,
               rule2_accel_mps2=0.03, rule2_decel_mps2=0.05,

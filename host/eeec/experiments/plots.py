@@ -26,6 +26,28 @@ def figure(nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (7.0, 4.0
     return plt.subplots(nrows, ncols, figsize=size, constrained_layout=True, **kw)
 
 
+def legend(ax, handles=None, labels=None, fontsize: float = 6, **kw) -> None:
+    """A legend outside the axes, to their right: it never covers data."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                  borderaxespad=0.0, **kw)
+
+
+LEVEL_COLOURS = ("#d9f0d3", "#fff7bc", "#fee391", "#fdae6b", "#fb6a4a")   # Very Low .. Very High
+
+
+def level_bands(ax, boundaries: Sequence[float], names: Sequence[str], horizontal: bool = True) -> None:
+    """The five fear levels as pale bands behind the data (horizontal: fear on the y axis)."""
+    edges = [0.0, *boundaries, 1.0]
+    for lo, hi, colour, name in zip(edges, edges[1:], LEVEL_COLOURS, names):
+        if horizontal:
+            ax.axhspan(lo, hi, color=colour, alpha=0.5, lw=0, zorder=0)
+            ax.text(1.0, (lo + hi) / 2, f" {name}", transform=ax.get_yaxis_transform(), fontsize=6,
+                    va="center", ha="left", clip_on=False)
+
+
 def heatmap(ax, x: np.ndarray, y: np.ndarray, z: np.ndarray, xlabel: str, ylabel: str,
             title: str, cbar_label: str = "output") -> None:
     """`z[i, j]` is the value at (x[j], y[i])."""

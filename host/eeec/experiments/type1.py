@@ -29,6 +29,34 @@ BACKENDS = ("fast", "skfuzzy")
 SURFACE_STEP = 0.01          # PNG resolution
 CSV_EVERY = 2                # CSV grid keeps every 2nd point (step 0.02) to stay small
 TERM_GRID = 0.001            # resolution for recovering level ranges
+# A Table 2 case is reproduced when |ours - paper| <= TOLERANCE; the paper prints two or three
+# decimals, so an error of 0.010000000000000009 (float dust) is within it. The page, the
+# headline and the tests all use `within`.
+TOLERANCE = 0.01
+
+
+def within(error: float) -> bool:
+    return abs(error) <= TOLERANCE + 1e-9
+
+
+def missed_rows(variant: str, backend: str = "fast") -> list[int]:
+    """Table 2 cases a model does not reproduce within TOLERANCE."""
+    model = load_model(model_path(variant))
+    engine = make_engine(model, backend)
+    return [test for test, imp, ach, theirs, _ in paper.TABLE2
+            if not within(float(engine.evaluate("undesirability", imp, ach)) - theirs)]
+
+
+def rows_within(variant: str, backend: str = "fast") -> int:
+    return len(paper.TABLE2) - len(missed_rows(variant, backend))
+
+
+def differing_rules(a: str = "eeec-table2", b: str = "paper-table1") -> list[tuple[str, str, str, str]]:
+    """(ImpGoal term, AchGoal term, consequent in a, consequent in b) where the two models'
+    undesirability rule tables differ."""
+    ta = load_model(model_path(a)).system("undesirability").rule_table()
+    tb = load_model(model_path(b)).system("undesirability").rule_table()
+    return [(k[0], k[1], ta[k], tb.get(k, "-")) for k in ta if ta[k] != tb.get(k)]
 
 
 def _dominant_term(terms, y: float) -> str:
@@ -176,7 +204,7 @@ def run(ctx: Context) -> Outcome:
     ax.set_xlabel("Table 2 test no.")
     ax.set_ylabel("ours - paper")
     ax.set_title("Table 2: undesirability error per test (fast backend)", fontsize=9)
-    ax.legend(fontsize=7)
+    plots.legend(ax, fontsize=7)
     files.append(plots.save(fig, out / "table2_errors.png"))
 
     def max_err(variant: str, backend: str = "fast") -> float:
@@ -187,8 +215,14 @@ def run(ctx: Context) -> Outcome:
         "table2_max_abs_error_default_skfuzzy": max_err("eeec-table2", "skfuzzy"),
         "table2_max_abs_error_paper_table1": max_err("paper-table1"),
         "table2_rows_within_0.01_paper_table1": sum(
-            1 for r in t2 if r["variant"] == "paper-table1" and r["backend"] == "fast" and abs(r["error"]) <= 0.01),
+            1 for r in t2 if r["variant"] == "paper-table1" and r["backend"] == "fast" and within(r["error"])),
+        "table2_rows_within_0.01_default": sum(
+            1 for r in t2 if r["variant"] == "eeec-table2" and r["backend"] == "fast" and within(r["error"])),
+        "table2_rows_missed_paper_table1": [r["test"] for r in t2 if r["variant"] == "paper-table1"
+                                            and r["backend"] == "fast" and not within(r["error"])],
+        "table2_rows": len(paper.TABLE2),
     }
+    changed = differing_rules()
 
     from eeec.amygdala.config import load_config
     fear_boundaries = load_config().levels.boundaries
@@ -200,7 +234,8 @@ def run(ctx: Context) -> Outcome:
             f"Error = ours - paper. Max |error|: default model {num(headline['table2_max_abs_error_default'])} "
             f"(fast), {num(headline['table2_max_abs_error_default_skfuzzy'])} (scikit-fuzzy); "
             f"Table 1 as printed {num(headline['table2_max_abs_error_paper_table1'])} "
-            f"({headline['table2_rows_within_0.01_paper_table1']}/14 rows within 0.01). "
+            f"({headline['table2_rows_within_0.01_paper_table1']}/{headline['table2_rows']} rows within "
+            f"{TOLERANCE:g}, |error| <= {TOLERANCE:g}). "
             "The dominant output term of our value is shown beside the term the paper prints.\n")
         by = {(r["variant"], r["backend"], r["test"]): r for r in t2}
         rows = []
@@ -214,10 +249,16 @@ def run(ctx: Context) -> Outcome:
         parts.append(table(["Test", "ImpGoal", "AchGoal", "Paper", "Default", "Error",
                             "Error (skfuzzy)", "Table 1 as printed", "Error"], rows))
         parts.append("\n" + image(prefix, "table2_errors.png", "Table 2 errors per test"))
-        parts.append("\nRows 5, 8, 11 and 14 (AchGoal = 1 with ImpGoal at least medium) are what the three rules "
-                     "(MImpG|HImpG|VHImpG, VHAG) decide: Table 1 prints LUD, VHUD and MUD there, but Table 2 "
-                     "reports about 0.08-0.09 (VLUD), so the two tables of the paper contradict each other. "
-                     "The default model takes Table 2's side (see the map of the difference below).\n")
+        missed = headline["table2_rows_missed_paper_table1"]
+        if missed and changed:
+            cases = [t for t in paper.TABLE2 if t[0] in missed]
+            achs = sorted({t[2] for t in cases})
+            rules = ", ".join(f"({i}, {a}) -> {theirs} as printed, {ours} here" for i, a, ours, theirs in changed)
+            parts.append(f"\nRows {', '.join(map(str, missed))} (AchGoal = {', '.join(f'{x:g}' for x in achs)}) are "
+                         f"the ones the rules where the two models differ decide: {rules}. Table 2 reports "
+                         + ", ".join(f"{t[3]:g} ({t[4]})" for t in cases) + " for them, so the two tables of the "
+                         "paper contradict each other there, and the default model takes Table 2's side (see the "
+                         "map of the difference below).\n")
         parts.append("### Control surfaces\n")
         parts.append("Each surface is the crisp output of one Mamdani system (min/min/max, centroid) on a "
                      f"{SURFACE_STEP:g} grid; the CSV grids hold every {CSV_EVERY}nd point (long format).\n")
@@ -231,12 +272,20 @@ def run(ctx: Context) -> Outcome:
         parts.append("\n" + image(prefix, "surface_undesirability_paper_table1.png",
                                   "undesirability with Table 1 as printed, and its difference"))
         parts.append("\n### Tables 8-10: level ranges from our membership functions\n")
+        und = [r for r in levels if r["system"] == "undesirability"]
+        ends = []
+        for r in und:
+            for side in ("lo", "hi"):
+                theirs, ours = r[f"paper_{side}"], r[f"support_{side}"]
+                if abs(theirs - ours) > 1e-9:
+                    ends.append(f"{r['term']} {side} {theirs:g} vs {ours:.3g}")
         parts.append("The paper prints the same five intervals for all three outputs. Ours are recovered from "
                      "the output terms: the support (membership > 0, clipped to [0, 1]), the interval where "
-                     "membership >= 0.5, and the interval where the term is the dominant one. The paper's "
-                     "intervals overlap like supports do, but are narrower at the inner ends (0.24 vs 0.25, "
-                     "0.1 vs 0, 0.73 vs 0.75, 0.51/0.9 vs 0.5/1.0, 0.76 vs 0.75): they look read off a plot "
-                     "rather than computed, so they cannot be matched exactly by any triangle set.\n")
+                     "membership >= 0.5, and the interval where the term is the dominant one. "
+                     + (f"The paper's intervals differ from the supports at {len(ends)} of {2 * len(und)} ends "
+                        f"(paper vs ours: {', '.join(ends)}): they look read off a plot rather than computed, so "
+                        "no set of triangles matches them exactly.\n" if ends else
+                        "The paper's intervals are exactly the supports.\n"))
         rows = [[r["system"], r["term"], f"{r['paper_lo']:g}-{r['paper_hi']:g}",
                  f"{r['support_lo']:.3g}-{r['support_hi']:.3g}", f"{r['half_lo']:.3g}-{r['half_hi']:.3g}",
                  f"{r['dominant_lo']:.3g}-{r['dominant_hi']:.3g}"] for r in levels]
@@ -255,9 +304,10 @@ def run(ctx: Context) -> Outcome:
          f"{headline['table2_max_abs_error_default']:.3f} / {headline['table2_max_abs_error_default_skfuzzy']:.3f}",
          "0 (its own values)"),
         ("Table 2: cases within 0.01 with Table 1 exactly as printed",
-         f"{headline['table2_rows_within_0.01_paper_table1']}/14 (max error "
-         f"{headline['table2_max_abs_error_paper_table1']:.2f})", "14/14 claimed"),
-        ("Tables 8-10: level intervals", "term supports 0-0.25, 0-0.5, 0.25-0.75, 0.5-1, 0.75-1",
-         "0-0.24, 0.1-0.5, 0.25-0.73, 0.51-0.9, 0.76-1"),
+         f"{headline['table2_rows_within_0.01_paper_table1']}/{headline['table2_rows']} (max error "
+         f"{headline['table2_max_abs_error_paper_table1']:.2f})", f"{headline['table2_rows']}/{headline['table2_rows']} claimed"),
+        ("Tables 8-10: level intervals", "term supports " + ", ".join(
+            f"{r['support_lo']:.3g}-{r['support_hi']:.3g}" for r in levels if r["system"] == "undesirability"),
+         ", ".join(f"{lo:g}-{hi:g}" for _, lo, hi in paper.LEVEL_RANGES)),
     ]
     return Outcome(NAME, TITLE, render, headline, files, time.monotonic() - t0, highlights)

@@ -115,7 +115,8 @@ def bench_run(spec: RunSpec) -> dict[str, Any]:
     try:
         result = run_bench(BenchOptions(scenario=p["scenario"], seed=spec.seed, duration_s=p["duration_s"],
                                         hil=p["hil"], realtime=p.get("realtime", False), out_dir=out_dir,
-                                        plots=False, controller=p.get("controller", "eeec")))
+                                        plots=False, controller=p.get("controller", "eeec"),
+                                        daemon_config=p.get("daemon_config")))
         log = read_log(result.log_path)
         drawn = load_scenario(p["scenario"]).draw(spec.seed)
     finally:
@@ -128,6 +129,7 @@ def bench_run(spec: RunSpec) -> dict[str, Any]:
     ego_x = np.array([s.ego_x_m for s in truth])
     brake = np.array([s.brake for s in truth])
     collided = np.array([s.collided for s in truth])
+    lead = np.array([np.nan if s.lead_speed_mps is None else s.lead_speed_mps for s in truth])
     offset = float(result.summary.get("log_offset_s", 0.0))
     rows = []
     for r in log.ticks:
@@ -152,7 +154,7 @@ def bench_run(spec: RunSpec) -> dict[str, Any]:
                                                "collision_t_s", "final_speed_mps", "final_gap_m", "level_order",
                                                "physics_overruns", "mode", "clock", "time_at_level_s")},
                 truth=dict(t=tt[::step].tolist(), gap=gap[::step].tolist(), speed=speed[::step].tolist(),
-                           brake=brake[::step].tolist()),
+                           brake=brake[::step].tolist(), lead_speed=lead[::step].tolist()),
                 first_contact=float(tt[collided][0]) if collided.any() else None,
                 t_truth=tt, gap_truth=gap, speed_truth=speed, brake_truth=brake, x_truth=ego_x)
 
@@ -191,6 +193,10 @@ def analyse_3a(run: dict) -> dict[str, Any]:
     out["stop_gap_m"] = stop["gap_m"] if stop else None
     levels = [r["level"] for r in rows if r["level"] is not None]   # none for a controller without fear
     out["peak_level"] = LEVELS[int(max(levels))] if levels else None
+    fears = [r for r in rows if r["fear"] is not None and not math.isnan(r["fear"])]
+    peak = max(fears, key=lambda r: r["fear"]) if fears else None
+    out["peak_fear"] = peak["fear"] if peak else None
+    out["gap_at_peak_fear_m"] = peak["gap_m"] if peak else None
     out["level_climb_monotone"] = level_climb_monotone([r["level"] for r in rows if r["level"] is not None])
     out.update(_common(run))
     return out
@@ -297,22 +303,28 @@ def bench_jobs(jobs: int, realtime: bool = False) -> int:
     return max(1, min(jobs, default_jobs() // 2))
 
 
+def _variant_path(ctx: Context, study: Study, scenario: str) -> pathlib.Path:
+    """The study's scenario file: the shipped one with the study's overrides (written to OUT/scenarios)."""
+    over = {k: ({kk: (round(0.9 * _rules().v_max_mps, 3) if vv == "<cruise>" else vv) for kk, vv in v.items()}
+                if isinstance(v, dict) else v) for k, v in study.overrides.items()}
+    for k, v in ctx.scenario_overrides.items():
+        over[k] = {**over.get(k, {}), **v} if isinstance(v, dict) and isinstance(over.get(k), dict) else v
+    return variant(scenario, over, ctx.out / "scenarios", study.name)
+
+
 def run_study(ctx: Context, study: Study) -> tuple[list[dict], list[dict], list[dict]]:
     reps = ctx.reps_or(study.reps)
     if ctx.hil:
         _prepare_hil()
-    scen_dir = ctx.out / "scenarios"
     specs = []
     for scenario, arm in study.arms:
-        over = {k: ({kk: (round(0.9 * _rules().v_max_mps, 3) if vv == "<cruise>" else vv) for kk, vv in v.items()}
-                    if isinstance(v, dict) else v) for k, v in study.overrides.items()}
-        path = variant(scenario, over, scen_dir, study.name)
+        path = _variant_path(ctx, study, scenario)
         for rep in range(1, reps + 1):
             keep = str(ctx.out / "runs" / f"{arm}-r{rep}") if ctx.keep_runs else None
             specs.append(RunSpec(len(specs), derive_seed(ctx.seed, f"{study.name}/{scenario}", rep),
                                  dict(scenario=str(path), arm=arm, rep=rep, duration_s=study.duration_s,
                                       hil=ctx.hil, realtime=ctx.realtime, keep_dir=keep,
-                                      controller=ctx.controller)))
+                                      controller=ctx.controller, daemon_config=ctx.daemon_config)))
     runs = run_specs(bench_run, specs, bench_jobs(ctx.jobs, ctx.realtime), study.name, ctx.progress)
     ticks = [r for run in runs for r in run["rows"]]
     summaries = [ANALYSE[study.name](run) for run in runs]
@@ -345,12 +357,15 @@ def report_3a(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
         axes[0].plot(t, f, lw=1.0, label=f"rep {run['rep']}")
         axes[1].plot(t, g, lw=1.0)
     bounds = _config().levels.boundaries
-    for b in bounds:
-        axes[0].axhline(b, color="grey", lw=0.5, ls=":")
+    plots.level_bands(axes[0], bounds, LEVELS)
     axes[0].set_ylabel("fear intensity")
     axes[0].set_ylim(0, 1)
-    axes[0].legend(fontsize=6, ncol=5)
-    axes[0].set_title("Fear intensity vs time (dotted: level boundaries)", fontsize=9)
+    axes[0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.12, 1.0), borderaxespad=0.0)
+    axes[0].set_title("Fear intensity vs time (bands: the five levels)", fontsize=9)
+    sonar = _sonar_range_m()
+    axes[1].axhline(sonar, color="tab:blue", lw=0.8, ls="--")
+    axes[1].text(0.0, sonar, f" sonar range {sonar:g} m", fontsize=6, va="bottom", color="tab:blue",
+                 transform=axes[1].get_yaxis_transform())
     axes[1].set_ylabel("distance to hazard (m)")
     axes[1].set_xlabel("scenario time (s)")
     axes[1].set_title("Distance vs time (ground truth)", fontsize=9)
@@ -364,12 +379,14 @@ def report_3a(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
     for name, d, f, _ in paper.TYPE3A_LEVELS:
         ax.plot(d, f, "kx", ms=8)
         ax.annotate(f"paper: {name}", (d, f), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    plots.level_bands(ax, bounds, LEVELS)
+    ax.axvline(sonar, color="tab:blue", lw=0.8, ls="--", label=f"sonar range ({sonar:g} m)")
     ax.set_xlabel("distance to hazard (m)")
     ax.set_ylabel("fear intensity")
     ax.set_ylim(0, 1)
     ax.invert_xaxis()
-    ax.legend(fontsize=6)
-    ax.set_title("Fear against distance (ours: lines; paper: crosses)", fontsize=9)
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.12, 1.0), borderaxespad=0.0)
+    ax.set_title("Fear against distance (ours: lines; paper: crosses; bands: the five levels)", fontsize=9)
     files.append(plots.save(fig, out / "fear_vs_distance.png"))
 
     keys = [f"gap_at_{n.lower().replace(' ', '_')}_m" for n in LEVELS]
@@ -387,9 +404,9 @@ def report_3a(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
     def render(prefix: str) -> str:
         parts = _report_head(ctx, study, runs)
         parts.append("### Distance at which each fear level is first reached\n")
+        paper_levels = ", ".join(f"{f:g} ({n}) at {d:g} m" for n, d, f, _ in paper.TYPE3A_LEVELS)
         parts.append("Ground-truth gap at the first sonar frame whose fear level is at least the named level "
-                     "(Very Low: the gap at the start). The paper's figure 14 gives one run: 0.1 (Very Low) "
-                     "at about 10 m, 0.25 (Low) below 6 m, 0.5 (Medium) at 4 m, 0.71 (Very High) at 2 m.\n")
+                     f"(Very Low: the gap at the start). The paper's figure 14 gives one run: {paper_levels}.\n")
         rows = [[s["rep"], s["seed"], num(s["initial_distance_m"], 2), num(s["initial_speed_mps"], 2),
                  num(s["first_echo_gap_m"], 2)] + [num(s[k], 2) for k in keys] +
                 [s["peak_level"], num(s["stop_gap_m"], 2), num(s["min_gap_m"], 2), s["level_climb_monotone"],
@@ -398,11 +415,23 @@ def report_3a(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
                      _mean([s["initial_speed_mps"] for s in summaries]),
                      _mean([s["first_echo_gap_m"] for s in summaries])] +
                     [_mean([s[k] for s in summaries]) for k in keys] + ["", "", "", "", "", ""])
-        rows.append(["paper", "", "5-17", "–", "–", "10", "6", "4", "–", "2", "Very High", "–", "–", "yes", "no",
-                     "–"])
+        at = {n: d for n, d, _, _ in paper.TYPE3A_LEVELS}
+        lo, hi = paper.TYPE3A_START_GAP_M
+        rows.append(["paper", "", f"{lo:g}-{hi:g}", "–", "–"] + [f"{at[n]:g}" if n in at else "–" for n in LEVELS]
+                    + [paper.TYPE3A_LEVELS[-1][0], "–", "–", "yes (1 run shown)", "not reported", "–"])
         parts.append(table(["Rep", "Seed", "Start gap (m)", "Speed (m/s)", "First echo at (m)", "Very Low",
                             "Low", "Medium", "High", "Very High", "Peak level", "Stopped at (m)", "Min gap (m)",
                             "Levels climb in order", "Collision", "Log stalls"], rows))
+        peaks = [s for s in summaries if s.get("peak_fear") is not None]
+        if peaks:
+            name, d_p, f_p, _ = paper.TYPE3A_LEVELS[-1]
+            fs = [s["peak_fear"] for s in peaks]
+            gs = [s["gap_at_peak_fear_m"] for s in peaks if s["gap_at_peak_fear_m"] is not None]
+            parts.append(f"\nBy value rather than by level: peak fear {min(fs):.2f}-{max(fs):.2f} over the "
+                         f"{len(peaks)} runs, reached at gaps of {min(gs):.2f}-{max(gs):.2f} m; the paper's "
+                         f"peak is {f_p:g} ({name}) at {d_p:g} m. Our level boundaries "
+                         f"({', '.join(f'{b:g}' for b in _config().levels.boundaries)}) put "
+                         f"{f_p:g} in {LEVELS[sum(1 for b in _config().levels.boundaries if f_p >= b)]}.\n")
         parts.append("\n" + image(prefix, "fear_distance_vs_time.png", "fear and distance against time"))
         parts.append(image(prefix, "fear_vs_distance.png", "fear against distance"))
         parts.append(sonar_note())
@@ -413,6 +442,42 @@ def report_3a(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
 
 
 # --------------------------------------------------------------------------- type3b
+
+LEADER_BRAKE_MPS2 = 1.5    # the leader decelerating harder than this is drawn as a brake event
+
+
+def _following_figure(arm: str, arm_runs: list[dict], path: pathlib.Path) -> pathlib.Path:
+    """One run per panel: the gap to the leader, the leader's brake events, and the acceleration the
+    rule commanded against the one the car achieved (from the ground-truth speed, at 50 Hz)."""
+    n = max(1, len(arm_runs))
+    fig, axes = plots.figure(n, 1, size=(8.5, 1.9 * n + 0.6), sharex=True, squeeze=False)
+    for ax, run in zip(axes[:, 0], arm_runs):
+        tr = run["truth"]
+        t, gap = np.array(tr["t"]), np.array(tr["gap"], float)
+        lead = np.array(tr.get("lead_speed", [np.nan] * len(t)), float)
+        speed = np.array(tr["speed"], float)
+        ax.plot(t, gap, color="tab:grey", lw=1.0, label="gap to the leader (m)")
+        if len(t) > 2:
+            lead_acc = np.gradient(lead, t)
+            braking = np.nan_to_num(lead_acc, nan=0.0) < -LEADER_BRAKE_MPS2
+            for a, b in flag_periods(t.tolist(), braking.tolist()):
+                ax.axvspan(a, max(b, a + 0.05), color="tab:red", alpha=0.15, lw=0)
+        ax.set_ylabel("gap (m)", fontsize=7)
+        ax2 = ax.twinx()
+        tc, cmd = _series(run, "accel_cmd_mps2")
+        ax2.step(tc, cmd, where="post", color="tab:blue", lw=0.8, label="commanded accel (m/s²)")
+        if len(t) > 2:
+            ax2.plot(t, np.gradient(speed, t), color="tab:orange", lw=0.8, label="achieved accel (m/s²)")
+        ax2.set_ylabel("m/s²", fontsize=7)
+        ax.set_title(f"rep {run['rep']} (seed {run['seed']}); red: leader braking harder than "
+                     f"{LEADER_BRAKE_MPS2:g} m/s²", fontsize=8)
+        h1, l1 = ax.get_legend_handles_labels()
+        h2, l2 = ax2.get_legend_handles_labels()
+        ax2.legend(h1 + h2, l1 + l2, fontsize=6, loc="upper left", bbox_to_anchor=(1.08, 1.0), borderaxespad=0.0)
+    axes[-1, 0].set_xlabel("scenario time (s)")
+    fig.suptitle(f"{arm} leader, one run per panel", fontsize=9)
+    return plots.save(fig, path)
+
 
 def report_3b(ctx: Context, study: Study, runs, summaries, files) -> tuple[Callable[[str], str], dict]:
     out = ctx.out
@@ -437,10 +502,11 @@ def report_3b(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
             axes[3].set_yscale("log")
         axes[-1].set_yticks([1, 2, 3])
         axes[-1].set_xlabel("scenario time (s)")
-        axes[0].legend(fontsize=6, ncol=5)
+        axes[0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         axes[0].set_title(f"{arm} leader: {len(arm_runs)} runs (red: learned aggressive / busy, rule iv)",
                           fontsize=9)
         files.append(plots.save(fig, out / f"{arm}_timeline.png"))
+        files.append(_following_figure(arm, arm_runs, out / f"{arm}_following.png"))
 
     by = {arm: [s for s in summaries if s["arm"] == arm] for _, arm in study.arms}
     headline: dict[str, Any] = {}
@@ -448,6 +514,7 @@ def report_3b(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
         key = arm.replace("-", "_")
         headline[f"{key}_high_medium_switches_mean"] = float(np.mean([s["high_medium_switches"] for s in ss]))
         headline[f"{key}_runs_with_learned_period"] = sum(1 for s in ss if s["learned_periods"])
+        headline[f"{key}_runs"] = len(ss)
         headline[f"{key}_collisions"] = sum(1 for s in ss if s["collision"])
         headline[f"{key}_min_gap_m"] = min((s["min_gap_m"] for s in ss if s["min_gap_m"] is not None), default=None)
 
@@ -473,14 +540,18 @@ def report_3b(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
                          sum(1 for s in ss if s["collision"])])
         parts.append(table(["Leader", "Runs", "Mean H<->M switches", "Runs with a learned period",
                             "Mean learned (s)", "Min gap (m)", "Collisions"], rows))
-        parts.append("\nThe paper (one run each): with the aggressive leader, frequent High<->Medium switches "
-                     "between \"477 and 1490 ms\", after which the AV learned the leader was aggressive and held "
-                     "low acceleration / high deceleration (0.03 / 0.05 m/s²); with the non-aggressive leader, "
-                     "one switch up to \"342 ms\", then many switches between 342 and 422 ms and the same "
-                     "learned response. No collisions are reported.\n")
+        b = paper.TYPE3B
+        (a0, a1), (n0, n1) = b["aggressive_switch_window_ms"], b["non_aggressive_switch_window_ms"]
+        parts.append(f"\nThe paper (one run each): with the aggressive leader, frequent High<->Medium switches "
+                     f"between \"{a0} and {a1} ms\", after which the AV learned the leader was aggressive and held "
+                     f"low acceleration / high deceleration ({b['rule2_accel_mps2']:g} / {b['rule2_decel_mps2']:g} "
+                     f"m/s²); with the non-aggressive leader, one switch up to \"{n0} ms\", then many switches "
+                     f"between {n0} and {n1} ms and the same learned response. No collisions are reported.\n")
         parts.append(_learning_text(by))
         for _, arm in study.arms:
             parts.append(image(prefix, f"{arm}_timeline.png", f"{arm} leader: fear, speed, rates and rule"))
+            parts.append(image(prefix, f"{arm}_following.png", f"{arm} leader: gap, leader's brakes, commanded "
+                                                                 "and achieved acceleration, one run per panel"))
         parts.append(sonar_note())
         parts.append(_files_text(prefix))
         return "\n".join(parts)
@@ -507,25 +578,77 @@ def _learning_text(by: dict[str, list[dict]]) -> str:
 
 # --------------------------------------------------------------------------- type3c
 
+WIDE_ID = "6c_pedestrian"
+WIDE_ORACLES = ("oracle-physical", "oracle-sensor")
+
+
+def wide_sweep(ctx: Context, study: Study):
+    """Seeds 1..ctx.wide_seeds of the study's scenario for the controller and both oracles, in
+    virtual time with the board emulations (sim_bench.compare: one CSV row per run, resumable
+    under OUT/wide). None when skipped (--wide-seeds 0, or --realtime / --hil: an oracle needs
+    the lockstep World, and a thousand paced runs would take hours)."""
+    from sim_bench.compare import Suite, SuiteScenario, run_compare
+
+    if ctx.wide_seeds <= 0 or ctx.realtime or ctx.hil:
+        return None
+    scenario = study.arms[0][0]
+    path = _variant_path(ctx, study, scenario)
+    controllers = tuple(dict.fromkeys((ctx.controller, *WIDE_ORACLES)))
+    suite = Suite(f"{study.name}-wide", f"{study.title} over seeds 1-{ctx.wide_seeds}", controllers,
+                  tuple(range(1, ctx.wide_seeds + 1)), {"nominal": {}},
+                  (SuiteScenario(WIDE_ID, str(path), duration_s=study.duration_s),))
+    progress = None
+    if ctx.progress:
+        import sys
+
+        def progress(done: int, todo: int, row) -> None:
+            if done == todo or done % 100 == 0:
+                print(f"\r{study.name} wide: {done}/{todo} runs", end="\n" if done == todo else "",
+                      file=sys.stderr, flush=True)
+    return run_compare(suite, ctx.out / "wide", jobs=max(1, ctx.jobs), progress=progress)
+
+
 def report_3c(ctx: Context, study: Study, runs, summaries, files) -> tuple[Callable[[str], str], dict]:
+    from sim_bench import honest
+    from sim_bench.compare_report import paper_6c_row
+
     out = ctx.out
-    fig, axes = plots.figure(3, 1, size=(7.5, 7.0), sharex=True)
-    for run, s in zip(runs, summaries):
+    wide = wide_sweep(ctx, study)
+    wide_controllers: tuple[str, ...] = ()
+    if wide is not None:
+        wide_controllers = wide.suite.controllers
+        files.append(wide.csv_path)
+        files.append(honest.margin_figure(wide.rows, WIDE_ID, "nominal", wide_controllers, out / "wide_margins.png",
+                                          title=f"Type 3 C over seeds 1-{ctx.wide_seeds}"))
+    fig, axes = plots.figure(3, 1, size=(8.5, 7.0), sharex=True)
+    colours = plots.plt.get_cmap("tab10")
+    for i, (run, s) in enumerate(zip(runs, summaries)):
+        c = colours(i % 10)
         t0, td, dist = pedestrian_distance(run)
         t, f = _series(run, "fear")
-        axes[0].plot(t - t0, f, lw=0.9, label=f"rep {run['rep']} ({s['pedestrian']})")
+        axes[0].plot(t - t0, f, lw=0.9, color=c, label=f"rep {run['rep']} ({s['pedestrian']})")
         tt = np.array(run["truth"]["t"]) - t0
-        axes[1].plot(tt, run["truth"]["speed"], lw=0.9)
-        axes[2].plot(td[::20] - t0, dist[::20], lw=0.9)
+        axes[1].plot(tt, run["truth"]["speed"], lw=0.9, color=c)
+        axes[2].plot(td[::20] - t0, dist[::20], lw=0.9, color=c)
+        if s.get("brake_command_delay_s") is not None:       # the brake command: a tick on the distance
+            tb = s["brake_command_delay_s"]
+            axes[2].plot([tb], [float(np.interp(tb + t0, td, dist))], marker="v", color=c, ms=5)
+        if run.get("first_contact") is not None:
+            tc = run["first_contact"] - t0
+            axes[2].plot([tc], [float(np.interp(tc + t0, td, dist))], marker="X", color="k", ms=8)
     for ax in axes:
         ax.axvline(0, color="k", lw=0.6, ls="--")
+    plots.level_bands(axes[0], _config().levels.boundaries, LEVELS)
     axes[0].set_ylabel("fear intensity")
     axes[0].set_ylim(0, 1)
-    axes[0].legend(fontsize=6, ncol=3)
+    axes[0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.12, 1.0), borderaxespad=0.0)
     axes[0].set_title("Aligned at the moment the pedestrian steps out (t = 0)", fontsize=9)
     axes[1].set_ylabel("speed (m/s)")
     axes[2].set_ylabel("distance to pedestrian (m)")
     axes[2].set_xlabel("time from appearance (s)")
+    axes[2].set_ylim(0.0, 2.5)
+    n_hit = sum(1 for r in runs if r.get("first_contact") is not None)
+    axes[2].set_title(f"v: brake command; X: collision ({n_hit} of {len(runs)} runs)", fontsize=8)
     axes[2].set_xlim(-3, 5)
     files.append(plots.save(fig, out / "pedestrian_timeline.png"))
 
@@ -542,6 +665,23 @@ def report_3c(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
         "mean_first_echo_delay_s": float(np.mean(vals("first_echo_delay_s"))) if vals("first_echo_delay_s") else None,
         "min_stopping_margin_m": min(vals("stopping_margin_m")) if vals("stopping_margin_m") else None,
     }
+    # could the car have stopped with the deceleration the appraisal assumes? (the bench brakes harder)
+    a_app = _config().appraisal.decel_mps2
+    short = []
+    for s_ in summaries:
+        v, d, lag = s_.get("speed_at_appearance_mps"), s_.get("ahead_m"), s_.get("brake_command_delay_s")
+        if v is not None and d is not None and lag is not None and v * lag + v * v / (2.0 * a_app) > d:
+            short.append(s_["rep"])
+    headline["appraisal_decel_mps2"] = a_app
+    headline["runs_unstoppable_at_appraisal_decel"] = short
+    headline["bench_max_decel_median_mps2"] = (float(np.median(vals("max_decel_mps2")))
+                                               if vals("max_decel_mps2") else None)
+    headline["runs_peak_very_high"] = sum(1 for s_ in summaries if s_.get("peak_level") == "Very High")
+    if wide is not None:
+        cells = honest.class_cells(wide.rows, WIDE_ID, "nominal", wide_controllers)
+        headline["wide"] = {c: {k: cells[c][k] for k in ("runs", "collisions", *honest.CLASSES)}
+                            for c in wide_controllers}
+        headline["wide_seeds"] = ctx.wide_seeds
 
     def render(prefix: str) -> str:
         parts = _report_head(ctx, study, runs)
@@ -564,15 +704,40 @@ def report_3c(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
         parts.append(table(["Rep", "Seed", "Pedestrian", "Steps out at (s)", "Distance then (m)",
                             "Speed then (m/s)", "Peak level", "To first echo (s)", "To brake command (s)",
                             "To brake output (s)", "To standstill (s)", "Stopping margin (m)", "Collision"], rows))
-        parts.append("\nA pedestrian who steps out beyond the agent's required gap and walks on across the lane "
-                     "may raise fear only to Medium (rule ii: slow down, no brake); those runs show no brake "
-                     "delay.\n")
+        unbraked = headline["runs"] - headline["runs_braking"]
+        if unbraked:
+            parts.append(f"\n{unbraked} of {headline['runs']} runs never braked (rule iii): there the pedestrian "
+                         "stepped out beyond the agent's required gap, and those runs show no brake delay.\n")
         parts.append(image(prefix, "pedestrian_timeline.png", "fear, speed and gap around the appearance"))
+        if wide is not None:
+            seeds = wide.suite.seeds
+            parts.append(f"\n### Over {len(seeds)} seeds, every collision classed\n")
+            parts.append(f"The same scenario file for seeds {seeds[0]}-{seeds[-1]}, in virtual time with the board "
+                         f"emulations, `{ctx.controller}` beside the two oracles (`sim_bench/oracles.py`): the "
+                         "physical one (true positions and paths, brakes at the tyre limit at once) and the "
+                         "sensor-limited one (the same sonar, brakes at the tyre limit at the first echo inside its "
+                         "stopping distance). A collision is **unavoidable** where the physical oracle collided "
+                         "too, **sensor-limited** where only it avoided it, **decision-limited** where the "
+                         "sensor-limited oracle avoided it. Rates with 95 % Wilson intervals; the paper's own "
+                         f"{paper.TYPE3C['reps']} runs are a row of their own"
+                         + (f", and so are our first {paper.TYPE3C['reps']} seeds (the paper's sample size)"
+                            if len(seeds) > paper.TYPE3C["reps"] else "") + ". Stopping "
+                         f"margin: the ground-truth closest approach of the runs without contact. Rows: "
+                         f"{link(prefix, 'wide/runs.csv')}.\n")
+            parts.extend(honest.section(wide.rows, WIDE_ID, "nominal", wide_controllers, seeds,
+                                        paper_row=paper_6c_row(),
+                                        figure=image(prefix, "wide_margins.png", "stopping margins and impact speeds")))
         parts.append(sonar_note())
         parts.append(_files_text(prefix))
         return "\n".join(parts)
 
     return render, headline
+
+
+def _sonar_range_m() -> float:
+    from eeec.protocol import CONFIG_KEYS, ConfigKey
+
+    return CONFIG_KEYS[ConfigKey.SONAR_MAX_RANGE_MM].default / 1000.0
 
 
 def sonar_note() -> str:
@@ -599,6 +764,7 @@ def _report_head(ctx: Context, study: Study, runs: list[dict]) -> list[str]:
 
 def _setup_text(ctx: Context, study: Study, runs: list[dict]) -> str:
     from eeec.daemon.config import DaemonConfig
+    from sim_bench.bench import OVERRUN_S
 
     boards = "the real firmware in simavr (--hil)" if ctx.hil else "the board emulations"
     clock = ("in real time (--realtime: boards on ptys, the daemon a subprocess)" if ctx.realtime else
@@ -611,8 +777,8 @@ def _setup_text(ctx: Context, study: Study, runs: list[dict]) -> str:
     return (f"{len(runs)} bench runs of {study.duration_s:g} s scenario time: scenario(s) {arms}{over}, "
             f"{ctx.reps_or(study.reps)} repetitions each (the paper's: {study.reps}), through {boards} and the "
             f"`eeec run` daemon's core, {clock}. Seeds derived from the base seed, the scenario and the "
-            f"repetition. {bench_jobs(ctx.jobs, ctx.realtime)} bench(es) at a time. Over all runs: {overruns} "
-            f"physics overruns (a bench step later than 50 ms) and {stalls} gaps of more than {STALL_S:g} s "
+            f"repetition. {(str(bench_jobs(ctx.jobs, ctx.realtime)) + ' bench(es) at a time. ') if ctx.realtime else ''}Over all runs: {overruns} "
+            f"physics overruns (a bench step later than {OVERRUN_S * 1000:g} ms) and {stalls} gaps of more than {STALL_S:g} s "
             f"between sonar frames in the run logs (a starved daemon or board; the daemon brakes after "
             f"{DaemonConfig().timeouts.sonar_loss_s:g} s without sonar).\n")
 
@@ -632,7 +798,7 @@ def run(ctx: Context, name: str) -> Outcome:
     runs, ticks, summaries = run_study(ctx, study)
     files = [write_csv(ctx.out / "ticks.csv", ticks, TICK_COLUMNS), write_csv(ctx.out / "summary.csv", summaries)]
     render, headline = REPORTS[name](ctx, study, runs, summaries, files)
-    highlights = HIGHLIGHTS[name](summaries)
+    highlights = HIGHLIGHTS[name](summaries, headline) if name == "type3c" else HIGHLIGHTS[name](summaries)
     return Outcome(name, study.title, render, headline, files, time.monotonic() - t0, highlights)
 
 
@@ -642,10 +808,12 @@ def _fmt_mean(summaries: list[dict], key: str, digits: int = 2) -> str:
 
 def highlights_3a(ss: list[dict]) -> list[tuple[str, str, str]]:
     gaps = " / ".join(_fmt_mean(ss, f"gap_at_{n}_m") for n in ("low", "medium", "high", "very_high"))
-    return [("Gap when fear first reaches Low / Medium / High / Very High (mean, m)", gaps, "6 / 4 / – / 2"),
+    at = {n: d for n, d, _, _ in paper.TYPE3A_LEVELS}
+    theirs = " / ".join(f"{at[n]:g}" if n in at else "–" for n in LEVELS[1:])
+    return [("Gap when fear first reaches Low / Medium / High / Very High (mean, m)", gaps, theirs),
             ("Runs whose fear climbs level by level to its peak", f"{sum(1 for s in ss if s['level_climb_monotone'])}"
              f"/{len(ss)}", "1/1 shown"),
-            ("Collisions", f"{sum(1 for s in ss if s['collision'])}/{len(ss)}", "0/5"),
+            ("Collisions", f"{sum(1 for s in ss if s['collision'])}/{len(ss)}", "not reported"),
             ("Stopped short of the hazard at (mean, m)", _fmt_mean(ss, "stop_gap_m"), "–")]
 
 
@@ -659,13 +827,25 @@ def highlights_3b(ss: list[dict]) -> list[tuple[str, str, str]]:
              f"{sum(1 for s in by['non-aggressive'] if s['learned_periods'])}/{len(by['non-aggressive'])}",
              "learned in both runs shown"),
             ("Minimum gap (m); collisions", f"{min((s['min_gap_m'] for s in ss if s['min_gap_m'] is not None), default=float('nan')):.2f}; "
-             f"{sum(1 for s in ss if s['collision'])}/{len(ss)}", "–; none reported")]
+             f"{sum(1 for s in ss if s['collision'])}/{len(ss)}", "–; not reported")]
 
 
-def highlights_3c(ss: list[dict]) -> list[tuple[str, str, str]]:
+def highlights_3c(ss: list[dict], headline: dict | None = None) -> list[tuple[str, str, str]]:
+    from sim_bench import honest
+    from sim_bench.sweep import wilson
+
     braked = [s for s in ss if s.get("brake_command_delay_s") is not None]
-    return [("Runs with a brake command (rule iii); collisions",
-             f"{len(braked)}/{len(ss)}; {sum(1 for s in ss if s['collision'])}", "10/10; 0"),
+    wide = []
+    for c, cell in ((headline or {}).get("wide") or {}).items():
+        n, k = cell["runs"], cell["collisions"]
+        lo, hi = wilson(k, n)
+        wide.append((f"`{c}` over seeds 1-{headline['wide_seeds']}: collisions (95 % CI); unavoidable / "
+                     "sensor-limited / decision-limited",
+                     f"{k}/{n} ({100 * lo:.1f}-{100 * hi:.1f} %); " + " / ".join(str(cell[x]) for x in honest.CLASSES),
+                     f"0/{paper.TYPE3C['reps']}" if c == "eeec" else "–"))
+    return wide + [("Runs with a brake command (rule iii); collisions",
+             f"{len(braked)}/{len(ss)}; {sum(1 for s in ss if s['collision'])}",
+             f"{paper.TYPE3C['reps']}/{paper.TYPE3C['reps']}; 0"),
             ("Step-out to first echo / brake command / standstill (mean, s)",
              f"{_fmt_mean(ss, 'first_echo_delay_s', 3)} / {_fmt_mean(ss, 'brake_command_delay_s', 3)} / "
              f"{_fmt_mean(ss, 'standstill_delay_s')}", "\"no delay\""),

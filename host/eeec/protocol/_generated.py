@@ -8,8 +8,8 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0xB378A9D6
-SCHEMA_HASH16 = 0xA9D6
+SCHEMA_HASH = 0xA748D13A
+SCHEMA_HASH16 = 0xD13A
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
@@ -98,7 +98,7 @@ class ConfigKey(enum.IntEnum):
     """Runtime-tunable settings. default/min/max are the firmware's accepted range; unit is documentation."""
 
     SONAR_INTERVAL_MS = 1  # time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next; each sensor is read every 3 intervals)
-    SONAR_MAX_RANGE_MM = 2  # echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval)
+    SONAR_MAX_RANGE_MM = 2  # echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval; beyond 5 m the echo timeout grows to the round trip, so raise sonar_interval_ms above it, 60 for 10 m, and use a sensor that sees that far: an HC-SR04's 38 ms no-target pulse reads as 6.5 m)
     MEDIAN_WINDOW = 3  # length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading of delay)
     RAMP_UP_PERMILLE_PER_S = 4  # largest throttle increase rate
     RAMP_DOWN_PERMILLE_PER_S = 5  # largest throttle decrease rate (emergency_stop bypasses it)
@@ -152,7 +152,7 @@ class ConfigKeyInfo:
 
 CONFIG_KEYS: dict[ConfigKey, ConfigKeyInfo] = {
     ConfigKey.SONAR_INTERVAL_MS: ConfigKeyInfo(ConfigKey.SONAR_INTERVAL_MS, 33, 20, 1000, 'ms', "time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next; each sensor is read every 3 intervals)"),
-    ConfigKey.SONAR_MAX_RANGE_MM: ConfigKeyInfo(ConfigKey.SONAR_MAX_RANGE_MM, 5000, 200, 5000, 'mm', 'echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval)'),
+    ConfigKey.SONAR_MAX_RANGE_MM: ConfigKeyInfo(ConfigKey.SONAR_MAX_RANGE_MM, 5000, 200, 10000, 'mm', "echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval; beyond 5 m the echo timeout grows to the round trip, so raise sonar_interval_ms above it, 60 for 10 m, and use a sensor that sees that far: an HC-SR04's 38 ms no-target pulse reads as 6.5 m)"),
     ConfigKey.MEDIAN_WINDOW: ConfigKeyInfo(ConfigKey.MEDIAN_WINDOW, 3, 1, 9, 'samples', 'length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading of delay)'),
     ConfigKey.RAMP_UP_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_UP_PERMILLE_PER_S, 500, 1, 10000, 'permille/s', 'largest throttle increase rate'),
     ConfigKey.RAMP_DOWN_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_DOWN_PERMILLE_PER_S, 2000, 1, 20000, 'permille/s', 'largest throttle decrease rate (emergency_stop bypasses it)'),

@@ -53,11 +53,16 @@ const ConfigSchema MOTOR_SCHEMA = {4, motor_key_at, spec_from_protocol, 0, 0};
 SonarParams thalamus_sonar_params(const ConfigStore& c) {
     SonarParams p;
     p.interval_us = static_cast<uint32_t>(c.get(k(K::sonar_interval_ms))) * 1000u;
-    // a ping must be over before the next one is due
-    p.echo_timeout_us = EEEC_SONAR_ECHO_TIMEOUT_US < p.interval_us ? EEEC_SONAR_ECHO_TIMEOUT_US
-                                                                    : p.interval_us;
     p.min_mm = EEEC_SONAR_MIN_RANGE_MM;
     p.max_mm = static_cast<uint16_t>(c.get(k(K::sonar_max_range_mm)));
+    // the echo timeout outlasts the farthest accepted echo (beyond 5 m, more than the built-in
+    // 30 ms): its round trip plus 1 ms for the sensor's burst before the echo line rises, so an
+    // over-long pulse is classed out_of_range, not timeout. A ping must be over before the next
+    // one is due. Computed once per config change, not in the poll path.
+    uint32_t timeout = EEEC_SONAR_ECHO_TIMEOUT_US;
+    const uint32_t needed = mm_to_echo_us(p.max_mm, EEEC_SOUND_SPEED_MPS) + 1000u;
+    if (p.max_mm > 5000u && needed > timeout) { timeout = needed; }
+    p.echo_timeout_us = timeout < p.interval_us ? timeout : p.interval_us;
     p.sound_speed_mps = EEEC_SOUND_SPEED_MPS;
     p.enabled_mask = EEEC_SONAR_ENABLED_MASK;
     return p;

@@ -1,0 +1,43 @@
+"""`eeec experiment sensitivity`: one choice changed per variant, the Type 3 studies rerun, the
+page's statements computed from its CSV."""
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from eeec.experiments import sensitivity
+
+pytestmark = pytest.mark.slow
+
+
+def test_every_variant_changes_one_choice_and_the_page_is_its_rows(tmp_path, run_experiment):
+    out = run_experiment("sensitivity", tmp_path, "--reps", "1", "--seed", "1", "--jobs", "2")
+    with (out / "sensitivity.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    variants = sensitivity.variants()
+    assert len(rows) == 1 + len(variants) and rows[0]["parameter"] == "baseline"
+    assert {r["parameter"] for r in rows[1:]} == {"rule rates", "appraisal brake", "fear threshold",
+                                                  "level boundaries", "learner window", "switch count",
+                                                  "sonar range"}
+    report = (out / "report.md").read_text()
+    for key, label, unit in sensitivity.METRICS:
+        assert (out / f"tornado_{key}.png").stat().st_size > 5_000
+        base = float(rows[0][key]) if rows[0][key] else None
+        if base is None:
+            continue
+        moves = [(abs(float(r[key]) - base), r) for r in rows[1:] if r[key]]
+        d, r = max(moves, key=lambda m: m[0])
+        line = next(ln for ln in report.splitlines() if ln.startswith(f"- {label}:"))
+        if d == 0:
+            assert f"no variant moves it from {base:.2f}" in line
+        else:
+            assert f"{base:.2f} -> {float(r[key]):.2f} {unit}" in line, line
+    # the rule-rate variant is the paper's literal file, and it stops the learner from learning
+    # the aggressive leader (the ego cannot keep up to see the brakes): the page's claim, measured
+    rates = next(r for r in rows if r["parameter"] == "rule rates")
+    assert float(rates["learned_aggressive"]) <= float(rows[0]["learned_aggressive"])
+    # the 10 m sonar variant ran on a 10 m sonar: the hazard's first echo comes beyond the shipped 5 m
+    sonar = next(r for r in rows if r["parameter"] == "sonar range")
+    assert float(rows[0]["first_echo"]) <= 5.0 < float(sonar["first_echo"]) <= 10.0
+    assert (out / "variants").is_dir() and list((out / "variants").glob("*/daemon.toml"))
