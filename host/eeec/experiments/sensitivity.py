@@ -30,6 +30,7 @@ import numpy as np
 from . import plots
 from .common import Context, Outcome
 from .report import command_section, image, link, num, table
+from .scenarios import dumps
 from .tidy import write_csv
 
 NAME = "sensitivity"
@@ -89,20 +90,6 @@ def _sonar_variant() -> list[tuple[str, str, str, dict[str, Any]]]:
               "scenario": {"sonar": {"no_target_pulse_ms": pulse_ms}}})]
 
 
-def _toml(data: dict[str, Any]) -> str:
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        return repr(float(v)) if isinstance(v, float) else str(v)
-    out = []
-    for section, keys in data.items():
-        out.append(f"[{section}]")
-        out += [f"{k} = {value(v)}" for k, v in keys.items()]
-    return "\n".join(out) + "\n"
-
-
 def sonar_variant_possible() -> tuple[bool, float]:
     from eeec.protocol import CONFIG_KEYS, ConfigKey
 
@@ -154,11 +141,11 @@ def _run_variant(ctx: Context, name: str, overrides: dict[str, Any]) -> dict[str
     agent = {k: v for k, v in overrides.items() if k not in ("boards", "scenario")}
     if agent:
         path = vdir / "agent.toml"
-        path.write_text(_toml(agent), encoding="utf-8")
+        path.write_text(dumps(agent), encoding="utf-8")
         controller = f"eeec:{path}"
     if "boards" in overrides:
         path = vdir / "daemon.toml"
-        path.write_text(_toml({f"boards.{b}": keys for b, keys in overrides["boards"].items()}), encoding="utf-8")
+        path.write_text(dumps({"boards": overrides["boards"]}), encoding="utf-8")
         daemon = str(path)
     out: dict[str, list[dict]] = {}
     for study in STUDIES:
