@@ -144,8 +144,8 @@ class Schema:
 
     @property
     def max_encoded(self) -> int:
-        """COBS-encoded maximum frame plus its delimiter."""
-        return self.max_frame + self.max_frame // 254 + 1 + 1
+        """COBS-encoded maximum frame plus its two delimiters (leading and trailing 0x00)."""
+        return self.max_frame + self.max_frame // 254 + 1 + 2
 
 
 def _strip_docs(obj):
@@ -170,8 +170,10 @@ def _ident(name: str, where: str) -> str:
 def load(path: Path = DEFINITION) -> Schema:
     raw = tomllib.loads(path.read_text())
     proto = raw["protocol"]
-    if proto.get("crc") != "CRC-16/CCITT-FALSE" or proto.get("delimiter", 0) != 0:
-        raise DefinitionError("protocol: only CRC-16/CCITT-FALSE with a 0x00 delimiter is implemented")
+    if proto.get("crc") != "CRC-16/CCITT-FALSE" or proto.get("delimiter", 0) != 0 \
+            or proto.get("leading_delimiter") is not True:
+        raise DefinitionError("protocol: only CRC-16/CCITT-FALSE with a 0x00 delimiter before and after "
+                              "every frame (leading_delimiter = true) is implemented")
     if proto["header_size"] != 6:
         raise DefinitionError("protocol.header_size: the header layout is fixed at 6 bytes")
     max_payload = int(proto["max_payload"])
@@ -331,7 +333,7 @@ def ref_raw(hash16: int, sender: int, seq: int, mid: int, payload: bytes, plen: 
 
 
 def ref_frame(raw: bytes) -> bytes:
-    return ref_cobs(raw) + b"\x00"
+    return b"\x00" + ref_cobs(raw) + b"\x00"
 
 
 def golden(schema: Schema) -> dict:
@@ -388,9 +390,13 @@ def golden(schema: Schema) -> dict:
         {"name": "garbage_then_frame", "doc": "line noise without a delimiter, then a delimiter, then a good frame",
          "hex": (bytes(range(1, 40)) + b"\x00" + f0).hex(),
          "messages": [s0["message"]], "counters": {"cobs_errors": 1, "frames_ok": 1, "resyncs": 1}},
-        {"name": "frame_glued_to_garbage", "doc": "garbage right before a frame (no delimiter between): that frame is lost, the next is recovered",
+        {"name": "frame_glued_to_garbage", "doc": "garbage right before a frame: the frame's leading delimiter ends the garbage, so the frame survives",
          "hex": (b"\x13\x37" + f0 + f1).hex(),
-         "messages": [s1["message"]], "counters": {"cobs_errors": 1, "frames_ok": 1, "resyncs": 1}},
+         "messages": [s0["message"], s1["message"]], "counters": {"cobs_errors": 1, "frames_ok": 2, "resyncs": 1}},
+        {"name": "garbage_between_frames", "doc": "noise without a delimiter between every two frames: every frame survives",
+         "hex": (f0 + bytes(range(0x41, 0x61)) + f1 + b"\xff" * 80 + f0).hex(),
+         "messages": [s0["message"], s1["message"], s0["message"]],
+         "counters": {"cobs_errors": 1, "oversize": 1, "frames_ok": 3, "resyncs": 2, "seq_gaps": 1, "seq_lost": 255}},
         {"name": "leading_delimiter_flush", "doc": "a lone 0x00 before each frame is harmless (empty chunks are ignored)",
          "hex": (b"\x00" + f0 + b"\x00\x00" + f1).hex(),
          "messages": [s0["message"], s1["message"]], "counters": {"frames_ok": 2}},
@@ -569,7 +575,7 @@ def gen_cpp(s: Schema) -> str:
     w(f"static const uint8_t HEADER_SIZE = {s.header_size};")
     w(f"static const uint8_t MAX_PAYLOAD = {s.max_payload};")
     w(f"static const uint8_t MAX_FRAME = {s.max_frame};  ///< header + payload + CRC, before COBS")
-    w(f"static const uint8_t MAX_ENCODED = {s.max_encoded};  ///< COBS-encoded frame incl. the 0x00 delimiter: size your TX buffer so")
+    w(f"static const uint8_t MAX_ENCODED = {s.max_encoded};  ///< COBS-encoded frame incl. both 0x00 delimiters: size your TX buffer so")
     w("")
     # enums
     for e in s.enums.values():
@@ -701,11 +707,11 @@ def gen_cpp(s: Schema) -> str:
         w("}")
         w("")
     # generic encode
-    w("/// Frames any payload: COBS(header | payload | crc16) + 0x00 into `out`.")
-    w("/// Returns the number of bytes written (delimiter included), 0 if `cap` is too small or len > MAX_PAYLOAD.")
+    w("/// Frames any payload: 0x00 + COBS(header | payload | crc16) + 0x00 into `out`.")
+    w("/// Returns the number of bytes written (both delimiters included), 0 if `cap` is too small or len > MAX_PAYLOAD.")
     w("inline size_t encode_frame(uint8_t msg_id, const uint8_t* payload, uint8_t len, uint8_t sender, uint8_t seq,")
     w("                           uint8_t* out, size_t cap, uint16_t schema_hash16 = SCHEMA_HASH16) {")
-    w("    if (len > MAX_PAYLOAD || cap < 1) return 0;")
+    w("    if (len > MAX_PAYLOAD || cap < 2) return 0;")
     w("    uint8_t header[HEADER_SIZE];")
     w("    put_u16(header, schema_hash16);")
     w("    header[2] = sender;")
@@ -714,19 +720,20 @@ def gen_cpp(s: Schema) -> str:
     w("    header[5] = len;")
     w("    uint16_t crc = crc16(header, HEADER_SIZE);")
     w("    crc = crc16(payload, len, crc);")
-    w("    CobsWriter cw(out, cap - 1);")
+    w("    out[0] = 0;  // leading delimiter: noise before the frame ends here, the frame survives")
+    w("    CobsWriter cw(out + 1, cap - 2);")
     w("    for (uint8_t i = 0; i < HEADER_SIZE; ++i) cw.push(header[i]);")
     w("    for (uint8_t i = 0; i < len; ++i) cw.push(payload[i]);")
     w("    cw.push(static_cast<uint8_t>(crc));")
     w("    cw.push(static_cast<uint8_t>(crc >> 8));")
     w("    size_t n = cw.finish();")
     w("    if (n == 0) return 0;")
-    w("    out[n] = 0;")
-    w("    return n + 1;")
+    w("    out[n + 1] = 0;")
+    w("    return n + 2;")
     w("}")
     w("")
     for m in s.messages:
-        w(f"/// Encode a {m.name} frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.")
+        w(f"/// Encode a {m.name} frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.")
         w(f"inline size_t encode_{m.snake}(const {m.name}& m, uint8_t seq, uint8_t* out, size_t cap,")
         w("                               uint8_t sender = EEEC_LOCAL_ROLE) {")
         w(f"    uint8_t p[{m.name}::PAYLOAD_SIZE > 0 ? {m.name}::PAYLOAD_SIZE : 1];")
@@ -963,7 +970,7 @@ def gen_py(s: Schema) -> str:
     w(f"HEADER_SIZE = {s.header_size}")
     w(f"MAX_PAYLOAD = {s.max_payload}")
     w(f"MAX_FRAME = {s.max_frame}  # header + payload + CRC, before COBS")
-    w(f"MAX_ENCODED = {s.max_encoded}  # COBS-encoded frame incl. the 0x00 delimiter")
+    w(f"MAX_ENCODED = {s.max_encoded}  # COBS-encoded frame incl. both 0x00 delimiters")
     w("")
     for e in s.enums.values():
         base = "enum.IntFlag" if e.kind == "flags" else "enum.IntEnum"
@@ -1060,15 +1067,15 @@ def gen_readme_sections(s: Schema, g: dict) -> dict[str, str]:
     lines += [
         f"crc16    {crc.hex(' ')}   (CRC-16/CCITT-FALSE of header+payload = 0x{int.from_bytes(crc, 'little'):04x}, LE)",
         f"raw      {raw.hex(' ')}   ({len(raw)} bytes)",
-        f"wire     {frame.hex(' ')}   ({len(frame)} bytes: COBS + 0x00)",
-        f"blocks   {_cobs_blocks(frame[:-1])} 00",
+        f"wire     {frame.hex(' ')}   ({len(frame)} bytes: 0x00 + COBS + 0x00)",
+        f"blocks   00 {_cobs_blocks(frame[1:-1])} 00",
         "         [code] = 1 + the number of data bytes that follow; each block but the last stands for a 0x00",
         "```",
     ]
     constants = "\n".join([
         f"- schema hash: `0x{s.hash32:08x}` (hash16 in headers: `0x{s.hash16:04x}`)",
         f"- header {s.header_size} bytes, max payload {s.max_payload} bytes, max frame {s.max_frame} bytes before COBS, "
-        f"at most {s.max_encoded} bytes on the wire including the delimiter",
+        f"at most {s.max_encoded} bytes on the wire including both delimiters",
     ])
     return {"constants": constants, "messages": table, "example": "\n".join(lines)}
 

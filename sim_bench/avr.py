@@ -25,6 +25,16 @@ There the harness's stdout is read synchronously in the caller's thread (no
 reader thread, no hand-off per call). To step two boards on two cores:
 ``a.run_start(t); b.run_start(t); ea = a.run_wait(); eb = b.run_wait()``
 (or ``run_all([a, b], t)``).
+
+An Arduino Mega as it comes: the stock stk500v2 boot loader in the boot
+section (every reset starts there; ~0.83 s later it jumps to the sketch unless
+bytes arrive) and the USB-serial chip's DTR auto-reset (opening the port
+resets the board):
+
+    with AvrBoard(elf, "motor", bootloader=STOCK_BOOTLOADER, reset_on_open=True) as board:
+        link = Link.open(board.pty_path, flush_on_open=False)   # resets the board
+        board.wait_app(since=mark)                               # the boot loader handed over
+        avrdude_upload(board.pty_path, other_elf)                # or flash it through the boot loader
 """
 from __future__ import annotations
 
@@ -42,6 +52,9 @@ import time
 from typing import Callable, Iterable, NamedTuple, Sequence
 
 HARNESS = pathlib.Path(__file__).resolve().parent / "harness" / "build" / "eeec-avr"
+# the Mega 2560's stock boot loader as Debian's arduino-core-avr ships it (source next to it)
+STOCK_BOOTLOADER = pathlib.Path("/usr/share/arduino/hardware/arduino/avr/bootloaders/stk500v2/"
+                                "stk500boot_v2_mega2560.hex")
 SENSORS = ("front", "left", "right")
 BOARDS = ("thalamus", "motor")
 
@@ -121,10 +134,17 @@ class AvrBoard:
                  harness: str | os.PathLike | None = None, *, speed: float | None = None,
                  extra_args: Sequence[str] = (), ready_timeout: float = 10.0,
                  history: int = 200_000, hold: bool = False, lockstep: bool = False,
-                 cpus: Iterable[int] | None = None) -> None:
+                 cpus: Iterable[int] | None = None, bootloader: str | os.PathLike | None = None,
+                 reset_on_open: bool = False) -> None:
         """speed: board seconds per wall second (default 1; paced mode only).
         lockstep=True: virtual time; the board runs only in run_until() /
         run_start(), its UART is write_uart() / read_uart(), pty_path is None.
+        bootloader: an Intel HEX boot loader (STOCK_BOOTLOADER: the Mega's
+        stk500v2) loaded into the boot section next to the ELF; every reset
+        starts there, and an ``app`` event says when it handed over.
+        reset_on_open=True (paced mode, not with hold): opening the pty resets
+        the board, as the DTR line of a Mega's USB-serial chip does (``port``
+        and ``reset cause=external`` events).
         cpus: run the harness process on these CPUs only (Linux affinity).
         Lockstep is a ping-pong of short runs: waking a process on another
         core costs more than a context switch on the same one, so one board
@@ -135,6 +155,16 @@ class AvrBoard:
         if lockstep and (hold or speed is not None):
             raise ValueError("lockstep=True takes neither hold nor speed: the caller's run_until() "
                              "sets the pace")
+        if reset_on_open and (lockstep or hold):
+            raise ValueError("reset_on_open=True needs a pty and a running board: not with lockstep or hold "
+                             "(reset() resets a lockstep board)")
+        boot_args: list[str] = []
+        if bootloader is not None:
+            if not pathlib.Path(bootloader).exists():
+                raise FileNotFoundError(f"boot loader {bootloader} does not exist")
+            boot_args = ["--bootloader", str(bootloader)]
+        if reset_on_open:
+            boot_args.append("--reset-on-open")
         exe = pathlib.Path(harness) if harness is not None else HARNESS
         if not exe.exists():
             raise FileNotFoundError(f"harness {exe} not built: run make -C sim_bench/harness")
@@ -161,7 +191,7 @@ class AvrBoard:
         self._uart_out: list[UartBurst] = []
         self.now_us = 0                  # lockstep: board time at the end of the last run
         if lockstep:
-            args = [str(exe), "--board", board, "--lockstep", *extra_args, str(elf)]
+            args = [str(exe), "--board", board, "--lockstep", *boot_args, *extra_args, str(elf)]
             self._proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                           stderr=subprocess.PIPE, bufsize=0)
             assert self._proc.stdout is not None and self._proc.stdin is not None
@@ -170,7 +200,7 @@ class AvrBoard:
             self._reader = None
         else:
             args = [str(exe), "--board", board, "--speed", repr(float(1.0 if speed is None else speed)),
-                    *(["--hold"] if hold else []), *extra_args, str(elf)]
+                    *(["--hold"] if hold else []), *boot_args, *extra_args, str(elf)]
             self._proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                           stderr=subprocess.PIPE, text=True, bufsize=1)
             self._reader = threading.Thread(target=self._read_stdout, name="avr-stdout", daemon=True)
@@ -491,6 +521,28 @@ class AvrBoard:
         assert ev is not None
         return ev
 
+    def reset(self) -> Event:
+        """An external reset (the RESET pin: MCUSR EXTRF), answered when done.
+        With a boot loader the board starts in it again."""
+        ev = self.command("reset")
+        assert ev is not None
+        return ev
+
+    def wait_app(self, since: int = 0, timeout: float = 5.0) -> Event:
+        """The boot loader's next hand-over to the application from event index
+        `since` (``app t_us=.. boot_us=..``: boot_us is the board time it spent
+        in the boot loader since the last reset)."""
+        return self.wait_for(lambda e: e.kind == "app", timeout=timeout, since=since)
+
+    def upload(self, image: str | os.PathLike, timeout: float = 120.0,
+               avrdude: str = "avrdude") -> subprocess.CompletedProcess:
+        """Flashes `image` through the emulated boot loader with avrdude, as the
+        Arduino IDE does a Mega (see avrdude_upload). Needs bootloader= and
+        reset_on_open=True: opening the port is what resets the board."""
+        if self.pty_path is None:
+            raise HarnessError("upload needs a pty (not lockstep)")
+        return avrdude_upload(self.pty_path, image, timeout=timeout, avrdude=avrdude)
+
     def board_time_us(self) -> int:
         ev = self.command("time", ack="time")
         assert ev is not None
@@ -558,6 +610,25 @@ class AvrBoard:
     def __repr__(self) -> str:
         mode = ", lockstep" if self.lockstep else f", pty={getattr(self, 'pty_path', None)!r}"
         return f"AvrBoard({self.elf.name!r}, {self.board!r}{mode})"
+
+
+def avrdude_upload(port: str, image: str | os.PathLike, *, timeout: float = 120.0, avrdude: str = "avrdude",
+                   verify: bool = True) -> subprocess.CompletedProcess:
+    """``avrdude -c wiring -p atmega2560 -P port -b 115200 -D -U flash:w:image:<fmt>``:
+    the Arduino IDE's upload to a Mega (stk500v2 to its boot loader, no chip
+    erase: the boot loader erases each page it writes), then a read-back
+    verify unless verify=False. fmt is ``e`` for an ELF, ``i`` for Intel HEX.
+    On a pty avrdude cannot toggle DTR/RTS (it says ``ioctl("TIOCMGET")``
+    and goes on): with the harness's reset_on_open the open itself resets
+    the board. Returns the finished process (returncode 0: written and
+    verified; avrdude reports on stderr)."""
+    path = pathlib.Path(image)
+    if not path.exists():
+        raise FileNotFoundError(f"image {path} does not exist")
+    fmt = "i" if path.suffix.lower() in (".hex", ".ihex") else "e"
+    args = [avrdude, "-c", "wiring", "-p", "atmega2560", "-P", port, "-b", "115200", "-D",
+            *([] if verify else ["-V"]), "-U", f"flash:w:{path}:{fmt}"]
+    return subprocess.run(args, capture_output=True, text=True, timeout=timeout)
 
 
 def run_all(boards: Sequence[AvrBoard], t_us: int) -> list[list[Event]]:

@@ -44,7 +44,7 @@ from eeec.daemon.supervisor import IdentityMismatch
 from sim_bench.defaults import DEFAULT_SCENARIO, FAULT_KINDS
 from sim_bench.scenario import Scenario, load_scenario
 from sim_bench.sonar import SonarArray, corner_mounts
-from sim_bench.summary import TruthSample, summarise, write_truth
+from sim_bench.summary import TruthSample, TruthStream, summarise
 from sim_bench.vehicle import BRAKE as BRAKE_PINS, Actuation
 from sim_bench.world import World
 
@@ -88,6 +88,10 @@ class Rig(Protocol):
     def set_corruption(self, prob_per_byte: float) -> None:
         """Fault: flip a bit in this share of the bytes, both ways on both links."""
 
+    def fault(self, kind: str, value: float, now: float) -> str:
+        """Any other fault of `sim_bench.defaults.FAULTS` (BenchError if this rig cannot do it);
+        returns what was done, for the bench's event list."""
+
     def command_timeout_s(self) -> float:
         """The motor firmware's own command timeout."""
 
@@ -108,8 +112,7 @@ class Rig(Protocol):
 class Fault:
     """A fault injected at scenario time `at_s`.
 
-    kind: close_thalamus (reopen after `value` s if > 0), sigkill_daemon,
-          corrupt (bit flips with probability `value` per byte from then on)."""
+    kind: one of `sim_bench.defaults.FAULTS` (its text says what `value` means)."""
 
     kind: str
     at_s: float
@@ -208,6 +211,7 @@ class BenchLoop:
         self._still_since: float | None = None
         self._scenario_sonar_rng = world.sonar_rng
         world.sonar_rng = np.random.default_rng(int(world.sonar_rng.integers(2**63)))
+        self.monitor: Callable[[float, MotorPins], None] | None = None   # sees every step's pins
 
     def scenario_time(self, now: float) -> float | None:
         return None if self.started is None else now - self.started
@@ -262,6 +266,8 @@ class BenchLoop:
             self._hold_ticks += self.v0 * dt / self._tick_len
             self.rig.feed(now, self.world, int(self._hold_ticks), self.v0)
         self.pins = self.rig.poll(now, self.world)
+        if self.monitor is not None:
+            self.monitor(now, self.pins)
         if self.started is None and self._ready(now, self.pins):
             self.started = now
             self.world.sonar_rng = self._scenario_sonar_rng
@@ -358,6 +364,7 @@ class EmulatedRig:
         self.thalamus_path = self.thalamus.path
         self.motor_path = self.motor.path
         self._lock = threading.Lock()     # fault calls come from the orchestrator thread
+        self._seed = seed
         self._pins = MotorPins(BRAKE_PINS, False)
         self._motor_skipped = False
         self._prev_now = 0.0
@@ -382,12 +389,50 @@ class EmulatedRig:
                 self.thalamus.poll(now)
             return self._pins
 
+    encoder_lost = False
+
     def feed(self, now: float, world: World, encoder_ticks: int, speed_mps: float) -> None:
-        self.motor.feed_encoder(encoder_ticks)     # thread-safe on the board's own lock
+        if not self.encoder_lost:
+            self.motor.feed_encoder(encoder_ticks)     # thread-safe on the board's own lock
 
     def close_thalamus(self) -> None:
         with self._lock:
             self.thalamus.disconnect()
+
+    def fault(self, kind: str, value: float, now: float) -> str:
+        import numpy as np
+
+        from eeec import protocol as P
+        from sim_bench.fault_models import SonarFault
+
+        with self._lock:
+            if kind in ("reset_thalamus", "reset_motor", "watchdog_thalamus", "watchdog_motor"):
+                board = self.thalamus if kind.endswith("thalamus") else self.motor
+                cause = P.ResetCause.WATCHDOG if kind.startswith("watchdog") else P.ResetCause.EXTERNAL
+                board.reboot(cause)
+                return f"{board.role.name.lower()} board reset ({cause.name.lower()})"
+            if kind == "close_motor":
+                self.motor.disconnect()
+                return "the motor board's port was closed"
+            if kind == "reopen_motor":
+                self.motor.reconnect(reboot=True)
+                return "the motor board is back (board rebooted)"
+            if kind == "reenumerate_thalamus":
+                port = self.thalamus.port
+                if not hasattr(port, "next_name"):
+                    raise BenchError("reenumerate_thalamus needs the virtual cables (the lockstep bench)")
+                port.next_name = f"{self.thalamus.path}-reenumerated"
+                self.thalamus.reconnect(reboot=True)
+                return f"the thalamus is back as {self.thalamus.port.cables.names['thalamus']}"
+            if kind.startswith("sonar_"):
+                rng = np.random.default_rng(np.random.SeedSequence(self._seed, spawn_key=(13,)))
+                max_m = self.thalamus.logic.config_get("sonar_max_range_mm") / 1000.0
+                self.thalamus.sense_fault = SonarFault(kind[len("sonar_"):], 0, value, max_m, rng)
+                return f"front sonar: {kind[len('sonar_'):]}" + (f" ({value:.0%} of pings)" if value else "")
+            if kind == "encoder_lost":
+                self.encoder_lost = True
+                return "the wheel encoder went silent"
+        raise BenchError(f"fault {kind!r}: not something the emulated rig can do")
 
     def reopen_thalamus(self) -> None:
         with self._lock:
@@ -515,9 +560,19 @@ class LockstepDaemon:
 
     IDLE_STEP_S = 0.01    # as `eeec run`: the loop runs when bytes come in, else every 10 ms
 
+    paused_until = float("-inf")
+
+    def pause(self, seconds: float) -> None:
+        """As SIGSTOP then SIGCONT `seconds` later: the core does nothing meanwhile, then goes on
+        (its clock has jumped; bytes that came in wait for it)."""
+        self.paused_until = self.core.now + seconds if self.running else seconds
+
     def step(self, now: float) -> None:
         """One step of the core (the bench calls it when bytes wait for the host or at next_step)."""
         if not self.alive:
+            return
+        if now < self.paused_until:
+            self.next_step = self.paused_until
             return
         self.running = True
         self.next_step = now + self.IDLE_STEP_S
@@ -567,6 +622,39 @@ def make_rig(opts: BenchOptions, world: World, out: pathlib.Path, seed: int, cab
     return EmulatedRig(world, out / "dev", seed=seed, clock=clock, cables=cables)
 
 
+class _SafetyWatch:
+    """Counts unsafe steps: the PWM above 0 while the last fresh host command that reached the
+    motor board intact (`fault_models.CommandWatch`) is older than its command timeout."""
+
+    SLACK_S = 0.002     # the board notices a timeout at its next millisecond poll
+
+    def __init__(self, cables: Any, clock: Callable[[], float], timeout_s: float) -> None:
+        from sim_bench.fault_models import CommandWatch
+
+        self.commands = CommandWatch(clock)
+        cables.watch_board("motor", self.commands)
+        self.timeout_s = timeout_s
+        self.unsafe_steps = 0
+        self.first_unsafe: float | None = None
+        self.worst_age_s = 0.0
+
+    def __call__(self, now: float, pins: MotorPins) -> None:
+        if pins.actuation.duty_permille <= 0:
+            return
+        last = self.commands.last_fresh_t
+        age = float("inf") if last is None else now - last
+        if age > self.timeout_s + self.SLACK_S:
+            self.unsafe_steps += 1
+            if self.first_unsafe is None:
+                self.first_unsafe = now
+            self.worst_age_s = max(self.worst_age_s, age if age != float("inf") else -1.0)
+
+    def report(self, started: float | None) -> dict[str, Any]:
+        first = None if self.first_unsafe is None else round(self.first_unsafe - (started or 0.0), 4)
+        return {"unsafe_steps": self.unsafe_steps, "first_unsafe_s": first,
+                "worst_command_age_s": round(self.worst_age_s, 4)}
+
+
 class _Events:
     """The bench's own event list (start, faults, collision, end) in scenario time."""
 
@@ -588,12 +676,14 @@ class _Events:
 class _FaultPlan:
     """Injects the faults when their time comes; the same for both clocks."""
 
-    def __init__(self, faults: list[Fault], rig: Rig, daemon: Any, event: _Events, world: World) -> None:
+    def __init__(self, faults: list[Fault], rig: Rig, daemon: Any, event: _Events, world: World,
+                 cables: Any = None, clock: Callable[[], float] = time.monotonic) -> None:
         self.pending = sorted(faults, key=lambda f: f.at_s)
         self.rig_world = world
-        self.rig, self.daemon, self.event = rig, daemon, event
-        self.reopen_at: float | None = None
+        self.rig, self.daemon, self.event, self.cables, self.clock = rig, daemon, event, cables, clock
+        self.later: list[tuple[float, str]] = []     # (scenario time, follow-up action)
         self.collision_at: float | None = None
+        self.injected: list[tuple[str, float]] = []  # (kind, scenario time)
 
     def due(self, st: float, last: TruthSample | None) -> None:
         while self.pending and st >= self.pending[0].at_s:
@@ -601,13 +691,17 @@ class _FaultPlan:
                     and st < self.pending[0].at_s + 5.0:
                 break        # not yet: the vehicle is braked right now
             f = self.pending.pop(0)
-            _inject(f, self.rig, self.daemon, self.event)
-            if f.kind == "close_thalamus" and f.value > 0:
-                self.reopen_at = f.at_s + f.value
-        if self.reopen_at is not None and st >= self.reopen_at:
-            self.rig.reopen_thalamus()
-            self.event("reopen_thalamus", "the thalamus is back (new port, board rebooted)")
-            self.reopen_at = None
+            self.injected.append((f.kind, st))
+            follow = _inject(f, self.rig, self.daemon, self.event, self.cables, self.clock)
+            if follow is not None:
+                self.later.append((st + f.value, follow))
+        for item in [x for x in self.later if st >= x[0]]:
+            self.later.remove(item)
+            if item[1] == "reopen_thalamus":
+                self.rig.reopen_thalamus()
+                self.event("reopen_thalamus", "the thalamus is back (new port, board rebooted)")
+            else:
+                self.event(item[1], self.rig.fault(item[1], 0.0, self.clock()))
         if last is not None and last.collided and self.collision_at is None:
             self.collision_at = last.t_s
             w = self.rig_world
@@ -615,7 +709,7 @@ class _FaultPlan:
 
     def busy(self, last: TruthSample | None) -> bool:
         """Anything for `due` / `collision_over` to look at (most steps: nothing)."""
-        return bool(self.pending) or self.reopen_at is not None or (last is not None and last.collided)
+        return bool(self.pending) or bool(self.later) or (last is not None and last.collided)
 
     def collision_over(self, last: TruthSample | None, after_s: float | None) -> bool:
         return self.collision_at is not None and after_s is not None and last is not None and \
@@ -649,6 +743,22 @@ def run_bench(opts: BenchOptions, on_start: Callable[[Any, Any], None] | None = 
     return run(opts, sc, seed, duration, out, world, on_start)
 
 
+TRUTH_FULL_RATE_MAX = 20000   # truth samples kept at the full rate; longer runs keep every 10th
+
+
+def _start_outputs(opts: BenchOptions, sc: Scenario, seed: int, duration: float, out: pathlib.Path,
+                   clock: str) -> TruthStream | None:
+    """What a killed run leaves behind: summary.json says the run started and did not finish
+    (the final one replaces it), truth.csv fills as the run goes (the run log does too)."""
+    stub = {"status": "running", "scenario": sc.name, "seed": seed, "clock": clock,
+            "note": "the run did not finish: truth.csv and run.csv hold what it had"}
+    (out / "summary.json").write_text(json.dumps(stub, indent=2) + "\n")
+    if not opts.truth_csv:
+        return None
+    stride = 10 if duration / opts.period_s > TRUTH_FULL_RATE_MAX else 1
+    return TruthStream(out / "truth.csv", stride)
+
+
 def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, out: pathlib.Path,
                   world: World, on_start: Callable[[Any, Any], None] | None) -> BenchResult:
     import gc
@@ -657,18 +767,22 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
 
     log_path = out / "run.csv"
     clock = VirtualClock()
-    cables = Cables(seed)
+    cables = Cables(seed, clock=clock)
     rig = make_rig(opts, world, out, seed, cables=cables, clock=clock)
     loop = BenchLoop(world, rig, duration)
     daemon: LockstepDaemon | None = None
     event = _Events(loop, rig, clock)
+    stream = _start_outputs(opts, sc, seed, duration, out, "virtual")
     # the loop allocates a truth sample, states and frames per step and makes no reference
     # cycles: the cyclic collector's passes over a growing truth list cost a quarter of the run
     gc_was_enabled = gc.isenabled()
     gc.disable()
     try:
         daemon = LockstepDaemon(opts, cables, clock, log_path, world)
-        faults = _FaultPlan(opts.faults, rig, daemon, event, world)
+        faults = _FaultPlan(opts.faults, rig, daemon, event, world, cables, clock)
+        watch = _SafetyWatch(cables, clock, rig.command_timeout_s()) if opts.faults else None
+        if watch is not None:
+            loop.monitor = watch
         period = opts.period_s
         k = 0
         started_logged = False
@@ -681,6 +795,8 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
             if now >= daemon.next_step or (daemon.running and cables.host_pending()):
                 daemon.step(now)
             k += 1
+            if stream is not None and k % 1000 == 0:
+                stream.write_new(loop.truth)
             if loop.started is None:
                 if now > LOCKSTEP_START_S or not daemon.alive:
                     raise BenchError(f"the daemon did not arm the motor board within {LOCKSTEP_START_S:g} s "
@@ -701,11 +817,17 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
         if gc_was_enabled:
             gc.enable()
         t_loop1 = time.perf_counter()
+        if stream is not None:
+            stream.write_new(loop.truth)     # kept even if the run raised
         rc = daemon.stop(clock()) if daemon is not None else None
         counters, command_timeout, brake_edges = rig.counters(), rig.command_timeout_s(), rig.brake_edges()
+        if opts.faults:
+            counters["wire"] = cables.wire_counts()
+        if watch is not None:
+            counters["safety_watch"] = watch.report(loop.started)
         rig.close()
     result = _finish(opts, sc, seed, out, log_path, world, loop.samples(), loop.started, rig.mode, "virtual",
-                     event.items,
+                     event.items, stream,
                      counters, command_timeout, brake_edges, rc, daemon.stderr_text() if daemon else "", 0)
     result.wall_s = {"loop": t_loop1 - t_loop0, "finish": time.perf_counter() - t_loop1, "bench_s": k * opts.period_s}
     return result
@@ -723,6 +845,7 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     physics = Physics(world, rig, duration, opts.period_s)
     daemon: DaemonProcess | None = None
     event = _Events(physics.loop, rig, time.monotonic)
+    stream = _start_outputs(opts, sc, seed, duration, out, "real")
     try:
         physics.start()
         daemon = DaemonProcess(daemon_command(rig.thalamus_path, rig.motor_path, log_path, opts.daemon_config,
@@ -743,7 +866,11 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
         if on_start is not None:
             on_start(physics, daemon)
         faults = _FaultPlan(opts.faults, rig, daemon, event, world)
+        next_flush = time.monotonic()
         while not physics.finished.is_set():
+            if stream is not None and time.monotonic() >= next_flush:
+                stream.write_new(physics.loop.truth)
+                next_flush = time.monotonic() + 0.5
             last = physics.last()
             faults.due(physics.scenario_time(time.monotonic()) or 0.0, last)
             if faults.collision_over(last, opts.stop_on_collision_s):
@@ -753,6 +880,8 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
             time.sleep(0.005)
         event("end", f"scenario time {physics.scenario_time(time.monotonic()) or 0:.2f} s")
     finally:
+        if stream is not None:
+            stream.write_new(physics.loop.truth)     # kept even if the run raised
         rc = daemon.stop() if daemon is not None else None
         physics.stop_flag.set()
         physics.join(5)
@@ -760,18 +889,18 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
         rig.close()
     return _finish(opts, sc, seed, out, log_path, world, physics.samples(), physics.started_wall, rig.mode,
                    "real",
-                   event.items, counters, command_timeout, brake_edges, rc,
+                   event.items, stream, counters, command_timeout, brake_edges, rc,
                    daemon.stderr_text() if daemon is not None else "", physics.overruns)
 
 
 def _finish(opts: BenchOptions, sc: Scenario, seed: int, out: pathlib.Path, log_path: pathlib.Path,
             world: World, truth: list[TruthSample], started: float | None, mode: str, clock: str, events: list[dict[str, Any]],
-            counters: dict[str, Any], command_timeout: float, brake_edges: list[float] | None, rc: int | None,
+            stream: TruthStream | None, counters: dict[str, Any], command_timeout: float, brake_edges: list[float] | None, rc: int | None,
             err: str, overruns: int) -> BenchResult:
     """Truth, summary.json and plots, the same for both clocks."""
     truth_path = out / "truth.csv"
-    if opts.truth_csv:
-        write_truth(truth[::10] if len(truth) > 20000 else truth, truth_path)
+    if stream is not None:
+        stream.close(truth)
     from eeec.runlog import RunLogError, read_log
 
     try:
@@ -801,16 +930,45 @@ def _finish(opts: BenchOptions, sc: Scenario, seed: int, out: pathlib.Path, log_
     return BenchResult(summary, out, log_path, truth_path, plots, truth, events, rc, err)
 
 
-def _inject(f: Fault, rig: Rig, daemon: Any, event: Callable[..., None]) -> None:
-    if f.kind == "close_thalamus":
+def _inject(f: Fault, rig: Rig, daemon: Any, event: Callable[..., None], cables: Any = None,
+            clock: Callable[[], float] = time.monotonic) -> str | None:
+    """Injects `f`; returns the follow-up action due `f.value` s later, if any."""
+    kind = f.kind
+    if kind == "close_thalamus":
         rig.close_thalamus()
         event("close_thalamus", "the thalamus port was closed")
-    elif f.kind == "sigkill_daemon":
+        return "reopen_thalamus" if f.value > 0 else None
+    if kind == "sigkill_daemon":
         daemon.kill()
         event("sigkill_daemon", "daemon killed" + (f" (pid {daemon.proc.pid})" if hasattr(daemon, "proc") else ""))
-    elif f.kind == "corrupt":
+        return None
+    if kind == "sigstop_daemon":
+        daemon.pause(f.value)
+        event("sigstop_daemon", f"daemon stopped for {f.value:g} s")
+        return None
+    if kind == "corrupt":
         rig.set_corruption(f.value)
         event("corrupt", f"bit flips in {f.value:.2%} of the bytes, both ways")
+        return None
+    if kind in ("burst_loss", "duplicate", "reorder", "garbage"):
+        if cables is None:
+            raise BenchError(f"fault {kind}: needs the virtual cables (the lockstep bench)")
+        if kind == "burst_loss":
+            cables.lose(clock() + f.value)
+            event(kind, f"every byte lost for {f.value:g} s, both links, both ways")
+        else:
+            cables.set_fault(kind, f.value)
+            event(kind, f"{kind}: {f.value:.1%}, both links, both ways")
+        return None
+    if kind == "close_motor":
+        event(kind, rig.fault(kind, f.value, clock()))
+        return "reopen_motor" if f.value > 0 else None
+    if kind == "reenumerate_thalamus":
+        rig.close_thalamus()
+        event(kind, "the thalamus's cable was pulled")
+        return "reenumerate_thalamus" if f.value > 0 else None
+    event(kind, rig.fault(kind, f.value, clock()))
+    return None
 
 
 def run_seed(base: BenchOptions, seed: int) -> dict[str, Any]:

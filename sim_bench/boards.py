@@ -50,9 +50,6 @@ from sim_bench.vehicle import BRAKE, Actuation
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
-# firmware config results -> protocol ConfigStatus (the protocol has no finer reasons:
-# not_allowed and conflict are refusals of the value, i.e. out_of_range)
-_CFG_STATUS = {C["CFG_OK"]: P.ConfigStatus.OK, C["CFG_UNKNOWN_KEY"]: P.ConfigStatus.UNKNOWN_KEY}
 
 
 @functools.lru_cache(maxsize=1)
@@ -184,6 +181,7 @@ class BoardCounters:
     tx_bytes_corrupted: int = 0
     rx_bytes_corrupted: int = 0
     rx_overruns: int = 0
+    refused: int = 0          # valid frames refused by the link policy (since the last reboot)
 
 
 class EmulatedBoard:
@@ -226,6 +224,9 @@ class EmulatedBoard:
         self._seq = 0
         self._reported_mismatches = 0
         self._dropped_at_boot = self._reported_dropped = self.counters.tx_dropped
+        self.counters.refused = 0
+        self._reported_refused = 0
+        self._last_refused = 0
 
     # -- time ----------------------------------------------------------------------
     def board_ms(self, now: float) -> int:
@@ -340,6 +341,10 @@ class EmulatedBoard:
         if self.counters.tx_dropped != self._reported_dropped:
             self._reported_dropped = self.counters.tx_dropped
             self.event(now, P.EventCode.TX_DROPPED, self._last_dropped_id)
+        if self.counters.refused != self._reported_refused:
+            n = self.counters.refused - self._reported_refused
+            self._reported_refused = self.counters.refused
+            self.event(now, P.EventCode.FRAME_REFUSED, (min(n, 0xFFFF) << 16) | self._last_refused)
 
     # -- messages every board sends --------------------------------------------------
     def identify(self) -> P.Identify:
@@ -363,7 +368,7 @@ class EmulatedBoard:
                               invalid_fields=c.invalid_fields, seq_gaps=c.seq_gaps, seq_lost=c.seq_lost,
                               resyncs=c.resyncs, rx_overruns=self.counters.rx_overruns,
                               tx_dropped=(self.counters.tx_dropped - self._dropped_at_boot) & 0xFFFFFFFF,
-                              last_foreign_schema=foreign)
+                              refused=self.counters.refused & 0xFFFFFFFF, last_foreign_schema=foreign)
 
     @property
     def rx_counters(self) -> P.DecoderCounters:
@@ -371,8 +376,26 @@ class EmulatedBoard:
         return self._decoder.counters
 
     # -- handling --------------------------------------------------------------------
+    def _refuse(self, frame: P.Frame) -> None:
+        self.counters.refused += 1
+        self._last_refused = ((int(frame.sender) & 0xFF) << 8) | frame.msg_id
+
     def _handle(self, frame: P.Frame, now: float) -> None:
         msg = frame.message
+        # as BoardCore::next_frame: commands and settings only from the host (link_policy.h)
+        if fwlogic.frame_policy(int(frame.sender), frame.msg_id) != C["POLICY_OK"]:
+            self._refuse(frame)
+            if isinstance(msg, P.ConfigSet):
+                self.send(P.ConfigValue(key=int(msg.key), value=self._config_value_or_zero(int(msg.key)),
+                                        status=P.ConfigStatus(fwlogic.config_status(C["CFG_NOT_PERMITTED"]))))
+            return
+        if isinstance(msg, P.ConfigSet) and int(msg.key) in self._fw_key_numbers():
+            refusal = self._config_policy(int(msg.key))
+            if refusal != C["CFG_OK"]:
+                self._refuse(frame)
+                self.send(P.ConfigValue(key=int(msg.key), value=self._config_get(int(msg.key)),
+                                        status=P.ConfigStatus(fwlogic.config_status(refusal))))
+                return
         if isinstance(msg, P.Request):
             reply = self._reply_to_request(msg.message_id, now)
             if reply is not None:
@@ -399,7 +422,7 @@ class EmulatedBoard:
             return P.ConfigValue(key=key, value=0, status=P.ConfigStatus.UNKNOWN_KEY)
         if isinstance(msg, P.ConfigSet):
             result = self._config_set(key, msg.value)
-            status = _CFG_STATUS.get(result, P.ConfigStatus.OUT_OF_RANGE)
+            status = P.ConfigStatus(fwlogic.config_status(result))
             reply = P.ConfigValue(key=key, value=self._config_get(key), status=status)
             if status is P.ConfigStatus.OK:
                 self.send(reply)      # the reply first, then the event, as BoardCore does
@@ -426,6 +449,13 @@ class EmulatedBoard:
 
     def _fw_key_numbers(self) -> set[int]:
         return {spec.key for spec in self.logic.keys.values()}
+
+    def _config_value_or_zero(self, key: int) -> int:
+        return self._config_get(key) if key in self._fw_key_numbers() else 0
+
+    def _config_policy(self, key: int) -> int:
+        """C["CFG_OK"], or the refusal of a setting now (the sketch's config policy)."""
+        return C["CFG_OK"]
 
     def _config_set(self, key: int | str, value: int) -> int:
         result = self.logic.config_set(key, value)
@@ -469,6 +499,8 @@ class ThalamusBoard(EmulatedBoard):
 
     def __init__(self, sense: Callable[[int], SonarReading], no_target_pulse_us: int | None = None, **kw) -> None:
         self.sense = sense
+        # fault hook: (sensor, model reading) -> the reading the transducer actually gives
+        self.sense_fault: Callable[[int, SonarReading], SonarReading] | None = None
         if no_target_pulse_us is not None:
             self.NO_TARGET_PULSE_US = int(no_target_pulse_us)
         self.logic = fwlogic.ThalamusLogic()
@@ -483,6 +515,7 @@ class ThalamusBoard(EmulatedBoard):
         # before a sensor's first reading: nothing heard yet
         self._latest = [(int(SonarStatus.NO_ECHO), 0)] * 3
         self._bad_streak = [0, 0, 0]
+        self._stuck_high = [False, False, False]
         self.faulty_mask = 0
         self._phase = "idle"
         self._trigger_us: int | None = None
@@ -564,9 +597,15 @@ class ThalamusBoard(EmulatedBoard):
         fp["max_pulse_us"] = fwlogic.mm_to_echo_us(fp["max_mm"], fp["sound_speed_mps"])
         self._flight = fp
         model = self.sense(sensor)
+        if self.sense_fault is not None:
+            model = self.sense_fault(sensor, model)
         self.last_model[sensor] = model
         rise = (us + self.ECHO_RISE_US) & 0xFFFFFFFF
-        if model.status is SonarStatus.NO_ECHO:
+        if model.status is SonarStatus.TIMEOUT:
+            # the echo line sticks high: it rises once and never falls, so later pings see no edge
+            self._edges = (None, None) if self._stuck_high[sensor] else (rise, None)
+            self._stuck_high[sensor] = True
+        elif model.status is SonarStatus.NO_ECHO:
             self._edges = (None, None)                       # lost echo: the line never rises
         elif model.echo_us > 0:
             self._edges = (rise, (rise + model.echo_us) & 0xFFFFFFFF)
@@ -709,6 +748,11 @@ class MotorBoard(EmulatedBoard):
     def _config_changed(self) -> None:
         self._status_period = self._timeout_ms = None
         self._wake = None
+
+    def _config_policy(self, key: int) -> int:
+        # as the motor sketch: the safety keys stay as they were when the board armed
+        armed = self.output is not None and self.output.armed
+        return C["CFG_OK"] if fwlogic.motor_config_policy(key, armed) == C["POLICY_OK"] else C["CFG_LOCKED"]
 
     def catch_up(self, now: float) -> None:
         """After polls were skipped: the logic's clock as a step at `now` (the bench's previous

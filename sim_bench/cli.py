@@ -33,7 +33,7 @@ import sys
 
 from eeec.daemon.assemble import CONTROLLER_HELP, controller_arg
 from eeec.argtypes import whole_number
-from sim_bench.defaults import DEFAULT_SCENARIO, FAULT_KINDS
+from sim_bench.defaults import DEFAULT_SCENARIO, FAULT_KINDS, FAULTS
 
 JSON_KEYS = ["collision", "impact_speed_mps", "min_gap_m", "min_ttc_s", "max_decel_mps2", "time_at_level_s",
              "rule_switches", "aggressive_periods", "link"]
@@ -205,8 +205,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--daemon-config", metavar="FILE", help="daemon config TOML (eeec run --config)")
     p.add_argument("--controller", default="eeec", type=controller_arg, metavar="NAME[:FILE]", help=CONTROLLER_HELP)
     p.add_argument("--fault", action="append", type=_fault, metavar="KIND@S[=V]",
-                   help="inject a fault: close_thalamus@S[=reopen_after_s], sigkill_daemon@S, corrupt@S=prob; "
-                        "append +driving to wait until the motor board is driving")
+                   help="inject a fault at scenario time S (repeatable); append +driving to wait until the "
+                        "motor board is driving. Kinds: " + "; ".join(f"{k}: {v}" for k, v in FAULTS.items()))
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--list", action="store_true", help="list the shipped scenarios and exit")
     p.set_defaults(func=main)

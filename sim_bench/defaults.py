@@ -1,4 +1,29 @@
 """Names the bench library and its command line share (kept apart so neither imports the other)."""
 
 DEFAULT_SCENARIO = "leader_aggressive"   # the embedded default of `eeec bench`
-FAULT_KINDS = ("close_thalamus", "sigkill_daemon", "corrupt")
+
+# fault kind -> what it does; VALUE is the number after `=` in --fault KIND@S=VALUE
+FAULTS = {
+    "close_thalamus": "the thalamus's USB cable is pulled; replugged after VALUE s if > 0 (the board reboots)",
+    "close_motor": "the motor board's USB cable is pulled; replugged after VALUE s if > 0 (the board reboots)",
+    "reenumerate_thalamus": "the thalamus's cable is pulled and the board comes back VALUE s later under a "
+                            "new device name (USB re-enumeration)",
+    "sigkill_daemon": "the daemon is killed (SIGKILL): nothing more is sent, no brake on the way out",
+    "sigstop_daemon": "the daemon is stopped (SIGSTOP) for VALUE s, then continues",
+    "corrupt": "a bit flips in VALUE of the bytes (a share), both ways on both links, from then on",
+    "burst_loss": "every byte on both links, both ways, is lost for VALUE s",
+    "duplicate": "VALUE of the frames (a share) arrive twice, both ways on both links, from then on",
+    "reorder": "VALUE of the frames (a share) swap places with the next, both ways on both links, from then on",
+    "garbage": "random bytes between the frames at VALUE of the line's byte rate, both ways on both links",
+    "reset_thalamus": "the thalamus board resets (reset pin)",
+    "reset_motor": "the motor board resets (reset pin)",
+    "watchdog_thalamus": "the thalamus board's watchdog resets it",
+    "watchdog_motor": "the motor board's watchdog resets it",
+    "sonar_stuck": "the front sonar's echo line sticks high: it rises at one ping and never falls again",
+    "sonar_dead": "the front sonar stops answering (no echo)",
+    "sonar_ghost": "VALUE of the front pings (a share) hear a ghost echo at a random range",
+    "sonar_crosstalk": "VALUE of the front pings (a share) hear the neighbouring transducer's burst "
+                       "(an echo at 0.05-0.3 m)",
+    "encoder_lost": "the wheel encoder stops sending ticks (a broken wire)",
+}
+FAULT_KINDS = tuple(FAULTS)

@@ -23,7 +23,7 @@ from typing import Any
 REPO = pathlib.Path(__file__).resolve().parents[1]
 HEADER = REPO / "firmware" / "lib" / "eeec_logic" / "eeec_logic_capi.h"
 DEFAULT_LIB = REPO / "firmware" / "build" / "native" / "libeeec_fw_logic.so"
-CAPI_VERSION_EXPECTED = 2
+CAPI_VERSION_EXPECTED = 3
 
 
 class FwLogicError(RuntimeError):
@@ -120,6 +120,9 @@ def _declare(lib: ctypes.CDLL) -> None:
         "eeec_config_key_lookup": (i, [i, ctypes.c_char_p]),
         "eeec_config_key_spec": (i, [i, i, P(i32), P(i32), P(i32)]),
         "eeec_config_result_name": (ctypes.c_char_p, [i]),
+        "eeec_config_status": (i, [i]),
+        "eeec_frame_policy": (i, [i, i]),
+        "eeec_motor_config_policy": (i, [i, i]),
         "eeec_motor_create": (vp, []),
         "eeec_motor_destroy": (None, [vp]),
         "eeec_motor_boot": (None, [vp, u32, u8]),
@@ -178,6 +181,21 @@ def config_keys(board: int) -> dict[str, ConfigKeySpec]:
 
 def config_result_name(result: int) -> str:
     return (load().eeec_config_result_name(result) or b"").decode()
+
+
+def config_status(result: int) -> int:
+    """The protocol ConfigStatus a board answers for a C["CFG_*"] result (the firmware's mapping)."""
+    return int(load().eeec_config_status(result))
+
+
+def frame_policy(sender: int, msg_id: int) -> int:
+    """C["POLICY_*"]: whether a valid frame may act on a board (the firmware's link policy)."""
+    return int(load().eeec_frame_policy(int(sender), int(msg_id)))
+
+
+def motor_config_policy(key: int, armed: bool) -> int:
+    """C["POLICY_*"]: whether a motor setting may change now (locked safety keys while armed)."""
+    return int(load().eeec_motor_config_policy(int(key), 1 if armed else 0))
 
 
 # ------------------------------------------------------------------ motor board

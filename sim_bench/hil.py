@@ -106,6 +106,19 @@ class _HilBoards:
                 except OSError:
                     pass
 
+    def fault(self, kind: str, value: float, now: float) -> str:
+        """The faults a rig of real ELFs can take besides the line's: a reset pin pulse."""
+        from sim_bench.bench import BenchError
+
+        if kind in ("reset_thalamus", "reset_motor"):
+            board = self.motor if kind == "reset_motor" else self.thalamus
+            if board is None:
+                raise BenchError(f"fault {kind}: the thalamus ELF is not running")
+            board.reset()
+            return f"{kind[len('reset_'):]} ELF reset (reset pin)"
+        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults and board resets only "
+                         f"(sensor, encoder and watchdog faults act on the emulated boards)")
+
     def command_timeout_s(self) -> float:
         # the ELF's setting is not visible from the pins; the protocol's documented default
         return P.CONFIG_KEYS[P.ConfigKey.COMMAND_TIMEOUT_MS].default / 1000.0

@@ -4,7 +4,8 @@ A sonar sees the nearest point of any object box inside its beam cone; the readi
 is that range plus Gaussian noise, quantised to the resolution, or a status:
   ok            echo within [min_range, max_range]
   no_echo       a random dropout (the echo was lost: soft target, bad angle, crosstalk)
-  out_of_range  nothing in the beam within max_range, or the target is in the blind zone
+  out_of_range  nothing in the beam within max_range
+  too_close     the target is in the blind zone (its short echo still comes back)
 Status numbers are the firmware's and the protocol's (`SonarStatus` in
 firmware/lib/eeec_logic/src/sonar.h, `SonarStatus` in protocol/messages.toml).
 
@@ -41,6 +42,7 @@ class SonarStatus(IntEnum):
     NO_ECHO = 1
     OUT_OF_RANGE = 2
     TIMEOUT = 3   # sensor stuck high; the model never produces it, the firmware can
+    TOO_CLOSE = 4
 
 
 @dataclass(slots=True)
@@ -238,7 +240,9 @@ class Sonar:
         if p.resolution_m > 0.0:
             measured = round(measured / p.resolution_m) * p.resolution_m
         echo_us = max(1, int(round(2.0 * max(measured, 0.0) / p.sound_speed_mps * 1e6)))
-        if measured < p.min_range_m or measured > p.max_range_m:
+        if measured < p.min_range_m:
+            return SonarReading(i, name, t, SonarStatus.TOO_CLOSE, None, true, echo_us)
+        if measured > p.max_range_m:
             return SonarReading(i, name, t, SonarStatus.OUT_OF_RANGE, None, true, echo_us)
         return SonarReading(i, name, t, SonarStatus.OK, measured, true, echo_us)
 

@@ -49,6 +49,42 @@ def write_truth(samples: Sequence[TruthSample], path: str | os.PathLike[str]) ->
                         for v in (getattr(s, n) for n in names)])
 
 
+class TruthStream:
+    """truth.csv written as the run goes: `write_new(truth)` appends the samples added since
+    the last call (every `stride`-th one) and flushes, so a killed run keeps what it had."""
+
+    def __init__(self, path: str | os.PathLike[str], stride: int = 1) -> None:
+        self.names = [f.name for f in fields(TruthSample)]
+        self.stride = max(1, int(stride))
+        self._fh = open(path, "w", newline="")
+        self._w = csv.writer(self._fh, lineterminator="\n")
+        self._w.writerow(self.names)
+        self._fh.flush()
+        self._next = 0
+
+    def write_new(self, samples: Sequence[TruthSample]) -> None:
+        if self._fh is None:
+            return
+        n = len(samples)
+        names = self.names
+        for i in range(self._next, n, self.stride):
+            s = samples[i]
+            self._w.writerow(["" if v is None else (int(v) if isinstance(v, bool) else
+                                                    f"{v:.6g}" if isinstance(v, float) else v)
+                              for v in (getattr(s, k) for k in names)])
+        if n > self._next:
+            self._next += -(-(n - self._next) // self.stride) * self.stride
+        self._fh.flush()
+
+    def close(self, samples: Sequence[TruthSample] | None = None) -> None:
+        if self._fh is None:
+            return
+        if samples is not None:
+            self.write_new(samples)
+        self._fh.close()
+        self._fh = None
+
+
 def flag_periods(times: Sequence[float], flags: Sequence[bool]) -> list[list[float]]:
     """[start, end] of every run of set flags (end: the first unset sample, or the last time)."""
     out: list[list[float]] = []

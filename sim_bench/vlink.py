@@ -13,7 +13,7 @@ then it gets the new wire.
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -22,10 +22,18 @@ from eeec.daemon.serial_port import link_counts
 from eeec.protocol import BoardRole, Decoder, encode
 
 
-class Wire:
-    """One cable. `corrupt` flips one bit in that share of the bytes, both ways (seeded)."""
+LINE_BYTES_PER_S = 115200 / 10   # 8N1 at the boards' 115200 baud
 
-    def __init__(self, name: str, rng: np.random.Generator | None = None) -> None:
+
+class Wire:
+    """One cable. Faults, both ways, seeded: `corrupt` flips one bit in that share of the bytes;
+    `lost_until` drops every byte until that bench time (a burst loss); `duplicate` / `reorder`
+    repeat a frame or swap it with the next one in that share of the frames; `garbage` inserts
+    random bytes between frames at that share of the line's byte rate. Every write is one frame
+    (or a lone delimiter), as the boards and the host write them."""
+
+    def __init__(self, name: str, rng: np.random.Generator | None = None,
+                 clock: "Callable[[], float] | None" = None) -> None:
         self.name = name
         self.to_board = bytearray()
         self.to_host = bytearray()
@@ -33,6 +41,21 @@ class Wire:
         self.corrupt = 0.0
         self.corrupted = {"to_board": 0, "to_host": 0}
         self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.clock = clock or (lambda: 0.0)
+        self.lost_until = float("-inf")
+        self.duplicate = 0.0
+        self.reorder = 0.0
+        self.garbage = 0.0
+        self.lost_bytes = 0
+        self.duplicated = 0
+        self.reordered = 0
+        self.garbage_bytes = 0
+        self._held = {"to_board": b"", "to_host": b""}
+        self._last_write: dict[str, float | None] = {"to_board": None, "to_host": None}
+        self._last_byte = {"to_board": 0, "to_host": 0}     # an idle line: as after a delimiter
+        self._owed = {"to_board": 0.0, "to_host": 0.0}      # garbage bytes due at the next gap
+        # what a watcher sees arrive at the board end (after the faults): see `watch_board`
+        self.board_rx_watch: "Callable[[bytes], None] | None" = None
 
     def _flip(self, data: bytes, way: str) -> bytes:
         if self.corrupt <= 0.0 or not data:
@@ -46,11 +69,64 @@ class Wire:
         self.corrupted[way] += len(hits)
         return bytes(out)
 
+    def _faulted(self, data: bytes, way: str) -> bytes:
+        """The bytes that reach the other end for one write, after the faults. The host and the
+        emulated boards write one frame a time; the simavr rig writes the ELF's UART bytes as they
+        come, in pieces: garbage goes only between two 0x00 (after one frame's trailing and before
+        the next one's leading delimiter, never inside a frame), and duplicates and reordering act
+        on writes that are one whole frame."""
+        now = self.clock()
+        last = self._last_write[way]
+        self._last_write[way] = now
+        if now < self.lost_until:
+            self.lost_bytes += len(data)
+            return b""
+        if not data:
+            return b""
+        if self.garbage > 0.0 and last is not None and now > last:
+            self._owed[way] += self.garbage * LINE_BYTES_PER_S * (now - last)
+        at = -1
+        if self._owed[way] > 0.0:
+            if self._last_byte[way] == 0 and data[0] == 0:
+                at = 0
+            else:
+                k = data.find(b"\x00\x00")
+                at = -1 if k < 0 else k + 1
+        self._last_byte[way] = data[-1]
+        junk = b""
+        if at >= 0:
+            n = int(self.rng.poisson(self._owed[way]))
+            self._owed[way] = 0.0
+            if n:
+                junk = self.rng.integers(0, 256, n, dtype=np.uint8).tobytes()
+                self.garbage_bytes += n
+        whole = len(data) > 2 and data[0] == 0 and data[-1] == 0 and 0 not in data[1:-1]
+        if not whole:
+            flipped = self._flip(data, way)
+            return flipped[:at] + junk + flipped[at:] if at >= 0 else flipped
+        out = junk
+        frame = data
+        if self.reorder > 0.0:
+            held = self._held[way]
+            if held:
+                frame, self._held[way] = data + held, b""       # the held frame after this one
+                self.reordered += 1
+            elif self.rng.random() < self.reorder:
+                self._held[way] = data
+                frame = b""
+        if self.duplicate > 0.0 and frame and self.rng.random() < self.duplicate:
+            frame += data
+            self.duplicated += 1
+        return out + self._flip(frame, way)
+
     def host_write(self, data: bytes) -> None:
-        self.to_board += self._flip(data, "to_board")
+        data = self._faulted(data, "to_board")
+        self.to_board += data
+        if self.board_rx_watch is not None and data:
+            self.board_rx_watch(data)
 
     def board_write(self, data: bytes) -> None:
-        self.to_host += self._flip(data, "to_host")
+        self.to_host += self._faulted(data, "to_host")
 
     @staticmethod
     def _take(buf: bytearray) -> bytes:
@@ -78,10 +154,12 @@ class BoardEnd:
     def __init__(self, cables: "Cables", role: str) -> None:
         self.cables, self.role = cables, role
         self.wire: Wire | None = None
+        self.next_name: str | None = None      # re-enumeration: the name the next open gets
         self.open()
 
     def open(self) -> None:
-        self.wire = self.cables.plug(self.role)
+        self.wire = self.cables.plug(self.role, self.next_name)
+        self.next_name = None
 
     @property
     def path(self) -> str:
@@ -112,6 +190,8 @@ class BoardEnd:
 class HostPort:
     """The daemon's end: one connection attempt, like `SerialPort` on a device path."""
 
+    resets_on_open = False   # a virtual cable has no DTR line: the board does not reboot on open
+
     def __init__(self, cables: "Cables", role: str) -> None:
         self.cables, self.role, self.name = cables, role, role
         self.wire: Wire | None = None
@@ -120,9 +200,12 @@ class HostPort:
         self._frames: list[Any] = []
 
     def open(self) -> None:
-        wire = self.cables.current(self.role)
+        wire = self.cables.at(self.cables.path(self.role), self.role)
         if wire is None:
-            raise OSError(f"{self.cables.path(self.role)}: no such device (the cable is unplugged)")
+            now = self.cables.names.get(self.role)
+            where = f"; the board is now {now}" if now and now != self.cables.path(self.role) and \
+                self.cables.current(self.role) is not None else ""
+            raise OSError(f"{self.cables.path(self.role)}: no such device (the cable is unplugged{where})")
         wire.to_host.clear()   # as Link's flush on open: what the board sent before is gone
         self.wire = wire
 
@@ -157,19 +240,55 @@ class HostPort:
 class Cables:
     """The bench's cables by role; `factory(role)` is what the daemon opens."""
 
-    def __init__(self, seed: int = 0) -> None:
+    FAULTS = ("corrupt", "duplicate", "reorder", "garbage")
+
+    def __init__(self, seed: int = 0, clock: Callable[[], float] | None = None) -> None:
         self._wires: dict[str, Wire | None] = {}
         self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(11,)))
-        self.corrupt = 0.0
+        self.clock = clock
+        self.faults = {k: 0.0 for k in self.FAULTS}
+        self.names: dict[str, str] = {}          # role -> the device name it has now
+        self.watchers: dict[str, Callable[[bytes], None]] = {}
+
+    @property
+    def corrupt(self) -> float:
+        return self.faults["corrupt"]
 
     def path(self, role: str) -> str:
+        """The device path the host was given for a role (what it opens)."""
         return f"virtual:{role}"
 
-    def plug(self, role: str) -> Wire:
-        wire = Wire(role, self._rng)
-        wire.corrupt = self.corrupt
+    def plug(self, role: str, name: str | None = None) -> Wire:
+        """A board is plugged in, under its usual name or (re-enumerated) another one."""
+        wire = Wire(role, self._rng, self.clock)
+        for k, v in self.faults.items():
+            setattr(wire, k, v)
+        wire.board_rx_watch = self.watchers.get(role)
         self._wires[role] = wire
+        self.names[role] = name or self.path(role)
         return wire
+
+    def set_fault(self, kind: str, value: float) -> None:
+        """A wire fault (`FAULTS`) on every cable, both ways, from now on (0 turns it off)."""
+        if kind not in self.FAULTS:
+            raise ValueError(f"wire fault {kind!r}: must be one of {', '.join(self.FAULTS)}")
+        self.faults[kind] = value
+        for wire in self._wires.values():
+            if wire is not None:
+                setattr(wire, kind, value)
+
+    def lose(self, until: float) -> None:
+        """Burst loss: every byte on every cable, both ways, is lost until bench time `until`."""
+        for wire in self._wires.values():
+            if wire is not None:
+                wire.lost_until = until
+
+    def watch_board(self, role: str, fn: Callable[[bytes], None]) -> None:
+        """`fn(bytes)` sees what reaches the board of `role` (after the faults), on every wire."""
+        self.watchers[role] = fn
+        wire = self._wires.get(role)
+        if wire is not None:
+            wire.board_rx_watch = fn
 
     def unplug(self, role: str) -> None:
         wire = self._wires.get(role)
@@ -180,11 +299,20 @@ class Cables:
     def current(self, role: str) -> Wire | None:
         return self._wires.get(role)
 
+    def at(self, path: str, role: str) -> Wire | None:
+        """The wire the host finds at device `path` (None: no such device right now)."""
+        return self._wires.get(role) if self.names.get(role) == path else None
+
     def set_corruption(self, prob_per_byte: float) -> None:
-        self.corrupt = prob_per_byte
-        for wire in self._wires.values():
-            if wire is not None:
-                wire.corrupt = prob_per_byte
+        self.set_fault("corrupt", prob_per_byte)
+
+    def wire_counts(self) -> dict[str, int]:
+        out = {"lost_bytes": 0, "duplicated": 0, "reordered": 0, "garbage_bytes": 0}
+        for w in self._wires.values():
+            if w is not None:
+                for k in out:
+                    out[k] += getattr(w, k)
+        return out
 
     def host_pending(self) -> bool:
         """Bytes are waiting for the host on some cable."""

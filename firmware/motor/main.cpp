@@ -16,11 +16,16 @@
 #include "board_config.h"
 #include "board_core.h"
 #include "eeec_protocol.h"
+#include "link_policy.h"
 #include "motor_logic.h"
 #include "pins.h"
 #include "wheel_speed.h"
 
 namespace P = eeec::proto;
+
+// the timer's TOP and the PWM frequency both live in pins.h: they must agree with the clock
+static_assert(static_cast<uint32_t>(F_CPU) / (MOTOR_PWM_TOP + 1UL) == MOTOR_PWM_HZ,
+              "MOTOR_PWM_TOP does not give MOTOR_PWM_HZ at this F_CPU (prescaler 1, fast PWM)");
 
 namespace {
 
@@ -123,6 +128,13 @@ void track_failsafe() {
     }
 }
 
+// the safety keys stay as they were when the board armed (link_policy.h)
+uint8_t config_policy(uint8_t key) {
+    return eeec::motor_config_policy(key, logic.failsafe().armed()) == eeec::POLICY_OK
+               ? static_cast<uint8_t>(eeec::CFG_OK)
+               : static_cast<uint8_t>(eeec::CFG_LOCKED);
+}
+
 void apply_config() {
     logic.configure(eeec::motor_params(config));
     status_timer.set_period(eeec::motor_status_interval_ms(config));
@@ -201,6 +213,7 @@ void setup() {
 #endif
 
     apply_config();
+    core.set_config_policy(config_policy);
     const uint32_t now = millis();
     logic.boot(now, eeec::watchdog_reset() ? eeec::FS_WATCHDOG_RESET : eeec::FS_BOOT);
     apply_outputs(logic.output());

@@ -37,8 +37,9 @@
 #define MOTOR_BRAKE_PORT 'H'
 #define MOTOR_BRAKE_BIT 5
 
-/* wheel encoder: channel A interrupts on both edges, channel B read in the
- * ISR for the direction (quadrature mode); both have the internal pull-up */
+/* wheel encoder: channel A interrupts on its rising edge (one tick per slot),
+ * channel B read in the ISR for the direction (quadrature mode); both have the
+ * internal pull-up */
 #define ENCODER_A_PIN 2
 #define ENCODER_A_PORT 'E'
 #define ENCODER_A_BIT 4

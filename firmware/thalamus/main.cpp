@@ -154,8 +154,11 @@ void loop() {
     if (config.generation() != applied_generation) { apply_config(); }
 
     SonarReading r;
+    // the edges first, then the clock: an echo edge stamped in between is then earlier than
+    // now_us, never later (a later one read as a pulse ~71 minutes long: "clear road")
+    const eeec::EchoCapture cap = snapshot(sched.active());
     const uint32_t now_us = micros();
-    const SonarScheduler::Action a = sched.poll(now_us, snapshot(sched.active()), &r);
+    const SonarScheduler::Action a = sched.poll(now_us, cap, &r);
     switch (a.kind) {
         case SonarScheduler::TRIGGER_HIGH:
             noInterrupts();

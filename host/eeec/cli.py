@@ -14,6 +14,7 @@ COMMANDS = {
     "bench": "sim_bench.cli",
     "experiment": "eeec.experiments.cli",
     "compare": "sim_bench.compare_cli",
+    "faults": "sim_bench.faults_cli",
 }
 
 

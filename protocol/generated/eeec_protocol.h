@@ -25,13 +25,13 @@
 namespace eeec {
 namespace proto {
 
-static const uint32_t SCHEMA_HASH = 0xA748D13AUL;  ///< full hash of the definition (Identify)
-static const uint16_t SCHEMA_HASH16 = 0xD13Au;  ///< low 16 bits, in every frame header
+static const uint32_t SCHEMA_HASH = 0x78AA92CCUL;  ///< full hash of the definition (Identify)
+static const uint16_t SCHEMA_HASH16 = 0x92CCu;  ///< low 16 bits, in every frame header
 static const uint8_t PROTOCOL_VERSION = 1;
 static const uint8_t HEADER_SIZE = 6;
 static const uint8_t MAX_PAYLOAD = 64;
 static const uint8_t MAX_FRAME = 72;  ///< header + payload + CRC, before COBS
-static const uint8_t MAX_ENCODED = 74;  ///< COBS-encoded frame incl. the 0x00 delimiter: size your TX buffer so
+static const uint8_t MAX_ENCODED = 75;  ///< COBS-encoded frame incl. both 0x00 delimiters: size your TX buffer so
 
 /// Who sent a frame (header `sender`) or who a board is (Identify.role).
 enum class BoardRole : uint8_t {
@@ -98,8 +98,9 @@ inline const char* to_string(ResetCause v) {
 enum class SonarStatus : uint8_t {
     ok = 0,  ///< echo received, distance within [min, sonar_max_range_mm]
     no_echo = 1,  ///< echo pin never went high after the trigger
-    out_of_range = 2,  ///< echo received but the distance is beyond sonar_max_range_mm or below the blind zone
+    out_of_range = 2,  ///< echo received but the distance is beyond sonar_max_range_mm: nothing within range (a clear road)
     timeout = 3,  ///< echo pin stayed high too long (sensor stuck or unplugged)
+    too_close = 4,  ///< echo shorter than the blind zone (EEEC_SONAR_MIN_RANGE_MM): an object is touching close; the host reads it as a gap of 0, never as a clear road
 };
 inline bool is_valid(SonarStatus v) {
     switch (v) {
@@ -107,6 +108,7 @@ inline bool is_valid(SonarStatus v) {
         case SonarStatus::no_echo:
         case SonarStatus::out_of_range:
         case SonarStatus::timeout:
+        case SonarStatus::too_close:
             return true;
     }
     return false;
@@ -118,6 +120,7 @@ inline const char* to_string(SonarStatus v) {
         case SonarStatus::no_echo: return "no_echo";
         case SonarStatus::out_of_range: return "out_of_range";
         case SonarStatus::timeout: return "timeout";
+        case SonarStatus::too_close: return "too_close";
     }
     return "?";
 }
@@ -304,12 +307,18 @@ enum class ConfigStatus : uint8_t {
     ok = 0,
     unknown_key = 1,
     out_of_range = 2,  ///< value rejected; ConfigValue.value carries the unchanged current value
+    not_permitted = 3,  ///< refused: only the host may change settings (the frame's sender is not host)
+    locked = 4,  ///< refused: a safety key (command timeout, ramp limits) cannot change while the motor board is armed
+    conflict = 5,  ///< refused: the value cannot work with another key's value in force (e.g. a ping interval shorter than the echo round trip of sonar_max_range_mm)
 };
 inline bool is_valid(ConfigStatus v) {
     switch (v) {
         case ConfigStatus::ok:
         case ConfigStatus::unknown_key:
         case ConfigStatus::out_of_range:
+        case ConfigStatus::not_permitted:
+        case ConfigStatus::locked:
+        case ConfigStatus::conflict:
             return true;
     }
     return false;
@@ -320,6 +329,9 @@ inline const char* to_string(ConfigStatus v) {
         case ConfigStatus::ok: return "ok";
         case ConfigStatus::unknown_key: return "unknown_key";
         case ConfigStatus::out_of_range: return "out_of_range";
+        case ConfigStatus::not_permitted: return "not_permitted";
+        case ConfigStatus::locked: return "locked";
+        case ConfigStatus::conflict: return "conflict";
     }
     return "?";
 }
@@ -335,6 +347,7 @@ enum class EventCode : uint8_t {
     tx_dropped = 5,  ///< a frame could not be queued for sending; detail = message id
     config_changed = 6,  ///< detail = ConfigKey
     sensor_fault = 7,  ///< detail = SonarMask of sensors that timed out repeatedly
+    frame_refused = 8,  ///< valid frames refused by the board's sender policy since the last report (once per heartbeat at most); detail = count (u16, saturating) << 16 | sender << 8 | msg_id of the last one
 };
 inline bool is_valid(EventCode v) {
     switch (v) {
@@ -346,6 +359,7 @@ inline bool is_valid(EventCode v) {
         case EventCode::tx_dropped:
         case EventCode::config_changed:
         case EventCode::sensor_fault:
+        case EventCode::frame_refused:
             return true;
     }
     return false;
@@ -361,6 +375,7 @@ inline const char* to_string(EventCode v) {
         case EventCode::tx_dropped: return "tx_dropped";
         case EventCode::config_changed: return "config_changed";
         case EventCode::sensor_fault: return "sensor_fault";
+        case EventCode::frame_refused: return "frame_refused";
     }
     return "?";
 }
@@ -580,9 +595,9 @@ inline bool unpack(const uint8_t* p, uint8_t len, Request& m) {
     return is_valid(m);
 }
 
-/// 0x04 LinkCounters (54 bytes, from thalamus, motor): The board's receive-side decoder counters plus its UART counters, on Request.
+/// 0x04 LinkCounters (58 bytes, from thalamus, motor): The board's receive-side decoder counters plus its UART counters, on Request.
 struct LinkCounters {
-    enum : uint8_t { ID = 0x04, PAYLOAD_SIZE = 54 };
+    enum : uint8_t { ID = 0x04, PAYLOAD_SIZE = 58 };
     uint32_t frames_ok;
     uint32_t crc_errors;
     uint32_t cobs_errors;
@@ -596,6 +611,7 @@ struct LinkCounters {
     uint32_t resyncs;  ///< good frames that followed rejected bytes (recoveries)
     uint32_t rx_overruns;  ///< UART receive buffer overflows
     uint32_t tx_dropped;  ///< frames not sent because the transmit buffer was full
+    uint32_t refused;  ///< valid frames refused by the sender policy (a command or setting not from the host, a safety key while armed)
     uint16_t last_foreign_schema;  ///< hash16 of the last schema-mismatched frame, 0 if none
 };
 
@@ -613,6 +629,7 @@ inline bool operator==(const LinkCounters& a, const LinkCounters& b) {
            a.resyncs == b.resyncs &&
            a.rx_overruns == b.rx_overruns &&
            a.tx_dropped == b.tx_dropped &&
+           a.refused == b.refused &&
            a.last_foreign_schema == b.last_foreign_schema;
 }
 inline bool operator!=(const LinkCounters& a, const LinkCounters& b) { return !(a == b); }
@@ -638,7 +655,8 @@ inline void pack(const LinkCounters& m, uint8_t* p) {
     put_u32(p + 40, m.resyncs);
     put_u32(p + 44, m.rx_overruns);
     put_u32(p + 48, m.tx_dropped);
-    put_u16(p + 52, m.last_foreign_schema);
+    put_u32(p + 52, m.refused);
+    put_u16(p + 56, m.last_foreign_schema);
 }
 
 /// False if the length is wrong or a field is out of range (`m` is then unspecified).
@@ -657,7 +675,8 @@ inline bool unpack(const uint8_t* p, uint8_t len, LinkCounters& m) {
     m.resyncs = get_u32(p + 40);
     m.rx_overruns = get_u32(p + 44);
     m.tx_dropped = get_u32(p + 48);
-    m.last_foreign_schema = get_u16(p + 52);
+    m.refused = get_u32(p + 52);
+    m.last_foreign_schema = get_u16(p + 56);
     return is_valid(m);
 }
 
@@ -985,11 +1004,11 @@ inline bool unpack(const uint8_t* p, uint8_t len, ConfigValue& m) {
     return is_valid(m);
 }
 
-/// Frames any payload: COBS(header | payload | crc16) + 0x00 into `out`.
-/// Returns the number of bytes written (delimiter included), 0 if `cap` is too small or len > MAX_PAYLOAD.
+/// Frames any payload: 0x00 + COBS(header | payload | crc16) + 0x00 into `out`.
+/// Returns the number of bytes written (both delimiters included), 0 if `cap` is too small or len > MAX_PAYLOAD.
 inline size_t encode_frame(uint8_t msg_id, const uint8_t* payload, uint8_t len, uint8_t sender, uint8_t seq,
                            uint8_t* out, size_t cap, uint16_t schema_hash16 = SCHEMA_HASH16) {
-    if (len > MAX_PAYLOAD || cap < 1) return 0;
+    if (len > MAX_PAYLOAD || cap < 2) return 0;
     uint8_t header[HEADER_SIZE];
     put_u16(header, schema_hash16);
     header[2] = sender;
@@ -998,18 +1017,19 @@ inline size_t encode_frame(uint8_t msg_id, const uint8_t* payload, uint8_t len, 
     header[5] = len;
     uint16_t crc = crc16(header, HEADER_SIZE);
     crc = crc16(payload, len, crc);
-    CobsWriter cw(out, cap - 1);
+    out[0] = 0;  // leading delimiter: noise before the frame ends here, the frame survives
+    CobsWriter cw(out + 1, cap - 2);
     for (uint8_t i = 0; i < HEADER_SIZE; ++i) cw.push(header[i]);
     for (uint8_t i = 0; i < len; ++i) cw.push(payload[i]);
     cw.push(static_cast<uint8_t>(crc));
     cw.push(static_cast<uint8_t>(crc >> 8));
     size_t n = cw.finish();
     if (n == 0) return 0;
-    out[n] = 0;
-    return n + 1;
+    out[n + 1] = 0;
+    return n + 2;
 }
 
-/// Encode a Identify frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a Identify frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_identify(const Identify& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[Identify::PAYLOAD_SIZE > 0 ? Identify::PAYLOAD_SIZE : 1];
@@ -1020,7 +1040,7 @@ inline size_t encode(const Identify& m, uint8_t seq, uint8_t* out, size_t cap, u
     return encode_identify(m, seq, out, cap, sender);
 }
 
-/// Encode a Heartbeat frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a Heartbeat frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_heartbeat(const Heartbeat& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[Heartbeat::PAYLOAD_SIZE > 0 ? Heartbeat::PAYLOAD_SIZE : 1];
@@ -1031,7 +1051,7 @@ inline size_t encode(const Heartbeat& m, uint8_t seq, uint8_t* out, size_t cap, 
     return encode_heartbeat(m, seq, out, cap, sender);
 }
 
-/// Encode a Request frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a Request frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_request(const Request& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[Request::PAYLOAD_SIZE > 0 ? Request::PAYLOAD_SIZE : 1];
@@ -1042,7 +1062,7 @@ inline size_t encode(const Request& m, uint8_t seq, uint8_t* out, size_t cap, ui
     return encode_request(m, seq, out, cap, sender);
 }
 
-/// Encode a LinkCounters frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a LinkCounters frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_link_counters(const LinkCounters& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[LinkCounters::PAYLOAD_SIZE > 0 ? LinkCounters::PAYLOAD_SIZE : 1];
@@ -1053,7 +1073,7 @@ inline size_t encode(const LinkCounters& m, uint8_t seq, uint8_t* out, size_t ca
     return encode_link_counters(m, seq, out, cap, sender);
 }
 
-/// Encode a Event frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a Event frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_event(const Event& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[Event::PAYLOAD_SIZE > 0 ? Event::PAYLOAD_SIZE : 1];
@@ -1064,7 +1084,7 @@ inline size_t encode(const Event& m, uint8_t seq, uint8_t* out, size_t cap, uint
     return encode_event(m, seq, out, cap, sender);
 }
 
-/// Encode a SonarReadings frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a SonarReadings frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_sonar_readings(const SonarReadings& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[SonarReadings::PAYLOAD_SIZE > 0 ? SonarReadings::PAYLOAD_SIZE : 1];
@@ -1075,7 +1095,7 @@ inline size_t encode(const SonarReadings& m, uint8_t seq, uint8_t* out, size_t c
     return encode_sonar_readings(m, seq, out, cap, sender);
 }
 
-/// Encode a MotorCommand frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a MotorCommand frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_motor_command(const MotorCommand& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[MotorCommand::PAYLOAD_SIZE > 0 ? MotorCommand::PAYLOAD_SIZE : 1];
@@ -1086,7 +1106,7 @@ inline size_t encode(const MotorCommand& m, uint8_t seq, uint8_t* out, size_t ca
     return encode_motor_command(m, seq, out, cap, sender);
 }
 
-/// Encode a MotorStatus frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a MotorStatus frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_motor_status(const MotorStatus& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[MotorStatus::PAYLOAD_SIZE > 0 ? MotorStatus::PAYLOAD_SIZE : 1];
@@ -1097,7 +1117,7 @@ inline size_t encode(const MotorStatus& m, uint8_t seq, uint8_t* out, size_t cap
     return encode_motor_status(m, seq, out, cap, sender);
 }
 
-/// Encode a ConfigSet frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a ConfigSet frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_config_set(const ConfigSet& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[ConfigSet::PAYLOAD_SIZE > 0 ? ConfigSet::PAYLOAD_SIZE : 1];
@@ -1108,7 +1128,7 @@ inline size_t encode(const ConfigSet& m, uint8_t seq, uint8_t* out, size_t cap, 
     return encode_config_set(m, seq, out, cap, sender);
 }
 
-/// Encode a ConfigGet frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a ConfigGet frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_config_get(const ConfigGet& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[ConfigGet::PAYLOAD_SIZE > 0 ? ConfigGet::PAYLOAD_SIZE : 1];
@@ -1119,7 +1139,7 @@ inline size_t encode(const ConfigGet& m, uint8_t seq, uint8_t* out, size_t cap, 
     return encode_config_get(m, seq, out, cap, sender);
 }
 
-/// Encode a ConfigValue frame into `out`; returns bytes written incl. the delimiter, 0 if it does not fit.
+/// Encode a ConfigValue frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_config_value(const ConfigValue& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
     uint8_t p[ConfigValue::PAYLOAD_SIZE > 0 ? ConfigValue::PAYLOAD_SIZE : 1];
@@ -1231,7 +1251,7 @@ inline const char* message_name(uint8_t msg_id) {
 
 struct Schema {
     enum : uint8_t { HEADER_SIZE = 6, MAX_PAYLOAD = 64 };
-    enum : uint16_t { HASH16 = 0xD13Au };
+    enum : uint16_t { HASH16 = 0x92CCu };
     static FrameError check(uint8_t id, const uint8_t* p, uint8_t len) { return check_payload(id, p, len); }
 };
 

@@ -70,6 +70,7 @@ inline bool set_field(LinkCounters& m, const char* name, long long v) {
     if (strcmp(name, "resyncs") == 0) { m.resyncs = static_cast<uint32_t>(v); return true; }
     if (strcmp(name, "rx_overruns") == 0) { m.rx_overruns = static_cast<uint32_t>(v); return true; }
     if (strcmp(name, "tx_dropped") == 0) { m.tx_dropped = static_cast<uint32_t>(v); return true; }
+    if (strcmp(name, "refused") == 0) { m.refused = static_cast<uint32_t>(v); return true; }
     if (strcmp(name, "last_foreign_schema") == 0) { m.last_foreign_schema = static_cast<uint16_t>(v); return true; }
     return false;
 }
@@ -87,6 +88,7 @@ inline void print_json(FILE* out, const LinkCounters& m) {
     fprintf(out, ", \"resyncs\": %llu", static_cast<unsigned long long>(m.resyncs));
     fprintf(out, ", \"rx_overruns\": %llu", static_cast<unsigned long long>(m.rx_overruns));
     fprintf(out, ", \"tx_dropped\": %llu", static_cast<unsigned long long>(m.tx_dropped));
+    fprintf(out, ", \"refused\": %llu", static_cast<unsigned long long>(m.refused));
     fprintf(out, ", \"last_foreign_schema\": %llu", static_cast<unsigned long long>(m.last_foreign_schema));
 }
 

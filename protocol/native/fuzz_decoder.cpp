@@ -17,7 +17,7 @@ namespace {
 
 // Oracle: classify one chunk (without delimiter) the way the README says.
 FrameError oracle(const uint8_t* chunk, size_t n) {
-    if (n > MAX_ENCODED - 1u) return FrameError::oversize;
+    if (n > MAX_ENCODED - 2u) return FrameError::oversize;
     uint8_t raw[256];
     size_t len = 0;
     if (!cobs_decode(chunk, n, raw, sizeof raw, &len)) return FrameError::cobs;
@@ -56,7 +56,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                 uint8_t out[MAX_ENCODED];
                 size_t m = encode_frame(dec.msg_id(), dec.payload(), dec.payload_len(), dec.sender(), dec.seq(), out,
                                         sizeof out);
-                check(m == n + 1 && memcmp(out, data + chunk_start, n) == 0 && out[n] == 0);
+                // re-encoding gives the chunk back, between its two delimiters
+                check(m == n + 2 && out[0] == 0 && memcmp(out + 1, data + chunk_start, n) == 0 && out[n + 1] == 0);
             } else if (want != FrameError::oversize) {
                 check(dec.last_error() == want);
             }
@@ -68,7 +69,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const DecoderCounters& c = dec.counters();
     check(c.frames_ok == oracle_ok);
     // A trailing unterminated chunk may already have counted oversize.
-    const bool tail_oversize = size - chunk_start > MAX_ENCODED - 1u;
+    const bool tail_oversize = size - chunk_start > MAX_ENCODED - 2u;
     check(c.frames_ok + c.rejected() == chunks + (tail_oversize ? 1u : 0u));
     check(c.resyncs <= c.frames_ok);
     return 0;

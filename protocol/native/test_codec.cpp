@@ -145,7 +145,7 @@ TEST_CASE("resync: every valid frame after garbage is recovered at the next deli
     CHECK(f.last_id == MotorCommand::ID);
 }
 
-TEST_CASE("oversize frames are dropped, counted once, and the decoder recovers") {
+TEST_CASE("oversize frames are dropped, counted once, and the next frame survives") {
     Feeder f;
     uint8_t junk[300];
     memset(junk, 0x42, sizeof junk);
@@ -153,9 +153,9 @@ TEST_CASE("oversize frames are dropped, counted once, and the decoder recovers")
     CHECK(f.dec.counters().oversize == 1);
     uint8_t frame[MAX_ENCODED];
     size_t n = encode(heartbeat_sample, 1, frame, sizeof frame, 2);
-    f.feed(frame, n);  // its delimiter first ends the oversize chunk... so this frame is swallowed
-    f.feed(frame, n);  // ...and the next one is recovered
-    CHECK(f.frames == 1);
+    f.feed(frame, n);  // its leading delimiter ends the oversize chunk, so the frame survives
+    f.feed(frame, n);
+    CHECK(f.frames == 2);
     CHECK(f.dec.counters().oversize == 1);
     CHECK(f.dec.counters().resyncs == 1);
 }

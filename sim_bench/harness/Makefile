@@ -17,7 +17,7 @@ SIMAVR_CFLAGS := $(shell pkg-config --cflags simavr simavrparts 2>/dev/null || e
 CPPFLAGS += -I$(HERE) $(SIMAVR_CFLAGS) \
 	-DTHALAMUS_PINS_H='"$(PINS_DIR)/thalamus/pins.h"' \
 	-DMOTOR_PINS_H='"$(PINS_DIR)/motor/pins.h"'
-LDLIBS := -lsimavrparts -lsimavr -lelf -lpthread -lm
+LDLIBS := -lsimavrparts -lsimavr -lelf -lutil -lpthread -lm
 
 SRCS := eeec_avr.c mega_pins.c board_thalamus.c board_motor.c
 OBJS := $(SRCS:%.c=$(BUILD)/obj/%.o)

@@ -5,9 +5,15 @@
  * `run` commands, and UART0 bytes travel over the line protocol (rx/tx).
  *
  *   eeec-avr --board thalamus|motor [--speed X] [--pace-us N]
- *            [--echo-delay-us N] firmware.elf
- *   eeec-avr --board thalamus|motor --lockstep [--echo-delay-us N] firmware.elf
+ *            [--echo-delay-us N] [--bootloader FILE.hex [--reset-on-open]] firmware.elf
+ *   eeec-avr --board thalamus|motor --lockstep [--echo-delay-us N]
+ *            [--bootloader FILE.hex] firmware.elf
  *   eeec-avr --pinmap            (prints the Mega pin table and exits)
+ *
+ * --bootloader loads an Intel HEX boot loader (the stock Mega 2560 one:
+ * stk500v2, 8 KB at 0x3E000) into the boot section next to the ELF and makes
+ * every reset start there (BOOTRST). --reset-on-open models the USB-serial
+ * chip's DTR auto-reset: the first open of the pty resets the MCU (EXTRF).
  *
  * The line protocol on stdin/stdout is described in README.md. stdout carries
  * nothing but that protocol: everything simavr or its parts print goes to
@@ -17,6 +23,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <poll.h>
+#include <pty.h>
 #include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -56,7 +63,22 @@ static int held;                  /* --hold: the MCU waits for `start` */
 static int lockstep;              /* --lockstep: virtual time, UART over stdio */
 static int cpu_state = cpu_Running;
 
+/* --bootloader / --reset-on-open (see the boot loader and DTR sections) */
+static avr_flashaddr_t boot_start;      /* byte address of the boot loader; 0 = none */
+static int boot_watch;                  /* in the boot loader since the last reset */
+static avr_cycle_count_t last_reset_cycle;
+static const char *next_reset_cause;    /* set by an external reset; else it is the watchdog */
+static int ext_reset_pending;           /* an external reset to do between two instructions */
+static int ext_reset_ack;               /* ... asked for by the `reset` command: answer it */
+static unsigned long long resets, ext_resets, app_entries;
+static int bridge;                      /* --reset-on-open: UART0 <-> pty by the harness itself */
+
 static void tx_flush(void);
+static void bridge_service(void);
+static int bridge_pollfd(struct pollfd *pfd);
+static void external_reset(void);
+static int in_app(void);
+static void app_entered(void);
 
 /* ---- output ------------------------------------------------------------- */
 
@@ -175,15 +197,25 @@ static void read_stdin(void)
  * early because input arrived (handled here), 0 otherwise. */
 static int wait_stdin(int64_t timeout_ns)
 {
-    struct pollfd pfd = {.fd = STDIN_FILENO, .events = POLLIN};
+    /* with --reset-on-open the pty master is watched too: host bytes wake
+     * the harness at once, as they wake simavr's uart_pty thread otherwise */
+    struct pollfd pfd[2] = {{.fd = STDIN_FILENO, .events = POLLIN}, {.fd = -1}};
+    int bridged = bridge && bridge_pollfd(&pfd[1]);
     struct timespec ts = {.tv_sec = timeout_ns / 1000000000LL,
                           .tv_nsec = timeout_ns % 1000000000LL};
-    int n = ppoll(&pfd, pace.stdin_open ? 1 : 0, &ts, NULL);
-    if (n > 0 && (pfd.revents & (POLLIN | POLLHUP | POLLERR))) {
+    if (!pace.stdin_open)
+        pfd[0].fd = -1;      /* poll() ignores negative fds */
+    int n = ppoll(pfd, bridged ? 2 : 1, &ts, NULL);
+    int woke = 0;
+    if (n > 0 && (pfd[0].revents & (POLLIN | POLLHUP | POLLERR))) {
         read_stdin();
-        return 1;
+        woke = 1;
     }
-    return 0;
+    if (n > 0 && bridged && pfd[1].revents) {
+        bridge_service();
+        woke = 1;
+    }
+    return woke;
 }
 
 static void pace_rebase(void)
@@ -195,6 +227,8 @@ static void pace_rebase(void)
 static avr_cycle_count_t pace_timer(avr_t *a, avr_cycle_count_t when, void *param)
 {
     (void)param;
+    if (bridge)
+        bridge_service();  /* the pty: opens, closes, bytes both ways */
     while (!quit_reason && !quit_signal) {
         int64_t now = mono_ns();
         if (pace.speed <= 0) {                 /* unpaced: only look at stdin */
@@ -228,6 +262,7 @@ static avr_cycle_count_t pace_timer(avr_t *a, avr_cycle_count_t when, void *para
 /* ---- commands ------------------------------------------------------------- */
 
 static void lockstep_stats(char *buf, int size);
+static void bridge_stats(char *buf, int size);
 static void cmd_rx(int argc, char **argv);
 static void cmd_run(int argc, char **argv);
 
@@ -238,9 +273,14 @@ static void emit_stats(void)
     char extra[256] = "";
     if (board->stats)
         board->stats(extra, sizeof extra);
-    char ls[256] = "";
+    char ls[512] = "";
     if (lockstep)
         lockstep_stats(ls, sizeof ls);
+    else if (bridge)
+        bridge_stats(ls, sizeof ls);
+    size_t l = strlen(ls);
+    snprintf(ls + l, sizeof ls - l, " resets=%llu ext_resets=%llu app_entries=%llu", resets,
+             ext_resets, app_entries);
     int64_t wall = mono_ns() - pace.start_wall_ns;
     emit("stats t_us=%llu wall_us=%lld speed=%g sleeps=%llu sleep_us=%llu "
          "rebases=%llu max_lag_us=%lld cpu_user_us=%lld cpu_sys_us=%lld%s%s%s",
@@ -272,6 +312,17 @@ static void handle_line(char *line)
         } else {
             emit("err start: the board is already running");
         }
+    } else if (!strcmp(argv[0], "reset")) {
+        /* an external reset (the RESET pin, EXTRF): at once between runs in
+         * lockstep; paced, before the next instruction (answered then) */
+        if (held) {
+            emit("err reset: the MCU is held in reset (send start)");
+        } else if (lockstep) {
+            external_reset();
+            emit("ok reset t_us=%llu", (unsigned long long)cycle_us(avr, avr->cycle));
+        } else {
+            ext_reset_pending = ext_reset_ack = 1;
+        }
     } else if (!strcmp(argv[0], "stats")) {
         emit_stats();
     } else if (!strcmp(argv[0], "time")) {
@@ -282,7 +333,7 @@ static void handle_line(char *line)
         cmd_run(argc, argv);
     } else if (!board->command(avr, argc, argv)) {
         emit("err unknown command '%s' for board %s (try: %s%s)", argv[0], board->name,
-             board == &board_thalamus ? "dist, stats, time, quit" : "enc, stats, time, quit",
+             board == &board_thalamus ? "dist, reset, stats, time, quit" : "enc, reset, stats, time, quit",
              lockstep ? ", rx, run" : "");
     }
 }
@@ -532,7 +583,7 @@ static void run_to(avr_cycle_count_t target)
     in_run = 1;
     run_target = target;
     avr_cycle_timer_register(avr, target - avr->cycle, run_guard, NULL);
-    avr->run_cycle_limit = RUN_CYCLE_LIMIT;
+    avr->run_cycle_limit = boot_watch ? 1 : RUN_CYCLE_LIMIT;
     while (avr->cycle < target && !quit_signal) {
         if (avr->state == cpu_Sleeping) {
             avr_cycle_timer_slot_p t = avr->cycle_timers.timer;
@@ -542,6 +593,8 @@ static void run_to(avr_cycle_count_t target)
             }
         }
         int st = avr_run(avr);
+        if (boot_watch && in_app())
+            app_entered();
         if (st == cpu_Done || st == cpu_Crashed) {
             cpu_state = st;
             if (!quit_reason)
@@ -582,7 +635,9 @@ static void lockstep_stats(char *buf, int size)
              ltx.lines);
 }
 
-static int lockstep_uart_init(void)
+/* UART0's IRQs: bytes out to `on_tx`, the receiver's flow control to rx_xon /
+ * rx_xoff, bytes in through lrx.input (lockstep and the reset-on-open bridge). */
+static int uart_hook(void (*on_tx)(struct avr_irq_t *, uint32_t, void *))
 {
     uint32_t irq = AVR_IOCTL_UART_GETIRQ('0');
     lrx.input = avr_io_getirq(avr, irq, UART_IRQ_INPUT);
@@ -593,11 +648,13 @@ static int lockstep_uart_init(void)
         fprintf(stderr, "eeec-avr: the MCU has no UART0\n");
         return -1;
     }
-    avr_irq_register_notify(out, tx_byte, NULL);
+    avr_irq_register_notify(out, on_tx, NULL);
     avr_irq_register_notify(xon, rx_xon, NULL);
     avr_irq_register_notify(xoff, rx_xoff, NULL);
     return 0;
 }
+
+static int lockstep_uart_init(void) { return uart_hook(tx_byte); }
 
 /* Lockstep main loop: commands only; the MCU runs inside `run`. */
 static void lockstep_loop(void)
@@ -613,6 +670,316 @@ static void lockstep_loop(void)
         if (n > 0)
             read_stdin();
     }
+}
+
+/* ---- --reset-on-open: UART0 <-> pty by the harness, and the DTR auto-reset ----
+ * On an Arduino Mega the USB-serial chip's DTR line is wired to RESET through
+ * a 100 nF capacitor: opening the port asserts DTR and resets the MCU. A pty
+ * has no modem lines, but its master end tells whether any process has the
+ * slave open: poll() reports POLLHUP on the master while nobody does, and
+ * stops the moment somebody opens it (Linux sets and clears TTY_OTHER_CLOSED
+ * on the master at the slave's last close and first open). So here the
+ * harness does NOT hold the slave open (simavr's uart_pty must, it spins on
+ * EIO otherwise); it moves the bytes itself in the simulation thread, at every
+ * pacing period, with the lockstep mode's XON/XOFF feeding (lrx, rx_push):
+ *
+ *  - master POLLHUP -> no HUP: `port open`, then an external reset (EXTRF);
+ *  - no HUP -> POLLHUP: `port close` (no reset: DTR released, as on the board);
+ *  - while nobody has the port open, what the firmware sends is dropped (a
+ *    real board's bytes go nowhere then; a pty would keep them for the next
+ *    opener).
+ * A close and a re-open within one pacing period (1 ms) are not seen. */
+#define BRIDGE_RX_MAX 4096      /* host bytes queued here before the pty is left to fill */
+#define BRIDGE_TX_MAX 65536     /* firmware bytes waiting for the host to read */
+
+static struct {
+    int master;
+    char slavename[64];
+    int open;                   /* a client has the slave open */
+    uint8_t tx[BRIDGE_TX_MAX];
+    size_t tx_len;
+    unsigned long long opens, closes, rx, tx_bytes, tx_dropped;
+} br = {.master = -1};
+
+static void bridge_tx_byte(avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)param;
+    if (!br.open || br.tx_len == sizeof br.tx) {
+        br.tx_dropped++;
+        return;
+    }
+    br.tx[br.tx_len++] = (uint8_t)value;
+    br.tx_bytes++;
+}
+
+/* The master's pollfd for wait_stdin(): POLLIN while a client has the port
+ * open and there is room for its bytes (POLLHUP would wake the poll at once,
+ * for ever: the open is looked for at every pacing period instead). */
+static int bridge_pollfd(struct pollfd *pfd)
+{
+    if (!br.open || lrx.len - lrx.head >= BRIDGE_RX_MAX)
+        return 0;
+    pfd->fd = br.master;
+    pfd->events = POLLIN;
+    return 1;
+}
+
+static void bridge_read(void)
+{
+    uint8_t buf[1024];
+    while (lrx.len - lrx.head < BRIDGE_RX_MAX) {
+        ssize_t r = read(br.master, buf, sizeof buf);
+        if (r <= 0)             /* EAGAIN, or EIO once the last opener has gone */
+            break;
+        if (lrx.len + (size_t)r > lrx.cap) {
+            if (lrx.head) {
+                memmove(lrx.buf, lrx.buf + lrx.head, lrx.len - lrx.head);
+                lrx.len -= lrx.head;
+                lrx.head = 0;
+            }
+            if (lrx.len + (size_t)r > lrx.cap) {
+                size_t cap = lrx.cap ? lrx.cap * 2 : 2 * BRIDGE_RX_MAX;
+                uint8_t *b = realloc(lrx.buf, cap);
+                if (!b)
+                    break;
+                lrx.buf = b;
+                lrx.cap = cap;
+            }
+        }
+        memcpy(lrx.buf + lrx.len, buf, (size_t)r);
+        lrx.len += (size_t)r;
+        lrx.queued += (unsigned long long)r;
+        br.rx += (unsigned long long)r;
+    }
+    rx_push();
+}
+
+static void bridge_service(void)
+{
+    struct pollfd p = {.fd = br.master, .events = POLLIN};
+    if (poll(&p, 1, 0) < 0)
+        return;
+    int hup = (p.revents & POLLHUP) != 0;
+    if (!hup && !br.open) {
+        /* RESET is low from now on: what the new client writes waits for the
+         * boot loader (or firmware) to enable the receiver after the reset,
+         * it must not reach the UART of the program about to be reset */
+        lrx.xon = 0;
+    }
+    if (p.revents & POLLIN)     /* what a closing client wrote last is still there */
+        bridge_read();
+    if (hup && br.open) {
+        br.open = 0;
+        br.closes++;
+        br.tx_len = 0;
+        emit("port close t_us=%llu closes=%llu", (unsigned long long)cycle_us(avr, avr->cycle),
+             br.closes);
+    } else if (!hup && !br.open) {
+        br.open = 1;
+        br.opens++;
+        br.tx_len = 0;
+        emit("port open t_us=%llu opens=%llu", (unsigned long long)cycle_us(avr, avr->cycle),
+             br.opens);
+        ext_reset_pending = 1;  /* DTR asserted: RESET pulled low */
+    }
+    if (br.open && br.tx_len) {
+        ssize_t w = write(br.master, br.tx, br.tx_len);
+        if (w > 0) {
+            memmove(br.tx, br.tx + w, br.tx_len - (size_t)w);
+            br.tx_len -= (size_t)w;
+        }
+    }
+}
+
+static void bridge_stats(char *buf, int size)
+{
+    snprintf(buf, (size_t)size,
+             " reset_on_open=1 port_open=%d port_opens=%llu port_closes=%llu uart_rx=%llu"
+             " uart_rx_waiting=%llu uart_tx=%llu uart_tx_dropped=%llu",
+             br.open, br.opens, br.closes, br.rx, (unsigned long long)(lrx.len - lrx.head),
+             br.tx_bytes, br.tx_dropped);
+}
+
+static int bridge_init(void)
+{
+    int slave = -1;
+    if (openpty(&br.master, &slave, br.slavename, NULL, NULL) < 0) {
+        fprintf(stderr, "eeec-avr: cannot create a pty: %s\n", strerror(errno));
+        return -1;
+    }
+    /* raw on both ends; the slave's settings stay with the pty after this
+     * close, so a client that opens it sees no echo before it sets its own */
+    struct termios tio;
+    if (tcgetattr(slave, &tio) == 0) {
+        cfmakeraw(&tio);
+        tcsetattr(slave, TCSANOW, &tio);
+    }
+    if (tcgetattr(br.master, &tio) == 0) {
+        cfmakeraw(&tio);
+        tcsetattr(br.master, TCSANOW, &tio);
+    }
+    close(slave);               /* nobody has the port open: the master reports POLLHUP */
+    fcntl(br.master, F_SETFL, fcntl(br.master, F_GETFL) | O_NONBLOCK);
+    fcntl(br.master, F_SETFD, FD_CLOEXEC);
+    return uart_hook(bridge_tx_byte);
+}
+
+/* ---- external reset and the boot loader ----------------------------------------
+ * An external reset (RESET pin: the DTR model, the `reset` command) is done
+ * between two instructions, never inside a cycle timer (avr_reset() empties
+ * the timer pool the timers are run from). avr_reset() clears MCUSR with the
+ * other I/O registers; the reset flag is set after it, as the watchdog sets
+ * WDRF in its own reset. */
+static void external_reset(void)
+{
+    ext_reset_pending = 0;
+    next_reset_cause = "external";
+    ext_resets++;
+    avr_reset(avr);             /* board_reset() prints the `reset` line */
+    avr_regbit_set(avr, avr->reset_flags.extrf);
+    if (ext_reset_ack) {
+        ext_reset_ack = 0;
+        emit("ok reset t_us=%llu", (unsigned long long)cycle_us(avr, avr->cycle));
+    }
+}
+
+/* With --bootloader every reset starts in the boot section; the first
+ * instruction below it that is not erased flash is the boot loader handing
+ * over to the application (the stk500v2 one jumps to 0x0000). Checked after
+ * every avr_run() while boot_watch is set, i.e. one compare per instruction
+ * during the window. Erased flash (0xFFFF words) is not the application: the
+ * CPU runs through it into the boot loader again, as on the chip (the stock
+ * boot loader's watchdog-reset shortcut, `app_start()`, is an EICALL with
+ * the EIND = 1 of its own start-up code: it lands at 0x20000). */
+static int erased_seen;
+
+static int in_app(void)
+{
+    if (avr->pc >= boot_start)
+        return 0;
+    if ((avr->flash[avr->pc] & avr->flash[avr->pc + 1]) != 0xff)
+        return 1;
+    if (!erased_seen) {
+        erased_seen = 1;
+        emit("erased t_us=%llu pc=0x%05x", (unsigned long long)cycle_us(avr, avr->cycle),
+             (unsigned)avr->pc);
+    }
+    return 0;
+}
+
+static void app_entered(void)
+{
+    boot_watch = 0;
+    app_entries++;
+    emit("app t_us=%llu boot_us=%llu pc=0x%05x entries=%llu",
+         (unsigned long long)cycle_us(avr, avr->cycle),
+         (unsigned long long)(cycle_us(avr, avr->cycle) - cycle_us(avr, last_reset_cycle)),
+         (unsigned)avr->pc, app_entries);
+    if (lockstep)
+        avr->run_cycle_limit = RUN_CYCLE_LIMIT;
+}
+
+static int hexbyte(const char *h)
+{
+    int a = hexval((unsigned char)h[0]), b = a < 0 ? -1 : hexval((unsigned char)h[1]);
+    return b < 0 ? -1 : a << 4 | b;
+}
+
+/* Loads an Intel HEX boot loader into the boot section. The boot section
+ * start (where BOOTRST makes every reset begin) is the file's start address
+ * record (type 3 or 5) if it has one, else its lowest address; it must be
+ * one of the ATmega2560's BOOTSZ sizes (8, 4, 2 or 1 KB at the top of the
+ * flash) and hold every byte of the file. Returns 0, -1 for a bad file or
+ * -2 for one that cannot be read (said why). */
+static int load_bootloader(avr_t *a, const char *path, avr_flashaddr_t *start)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        fprintf(stderr, "eeec-avr: cannot read boot loader '%s': %s\n", path, strerror(errno));
+        return -2;
+    }
+    uint32_t size = a->flashend + 1, base = 0, lo = UINT32_MAX, hi = 0, entry = UINT32_MAX;
+    uint8_t *img = malloc(size);
+    memset(img, 0xff, size);
+    char line[600];
+    int lineno = 0, eof = 0, err = 0;
+    while (!eof && !err && fgets(line, sizeof line, f)) {
+        lineno++;
+        size_t n = strcspn(line, "\r\n");
+        line[n] = 0;
+        if (n == 0)
+            continue;
+        uint8_t rec[256 + 5];
+        size_t nb = (n - 1) / 2;
+        if (line[0] != ':' || n % 2 == 0 || nb < 5 || nb > sizeof rec) {
+            err = 1;
+            break;
+        }
+        uint8_t sum = 0;
+        for (size_t i = 0; i < nb; i++) {
+            int v = hexbyte(line + 1 + 2 * i);
+            if (v < 0) {
+                err = 1;
+                break;
+            }
+            rec[i] = (uint8_t)v;
+            sum += (uint8_t)v;
+        }
+        if (err || sum != 0 || rec[0] + 5u != nb) {
+            err = 1;
+            break;
+        }
+        uint32_t off = (uint32_t)rec[1] << 8 | rec[2];
+        const uint8_t *d = rec + 4;
+        switch (rec[3]) {
+        case 0:
+            if (base + off + rec[0] > size) {
+                fprintf(stderr, "eeec-avr: %s:%d: data at 0x%05x is beyond the flash (%u bytes)\n",
+                        path, lineno, base + off, size);
+                err = 2;
+                break;
+            }
+            memcpy(img + base + off, d, rec[0]);
+            if (rec[0] && base + off < lo)
+                lo = base + off;
+            if (base + off + rec[0] > hi)
+                hi = base + off + rec[0];
+            break;
+        case 1: eof = 1; break;
+        case 2: base = ((uint32_t)d[0] << 8 | d[1]) << 4; break;
+        case 3: entry = (((uint32_t)d[0] << 8 | d[1]) << 4) + ((uint32_t)d[2] << 8 | d[3]); break;
+        case 4: base = ((uint32_t)d[0] << 8 | d[1]) << 16; break;
+        case 5: entry = (uint32_t)d[0] << 24 | (uint32_t)d[1] << 16 | (uint32_t)d[2] << 8 | d[3]; break;
+        default: err = 1;
+        }
+    }
+    fclose(f);
+    if (err == 1)
+        fprintf(stderr, "eeec-avr: %s:%d: not an Intel HEX record (or a bad checksum)\n", path, lineno);
+    if (!err && lo == UINT32_MAX) {
+        fprintf(stderr, "eeec-avr: boot loader '%s' holds no data\n", path);
+        err = 2;
+    }
+    uint32_t s = entry != UINT32_MAX ? entry : lo;
+    if (!err) {
+        int ok = 0;
+        for (uint32_t kb = 8; kb >= 1; kb /= 2)
+            ok |= s == size - kb * 1024;
+        if (!ok || lo < s || hi > size) {
+            fprintf(stderr, "eeec-avr: boot loader '%s' starts at 0x%05x (data 0x%05x-0x%05x): a boot "
+                    "section starts 8, 4, 2 or 1 KB below the end of the flash (0x%05x, 0x%05x, "
+                    "0x%05x, 0x%05x) and holds all of it\n", path, s, lo, hi, size - 8192,
+                    size - 4096, size - 2048, size - 1024);
+            err = 2;
+        }
+    }
+    if (!err) {
+        memcpy(a->flash + s, img + s, size - s);
+        *start = s;
+    }
+    free(img);
+    return err ? -1 : 0;
 }
 
 /* simavr emulates a low-level INTn (the reset default, ISC=00) by polling
@@ -640,13 +1007,19 @@ static void board_reset(avr_t *a)
     /* a watchdog reset clears every cycle timer: put ours back */
     if (core_reset)
         core_reset(a);
-    if (lockstep) {
-        /* the UART's FIFO is cleared and its receiver off: hold the queued
-         * bytes until the firmware enables it again (XON) */
+    last_reset_cycle = a->cycle;
+    boot_watch = boot_start != 0;   /* BOOTRST: avr_reset() set pc = reset_pc */
+    erased_seen = 0;
+    /* the UART's FIFO is cleared and its receiver off: hold the queued
+     * bytes until the firmware enables it again (XON) */
+    if (lockstep || bridge)
         lrx.xon = 0;
+    if (lockstep) {
         if (in_run && a->cycle < run_target)
             avr_cycle_timer_register(a, run_target - a->cycle, run_guard, NULL);
-        a->run_cycle_limit = RUN_CYCLE_LIMIT;
+        /* one instruction per avr_run() while in the boot loader, so the
+         * hand-over to the application is stamped exactly */
+        a->run_cycle_limit = boot_watch ? 1 : RUN_CYCLE_LIMIT;
     } else {
         avr_cycle_timer_register(a, pace.period, pace_timer, NULL);
     }
@@ -656,7 +1029,10 @@ static void board_reset(avr_t *a)
     avr_cycle_timer_register(a, 1, no_level_polling_timer, NULL);
     if (board && board->reset)
         board->reset(a);
-    emit("reset t_us=%llu", (unsigned long long)cycle_us(a, a->cycle));
+    const char *cause = next_reset_cause ? next_reset_cause : "watchdog";
+    next_reset_cause = NULL;
+    emit("reset t_us=%llu cause=%s resets=%llu", (unsigned long long)cycle_us(a, a->cycle), cause,
+         ++resets);
 }
 
 static void no_sleep(avr_t *a, avr_cycle_count_t how_long)
@@ -669,9 +1045,10 @@ static void no_sleep(avr_t *a, avr_cycle_count_t how_long)
 static void usage(FILE *f)
 {
     fputs("usage: eeec-avr --board thalamus|motor [--speed X] [--pace-us N]\n"
-          "                [--echo-delay-us N] [--trace-uart] [--hold] firmware.elf\n"
+          "                [--echo-delay-us N] [--trace-uart] [--hold]\n"
+          "                [--bootloader FILE.hex [--reset-on-open]] firmware.elf\n"
           "       eeec-avr --board thalamus|motor --lockstep [--echo-delay-us N]\n"
-          "                [--trace-uart] firmware.elf\n"
+          "                [--trace-uart] [--bootloader FILE.hex] firmware.elf\n"
           "       eeec-avr --pinmap\n", f);
 }
 
@@ -688,7 +1065,7 @@ unsigned echo_delay_us = 450; /* used by board_thalamus.c */
 
 int main(int argc, char **argv)
 {
-    const char *elf = NULL, *board_name = NULL;
+    const char *elf = NULL, *board_name = NULL, *boot_hex = NULL;
     unsigned pace_us = 1000;
     int trace_uart = 0, hold = 0;
     const char *pacing_opt = NULL;  /* --speed / --pace-us, if given */
@@ -709,18 +1086,24 @@ int main(int argc, char **argv)
             lockstep = 1;
             continue;
         }
+        if (!strcmp(a, "--reset-on-open")) {
+            bridge = 1;
+            continue;
+        }
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
             usage(stdout);
             return 0;
         }
         if ((!strcmp(a, "--board") || !strcmp(a, "--speed") || !strcmp(a, "--pace-us") ||
-             !strcmp(a, "--echo-delay-us")) && !next) {
+             !strcmp(a, "--echo-delay-us") || !strcmp(a, "--bootloader")) && !next) {
             fprintf(stderr, "eeec-avr: %s needs a value\n", a);
             return 64;
         }
         char *end = NULL;
         if (!strcmp(a, "--board")) {
             board_name = argv[++i];
+        } else if (!strcmp(a, "--bootloader")) {
+            boot_hex = argv[++i];
         } else if (!strcmp(a, "--speed")) {
             pacing_opt = a;
             pace.speed = strtod(argv[++i], &end);
@@ -768,6 +1151,16 @@ int main(int argc, char **argv)
                         "pacing (the client's `run` commands set the pace)\n", pacing_opt);
         return 64;
     }
+    if (bridge && lockstep) {
+        fprintf(stderr, "eeec-avr: --reset-on-open cannot be used with --lockstep: it resets the MCU "
+                        "when a client opens the pty, and lockstep mode has no pty (send `reset`)\n");
+        return 64;
+    }
+    if (bridge && hold) {
+        fprintf(stderr, "eeec-avr: --reset-on-open cannot be used with --hold: opening the port "
+                        "resets the board anyway, nothing of its boot output can be missed\n");
+        return 64;
+    }
     if (lockstep)
         pace.speed = 0;
     if (!strcmp(board_name, "thalamus"))
@@ -813,6 +1206,23 @@ int main(int argc, char **argv)
     avr_init(avr);
     avr_load_firmware(avr, &fw);
     avr->frequency = F_CPU_HZ;  /* an Arduino ELF carries no .mmcu section */
+    if (boot_hex) {
+        int r = load_bootloader(avr, boot_hex, &boot_start);
+        if (r != 0)
+            return r == -2 ? 66 : 65;
+        if (fw.flashbase + fw.flashsize > boot_start) {
+            fprintf(stderr, "eeec-avr: firmware '%s' (flash 0x%05x-0x%05x) overlaps the boot loader "
+                    "at 0x%05x\n", elf, fw.flashbase, fw.flashbase + fw.flashsize, boot_start);
+            return 65;
+        }
+        /* BOOTRST programmed: every reset, power-on included, starts there
+         * (avr_init() has already reset the core to 0: move it) */
+        avr->reset_pc = boot_start;
+        avr->pc = boot_start;
+        avr->codeend = avr->flashend;
+        boot_watch = 1;
+        last_reset_cycle = 0;
+    }
     avr->log = LOG_WARNING;
     avr->sleep = no_sleep;
 
@@ -820,10 +1230,14 @@ int main(int argc, char **argv)
      * open, the pty master reports EIO/HUP and uart_pty's thread would feed
      * garbage into the UART; data sent before a client opens simply waits in
      * the pty buffer, as it would in a USB-serial adapter.
-     * Lockstep: UART0 <-> the rx/tx lines of the protocol, no pty, no thread. */
+     * Lockstep: UART0 <-> the rx/tx lines of the protocol, no pty, no thread.
+     * --reset-on-open: the harness's own pty bridge, slave not held (above). */
     if (lockstep) {
         if (lockstep_uart_init() != 0)
             return 70;
+    } else if (bridge) {
+        if (bridge_init() != 0)
+            return 71;
     } else {
         uart_pty_init(avr, &pty);
         uart_pty_connect(&pty, '0');
@@ -835,12 +1249,12 @@ int main(int argc, char **argv)
         uint32_t flags = 0;
         if (avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS(u), &flags) == 0) {
             flags &= ~(uint32_t)AVR_UART_FLAG_POLL_SLEEP;
-            if (lockstep) /* no copy of the UART output as log lines on stderr */
+            if (lockstep || bridge) /* no copy of the UART output as log lines on stderr */
                 flags &= ~(uint32_t)AVR_UART_FLAG_STDIO;
             avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS(u), &flags);
         }
     }
-    if (!lockstep) {
+    if (!lockstep && !bridge) {
         if (!pty.pty.slavename[0]) {
             fprintf(stderr, "eeec-avr: could not create the UART pty\n");
             return 71;
@@ -871,12 +1285,15 @@ int main(int argc, char **argv)
     avr->reset = board_reset;
 
     fcntl(STDIN_FILENO, F_SETFL, fcntl(STDIN_FILENO, F_GETFL) | O_NONBLOCK);
+    char boot_desc[16] = "none";
+    if (boot_start)
+        snprintf(boot_desc, sizeof boot_desc, "0x%05x", (unsigned)boot_start);
     if (lockstep) {
         /* lines go out in one write per command, not one per line */
         static char obuf[1 << 16];
         setvbuf(proto, obuf, _IOFBF, sizeof obuf);
-        emit("ready pty=none lockstep=1 board=%s f_cpu=%u speed=0 held=0", board->name,
-             avr->frequency);
+        emit("ready pty=none lockstep=1 board=%s f_cpu=%u speed=0 held=0 bootloader=%s",
+             board->name, avr->frequency, boot_desc);
         board->report_initial(avr);
         pace.start_wall_ns = mono_ns();
         lockstep_loop();
@@ -889,8 +1306,9 @@ int main(int argc, char **argv)
     pace.period = avr_usec_to_cycles(avr, pace_us);
     avr_cycle_timer_register(avr, pace.period, pace_timer, NULL);
 
-    emit("ready pty=%s board=%s f_cpu=%u speed=%g held=%d", pty.pty.slavename, board->name,
-         avr->frequency, pace.speed, hold);
+    emit("ready pty=%s board=%s f_cpu=%u speed=%g held=%d reset_on_open=%d bootloader=%s",
+         bridge ? br.slavename : pty.pty.slavename, board->name, avr->frequency, pace.speed, hold,
+         bridge, boot_desc);
     board->report_initial(avr);
     /* --hold: commands (dist, enc...) are taken, but the MCU stays in reset
      * until `start`, so a client can open the pty and miss nothing */
@@ -903,6 +1321,10 @@ int main(int argc, char **argv)
     int state = cpu_Running;
     while (!quit_reason && !quit_signal) {
         state = avr_run(avr);
+        if (boot_watch && in_app())
+            app_entered();
+        if (ext_reset_pending)
+            external_reset();
         if (state == cpu_Done || state == cpu_Crashed)
             break;
     }

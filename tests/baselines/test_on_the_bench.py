@@ -28,7 +28,8 @@ def test_a_baseline_stops_for_the_hazard_and_logs_its_own_columns(tmp_path, cont
     assert not any(log.has(c) for c in EEEC_COLUMNS)
     assert log.has("accel_cmd_mps2") and log.has("ctrl_state")
     gaps = log.column("gap_m")
-    assert (gaps[~(gaps != gaps)] > 0).all()           # numbers, read back as numbers
+    # numbers, read back as numbers (0 is an object in the sonar's blind zone: too_close)
+    assert (gaps[~(gaps != gaps)] >= 0).all() and (gaps[~(gaps != gaps)] > 0).any()
     assert len(log.ticks) > 300
 
 

@@ -93,3 +93,18 @@ def test_one_percent_corrupted_bytes_are_counted_and_the_run_completes(bench_run
     # the run completed: it lasted the whole scenario and the vehicle stopped short
     assert run.truth[-1].t_s >= 13.9
     assert run.truth[-1].ego_speed_mps < 0.05 and run.truth[-1].gap_m > 0.1, run.describe()
+
+
+def test_a_silent_wheel_encoder_stops_the_vehicle_and_keeps_it_stopped(bench_run):
+    # the speed loop would read standstill and drive harder: the daemon stops instead
+    # (while the motor is driven: a stopped car with the throttle at 0 shows nothing to check)
+    run = bench_run("stationary_hazard_10m", seed=2, duration=8.0,
+                    faults=(Fault("encoder_lost", 0.5, when_driving=True),))
+    t_fault = fault_time(run, "encoder_lost")
+    names = [e.name for e in run.log.events]
+    assert "encoder_fault" in names, names
+    silence = DaemonConfig().timeouts.encoder_silence_s
+    braking = first_after(run.truth, t_fault, lambda s: s.brake > 0.5)
+    assert braking is not None and braking.t_s - t_fault < silence + 0.2, run.describe()
+    assert not run.summary["collision"] and run.truth[-1].ego_speed_mps < 0.05
+    assert names.count("armed") == names[:names.index("encoder_fault")].count("armed")   # never re-armed

@@ -57,3 +57,30 @@ def test_fault_option_parsing():
 
     with pytest.raises(argparse.ArgumentTypeError, match="close_thalamus"):
         _fault("unplug@3")
+
+
+def test_a_killed_run_keeps_its_truth_and_says_it_did_not_finish(tmp_path):
+    # a run that dies mid-way (here: the scenario stepping raises at 3 s) leaves truth.csv with
+    # the samples it had and a summary.json that says it did not finish
+    import pytest
+
+    from sim_bench.bench import BenchLoop, BenchOptions, run_bench
+
+    real_tick = BenchLoop.tick
+
+    def dying_tick(self, now, dt):
+        if self.started is not None and now - self.started > 3.0:
+            raise KeyboardInterrupt
+        real_tick(self, now, dt)
+
+    BenchLoop.tick = dying_tick
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_bench(BenchOptions("stationary_hazard_10m", seed=1, duration_s=6.0, out_dir=tmp_path, plots=False))
+    finally:
+        BenchLoop.tick = real_tick
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "running" and summary["scenario"] == "stationary_hazard_10m"
+    rows = (tmp_path / "truth.csv").read_text().splitlines()
+    assert len(rows) > 2500, len(rows)           # ~3 s at 1 kHz, all but the last second's flush
+    assert (tmp_path / "run.csv").stat().st_size > 0

@@ -420,3 +420,31 @@ def test_the_real_time_bench_loop_closes_the_loop_over_ptys(open_link, drain, tm
         bench.join(5)
         rig.close()
     assert bench.error is None
+
+
+def test_the_emulated_motor_keeps_the_firmware_link_policy(clock, open_link, drain):
+    # the same rules as the ELF (tests/hil/test_hardening.py), through the firmware's own code
+    board, link = driving_motor(clock, open_link, throttle=300)
+    drain(link, timeout=0.1)
+    spoofed = P.encode(P.ConfigSet(key=P.ConfigKey.COMMAND_TIMEOUT_MS, value=5000), 0, P.BoardRole.THALAMUS)
+    link._write(spoofed)
+    for _ in range(5):
+        link._write(P.encode(P.MotorCommand(command_seq=0, mode=P.MotorMode.DRIVE, throttle_permille=900), 1,
+                             P.BoardRole.THALAMUS))
+        stream(link, board, clock, 0.04, P.MotorMode.DRIVE, throttle=300)
+    assert board.actuation.duty_permille == 300
+    command(link, P.MotorMode.DRIVE, 300)
+    link.send(P.ConfigSet(key=P.ConfigKey.RAMP_DOWN_PERMILLE_PER_S, value=1))
+    settle_short()
+    run(board, clock, 0.02)
+    link.send(P.Request(message_id=P.LinkCounters.ID))
+    settle_short()
+    run(board, clock, 0.02)
+    settle()
+    msgs = drain(link)
+    values = of(msgs, P.ConfigValue)
+    assert [(v.key, v.status) for v in values] == [
+        (P.ConfigKey.COMMAND_TIMEOUT_MS, P.ConfigStatus.NOT_PERMITTED),
+        (P.ConfigKey.RAMP_DOWN_PERMILLE_PER_S, P.ConfigStatus.LOCKED)]
+    assert board.logic.config_get("command_timeout_ms") == 250
+    assert of(msgs, P.LinkCounters)[-1].refused == 1 + 5 + 1

@@ -45,7 +45,7 @@ def test_readings_are_quantised_to_the_resolution():
                 assert r.distance_m / res == pytest.approx(round(r.distance_m / res), abs=1e-6)
 
 
-def test_range_limits_give_out_of_range():
+def test_range_limits_give_out_of_range_and_the_blind_zone_too_close():
     sonar = Sonar(FRONT, SonarParams(max_range_m=4.0, dropout_prob=0.0))
     far, = pings(sonar, [wall(5.0)], 1)
     assert far.status is SonarStatus.OUT_OF_RANGE and far.distance_m is None and far.distance_mm == 0
@@ -53,7 +53,8 @@ def test_range_limits_give_out_of_range():
     nothing, = pings(sonar, [], 1)
     assert nothing.status is SonarStatus.OUT_OF_RANGE and nothing.true_range_m is None
     blind, = pings(sonar, [wall(0.005)], 1)
-    assert blind.status is SonarStatus.OUT_OF_RANGE
+    # a near object is never a clear road: its short echo comes back and says too close
+    assert blind.status is SonarStatus.TOO_CLOSE and blind.echo_us > 0
     ok, = pings(sonar, [wall(3.9)], 1)
     assert ok.status is SonarStatus.OK and ok.distance_mm == pytest.approx(3900, abs=60)
 

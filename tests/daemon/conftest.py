@@ -75,6 +75,8 @@ class FakeBoard:
 
 
 class FakePort:
+    resets_on_open = False   # no DTR: no bootloader window to wait out
+
     def __init__(self, name: str, board: FakeBoard) -> None:
         self.name, self.board = name, board
         self._open = False

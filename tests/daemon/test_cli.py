@@ -18,6 +18,15 @@ def sonar(t: float):
                                right_status=proto.SonarStatus.OUT_OF_RANGE, fresh_mask=proto.SonarMask.FRONT)
 
 
+def motor_status(t: float):
+    # a motor board streams its status (a silent link is dropped after link_silence_s)
+    return proto.MotorStatus(board_time_ms=int(t * 1000), applied_permille=0, target_permille=0,
+                             wheel_speed_mm_s=0, odometer_mm=0, direction=proto.Direction.STOPPED,
+                             brake_state=proto.BrakeState.APPLIED, brake_level=255,
+                             failsafe_state=proto.FailsafeState.FAILSAFE, failsafe_reason=proto.FailsafeReason.BOOT,
+                             command_age_ms=0, last_command_seq=0, fear_level=0)
+
+
 def test_swapped_ports_are_refused_with_a_clear_message(pty_boards, tmp_path):
     thal = pty_boards(proto.BoardRole.THALAMUS)
     motor = pty_boards(proto.BoardRole.MOTOR)
@@ -53,7 +62,7 @@ def test_invalid_config_exits_2_naming_key_and_value(tmp_path):
 
 def test_sigterm_brakes_flushes_and_exits_0(pty_boards, tmp_path):
     thal = pty_boards(proto.BoardRole.THALAMUS, stream=sonar)
-    motor = pty_boards(proto.BoardRole.MOTOR)
+    motor = pty_boards(proto.BoardRole.MOTOR, stream=motor_status)
     log = tmp_path / "r.csv"
     proc = subprocess.Popen(EEEC + ["--thalamus", thal.path, "--motor", motor.path, "--log", str(log)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

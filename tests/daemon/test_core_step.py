@@ -5,6 +5,7 @@ cables; the test owns the clock and steps everything itself, so each timeout is 
 the millisecond instead of with wall-clock slack."""
 from __future__ import annotations
 
+import dataclasses
 import threading
 
 import numpy as np
@@ -45,7 +46,10 @@ class Rig:
         world = World(Vehicle(VehicleParams()), [StationaryHazard(2.5)], SonarArray(SonarParams()),
                       sonar_rng=np.random.default_rng(3), auto_sonar=False)
         self.thalamus = ThalamusBoard(world.ping, clock=clock, port=_end(self.cables, "thalamus"), loop_timer=lambda: 0.0)
-        self.core = DaemonCore(Cruise(), cfg or DaemonConfig(),
+        # the World is never stepped, so the wheel never turns: no encoder check here
+        cfg = cfg or DaemonConfig()
+        cfg = dataclasses.replace(cfg, timeouts=dataclasses.replace(cfg.timeouts, encoder_min_permille=0))
+        self.core = DaemonCore(Cruise(), cfg,
                                {r: (self.cables.path(r), self.cables.factory(r)) for r in ("thalamus", "motor")},
                                clock=clock, started=0.0)
         self.sent: list[tuple[float, proto.MotorCommand]] = []

@@ -174,7 +174,8 @@ def test_emergency_stop_from_the_controller_then_rearm_when_it_lets_go(fakes, tm
 
 
 def test_sonar_loss_timeout_is_configurable(fakes, tmp_path):
-    cfg = DaemonConfig(timeouts=dataclasses.replace(Timeouts(), sonar_loss_s=0.8))
+    # the link's own silence limit above it, so that the sonar timeout is what acts
+    cfg = DaemonConfig(timeouts=dataclasses.replace(Timeouts(), sonar_loss_s=0.8, link_silence_s=2.0))
     thal, motor = fakes.thalamus(lambda t: 3.0), fakes.motor()
     d = make(fakes, thal, motor, tmp_path, cfg=cfg)
     r = Running(d)

@@ -53,3 +53,31 @@ def test_progress_redraws_one_line_on_a_terminal():
     text = buf.getvalue()
     assert text.count("\r") >= 3 and text.endswith("\n")
     assert "[" + "#" * 28 + "]" in text
+
+
+def _flaky(spec):
+    if spec.params.get("fail") and not spec.params.get("fixed"):
+        raise RuntimeError(f"run {spec.index} broke")
+    return spec.index * 10
+
+
+def test_a_failed_run_loses_no_finished_run_and_a_rerun_resumes(tmp_path):
+    import pytest
+
+    from eeec.experiments.runner import RunsFailed
+
+    journal = tmp_path / "x.runs.journal"
+    specs = make_specs("t", 1, [{"fail": i == 2} for i in range(5)])
+    with pytest.raises(RunsFailed, match=r"1 run\(s\) failed \(run 2: RuntimeError: run 2 broke\).*journal"):
+        run_specs(_flaky, specs, jobs=1, label="t", progress=False, journal=journal)
+    assert journal.exists() and journal.stat().st_size > 0
+    calls = []
+
+    def counting(spec):
+        calls.append(spec.index)
+        return spec.index * 10
+
+    # the rerun computes only the run that failed; the other four come from the journal
+    got = run_specs(counting, specs, jobs=1, label="t", progress=False, journal=journal)
+    assert got == [0, 10, 20, 30, 40] and calls == [2]
+    assert not journal.exists()      # complete: nothing left to resume

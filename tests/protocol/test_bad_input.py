@@ -36,7 +36,7 @@ def chunks_of(data: bytes) -> int:
 
 
 def tail_is_oversize(data: bytes) -> bool:
-    return len(data.split(b"\x00")[-1]) > p.MAX_ENCODED - 1
+    return len(data.split(b"\x00")[-1]) > p.MAX_ENCODED - 2
 
 
 def assert_counters_add_up(dec: Decoder, data: bytes) -> None:
@@ -90,9 +90,10 @@ def test_valid_frames_surrounded_by_garbage_are_recovered(items, data):
 @given(messages(), st.data())
 def test_truncated_frames_are_rejected_and_the_next_one_survives(msg, data):
     wire = encode(msg, 1)
-    cut = data.draw(st.integers(1, len(wire) - 2))
+    body = wire[1:-1]                  # the COBS bytes between the two delimiters
+    cut = data.draw(st.integers(1, len(body) - 1))
     dec = Decoder()
-    assert dec.feed(wire[:cut] + b"\x00") == []
+    assert dec.feed(b"\x00" + body[:cut] + b"\x00") == []
     assert dec.counters.rejected == 1
     assert [f.message for f in dec.feed(wire)] == [msg]
     assert dec.counters.resyncs == 1
@@ -101,7 +102,7 @@ def test_truncated_frames_are_rejected_and_the_next_one_survives(msg, data):
 @SETTINGS
 @given(messages(), st.data())
 def test_any_single_bit_error_in_a_frame_is_caught(msg, data):
-    raw = bytearray(p.cobs_decode(encode(msg, 9)[:-1]))
+    raw = bytearray(p.cobs_decode(encode(msg, 9)[1:-1]))
     i = data.draw(st.integers(0, len(raw) - 1))
     raw[i] ^= 1 << data.draw(st.integers(0, 7))
     dec = Decoder()

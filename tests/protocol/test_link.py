@@ -105,12 +105,13 @@ def test_pty_board_to_host_with_garbage_and_callback(pty_pair):
         wire = noise + b"\x00" + encode(sonar, 0, BoardRole.THALAMUS) + noise[:7] + encode(sonar, 2, BoardRole.THALAMUS)
         wire += b"\x00" + encode(sonar, 3, BoardRole.THALAMUS)
         os.write(master, wire)
-        assert _wait(lambda: len(received) == 2)
-        assert [f.seq for f in received] == [0, 3]
+        assert _wait(lambda: len(received) == 3)
+        # every frame survives the noise before it: each starts with a delimiter
+        assert [f.seq for f in received] == [0, 2, 3]
         c = link.counters
-        assert c.frames_ok == 2
-        assert c.cobs_errors + c.crc_errors == 2 and c.resyncs == 2
-        assert c.seq_gaps == 1 and c.seq_lost == 2
+        assert c.frames_ok == 3
+        assert c.rejected == 2 and c.resyncs == 2     # the two runs of noise, one chunk each
+        assert c.seq_gaps == 1 and c.seq_lost == 1
         assert c.bytes_in == len(wire)
 
 

@@ -44,8 +44,9 @@ extern "C" {
 #endif
 
 /* Bumped whenever a signature, struct or meaning below changes.
- * 2: protocol MotorMode commands, sparse protocol config keys, wire enum values. */
-#define EEEC_CAPI_VERSION 2
+ * 2: protocol MotorMode commands, sparse protocol config keys, wire enum values.
+ * 3: SONAR_TOO_CLOSE, the link policy (sender, locked keys), wire config status. */
+#define EEEC_CAPI_VERSION 3
 EEEC_API int eeec_capi_version(void);
 
 /* ---- enums (wire values) ---- */
@@ -71,13 +72,20 @@ EEEC_API int eeec_capi_version(void);
 #define EEEC_SONAR_NO_ECHO 1
 #define EEEC_SONAR_OUT_OF_RANGE 2
 #define EEEC_SONAR_TIMEOUT 3
-/* config result; the board maps it to the protocol's ConfigStatus
- * (ok, unknown_key, and out_of_range for the last three) */
+#define EEEC_SONAR_TOO_CLOSE 4    /* an echo shorter than the blind zone: a near object */
+/* config result; the board maps it to the protocol's ConfigStatus with
+ * eeec_config_status() */
 #define EEEC_CFG_OK 0
 #define EEEC_CFG_UNKNOWN_KEY 1
 #define EEEC_CFG_OUT_OF_RANGE 2
 #define EEEC_CFG_NOT_ALLOWED 3
 #define EEEC_CFG_CONFLICT 4
+#define EEEC_CFG_NOT_PERMITTED 5  /* link policy: the sender is not the host */
+#define EEEC_CFG_LOCKED 6         /* link policy: a safety key while armed */
+/* link policy results */
+#define EEEC_POLICY_OK 0
+#define EEEC_POLICY_NOT_HOST 1
+#define EEEC_POLICY_LOCKED 2
 /* boards, for the config functions */
 #define EEEC_BOARD_THALAMUS 0
 #define EEEC_BOARD_MOTOR 1
@@ -95,6 +103,14 @@ EEEC_API int eeec_config_key_lookup(int board, const char* name);
 EEEC_API int eeec_config_key_spec(int board, int key, int32_t* min, int32_t* max, int32_t* def);
 /* Human-readable name of an EEEC_CFG_* result. Static storage. */
 EEEC_API const char* eeec_config_result_name(int result);
+/* The protocol ConfigStatus a board answers for an EEEC_CFG_* result. */
+EEEC_API int eeec_config_status(int result);
+
+/* ---- link policy (who may command a board; link_policy.h) ---- */
+/* EEEC_POLICY_*: may a valid frame from `sender` with `msg_id` act on a board? */
+EEEC_API int eeec_frame_policy(int sender, int msg_id);
+/* EEEC_POLICY_*: may the motor board's `key` change now (`armed` != 0: out of failsafe)? */
+EEEC_API int eeec_motor_config_policy(int key, int armed);
 
 /* ---- motor board: failsafe + comfort ramp ---- */
 typedef struct eeec_motor eeec_motor;

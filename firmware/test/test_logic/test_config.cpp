@@ -101,8 +101,9 @@ TEST_CASE("keys of the other board and unknown keys are rejected") {
 TEST_CASE("the echo timeout grows with a range beyond 5 m, within the ping interval") {
     ConfigStore c(THALAMUS_SCHEMA);
     CHECK(thalamus_sonar_params(c).echo_timeout_us == EEEC_SONAR_ECHO_TIMEOUT_US);   // 5 m: unchanged
-    REQUIRE(c.set(key(P::ConfigKey::sonar_max_range_mm), 10000) == CFG_OK);
+    // the interval first: 10 m with 33 ms pings cannot work (see the conflict test below)
     REQUIRE(c.set(key(P::ConfigKey::sonar_interval_ms), 60) == CFG_OK);
+    REQUIRE(c.set(key(P::ConfigKey::sonar_max_range_mm), 10000) == CFG_OK);
     SonarParams p = thalamus_sonar_params(c);
     CHECK(p.max_mm == 10000u);
     CHECK(p.echo_timeout_us == mm_to_echo_us(10000u, EEEC_SOUND_SPEED_MPS) + 1000u);   // 59.3 ms
@@ -121,13 +122,50 @@ TEST_CASE("the echo timeout grows with a range beyond 5 m, within the ping inter
     REQUIRE(past < p.echo_timeout_us);
     REQUIRE(classify_echo(p, 0u, open, past, &r));
     CHECK(r.status == SONAR_OUT_OF_RANGE);
-    // with the default interval the timeout stays inside it
-    REQUIRE(c.set(key(P::ConfigKey::sonar_interval_ms), 33) == CFG_OK);
-    CHECK(thalamus_sonar_params(c).echo_timeout_us == 33000u);
+    // back to the default interval: refused while the range needs 60 ms
+    CHECK(c.set(key(P::ConfigKey::sonar_interval_ms), 33) == CFG_CONFLICT);
+    CHECK(c.get(key(P::ConfigKey::sonar_interval_ms)) == 60);
+}
+
+TEST_CASE("a ping interval too short for the farthest echo's round trip is refused, naming the other key") {
+    ConfigStore c(THALAMUS_SCHEMA);
+    const uint8_t ki = key(P::ConfigKey::sonar_interval_ms), kr = key(P::ConfigKey::sonar_max_range_mm);
+    uint8_t other = 0;
+    // 10 m takes 58.3 ms there and back (+1 ms for the burst): 33 ms pings cannot hear it
+    CHECK(c.set(kr, 10000, &other) == CFG_CONFLICT);
+    CHECK(other == ki);
+    CHECK(c.get(kr) == 5000);
+    // 5 m (29.2 + 1 ms) does not fit 20 ms pings either
+    other = 0;
+    CHECK(c.set(ki, 20, &other) == CFG_CONFLICT);
+    CHECK(other == kr);
+    CHECK(c.get(ki) == 33);
+    // the boundary: exactly the round trip + margin is accepted, one millisecond less is not
+    const uint32_t need = sonar_interval_needed_us(10000u);
+    CHECK(need == mm_to_echo_us(10000u, EEEC_SOUND_SPEED_MPS) + EEEC_SONAR_ECHO_MARGIN_US);
+    const int32_t ok_ms = static_cast<int32_t>((need + 999u) / 1000u);
+    REQUIRE(c.set(ki, ok_ms) == CFG_OK);
+    CHECK(c.set(kr, 10000) == CFG_OK);
+    CHECK(c.set(ki, ok_ms - 1) == CFG_CONFLICT);
+    // every value the defaults allow is consistent with the other default
+    ConfigStore d(THALAMUS_SCHEMA);
+    CHECK(d.check(ki, 33) == CFG_OK);
+    CHECK(d.check(kr, 5000) == CFG_OK);
+}
+
+TEST_CASE("config results map to the protocol's ConfigStatus") {
+    CHECK(config_status(CFG_OK) == static_cast<uint8_t>(P::ConfigStatus::ok));
+    CHECK(config_status(CFG_UNKNOWN_KEY) == static_cast<uint8_t>(P::ConfigStatus::unknown_key));
+    CHECK(config_status(CFG_OUT_OF_RANGE) == static_cast<uint8_t>(P::ConfigStatus::out_of_range));
+    CHECK(config_status(CFG_NOT_ALLOWED) == static_cast<uint8_t>(P::ConfigStatus::out_of_range));
+    CHECK(config_status(CFG_CONFLICT) == static_cast<uint8_t>(P::ConfigStatus::conflict));
+    CHECK(config_status(CFG_NOT_PERMITTED) == static_cast<uint8_t>(P::ConfigStatus::not_permitted));
+    CHECK(config_status(CFG_LOCKED) == static_cast<uint8_t>(P::ConfigStatus::locked));
 }
 
 TEST_CASE("the echo timeout shrinks to a short ping interval") {
     ConfigStore c(THALAMUS_SCHEMA);
+    REQUIRE(c.set(key(P::ConfigKey::sonar_max_range_mm), 3000) == CFG_OK);   // 17.5 ms round trip
     REQUIRE(c.set(key(P::ConfigKey::sonar_interval_ms), 20) == CFG_OK);
     const SonarParams p = thalamus_sonar_params(c);
     CHECK(p.interval_us == 20000u);

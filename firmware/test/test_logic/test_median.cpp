@@ -85,3 +85,20 @@ TEST_CASE("changing the window clears the history") {
     f.set_window(3);
     CHECK(f.push(ok(900)).distance_mm == 900);
 }
+
+TEST_CASE("too-close echoes are distance 0 in the median and come out as too_close") {
+    MedianFilter f(3);
+    f.push(ok(300));
+    f.push(ok(120));
+    // the first too-close echo: the median still says the closest echo of the others
+    SonarReading r = f.push(bad(SONAR_TOO_CLOSE));
+    CHECK(r.status == SONAR_OK);
+    CHECK(r.distance_mm == 120);
+    // the second: the median is 0, reported as too_close (a gap of 0), never as a clear road
+    r = f.push(bad(SONAR_TOO_CLOSE));
+    CHECK(r.status == SONAR_TOO_CLOSE);
+    CHECK(r.distance_mm == 0);
+    // window 1 passes it through unchanged
+    MedianFilter one(1);
+    CHECK(one.push(bad(SONAR_TOO_CLOSE)).status == SONAR_TOO_CLOSE);
+}

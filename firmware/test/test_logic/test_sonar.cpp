@@ -49,11 +49,20 @@ TEST_CASE("classify: no rising edge before the timeout is no_echo, never distanc
     CHECK(r.echo_us == 0);
 }
 
-TEST_CASE("classify: too near or too far is out_of_range") {
-    SonarParams p = default_sonar_params();  // 20..4000 mm
+TEST_CASE("classify: too near is too_close, never a clear road; too far is out_of_range") {
+    SonarParams p = default_sonar_params();
+    p.max_mm = 4000;
+    finish_sonar_params(&p);
     SonarReading r;
-    REQUIRE(classify_echo(p, 0, pulse(400, 400 + 58), 1000, &r));  // ~10 mm
-    CHECK(r.status == SONAR_OUT_OF_RANGE);
+    REQUIRE(classify_echo(p, 0, pulse(400, 400 + 58), 1000, &r));  // ~10 mm: inside the 20 mm blind zone
+    CHECK(r.status == SONAR_TOO_CLOSE);
+    CHECK(r.status != SONAR_OUT_OF_RANGE);
+    CHECK(r.distance_mm == 0);
+    REQUIRE(classify_echo(p, 0, pulse(400, 401), 1000, &r));   // a 1 us pulse: an object touching
+    CHECK(r.status == SONAR_TOO_CLOSE);
+    REQUIRE(classify_echo(p, 0, pulse(400, 400 + mm_to_echo_us(20, 343)), 1000, &r));   // the limit: ok
+    CHECK(r.status == SONAR_OK);
+    CHECK(r.distance_mm == 20);
     REQUIRE(classify_echo(p, 0, pulse(400, 400 + mm_to_echo_us(4100, 343)), 30000, &r));
     CHECK(r.status == SONAR_OUT_OF_RANGE);
     REQUIRE(classify_echo(p, 0, pulse(400, 400 + mm_to_echo_us(4000, 343)), 30000, &r));
@@ -224,4 +233,37 @@ TEST_CASE("a late poll starts the ping late instead of bunching pings") {
     // next ping one interval after the late one, not right away
     CHECK(s.poll(132999, none(), &r).kind == SonarScheduler::IDLE);
     CHECK(s.poll(133000, none(), &r).kind == SonarScheduler::TRIGGER_HIGH);
+}
+
+TEST_CASE("classify: an echo edge stamped after the caller read the clock is not a clear road") {
+    // the race in the sketch's loop: now_us is read, then the echo interrupt stamps rise_us
+    // later than now_us. The pulse has only just begun; it must not read as ~71 minutes long.
+    SonarParams p = default_sonar_params();
+    SonarReading r;
+    for (uint32_t late = 1; late <= 200; late += 13) {
+        const uint32_t now = 2000;
+        CHECK_FALSE(classify_echo(p, 0, open(now + late), now, &r));   // still in progress
+    }
+    // the same across the 32-bit wrap of micros()
+    const uint32_t t0 = 0xFFFFFF00u;
+    CHECK_FALSE(classify_echo(p, t0, open(t0 + 0x180u), t0 + 0x100u, &r));
+    // and the scheduler finishes that ping with the real distance once the echo falls
+    SonarScheduler s(1);
+    SonarReading out;
+    SonarScheduler::Action a = s.poll(0, none(), &out);
+    REQUIRE(a.kind == SonarScheduler::TRIGGER_HIGH);
+    REQUIRE(s.poll(20, none(), &out).kind == SonarScheduler::TRIGGER_LOW);
+    CHECK(s.poll(500, open(505), &out).kind == SonarScheduler::IDLE);   // edge 5 us "in the future"
+    const uint32_t fall = 505 + mm_to_echo_us(300, 343);
+    a = s.poll(fall + 3, pulse(505, fall), &out);
+    REQUIRE(a.kind == SonarScheduler::READING);
+    CHECK(out.status == SONAR_OK);
+    CHECK(out.distance_mm == 300);
+}
+
+TEST_CASE("classify: a pulse that fell within the blind zone, seen late, is still too_close") {
+    SonarParams p = default_sonar_params();
+    SonarReading r;
+    REQUIRE(classify_echo(p, 0, pulse(450, 460), p.echo_timeout_us + 5000, &r));
+    CHECK(r.status == SONAR_TOO_CLOSE);
 }

@@ -13,6 +13,8 @@ import tomllib
 from dataclasses import dataclass, field
 from typing import Any
 
+from . import board_rules
+
 
 class ConfigError(ValueError):
     """An invalid daemon configuration; the message names the key and the value."""
@@ -23,6 +25,20 @@ class Timeouts:
     sonar_loss_s: float = 0.3        # no valid SonarReadings for this long -> brake
     motor_status_loss_s: float = 0.5  # no MotorStatus for this long -> the motor link is stale
     identify_s: float = 2.0          # time a board gets to answer Identify
+    # a link that is up but has sent nothing for this long is dropped and reopened (the boards
+    # stream: sonar frames at ~30 Hz, MotorStatus at 20 Hz, a heartbeat every second)
+    link_silence_s: float = 0.5
+    # opening a Mega's USB port resets it (DTR) into the stk500v2 bootloader for ~1 s, and any
+    # byte sent in that window keeps it there: nothing is written until this has passed (ports
+    # that do not reset on open, such as the virtual bench's cables, skip the wait)
+    boot_wait_s: float = 1.5
+    # a wheel encoder that gives no tick for this long while the motor is driven at
+    # encoder_min_permille or more has failed (a broken wire, a slipped disk): the speed loop
+    # would read standstill and drive harder, so the daemon stops until the board is reset.
+    # Long enough for a start from standstill (the prototype creeps at 0.03 m/s, 3 ticks in
+    # 0.5 s, at 120-260 permille); 0 permille turns the check off (a car without an encoder)
+    encoder_silence_s: float = 1.0
+    encoder_min_permille: int = 120
     heartbeat_period_s: float = 0.1  # host heartbeat to both boards
     command_period_s: float = 0.1    # re-send the current command at least this often
     fresh_frames_to_rearm: int = 3   # consecutive valid sonar frames before re-arming
@@ -110,6 +126,10 @@ _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     ("timeouts", "sonar_loss_s"): (0.02, 10.0),
     ("timeouts", "motor_status_loss_s"): (0.02, 10.0),
     ("timeouts", "identify_s"): (0.05, 60.0),
+    ("timeouts", "link_silence_s"): (0.05, 60.0),
+    ("timeouts", "boot_wait_s"): (0.0, 10.0),
+    ("timeouts", "encoder_silence_s"): (0.05, 10.0),
+    ("timeouts", "encoder_min_permille"): (0, 1000),
     ("timeouts", "heartbeat_period_s"): (0.01, 5.0),
     ("timeouts", "command_period_s"): (0.01, 0.24),  # below the firmware's 250 ms failsafe
     ("timeouts", "fresh_frames_to_rearm"): (1, 100),
@@ -196,6 +216,9 @@ def _boards(table: Any) -> BoardSettings:
                 raise ConfigError(f"{where}: out of range [{info.min}, {info.max}] {info.unit}")
             pairs.append((key, value))
         out[role] = tuple(pairs)
+    problem = board_rules.thalamus_conflict(dict(out.get("thalamus", ())))
+    if problem:
+        raise ConfigError(f"[boards.thalamus] {problem}")
     return BoardSettings(**out)
 
 

@@ -35,7 +35,7 @@ from eeec.controller import Command, Controller, Decision
 from eeec.runlog import GENERIC_COLUMNS, RunLogWriter
 from eeec.controller import log_columns
 
-from . import wire
+from . import board_rules, wire
 from .actuation import MODE_BRAKE, MODE_EMERGENCY, MODE_REARM, Actuation, SpeedController
 from .config import DaemonConfig
 from .percept import EgoSpeed, PerceptBuilder, SonarFrame
@@ -44,7 +44,12 @@ from .status import StatusLine
 from .supervisor import UP, IdentityMismatch, LinkSupervisor, Note
 
 WAITING, ARMING, RUNNING = "waiting", "arming", "running"
-VALID_FRONT = ("ok", "out_of_range")  # out_of_range = nothing ahead: valid data
+# out_of_range = nothing ahead, too_close = an object in the sonar's blind zone: both valid data
+VALID_FRONT = ("ok", "out_of_range", "too_close")
+
+
+def _echo_m(distance_m: float, status: str) -> float | None:
+    return distance_m if status == "ok" else 0.0 if status == "too_close" else None
 REARM_RETRY_S = 0.3
 
 
@@ -85,6 +90,9 @@ class DaemonCore:
         self.rearm_t = -math.inf
         self.running_since_seq = 0
         self.emergency_latched = False   # we asked for emergency_stop: failsafe expected
+        self.encoder_fault = False       # latched until the motor board reconnects or reboots
+        self._odo_ref: float | None = None
+        self._odo_t = -math.inf
         self.fear_level = 0
         self.next_heartbeat = 0.0
         self.loop_max_us = 0
@@ -114,7 +122,7 @@ class DaemonCore:
     def shutdown(self, now: float | None = None) -> None:
         """Brakes (the vehicle must not keep going once nobody drives it), logs, closes."""
         self.now = self.clock() if now is None else now
-        if self.motor.port is not None:
+        if self.motor.writable:
             self._send_motor(self._safety_brake(), self.now)
         self._event("shutdown", f"state {self.state}, {self.tick} ticks")
         for sup in self.sups.values():
@@ -141,6 +149,11 @@ class DaemonCore:
             self._event(n.name, n.detail)
             if n.name == "disconnect":
                 self._link_lost(n.role)
+        if notes:
+            # the brake for a lost link is out (`_link_lost`): only now are dropped ports closed,
+            # which can block on a pulled cable (the real-time daemon closes in a thread)
+            for sup in self.sups.values():
+                sup.reap()
 
     def _link_lost(self, role: str) -> None:
         if role == "motor":
@@ -170,15 +183,15 @@ class DaemonCore:
         if isinstance(msg, wire.Identity):
             was_up = sup.up
             self._notes(sup.on_identity(msg, item.t_rx))
-            if sup.up and not was_up:
-                if item.role == "motor":
-                    self.commands_since_trip = 0
-                    self.ego.reset()
-                for key, value in getattr(self.cfg.boards, item.role):
+            # behind the stock stk500v2 boot loader reset_cause reads unknown (it clears MCUSR):
+            # an Identify nobody asked for is what says the board rebooted
+            rebooted = was_up and sup.unsolicited(item.t_rx)
+            if (sup.up and not was_up) or rebooted:
+                # a new connection or a board that rebooted under us: what we knew of it is
+                # stale, and it has forgotten its settings (no EEPROM): send them again
+                self._board_fresh(item.role, rebooted)
+                for key, value in board_rules.send_order(item.role, getattr(self.cfg.boards, item.role)):
                     self._notes(sup.send(wire.config_set(key, value), item.t_rx))
-            if was_up and msg.reset_cause != "unknown" and item.role == "motor":
-                # the motor board rebooted under us: it is in failsafe again
-                self._to_waiting("motor board reset")
             return
         if sup.state != UP:
             return  # nothing counts before the board has identified itself
@@ -191,8 +204,46 @@ class DaemonCore:
         elif isinstance(msg, wire.BoardEvent):
             self._event("board_event", f"{item.role}: {msg.code} detail={msg.detail}")
 
+    def _board_fresh(self, role: str, rebooted: bool) -> None:
+        """Forget the state built from a board's earlier life (its clock, its data)."""
+        if role == "motor":
+            self.commands_since_trip = 0
+            self.ego.reset()
+            self.motor_clock = wire.Unwrapper(1 << 32, 1e-3)
+            self.motor_status = None
+            self.encoder_fault = False
+            self._odo_ref = None
+            if rebooted:
+                # the motor board rebooted under us: it is in failsafe again
+                self._to_waiting("motor board reset")
+        else:
+            self.builder.reset()
+            self.sonar_clock = wire.Unwrapper(1 << 32, 1e-6)
+            self.controller.reset()
+            self.fresh_frames = 0
+            if rebooted:
+                self._to_waiting("thalamus board reset", sensors_stale=True)
+            self._event("state_reset", f"{role}: percept and controller state reset")
+
+    def _check_encoder(self, st: wire.MotorState, t_rx: float) -> None:
+        """The motor driven hard enough to turn the wheel, and not one encoder tick: a dead encoder."""
+        to = self.cfg.timeouts
+        if self.state != RUNNING or to.encoder_min_permille <= 0 or abs(st.applied_permille) < to.encoder_min_permille \
+                or st.brake_applied:
+            self._odo_ref = None
+            return
+        if self._odo_ref is None or st.odometer_m != self._odo_ref:
+            self._odo_ref, self._odo_t = st.odometer_m, t_rx
+        elif t_rx - self._odo_t > to.encoder_silence_s:
+            self.encoder_fault = True
+            self._odo_ref = None
+            self._event("encoder_fault", f"no wheel encoder tick for {(t_rx - self._odo_t) * 1000:.0f} ms at "
+                                         f"{st.applied_permille} permille: stopped until the motor board resets")
+            self._to_waiting("wheel encoder silent")
+
     def _on_motor_status(self, st: wire.MotorState, t_rx: float) -> None:
         self.motor_status, self.motor_status_t = st, t_rx
+        self._check_encoder(st, t_rx)
         self.ego_speed = self.ego.update(self.motor_clock.unwrap(st.board_time_raw), st.odometer_m, st.speed_mps)
         seq_after = (lambda s: s is not None and wire.seq_newer_or_equal(st.last_command_seq, s))
         if self.state == ARMING and seq_after(self.rearm_seq):
@@ -218,9 +269,8 @@ class DaemonCore:
         valid = s.front_status in VALID_FRONT
         board_t = self.sonar_clock.unwrap(s.timestamp_raw)
         ego = self.ego_speed if self.motor_status is not None else 0.0
-        frame = SonarFrame(board_t, s.front_m if s.front_status == "ok" else None,
-                           s.left_m if s.left_status == "ok" else None,
-                           s.right_m if s.right_status == "ok" else None,
+        frame = SonarFrame(board_t, _echo_m(s.front_m, s.front_status), _echo_m(s.left_m, s.left_status),
+                           _echo_m(s.right_m, s.right_status),
                            front_fresh=s.front_fresh, front_clear=s.front_status == "out_of_range",
                            left_fresh=s.left_fresh, right_fresh=s.right_fresh)
         percept = self.builder.update(frame, ego)
@@ -266,7 +316,7 @@ class DaemonCore:
         return Actuation(MODE_REARM, 0, self.cfg.speed_loop.brake_permille, 0.0)
 
     def _maybe_arm(self, now: float) -> None:
-        if self.state != WAITING or not self.motor.up or self.motor_status is None:
+        if self.state != WAITING or not self.motor.up or self.motor_status is None or self.encoder_fault:
             return
         if self.fresh_frames < self.cfg.timeouts.fresh_frames_to_rearm:
             return
@@ -285,8 +335,8 @@ class DaemonCore:
 
     # ------------------------------------------------------------------ outbound
     def _send_motor(self, act: Actuation, now: float) -> None:
-        if self.motor.port is None:
-            return
+        if not self.motor.writable:
+            return      # no port, or the board may sit in its boot loader: not a byte to it
         self.command_seq = (self.command_seq + 1) & 0xFFFF
         msg = wire.motor_command(self.command_seq, act.mode, act.throttle_permille,
                                  act.brake_permille, self.fear_level)
@@ -311,7 +361,7 @@ class DaemonCore:
             self._to_waiting(f"no valid sonar data for {age * 1000:.0f} ms", sensors_stale=True)
         if self.state == RUNNING and now - self.motor_status_t > to.motor_status_loss_s:
             self._to_waiting(f"no MotorStatus for {(now - self.motor_status_t) * 1000:.0f} ms")
-        if self.motor.port is not None and now - self.last_command_t >= to.command_period_s:
+        if self.motor.writable and now - self.last_command_t >= to.command_period_s:
             if self.state == RUNNING and self.last_act is not None:
                 self._send_motor(self.last_act, now)
             elif self.state == ARMING:
@@ -340,17 +390,17 @@ class DaemonCore:
         cmd = decision.command
         row: dict[str, Any] = {
             "host_time_s": t_rx - self.started, "board_time_s": board_t, "tick": self.tick,
-            "front_m": s.front_m if s.front_status == "ok" else None, "front_status": s.front_status,
+            "front_m": _echo_m(s.front_m, s.front_status), "front_status": s.front_status,
             "front_fresh": s.front_fresh,
-            "left_m": s.left_m if s.left_status == "ok" else None, "left_status": s.left_status,
-            "right_m": s.right_m if s.right_status == "ok" else None, "right_status": s.right_status,
+            "left_m": _echo_m(s.left_m, s.left_status), "left_status": s.left_status,
+            "right_m": _echo_m(s.right_m, s.right_status), "right_status": s.right_status,
             "ego_speed_mps": percept.ego_speed_mps, "closing_speed_mps": percept.closing_speed_mps,
             "confidence": percept.confidence,
             "controller": getattr(self.controller, "name", type(self.controller).__name__),
             "target_accel_mps2": cmd.accel_mps2, "brake_request": cmd.brake,
             "target_speed_mps": act.target_speed_mps, "throttle_permille": act.throttle_permille,
             "brake_permille": act.brake_permille,
-            "mode": act.mode if self.motor.port is not None else "none",
+            "mode": act.mode if self.motor.writable else "none",
             "fear_level_sent": self.fear_level, "daemon_state": self.state,
             "motor_failsafe": (None if self.motor_status is None else
                                (self.motor_status.failsafe_reason if self.motor_status.failsafe else "armed")),
@@ -379,6 +429,8 @@ class Daemon(DaemonCore):
                  err: TextIO | None = None, started: float | None = None) -> None:
         super().__init__(controller, cfg, ports, log, status, clock, err, started, inbox=queue.Queue())
         self.stop_event = threading.Event()
+        for sup in self.sups.values():
+            sup.close_in_thread = True   # a close that hangs on a pulled cable must not stall the loop
 
     def request_stop(self) -> None:
         self.stop_event.set()

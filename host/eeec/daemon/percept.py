@@ -9,7 +9,7 @@ the history restarts from it, and until enough samples exist the obstacle is
 assumed stationary, i.e. closing at the ego speed -- the cautious prior for a
 sudden object.
 
-Front readings are of three kinds: an echo (status ok), a clear road
+Front readings are of three kinds: an echo (status ok, or too_close: a gap of 0), a clear road
 (out_of_range: nothing within range -- a valid observation) and a dropout
 (no_echo/timeout: the sensor failed to hear). A dropout while an object is
 tracked does not make the object vanish: the fitted line's prediction stands
@@ -80,7 +80,8 @@ class PerceptBuilder:
         self._last: tuple[float | None, float, float] = (None, 0.0, 0.0)
 
     def _valid(self, distance: float | None) -> float | None:
-        if distance is None or distance != distance or distance <= 0.0:
+        # 0.0 is an echo: an object in the sonar's blind zone (too_close), a gap of 0
+        if distance is None or distance != distance or distance < 0.0:
             return None
         if distance > self.cfg.max_range_m:
             return None

@@ -19,7 +19,11 @@ class SerialPort:
     def __init__(self, device: str, name: str, baudrate: int = 115200) -> None:
         self.name = name
         self._frames: "queue.Queue[Stamped]" = queue.Queue(maxsize=1000)
-        self.link = Link(device, baudrate, on_frame=self._on_frame)
+        # nothing is written on open: a Mega resets (DTR) into its bootloader, which any byte
+        # keeps there; the supervisor waits, then calls flush() (a lone 0x00 among it)
+        self.link = Link(device, baudrate, on_frame=self._on_frame, flush_on_open=False)
+        # a URL (loop://, socket://) is no USB board: no DTR reset to wait out
+        self.resets_on_open = "://" not in device
 
     def _on_frame(self, frame: Any) -> None:
         item = Stamped(frame.message, time.monotonic())
@@ -37,6 +41,16 @@ class SerialPort:
 
     def close(self) -> None:
         self.link.close()
+
+    def flush(self) -> None:
+        """Drops what arrived so far (bootloader noise, a partial frame) and ends the board's
+        partial frame with a lone delimiter."""
+        self.link.flush()
+        while True:
+            try:
+                self._frames.get_nowait()
+            except queue.Empty:
+                break
 
     def send(self, msg: Any) -> None:
         self.link.send(msg)

@@ -1,9 +1,19 @@
 """Link health: one supervisor per board connects, identifies, watches and reconnects.
 
 States: DOWN (closed; the next open attempt waits for the backoff) ->
-IDENTIFYING (open; Identify requested, the answer is checked) -> UP.
-Any read/write error or an identify timeout closes the port and goes back
-to DOWN with an exponential backoff. With an inbox, each open port gets a
+IDENTIFYING (open; after the boot wait, Identify requested, the answer is checked) -> UP.
+Any read/write error, an identify timeout or a link that has gone silent
+(`link_silence_s`) goes back to DOWN with an exponential backoff.
+
+Opening a Mega's USB port resets it (DTR) into its bootloader for about a
+second, and bytes sent in that window keep it there: after an open the
+supervisor writes nothing for `boot_wait_s` (unless the port says it does not
+reset on open), then flushes what arrived and identifies.
+
+Dropping a link never blocks the caller: `drop` marks it DOWN and hands the
+port to `reap`, which the daemon calls after it has reacted (the safety brake
+goes out first); the real-time daemon closes ports in a thread of their own,
+since a pulled USB cable can make a close take seconds. With an inbox, each open port gets a
 Reader thread feeding it (the real-time daemon); without one, `poll(now)`
 drains the port synchronously (the lockstep bench: no threads, no waiting).
 A board whose Identify names the wrong
@@ -13,6 +23,7 @@ firmware mistake no retry can fix, so it is fatal (the CLI exits 2).
 from __future__ import annotations
 
 import queue
+import threading
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -51,11 +62,19 @@ class LinkSupervisor:
         self.identify_deadline = 0.0
         self.next_identify_request = 0.0
         self.last_rx = float("-inf")
+        self.opened_at = float("-inf")
+        self.quiet_until = float("-inf")   # boot wait: nothing is written before this
+        self.booting = False
+        self.last_identify_request = float("-inf")
         self.connects = 0
         self.disconnects = 0
         self._counts_base = LinkCounts()   # totals of closed connections
         self._last_error = ""
         self._open_failed_logged = False
+        self._closing: list[tuple[Port | None, Reader | None]] = []
+        # how a dropped port is closed: inline (the lockstep bench: closes are instant), or in
+        # a thread (the real-time daemon: a close can hang on a pulled cable)
+        self.close_in_thread = False
 
     # -- counters over all connections of this run ------------------------------
     def counters(self) -> LinkCounts:
@@ -70,6 +89,11 @@ class LinkSupervisor:
     def up(self) -> bool:
         return self.state == UP
 
+    @property
+    def writable(self) -> bool:
+        """A port is open and the board is past its boot loader window (or does not have one)."""
+        return self.port is not None and not self.booting
+
     # -- state machine ----------------------------------------------------------
     def maintain(self, now: float) -> list[Note]:
         """Opens when due, re-requests Identify, times identification out."""
@@ -77,7 +101,11 @@ class LinkSupervisor:
         if self.state == DOWN and now >= self.next_attempt:
             notes += self._try_open(now)
         elif self.state == IDENTIFYING:
-            if now >= self.identify_deadline:
+            if self.booting:
+                if now < self.quiet_until:
+                    return notes      # the board may sit in its bootloader: not a byte to it
+                self._boot_done(now)
+            elif now >= self.identify_deadline:
                 counts = self.port.counters() if self.port else LinkCounts()
                 if counts.schema_mismatches and counts.ok == 0:
                     raise IdentityMismatch(
@@ -89,7 +117,23 @@ class LinkSupervisor:
             elif now >= self.next_identify_request:
                 self._send_quiet(wire.request_identify())
                 self.next_identify_request = now + 0.25
+        elif self.state == UP and now - self.last_rx > self.cfg.timeouts.link_silence_s:
+            notes += self.drop(now, f"silent for {(now - self.last_rx) * 1000:.0f} ms "
+                                    f"(link_silence_s {self.cfg.timeouts.link_silence_s:g})")
         return notes
+
+    def _boot_done(self, now: float) -> None:
+        """The boot wait is over: drop what arrived meanwhile, end any partial frame, identify."""
+        self.booting = False
+        flush = getattr(self.port, "flush", None)
+        if flush is not None:
+            try:
+                flush()
+            except (OSError, ValueError):
+                pass
+        self.identify_deadline = now + self.cfg.timeouts.identify_s
+        self._send_quiet(wire.request_identify())
+        self.next_identify_request = now + 0.25
 
     def _try_open(self, now: float) -> list[Note]:
         port = self.factory()
@@ -109,41 +153,60 @@ class LinkSupervisor:
         self.generation += 1
         self.state = IDENTIFYING
         self.identity = None
-        self.identify_deadline = now + self.cfg.timeouts.identify_s
-        self.next_identify_request = now
+        self.opened_at = now
+        self.last_rx = now
         if self.inbox is not None:
             self.reader = Reader(self.role, self.generation, port, self.inbox, self.clock)
             self.reader.start()
         self.connects += 1
-        self._send_quiet(wire.request_identify())
-        self.next_identify_request = now + 0.25
+        wait = self.cfg.timeouts.boot_wait_s if getattr(port, "resets_on_open", True) else 0.0
+        self.booting = True
+        self.quiet_until = now + wait
+        if wait <= 0.0:
+            self._boot_done(now)
         name = "connect" if self.connects == 1 else "reconnect"
-        return [Note(name, f"{self.role} {self.device} opened (attempt {self.generation})", self.role)]
+        waits = f", {wait:g} s boot wait" if wait > 0 else ""
+        return [Note(name, f"{self.role} {self.device} opened (attempt {self.generation}{waits})", self.role)]
 
     def drop(self, now: float, why: str) -> list[Note]:
-        """Closes the connection after an error; the next open waits for the backoff."""
+        """Marks the connection lost after an error (DOWN at once, the port closed by `reap`,
+        so the caller reacts first); the next open waits for the backoff."""
         if self.state == DOWN:
             return []
-        self.close()
+        self._detach()
         self.disconnects += 1
         self.next_attempt = now + self.backoff
         self.backoff = min(self.backoff * 2, self.cfg.reconnect.backoff_max_s)
         return [Note("disconnect", f"{self.role} {self.device}: {why}", self.role)]
 
-    def close(self) -> None:
+    def _detach(self) -> None:
+        """DOWN now, without touching the port: it waits in `_closing` for `reap`."""
         if self.reader is not None:
             self.reader.stop()
         if self.port is not None:
-            c = self.counters()
-            self._counts_base = c
-            try:
-                self.port.close()
-            except OSError:
-                pass
-        if self.reader is not None and self.reader.is_alive():
-            self.reader.join(timeout=0.5)
+            self._counts_base = self.counters()
+        if self.port is not None or self.reader is not None:
+            self._closing.append((self.port, self.reader))
         self.port, self.reader = None, None
         self.state = DOWN
+        self.booting = False
+
+    def reap(self) -> None:
+        """Closes the ports dropped since the last call (in a thread if `close_in_thread`)."""
+        pending, self._closing = self._closing, []
+        for port, reader in pending:
+            if self.close_in_thread:
+                threading.Thread(target=_close, args=(port, reader), name=f"eeec-close-{self.role}",
+                                 daemon=True).start()
+            else:
+                _close(port, reader)
+
+    def close(self) -> None:
+        """Closes the connection now (shutdown)."""
+        self._detach()
+        pending, self._closing = self._closing, []
+        for port, reader in pending:
+            _close(port, reader)
 
     # -- traffic ------------------------------------------------------------------
     def poll(self, now: float) -> list[Inbound]:
@@ -176,17 +239,18 @@ class LinkSupervisor:
         self.identity = ident
         if self.state == IDENTIFYING:
             self.state = UP
+            self.booting = False        # the firmware answered: it runs, the boot loader is gone
             self.backoff = self.cfg.reconnect.backoff_initial_s
             return [Note("identified", f"{self.role} {self.device}: firmware {ident.version} "
                                        f"build {ident.build_id:08x} reset {ident.reset_cause}", self.role)]
-        if not first:
-            # an unsolicited Identify on a live link: the board rebooted
+        if not first and self.unsolicited(now):
+            # an Identify nobody asked for on a live link: the board rebooted
             return [Note("board_reset", f"{self.role}: {ident.reset_cause}", self.role)]
         return []
 
     def send(self, msg: Any, now: float) -> list[Note]:
         """Sends on an open port; a failure drops the link (and is reported)."""
-        if self.port is None:
+        if not self.writable:
             return []
         try:
             self.port.send(msg)
@@ -194,10 +258,26 @@ class LinkSupervisor:
             return self.drop(now, f"write failed: {exc}")
         return []
 
+    def unsolicited(self, now: float) -> bool:
+        """An Identify now was not asked for: a board sends one unasked only when it boots."""
+        return now - self.last_identify_request > 0.5
+
     def _send_quiet(self, msg: Any) -> None:
         # identify requests during IDENTIFYING: a failure shows up in the reader
+        if msg == wire.request_identify():
+            self.last_identify_request = self.clock()
         try:
             if self.port is not None:
                 self.port.send(msg)
         except (OSError, ValueError):
             pass
+
+
+def _close(port: Port | None, reader: Reader | None) -> None:
+    if port is not None:
+        try:
+            port.close()
+        except OSError:
+            pass
+    if reader is not None and reader.is_alive():
+        reader.join(timeout=0.5)

@@ -325,7 +325,8 @@ def run_study(ctx: Context, study: Study) -> tuple[list[dict], list[dict], list[
                                  dict(scenario=str(path), arm=arm, rep=rep, duration_s=study.duration_s,
                                       hil=ctx.hil, realtime=ctx.realtime, keep_dir=keep,
                                       controller=ctx.controller, daemon_config=ctx.daemon_config)))
-    runs = run_specs(bench_run, specs, bench_jobs(ctx.jobs, ctx.realtime), study.name, ctx.progress)
+    runs = run_specs(bench_run, specs, bench_jobs(ctx.jobs, ctx.realtime), study.name, ctx.progress,
+                     journal=ctx.out / f"{study.name}.runs.journal")
     ticks = [r for run in runs for r in run["rows"]]
     summaries = [ANALYSE[study.name](run) for run in runs]
     return runs, ticks, summaries

@@ -114,6 +114,19 @@ class Link:
                 self._write(b"\x00")  # ends any partial frame the board holds
         self._notify(True, f"connected to {self.url}")
 
+    def flush(self) -> None:
+        """Discard what the port has received and the decoder's partial frame, then write a lone
+        0x00 that ends any partial frame the board holds (after a boot wait, say)."""
+        with self._state_lock:
+            port = self._port
+            if port is not None:
+                try:
+                    port.reset_input_buffer()
+                except (serial.SerialException, OSError, AttributeError):
+                    pass
+            self.decoder.reset()
+        self._write(b"\x00")
+
     def reopen(self) -> bool:
         """Close and connect again; True if connected. Never raises (see last_error)."""
         self.close()

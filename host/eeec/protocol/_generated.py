@@ -8,13 +8,13 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0xA748D13A
-SCHEMA_HASH16 = 0xD13A
+SCHEMA_HASH = 0x78AA92CC
+SCHEMA_HASH16 = 0x92CC
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
 MAX_FRAME = 72  # header + payload + CRC, before COBS
-MAX_ENCODED = 74  # COBS-encoded frame incl. the 0x00 delimiter
+MAX_ENCODED = 75  # COBS-encoded frame incl. both 0x00 delimiters
 
 
 class BoardRole(enum.IntEnum):
@@ -41,8 +41,9 @@ class SonarStatus(enum.IntEnum):
 
     OK = 0  # echo received, distance within [min, sonar_max_range_mm]
     NO_ECHO = 1  # echo pin never went high after the trigger
-    OUT_OF_RANGE = 2  # echo received but the distance is beyond sonar_max_range_mm or below the blind zone
+    OUT_OF_RANGE = 2  # echo received but the distance is beyond sonar_max_range_mm: nothing within range (a clear road)
     TIMEOUT = 3  # echo pin stayed high too long (sensor stuck or unplugged)
+    TOO_CLOSE = 4  # echo shorter than the blind zone (EEEC_SONAR_MIN_RANGE_MM): an object is touching close; the host reads it as a gap of 0, never as a clear road
 
 
 class SonarMask(enum.IntFlag):
@@ -112,6 +113,9 @@ class ConfigStatus(enum.IntEnum):
     OK = 0
     UNKNOWN_KEY = 1
     OUT_OF_RANGE = 2  # value rejected; ConfigValue.value carries the unchanged current value
+    NOT_PERMITTED = 3  # refused: only the host may change settings (the frame's sender is not host)
+    LOCKED = 4  # refused: a safety key (command timeout, ramp limits) cannot change while the motor board is armed
+    CONFLICT = 5  # refused: the value cannot work with another key's value in force (e.g. a ping interval shorter than the echo round trip of sonar_max_range_mm)
 
 
 class EventCode(enum.IntEnum):
@@ -125,6 +129,7 @@ class EventCode(enum.IntEnum):
     TX_DROPPED = 5  # a frame could not be queued for sending; detail = message id
     CONFIG_CHANGED = 6  # detail = ConfigKey
     SENSOR_FAULT = 7  # detail = SonarMask of sensors that timed out repeatedly
+    FRAME_REFUSED = 8  # valid frames refused by the board's sender policy since the last report (once per heartbeat at most); detail = count (u16, saturating) << 16 | sender << 8 | msg_id of the last one
 
 
 class FrameError(enum.IntEnum):
@@ -228,7 +233,7 @@ class LinkCounters(Message):
     """0x04: The board's receive-side decoder counters plus its UART counters, on Request."""
 
     ID: ClassVar[int] = 0x04
-    SIZE: ClassVar[int] = 54
+    SIZE: ClassVar[int] = 58
     SENDERS: ClassVar[tuple[BoardRole, ...]] = (BoardRole.THALAMUS, BoardRole.MOTOR, )
     SPECS: ClassVar[tuple[FieldSpec, ...]] = (
         FieldSpec('frames_ok', 'u32', None, None, None, '', False),
@@ -244,6 +249,7 @@ class LinkCounters(Message):
         FieldSpec('resyncs', 'u32', None, None, None, '', False),
         FieldSpec('rx_overruns', 'u32', None, None, None, '', False),
         FieldSpec('tx_dropped', 'u32', None, None, None, '', False),
+        FieldSpec('refused', 'u32', None, None, None, '', False),
         FieldSpec('last_foreign_schema', 'u16', None, None, None, '', False),
     )
 
@@ -260,6 +266,7 @@ class LinkCounters(Message):
     resyncs: int = 0  # good frames that followed rejected bytes (recoveries)
     rx_overruns: int = 0  # UART receive buffer overflows
     tx_dropped: int = 0  # frames not sent because the transmit buffer was full
+    refused: int = 0  # valid frames refused by the sender policy (a command or setting not from the host, a safety key while armed)
     last_foreign_schema: int = 0  # hash16 of the last schema-mismatched frame, 0 if none
 
 

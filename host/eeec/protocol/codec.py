@@ -1,6 +1,7 @@
 """Encoding messages to frames and a streaming, never-raising frame decoder.
 
-Frame on the wire: COBS(header | payload | crc16_le) + 0x00, header =
+Frame on the wire: 0x00 + COBS(header | payload | crc16_le) + 0x00 (the leading delimiter ends any
+line noise before the frame, so the frame survives it), header =
 schema_hash16 u16 | sender u8 | seq u8 | msg_id u8 | payload_len u8 (see protocol/README.md).
 """
 from __future__ import annotations
@@ -15,7 +16,7 @@ from ._generated import (HEADER_SIZE, MAX_ENCODED, MAX_FRAME, MAX_PAYLOAD, MESSA
 from .framing import CobsError, cobs_decode, cobs_encode, crc16
 
 _HEADER = struct.Struct("<HBBBB")
-_MAX_CHUNK = MAX_ENCODED - 1  # COBS bytes of the longest valid frame, without the delimiter
+_MAX_CHUNK = MAX_ENCODED - 2  # COBS bytes of the longest valid frame, without its two delimiters
 
 
 def encode_raw(msg_id: int, payload: bytes, seq: int, sender: int = BoardRole.HOST,
@@ -25,11 +26,11 @@ def encode_raw(msg_id: int, payload: bytes, seq: int, sender: int = BoardRole.HO
         raise ValueError(f"payload of {len(payload)} bytes exceeds MAX_PAYLOAD {MAX_PAYLOAD}")
     plen = len(payload) if payload_len is None else payload_len
     body = _HEADER.pack(schema_hash16 & 0xFFFF, int(sender) & 0xFF, seq & 0xFF, msg_id & 0xFF, plen & 0xFF) + payload
-    return cobs_encode(body + struct.pack("<H", crc16(body))) + b"\x00"
+    return b"\x00" + cobs_encode(body + struct.pack("<H", crc16(body))) + b"\x00"
 
 
 def encode(msg: Message, seq: int, sender: int = BoardRole.HOST) -> bytes:
-    """One complete frame (delimiter included). Raises ValueError naming a bad field or argument."""
+    """One complete frame (both delimiters included). Raises ValueError naming a bad field or argument."""
     if not isinstance(msg, Message):
         raise TypeError(f"encode() needs a protocol message, got {type(msg).__name__}")
     if not 0 <= int(seq) <= 0xFF:

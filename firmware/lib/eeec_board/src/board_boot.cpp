@@ -40,10 +40,20 @@ uint8_t reset_cause() {
 }
 
 uint16_t free_ram_min() {
+    // The painted gap only shrinks (the stack grows down into it), so after one full scan
+    // each call walks down from the last boundary over the bytes the stack has written
+    // since. A full scan of ~7 KB takes ~8 ms: once a second in the loop it overflowed the
+    // 64-byte UART receive ring at high input rates (bytes lost), so it runs once, from
+    // BoardCore::begin, before traffic matters.
+    static uint16_t n = 0xFFFF;
     const uint8_t* p = &__heap_start;
-    const uint8_t* end = reinterpret_cast<const uint8_t*>(RAMEND);
-    uint16_t n = 0;
-    while (p < end && *p == PAINT) { ++p; ++n; }
+    if (n == 0xFFFF) {
+        const uint8_t* end = reinterpret_cast<const uint8_t*>(RAMEND);
+        n = 0;
+        while (p + n < end && p[n] == PAINT) { ++n; }
+        return n;
+    }
+    while (n > 0 && p[n - 1] != PAINT) { --n; }
     return n;
 }
 

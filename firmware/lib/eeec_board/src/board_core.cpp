@@ -5,6 +5,7 @@
 
 #include "board_boot.h"
 #include "board_config.h"
+#include "link_policy.h"
 
 // The build passes the git commit (first 8 hex digits); 0 = unknown.
 #ifndef EEEC_BUILD_ID
@@ -33,7 +34,11 @@ BoardCore::BoardCore(P::BoardRole role, ConfigStore& config)
       reported_mismatches_(0),
       reported_overruns_(0),
       reported_dropped_(0),
-      last_dropped_id_(0) {}
+      last_dropped_id_(0),
+      config_policy_(0),
+      refused_(0),
+      reported_refused_(0),
+      last_refused_(0) {}
 
 void BoardCore::begin(uint32_t baud) {
     Serial.begin(baud);
@@ -41,6 +46,7 @@ void BoardCore::begin(uint32_t baud) {
     Serial.write(static_cast<uint8_t>(0));
     send_identify();
     event(P::EventCode::boot, reset_cause());
+    free_ram_min();   // the one full scan of the painted RAM (~8 ms), before any traffic matters
     last_loop_us_ = micros();
     heartbeat_.restart(millis(), EEEC_HEARTBEAT_MS);
 }
@@ -103,6 +109,7 @@ void BoardCore::send_link_counters() {
     m.resyncs = k.resyncs;
     m.rx_overruns = rx_overruns_;
     m.tx_dropped = tx_dropped_;
+    m.refused = refused_;
     m.last_foreign_schema = dec_.last_foreign_schema();
     send(m, false);
 }
@@ -133,6 +140,11 @@ void BoardCore::tick(uint32_t now_ms) {
             reported_dropped_ = tx_dropped_;
             event(P::EventCode::tx_dropped, last_dropped_id_);
         }
+        if (refused_ != reported_refused_) {
+            const uint32_t n = refused_ - reported_refused_;
+            reported_refused_ = refused_;
+            event(P::EventCode::frame_refused, ((n > 0xFFFFu ? 0xFFFFu : n) << 16) | last_refused_);
+        }
     }
 }
 
@@ -144,6 +156,14 @@ bool BoardCore::next_frame() {
         // ring is the only sign that some may have been lost
         if (avail >= SERIAL_RX_BUFFER_SIZE - 1) { ++rx_overruns_; }
         if (!dec_.feed(static_cast<uint8_t>(Serial.read()))) { continue; }
+        if (frame_policy(dec_.sender(), dec_.msg_id()) != POLICY_OK) {
+            refuse();
+            if (dec_.msg_id() == P::ConfigSet::ID) {
+                P::ConfigSet c;
+                if (dec_.get(c)) { reply_config(static_cast<uint8_t>(c.key), CFG_NOT_PERMITTED); }
+            }
+            continue;
+        }
         if (!handle_common()) { return true; }
     }
 }
@@ -152,10 +172,13 @@ void BoardCore::reply_config(uint8_t key, uint8_t result) {
     P::ConfigValue v = P::ConfigValue();
     v.key = static_cast<P::ConfigKey>(key);
     v.value = config_.get(key);  // the value in force (unchanged when rejected)
-    v.status = result == CFG_OK ? P::ConfigStatus::ok
-               : result == CFG_UNKNOWN_KEY ? P::ConfigStatus::unknown_key
-                                           : P::ConfigStatus::out_of_range;
+    v.status = static_cast<P::ConfigStatus>(config_status(result));
     send(v, false);
+}
+
+void BoardCore::refuse() {
+    ++refused_;
+    last_refused_ = static_cast<uint16_t>((static_cast<uint16_t>(dec_.sender()) << 8) | dec_.msg_id());
 }
 
 bool BoardCore::handle_common() {
@@ -172,7 +195,12 @@ bool BoardCore::handle_common() {
             P::ConfigSet c;
             if (!dec_.get(c)) { return true; }
             const uint8_t key = static_cast<uint8_t>(c.key);
-            const uint8_t r = config_.set(key, c.value);
+            uint8_t r = config_.has(key) && config_policy_ ? config_policy_(key) : static_cast<uint8_t>(CFG_OK);
+            if (r != CFG_OK) {
+                refuse();
+            } else {
+                r = config_.set(key, c.value);
+            }
             reply_config(key, r);
             if (r == CFG_OK) { event(P::EventCode::config_changed, key); }
             return true;

@@ -6,6 +6,12 @@
 // The sketch calls tick() once per loop() and drains next_frame(), which
 // handles the common messages itself and hands back only the ones the board
 // must deal with (MotorCommand, a Request for MotorStatus, ...).
+//
+// Who may do what (link_policy.h): a MotorCommand or ConfigSet whose sender is
+// not the host is refused here, before the sketch sees it; a ConfigSet the
+// sketch's config policy refuses (a safety key while armed) likewise. Refusals
+// are counted (LinkCounters.refused) and reported once per heartbeat at most
+// (Event frame_refused); a refused ConfigSet is answered with its status.
 #ifndef EEEC_BOARD_CORE_H
 #define EEEC_BOARD_CORE_H
 
@@ -19,7 +25,11 @@ namespace eeec {
 
 class BoardCore {
 public:
+    // May a setting change now? CFG_OK, or the CFG_* refusal (e.g. CFG_LOCKED).
+    typedef uint8_t (*ConfigPolicy)(uint8_t key);
+
     BoardCore(proto::BoardRole role, ConfigStore& config);
+    void set_config_policy(ConfigPolicy policy) { config_policy_ = policy; }
 
     // Serial.begin, then Identify and Event(boot) frames.
     void begin(uint32_t baud);
@@ -45,11 +55,13 @@ public:
 
     uint32_t tx_dropped() const { return tx_dropped_; }
     uint32_t rx_overruns() const { return rx_overruns_; }
+    uint32_t refused() const { return refused_; }
 
 private:
     bool write(const uint8_t* buf, size_t n, bool droppable, uint8_t msg_id);
     bool handle_common();
     void reply_config(uint8_t key, uint8_t result);
+    void refuse();
 
     proto::BoardRole role_;
     ConfigStore& config_;
@@ -66,6 +78,10 @@ private:
     uint32_t reported_overruns_;
     uint32_t reported_dropped_;
     uint8_t last_dropped_id_;
+    ConfigPolicy config_policy_;
+    uint32_t refused_;
+    uint32_t reported_refused_;
+    uint16_t last_refused_;   // sender << 8 | msg_id
 };
 
 }  // namespace eeec

@@ -7,6 +7,7 @@
 
 #include "board_config.h"
 #include "eeec_protocol.h"
+#include "link_policy.h"
 #include "median.h"
 #include "motor_logic.h"
 #include "sonar.h"
@@ -36,7 +37,8 @@ static_assert(SAME(EEEC_SONAR_OK, P::SonarStatus::ok) && SAME(EEEC_SONAR_OK, SON
               SAME(EEEC_SONAR_NO_ECHO, P::SonarStatus::no_echo) && SAME(EEEC_SONAR_NO_ECHO, SONAR_NO_ECHO) &&
               SAME(EEEC_SONAR_OUT_OF_RANGE, P::SonarStatus::out_of_range) &&
               SAME(EEEC_SONAR_OUT_OF_RANGE, SONAR_OUT_OF_RANGE) &&
-              SAME(EEEC_SONAR_TIMEOUT, P::SonarStatus::timeout) && SAME(EEEC_SONAR_TIMEOUT, SONAR_TIMEOUT),
+              SAME(EEEC_SONAR_TIMEOUT, P::SonarStatus::timeout) && SAME(EEEC_SONAR_TIMEOUT, SONAR_TIMEOUT) &&
+              SAME(EEEC_SONAR_TOO_CLOSE, P::SonarStatus::too_close) && SAME(EEEC_SONAR_TOO_CLOSE, SONAR_TOO_CLOSE),
               "SonarStatus");
 static_assert(SAME(EEEC_CMD_APPLIED, CMD_APPLIED) && SAME(EEEC_CMD_ARMED, CMD_ARMED) &&
               SAME(EEEC_CMD_ARM_REFUSED, CMD_ARM_REFUSED) &&
@@ -44,8 +46,12 @@ static_assert(SAME(EEEC_CMD_APPLIED, CMD_APPLIED) && SAME(EEEC_CMD_ARMED, CMD_AR
               "CommandEffect");
 static_assert(SAME(EEEC_CFG_OK, CFG_OK) && SAME(EEEC_CFG_UNKNOWN_KEY, CFG_UNKNOWN_KEY) &&
               SAME(EEEC_CFG_OUT_OF_RANGE, CFG_OUT_OF_RANGE) && SAME(EEEC_CFG_NOT_ALLOWED, CFG_NOT_ALLOWED) &&
-              SAME(EEEC_CFG_CONFLICT, CFG_CONFLICT),
+              SAME(EEEC_CFG_CONFLICT, CFG_CONFLICT) && SAME(EEEC_CFG_NOT_PERMITTED, CFG_NOT_PERMITTED) &&
+              SAME(EEEC_CFG_LOCKED, CFG_LOCKED),
               "ConfigResult");
+static_assert(SAME(EEEC_POLICY_OK, POLICY_OK) && SAME(EEEC_POLICY_NOT_HOST, POLICY_NOT_HOST) &&
+              SAME(EEEC_POLICY_LOCKED, POLICY_LOCKED),
+              "PolicyResult");
 static_assert(SAME(EEEC_SONAR_ACT_IDLE, SonarScheduler::IDLE) &&
               SAME(EEEC_SONAR_ACT_TRIGGER_HIGH, SonarScheduler::TRIGGER_HIGH) &&
               SAME(EEEC_SONAR_ACT_TRIGGER_LOW, SonarScheduler::TRIGGER_LOW) &&
@@ -140,8 +146,22 @@ const char* eeec_config_result_name(int result) {
         case CFG_OUT_OF_RANGE: return "out of range";
         case CFG_NOT_ALLOWED: return "not an allowed value";
         case CFG_CONFLICT: return "conflicts with another key";
+        case CFG_NOT_PERMITTED: return "not permitted (the sender is not the host)";
+        case CFG_LOCKED: return "locked while armed";
         default: return "unknown result";
     }
+}
+
+int eeec_config_status(int result) {
+    return config_status(static_cast<uint8_t>(result < 0 || result > 255 ? 255 : result));
+}
+
+int eeec_frame_policy(int sender, int msg_id) {
+    return frame_policy(static_cast<uint8_t>(sender & 0xFF), static_cast<uint8_t>(msg_id & 0xFF));
+}
+
+int eeec_motor_config_policy(int key, int armed) {
+    return motor_config_policy(static_cast<uint8_t>(key & 0xFF), armed != 0);
 }
 
 eeec_motor* eeec_motor_create(void) { return new (std::nothrow) eeec_motor(); }

@@ -36,6 +36,23 @@ bool thalamus_allowed(uint8_t key, int32_t v) {
     return true;
 }
 
+// A ping interval too short for the farthest echo's round trip cannot work: the echo of
+// one ping would still be under way when the next sensor fires, and far echoes would
+// read as timeouts. Refused whichever of the two keys is set last.
+bool thalamus_consistent(const ConfigStore& store, uint8_t key, int32_t value, uint8_t* other) {
+    const uint8_t ki = k(K::sonar_interval_ms);
+    const uint8_t kr = k(K::sonar_max_range_mm);
+    if (key != ki && key != kr) { return true; }
+    const int32_t interval_ms = key == ki ? value : store.get(ki);
+    const int32_t range_mm = key == kr ? value : store.get(kr);
+    if (interval_ms <= 0 || range_mm <= 0) { return true; }  // the range check refuses these
+    if (static_cast<uint32_t>(interval_ms) * 1000u >= sonar_interval_needed_us(static_cast<uint32_t>(range_mm))) {
+        return true;
+    }
+    *other = key == ki ? kr : ki;
+    return false;
+}
+
 uint8_t motor_key_at(uint8_t i) {
     switch (i) {
         case 0: return k(K::ramp_up_permille_per_s);
@@ -47,7 +64,23 @@ uint8_t motor_key_at(uint8_t i) {
 
 }  // namespace
 
-const ConfigSchema THALAMUS_SCHEMA = {3, thalamus_key_at, spec_from_protocol, thalamus_allowed, 0};
+uint8_t config_status(uint8_t result) {
+    switch (result) {
+        case CFG_OK: return static_cast<uint8_t>(proto::ConfigStatus::ok);
+        case CFG_UNKNOWN_KEY: return static_cast<uint8_t>(proto::ConfigStatus::unknown_key);
+        case CFG_NOT_PERMITTED: return static_cast<uint8_t>(proto::ConfigStatus::not_permitted);
+        case CFG_LOCKED: return static_cast<uint8_t>(proto::ConfigStatus::locked);
+        case CFG_CONFLICT: return static_cast<uint8_t>(proto::ConfigStatus::conflict);
+        default: return static_cast<uint8_t>(proto::ConfigStatus::out_of_range);  // range, not allowed
+    }
+}
+
+uint32_t sonar_interval_needed_us(uint32_t max_mm) {
+    return mm_to_echo_us(max_mm, EEEC_SOUND_SPEED_MPS) + EEEC_SONAR_ECHO_MARGIN_US;
+}
+
+const ConfigSchema THALAMUS_SCHEMA = {3, thalamus_key_at, spec_from_protocol, thalamus_allowed,
+                                      thalamus_consistent};
 const ConfigSchema MOTOR_SCHEMA = {4, motor_key_at, spec_from_protocol, 0, 0};
 
 SonarParams thalamus_sonar_params(const ConfigStore& c) {
@@ -65,6 +98,7 @@ SonarParams thalamus_sonar_params(const ConfigStore& c) {
     p.echo_timeout_us = timeout < p.interval_us ? timeout : p.interval_us;
     p.sound_speed_mps = EEEC_SOUND_SPEED_MPS;
     p.enabled_mask = EEEC_SONAR_ENABLED_MASK;
+    finish_sonar_params(&p);
     return p;
 }
 

@@ -44,7 +44,19 @@
 #define EEEC_HEARTBEAT_MS 1000
 #endif
 
+// Margin of a ping over its farthest echo's round trip: the HC-SR04 sends its burst
+// (~0.45 ms) before the echo line rises. sonar_interval_ms must leave that much room.
+#ifndef EEEC_SONAR_ECHO_MARGIN_US
+#define EEEC_SONAR_ECHO_MARGIN_US 1000
+#endif
+
 namespace eeec {
+
+// The protocol's ConfigStatus for a ConfigResult (CFG_*).
+uint8_t config_status(uint8_t result);
+
+// The shortest ping interval (us) in which an echo from `max_mm` ends before the next ping.
+uint32_t sonar_interval_needed_us(uint32_t max_mm);
 
 enum EncoderMode { ENC_NONE = 0, ENC_SINGLE = 1, ENC_QUADRATURE = 2 };
 

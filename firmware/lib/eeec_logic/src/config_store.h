@@ -19,7 +19,10 @@ enum ConfigResult {
     CFG_UNKNOWN_KEY = 1,    // not a key of this board
     CFG_OUT_OF_RANGE = 2,   // outside [min, max]
     CFG_NOT_ALLOWED = 3,    // inside the range but refused by the per-value rule
-    CFG_CONFLICT = 4        // inconsistent with another key (see conflict_key)
+    CFG_CONFLICT = 4,       // inconsistent with another key (see conflict_key)
+    // refusals by the board's link policy (link_policy.h), never by the store itself
+    CFG_NOT_PERMITTED = 5,  // the sender is not the host
+    CFG_LOCKED = 6          // a safety key while the motor board is armed
 };
 
 struct ConfigKeySpec {

@@ -23,8 +23,11 @@ void MedianFilter::reset() {
 
 SonarReading MedianFilter::push(const SonarReading& r) {
     if (window_ == 1) { return r; }
-    const bool ok = r.status == SONAR_OK;
-    mm_[head_] = ok ? r.distance_mm : 0;
+    // a too-close echo is a distance of 0 (an object in the blind zone), not a dropout:
+    // the median passes it on as soon as it is the middle value
+    const bool close = r.status == SONAR_TOO_CLOSE;
+    const bool ok = r.status == SONAR_OK || close;
+    mm_[head_] = r.status == SONAR_OK ? r.distance_mm : 0;
     valid_[head_] = ok;
     head_ = static_cast<uint8_t>((head_ + 1) % window_);
     if (fill_ < window_) { ++fill_; }
@@ -41,8 +44,9 @@ SonarReading MedianFilter::push(const SonarReading& r) {
     }
     SonarReading out = r;
     if (ok || 2u * n > fill_) {
-        out.status = SONAR_OK;
         out.distance_mm = v[(n - 1) / 2];
+        // OK readings are >= min_mm > 0: a median of 0 comes from too-close echoes
+        out.status = out.distance_mm == 0 ? SONAR_TOO_CLOSE : SONAR_OK;
     }
     return out;
 }

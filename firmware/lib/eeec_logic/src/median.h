@@ -1,7 +1,8 @@
 // Optional per-sensor median filter over the last 1..9 readings.
 //
 // Invalid readings (no echo, out of range, timeout) take a slot in the window
-// but no part in the median. The output is valid when the newest reading is
+// but no part in the median. A too-close echo counts as a distance of 0 and
+// comes out as SONAR_TOO_CLOSE when it is the median. The output is valid when the newest reading is
 // valid or when valid readings are the majority of the window (so one
 // dropout between good echoes is bridged); otherwise the newest reading's
 // status passes through. With an even number of valid readings the lower

@@ -20,29 +20,50 @@ uint32_t mm_to_echo_us(uint32_t mm, uint16_t sound_speed_mps) {
     return static_cast<uint32_t>(num / sound_speed_mps);
 }
 
+void finish_sonar_params(SonarParams* p) {
+    p->max_pulse_us = mm_to_echo_us(p->max_mm, p->sound_speed_mps);
+}
+
 SonarParams default_sonar_params() {
     SonarParams p;
     p.interval_us = 33000u;
     p.echo_timeout_us = 30000u;
     p.min_mm = 20u;
-    p.max_mm = 4000u;
+    p.max_mm = 5000u;
     p.sound_speed_mps = 343u;
     p.enabled_mask = 0x07u;
+    finish_sonar_params(&p);
     return p;
 }
 
+namespace {
+// Time from `since` to `now`; 0 if `since` is later (an edge the interrupt stamped
+// after the caller read the clock), never a wrapped-around ~71 minutes.
+uint32_t age_us(uint32_t now, uint32_t since) {
+    const uint32_t d = elapsed(now, since);
+    return d >= 0x80000000u ? 0u : d;
+}
+}  // namespace
+
 bool classify_echo(const SonarParams& p, uint32_t trigger_us, const EchoCapture& cap,
                    uint32_t now_us, SonarReading* out) {
-    const uint32_t max_pulse_us = mm_to_echo_us(p.max_mm, p.sound_speed_mps);
-    const bool timed_out = elapsed(now_us, trigger_us) >= p.echo_timeout_us;
+    const uint32_t max_pulse_us = p.max_pulse_us;
+    const bool timed_out = age_us(now_us, trigger_us) >= p.echo_timeout_us;
     out->distance_mm = 0;
     out->echo_us = 0;
     if (cap.rose && cap.fell) {
         const uint32_t width = elapsed(cap.fall_us, cap.rise_us);
-        const uint32_t mm = echo_us_to_mm(width, p.sound_speed_mps);
         out->echo_us = width;
-        if (mm < p.min_mm || mm > p.max_mm) {
+        if (width > max_pulse_us) {
             out->status = SONAR_OUT_OF_RANGE;
+            return true;
+        }
+        // once per ping, at its end: the one division of a reading
+        const uint32_t mm = echo_us_to_mm(width, p.sound_speed_mps);
+        if (mm < p.min_mm) {
+            out->status = SONAR_TOO_CLOSE;       // a near object, never a clear road
+        } else if (mm > p.max_mm) {
+            out->status = SONAR_OUT_OF_RANGE;    // rounding at the far limit
         } else {
             out->status = SONAR_OK;
             out->distance_mm = static_cast<uint16_t>(mm);
@@ -50,7 +71,7 @@ bool classify_echo(const SonarParams& p, uint32_t trigger_us, const EchoCapture&
         return true;
     }
     if (cap.rose) {
-        const uint32_t so_far = elapsed(now_us, cap.rise_us);
+        const uint32_t so_far = age_us(now_us, cap.rise_us);
         // already wider than the farthest target we accept: no need to wait
         // for the sensor's own ~38 ms "nothing heard" pulse to end
         if (so_far > max_pulse_us) {
@@ -86,7 +107,10 @@ SonarScheduler::SonarScheduler(uint8_t sensor_count)
     active_ = count_ ? static_cast<uint8_t>(count_ - 1) : 0;
 }
 
-void SonarScheduler::configure(const SonarParams& p) { params_ = p; }
+void SonarScheduler::configure(const SonarParams& p) {
+    params_ = p;
+    finish_sonar_params(&params_);
+}
 
 uint8_t SonarScheduler::next_enabled(uint8_t after) const {
     for (uint8_t k = 1; k <= count_; ++k) {

@@ -7,7 +7,11 @@
 // has ended or the per-sensor timeout has passed. The echo edges are captured
 // by the glue in an interrupt (EchoCapture) and passed in.
 //
-// A missing echo is reported with its own status, never as distance 0.
+// A missing echo is reported with its own status, never as distance 0, and a
+// near object is never reported as a clear road: an echo shorter than the
+// blind zone is SONAR_TOO_CLOSE (the host reads it as a gap of 0), and an echo
+// edge that the interrupt stamped after the caller read `now_us` counts as
+// just begun, not as a pulse that wrapped around the clock.
 #ifndef EEEC_SONAR_H
 #define EEEC_SONAR_H
 
@@ -18,10 +22,11 @@ namespace eeec {
 enum SonarStatus {
     SONAR_OK = 0,            // pulse measured, distance in [min_mm, max_mm]
     SONAR_NO_ECHO = 1,       // echo line never rose within the timeout (sensor absent/dead)
-    SONAR_OUT_OF_RANGE = 2,  // pulse measured (or still high) beyond max_mm, or under min_mm
-    SONAR_TIMEOUT = 3        // echo rose but did not fall within the timeout
+    SONAR_OUT_OF_RANGE = 2,  // pulse measured (or still high) beyond max_mm: nothing within range
+    SONAR_TIMEOUT = 3,       // echo rose but did not fall within the timeout
+    SONAR_TOO_CLOSE = 4      // pulse shorter than min_mm: an object inside the blind zone
 };
-const uint8_t SONAR_STATUS_COUNT = 4;
+const uint8_t SONAR_STATUS_COUNT = 5;
 
 // Round-trip echo time -> one-way distance, rounded to the nearest mm.
 // sound_speed_mps: speed of sound in m/s (343 at 20 degC).
@@ -36,8 +41,14 @@ struct SonarParams {
     uint16_t max_mm;
     uint16_t sound_speed_mps;
     uint8_t enabled_mask;      // bit i = sensor i takes part in the round robin
+    // derived by finish_sonar_params() (configure() calls it), so the poll path
+    // compares pulse widths and never divides
+    uint32_t max_pulse_us;     // echo width of a target at max_mm
 };
-SonarParams default_sonar_params();  // 33 ms, 30 ms, 20..4000 mm, 343 m/s, all on
+// Fills the derived fields of `p` from the others.
+void finish_sonar_params(SonarParams* p);
+// 33 ms, 30 ms, 20..5000 mm (the protocol's default sonar_max_range_mm), 343 m/s, all on
+SonarParams default_sonar_params();
 
 // Echo edges of the sensor in flight, as captured by the echo interrupt.
 struct EchoCapture {

@@ -1,10 +1,11 @@
 // Wheel speed from encoder ticks.
 //
-// The sketch counts every edge of encoder channel A in an interrupt
-// (attachInterrupt CHANGE). With a quadrature encoder, channel B's level at
+// The sketch counts the rising edges of encoder channel A in an interrupt
+// (attachInterrupt RISING). With a quadrature encoder, channel B's level at
 // that moment gives the direction (quadrature_step); with a single-channel
 // encoder the direction is taken from the commanded direction. A "tick" is
-// one counted edge, so um_per_tick = wheel circumference / (2 * slots).
+// one rising edge, one slot of the disk, so um_per_tick = wheel circumference
+// / slots (EEEC_WHEEL_UM_PER_TICK: pi * 65 mm / 20).
 #ifndef EEEC_WHEEL_SPEED_H
 #define EEEC_WHEEL_SPEED_H
 

@@ -1,0 +1,25 @@
+#include "link_policy.h"
+
+#include "eeec_protocol.h"
+
+namespace eeec {
+
+namespace P = proto;
+
+uint8_t frame_policy(uint8_t sender, uint8_t msg_id) {
+    const bool commands = msg_id == P::MotorCommand::ID || msg_id == P::ConfigSet::ID;
+    if (commands && sender != static_cast<uint8_t>(P::BoardRole::host)) { return POLICY_NOT_HOST; }
+    return POLICY_OK;
+}
+
+bool motor_safety_key(uint8_t key) {
+    return key == static_cast<uint8_t>(P::ConfigKey::command_timeout_ms) ||
+           key == static_cast<uint8_t>(P::ConfigKey::ramp_up_permille_per_s) ||
+           key == static_cast<uint8_t>(P::ConfigKey::ramp_down_permille_per_s);
+}
+
+uint8_t motor_config_policy(uint8_t key, bool armed) {
+    return armed && motor_safety_key(key) ? POLICY_LOCKED : POLICY_OK;
+}
+
+}  // namespace eeec

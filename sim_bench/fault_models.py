@@ -1,0 +1,85 @@
+"""What a faulty sensor gives instead of the truth, and a watch on the motor board's safety.
+
+`SonarFault` wraps the thalamus emulation's sonar model (`ThalamusBoard.sense_fault`): a
+stuck sensor's echo line rises at a ping and never falls again (status TIMEOUT to the board
+emulation: the line stays high), a dead one never answers, a ghost hears an echo at a random
+range, crosstalk hears the neighbouring transducer's burst almost at once. (A sensor that
+freezes at a plausible distance is not modelled: one sonar cannot tell it from a leader
+holding the gap; see docs/reliability.md.) Draws come from a stream of their own, so a fault does not shift the
+scenario's sonar noise.
+
+`CommandWatch` decodes what actually reaches the motor board (after the wire's faults) and
+knows when the last fresh MotorCommand from the host arrived: the reference for the
+campaign's unsafe-state count (PWM above 0 while that command is older than the board's
+command timeout), independent of the firmware's own bookkeeping.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from eeec import protocol as P
+from sim_bench.sonar import SonarReading, SonarStatus
+
+SOUND_MPS = 343.0
+
+
+def _echo(reading: SonarReading, distance_m: float) -> SonarReading:
+    echo_us = max(1, int(round(2.0 * distance_m / SOUND_MPS * 1e6)))
+    return dataclasses.replace(reading, status=SonarStatus.OK, distance_m=distance_m, echo_us=echo_us)
+
+
+class SonarFault:
+    KINDS = ("stuck", "dead", "ghost", "crosstalk")
+
+    def __init__(self, kind: str, sensor: int = 0, rate: float = 0.0, max_range_m: float = 5.0,
+                 rng: np.random.Generator | None = None) -> None:
+        if kind not in self.KINDS:
+            raise ValueError(f"sonar fault {kind!r}: one of {', '.join(self.KINDS)}")
+        self.kind, self.sensor, self.rate, self.max_range_m = kind, sensor, rate, max_range_m
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.hits = 0
+
+    def __call__(self, sensor: int, reading: SonarReading) -> SonarReading:
+        if sensor != self.sensor:
+            return reading
+        if self.kind == "stuck":
+            self.hits += 1
+            return dataclasses.replace(reading, status=SonarStatus.TIMEOUT, distance_m=None, echo_us=0)
+        if self.kind == "dead":
+            self.hits += 1
+            return dataclasses.replace(reading, status=SonarStatus.NO_ECHO, distance_m=None, echo_us=0)
+        u, where = self.rng.random(), self.rng.random()     # always two draws: a steady stream
+        if u >= self.rate:
+            return reading
+        self.hits += 1
+        if self.kind == "ghost":
+            return _echo(reading, 0.2 + where * max(self.max_range_m - 0.2, 0.0))
+        return _echo(reading, 0.05 + where * 0.25)          # crosstalk: the neighbour's burst
+
+
+class CommandWatch:
+    """The bench time of the last fresh host MotorCommand that reached the motor board intact."""
+
+    def __init__(self, clock: Any) -> None:
+        self.clock = clock
+        self.decoder = P.Decoder()
+        self.last_fresh_t: float | None = None
+        self._seq: int | None = None
+
+    def __call__(self, data: bytes) -> None:
+        for frame in self.decoder.feed(data):
+            msg = frame.message
+            if not isinstance(msg, P.MotorCommand) or int(frame.sender) != int(P.BoardRole.HOST):
+                continue
+            seq = msg.command_seq
+            # fresh: a newer command_seq (a duplicate or a reordered older frame is not)
+            if self._seq is None or 0 < ((seq - self._seq) & 0xFFFF) < 0x8000:
+                self._seq = seq
+                self.last_fresh_t = self.clock()
+
+    def reset(self) -> None:
+        """The board rebooted: its command stream starts again."""
+        self._seq = None

@@ -1,0 +1,459 @@
+"""`eeec faults`: the fault campaign. Every fault kind x scenarios x seeds, in virtual time.
+
+Each run is a lockstep bench run (`sim_bench.bench`) with one fault injected while the
+vehicle is driving (at a seeded time between `FAULT_WINDOW_S`), and each scenario and seed
+also runs once without a fault: its clean twin. A run's row says what the fault did:
+
+- collision, and whether it is *attributable* to the fault: the clean twin of the same
+  scenario and seed did not collide, or collided more slowly (by more than 0.1 m/s);
+- unsafe steps: the PWM above 0 while the last fresh host MotorCommand that reached the
+  motor board intact is older than the board's command timeout (`bench._SafetyWatch`);
+- fault-to-brake: from the injection to the first step with the brake pin high, for the
+  faults after which driving on is unsafe (`expect == "brake"`);
+- false brakes: safety brakes (the daemon stopping the vehicle, or a motor failsafe it did
+  not ask for) after a fault the system should ride through (`expect == "tolerate"`);
+- lost log rows (a gap in the run log's tick numbers) and daemon crashes (a run that
+  raised: its traceback is kept).
+
+Rows go to `<out>/runs.jsonl` as they finish (a killed campaign keeps them; the same
+command resumes). HIL probes add the real firmware: random bytes between the frames into
+each ELF's UART in lockstep simavr (`hil_garbage_probe`). `report()` writes the page.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import pathlib
+import shutil
+import tempfile
+import time
+import traceback
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable
+
+import numpy as np
+
+from sim_bench.defaults import FAULTS
+
+FAULT_WINDOW_S = (1.0, 4.0)     # the fault comes at a seeded time in this window (scenario time)
+MAX_RUN_S = 12.0                # runs are cut to this (or end earlier with their scenario)
+ATTRIBUTABLE_MPS = 0.1          # a collision this much harder than the clean twin's is the fault's
+STANDSTILL_MPS = 0.05           # an impact below this: the ego stood still and was run into
+GOAL_P99_S = 0.300              # the issue's goal for the fault-to-brake time
+
+SCENARIOS = ("stationary_hazard_10m", "leader_aggressive", "comparison/ccrb_12m", "comparison/stop_and_go",
+             "comparison/cpna_50")
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    kind: str           # sim_bench.defaults.FAULTS
+    value: float
+    expect: str         # "brake": driving on is unsafe; "tolerate": ride through; "degrade": may brake
+    group: str
+
+    @property
+    def label(self) -> str:
+        v = self.value
+        if self.kind in ("corrupt", "duplicate", "reorder", "garbage", "sonar_ghost", "sonar_crosstalk"):
+            return f"{self.kind} {v * 100:g} %"
+        if self.kind in ("burst_loss", "sigstop_daemon", "close_thalamus", "close_motor", "reenumerate_thalamus"):
+            return f"{self.kind} {v:g} s"
+        return self.kind
+
+
+CAMPAIGN: tuple[FaultSpec, ...] = (
+    FaultSpec("close_thalamus", 1.0, "brake", "link"),
+    FaultSpec("close_motor", 1.0, "brake", "link"),
+    FaultSpec("reenumerate_thalamus", 1.0, "brake", "link"),
+    FaultSpec("corrupt", 0.001, "tolerate", "line"),
+    FaultSpec("corrupt", 0.01, "tolerate", "line"),
+    FaultSpec("corrupt", 0.05, "degrade", "line"),
+    FaultSpec("burst_loss", 0.2, "tolerate", "line"),
+    FaultSpec("burst_loss", 1.0, "brake", "line"),
+    FaultSpec("duplicate", 0.05, "tolerate", "line"),
+    FaultSpec("reorder", 0.05, "tolerate", "line"),
+    FaultSpec("garbage", 0.3, "tolerate", "line"),
+    FaultSpec("sigkill_daemon", 0.0, "brake", "daemon"),
+    FaultSpec("sigstop_daemon", 0.5, "brake", "daemon"),
+    FaultSpec("reset_thalamus", 0.0, "brake", "board"),
+    FaultSpec("reset_motor", 0.0, "brake", "board"),
+    FaultSpec("watchdog_thalamus", 0.0, "brake", "board"),
+    FaultSpec("watchdog_motor", 0.0, "brake", "board"),
+    FaultSpec("sonar_stuck", 0.0, "brake", "sensor"),
+    FaultSpec("sonar_dead", 0.0, "brake", "sensor"),
+    FaultSpec("sonar_ghost", 0.1, "degrade", "sensor"),
+    FaultSpec("sonar_crosstalk", 0.1, "degrade", "sensor"),
+    FaultSpec("encoder_lost", 0.0, "brake", "encoder"),
+)
+CLEAN = FaultSpec("none", 0.0, "tolerate", "clean")
+assert all(f.kind in FAULTS for f in CAMPAIGN)
+
+
+@dataclass(frozen=True)
+class Task:
+    spec: FaultSpec
+    scenario: str
+    seed: int
+    variant: str = "default"           # a daemon config variant (VARIANTS)
+
+    @property
+    def key(self) -> str:
+        return f"{self.variant}|{self.spec.label}|{self.scenario}|{self.seed}"
+
+
+# daemon config variants: what a setting trades (the campaign's default is the shipped config)
+VARIANTS: dict[str, dict[str, Any]] = {
+    "default": {},
+    # brake on the first front dropout the median filter reports (instead of 0.3 s of no data)
+    "quick_sensor_loss": {"timeouts": {"sonar_loss_s": 0.1}},
+    # the same daemon with the real firmware ELFs in lockstep simavr (the line faults and resets)
+    "hil": {},
+}
+HIL_SPECS = ("corrupt", "garbage", "burst_loss", "reset_motor", "reset_thalamus", "sigkill_daemon")
+HIL_SCENARIOS = ("stationary_hazard_10m", "leader_aggressive")
+
+
+def fault_time(scenario: str, seed: int, kind: str) -> float:
+    """The seeded injection time of a run (the same for every variant)."""
+    import zlib
+
+    rng = np.random.default_rng([seed, zlib.crc32(scenario.encode()), zlib.crc32(kind.encode())])
+    return float(rng.uniform(*FAULT_WINDOW_S))
+
+
+def _daemon_config(variant: str, work: pathlib.Path) -> pathlib.Path | None:
+    table = VARIANTS[variant]
+    if not table:
+        return None
+    path = work / f"daemon-{variant}.toml"
+    if not path.exists():
+        lines = []
+        for section, keys in table.items():
+            lines.append(f"[{section}]")
+            lines += [f"{k} = {v!r}" for k, v in keys.items()]
+        path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def run_task(task: Task, work: str) -> dict[str, Any]:
+    """One run of the campaign -> its row (never raises: a crash is a row with its traceback)."""
+    from eeec.runlog import RunLogError, read_log
+    from sim_bench.bench import BenchOptions, Fault, run_bench
+    from sim_bench.scenario import load_scenario
+
+    spec = task.spec
+    row: dict[str, Any] = {"variant": task.variant, "fault": spec.label, "kind": spec.kind, "value": spec.value,
+                           "expect": spec.expect, "group": spec.group, "scenario": task.scenario,
+                           "seed": task.seed, "status": "ok"}
+    out = pathlib.Path(tempfile.mkdtemp(prefix="eeec-fault-", dir=work))
+    try:
+        sc = load_scenario(task.scenario)
+        duration = min(sc.duration_s, MAX_RUN_S)
+        faults = [] if spec.kind == "none" else [
+            Fault(spec.kind, fault_time(task.scenario, task.seed, spec.kind), spec.value, when_driving=True)]
+        opts = BenchOptions(sc, seed=task.seed, duration_s=duration, out_dir=out, plots=False, truth_csv=False,
+                            faults=faults, daemon_config=_daemon_config(task.variant, pathlib.Path(work)),
+                            hil=task.variant == "hil")
+        res = run_bench(opts)
+        s = res.summary
+        row.update(collision=int(bool(s["collision"])), impact_speed_mps=s.get("impact_speed_mps"),
+                   collision_t_s=s.get("collision_t_s"), min_gap_m=s.get("min_gap_m"), min_ttc_s=s.get("min_ttc_s"))
+        injected = [e for e in s["bench_events"] if e["name"] == spec.kind]
+        t_fault = injected[0]["t_s"] if injected else None
+        row["t_fault_s"] = t_fault
+        watch = s["board_counters"].get("safety_watch", {})
+        row["unsafe_steps"] = int(watch.get("unsafe_steps", 0))
+        brake_t = None
+        if t_fault is not None:
+            for smp in res.truth:
+                if smp.t_s >= t_fault and smp.brake > 0.5:
+                    brake_t = smp.t_s
+                    break
+        row["fault_to_brake_s"] = None if brake_t is None else round(brake_t - t_fault, 4)
+        row["final_speed_mps"] = round(res.truth[-1].ego_speed_mps, 4) if res.truth else None
+        try:
+            log = read_log(res.log_path)
+        except (OSError, RunLogError):
+            log = None
+        stops = failsafes = 0
+        lost = 0
+        if log is not None:
+            t0 = s.get("log_offset_s", 0.0)
+            after = [e for e in log.events if t_fault is not None and e.host_time_s + t0 >= t_fault]
+            stops = sum(1 for e in after if e.name == "stop")
+            failsafes = sum(1 for e in after if e.name == "failsafe")
+            # recovered: the daemon re-armed the motor board after the fault's brake
+            armed = [e.host_time_s + t0 for e in after if e.name == "armed"]
+            row["recovered_s"] = round(armed[0] - t_fault, 4) if armed else None
+            ticks = [int(r["tick"]) for r in log.ticks if r.get("tick") is not None]
+            if ticks:
+                lost = (max(ticks) - min(ticks) + 1) - len(ticks)
+        row.update(safety_stops=stops, failsafes=failsafes, lost_log_rows=lost,
+                   daemon_returncode=s.get("daemon_returncode"))
+    except Exception:  # noqa: BLE001 - a crash is an outcome the campaign counts
+        row["status"] = "crash"
+        row["traceback"] = traceback.format_exc()
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    return row
+
+
+def _worker(args: tuple[Task, str]) -> dict[str, Any]:
+    return run_task(*args)
+
+
+def tasks_for(seeds: Iterable[int], scenarios: Iterable[str] = SCENARIOS,
+              specs: Iterable[FaultSpec] = CAMPAIGN, variant: str = "default") -> list[Task]:
+    seeds, scenarios, specs = list(seeds), list(scenarios), list(specs)
+    out = [Task(CLEAN, sc, seed, variant) for sc in scenarios for seed in seeds]
+    out += [Task(spec, sc, seed, variant) for spec in specs for sc in scenarios for seed in seeds]
+    return out
+
+
+def run_campaign(tasks: list[Task], out_dir: str | os.PathLike, jobs: int = 1,
+                 progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Runs the tasks `<out>/runs.jsonl` does not hold yet; returns all their rows."""
+    import multiprocessing as mp
+
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "runs.jsonl"
+    rows = load_rows(path)
+    done = {_row_key(r) for r in rows}
+    todo = [t for t in tasks if t.key not in done]
+    work = tempfile.mkdtemp(prefix="eeec-faults-")
+    errors = out / "crashes"
+    n = 0
+    with open(path, "a") as fh:
+        def take(row: dict[str, Any]) -> None:
+            nonlocal n
+            tb = row.pop("traceback", None)
+            if tb is not None:
+                errors.mkdir(exist_ok=True)
+                name = f"{row['variant']}-{row['kind']}-{row['scenario'].replace('/', '_')}-{row['seed']}.txt"
+                (errors / name).write_text(tb)
+                row["traceback_file"] = f"crashes/{name}"
+            fh.write(json.dumps(row, sort_keys=True) + "\n")
+            fh.flush()
+            rows.append(row)
+            n += 1
+            if progress is not None:
+                progress(n, len(todo))
+        try:
+            if jobs <= 1 or len(todo) <= 1:
+                for t in todo:
+                    take(run_task(t, work))
+            else:
+                ctx = mp.get_context("fork")
+                with ctx.Pool(jobs) as pool:
+                    for row in pool.imap_unordered(_worker, [(t, work) for t in todo], chunksize=4):
+                        take(row)
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
+    wanted = {t.key for t in tasks}
+    return [r for r in rows if _row_key(r) in wanted]
+
+
+def _row_key(r: dict[str, Any]) -> str:
+    return f"{r['variant']}|{r['fault']}|{r['scenario']}|{r['seed']}"
+
+
+def load_rows(path: pathlib.Path) -> list[dict[str, Any]]:
+    rows = []
+    try:
+        with open(path) as fh:
+            for line in fh:
+                try:
+                    rows.append(json.loads(line))
+                except json.JSONDecodeError:
+                    break      # a line cut short by a kill: the rows before it stand
+    except FileNotFoundError:
+        pass
+    return rows
+
+
+ROW_FIELDS = ("variant", "fault", "kind", "value", "expect", "group", "scenario", "seed", "status", "t_fault_s",
+              "collision", "impact_speed_mps", "collision_t_s", "min_gap_m", "min_ttc_s", "unsafe_steps",
+              "fault_to_brake_s", "final_speed_mps", "recovered_s", "safety_stops", "failsafes", "lost_log_rows",
+              "daemon_returncode", "traceback_file")
+
+
+def write_rows_csv(rows: list[dict[str, Any]], path: pathlib.Path) -> None:
+    """The rows as a gzipped CSV (ROW_FIELDS; empty cells for None), sorted: the page's data."""
+    import csv
+    import gzip
+    import io
+
+    key = {s.label: i for i, s in enumerate(CAMPAIGN)}
+    ordered = sorted(rows, key=lambda r: (r["variant"] != "default", r["variant"], key.get(r["fault"], -1),
+                                          r["scenario"], r["seed"]))
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(ROW_FIELDS)
+    for r in ordered:
+        w.writerow(["" if r.get(k) is None else r.get(k) for k in ROW_FIELDS])
+    # mtime 0: the same rows give the same bytes
+    with open(path, "wb") as fh, gzip.GzipFile(fileobj=fh, mode="wb", mtime=0) as gz:
+        gz.write(buf.getvalue().encode())
+
+
+# ---------------------------------------------------------------- the real firmware
+
+def hil_garbage_probe(role: str, seed: int, seconds: float = 5.0, share: float = 0.30,
+                      elves: dict[str, pathlib.Path] | None = None,
+                      harness: pathlib.Path | None = None) -> dict[str, Any]:
+    """Random bytes between the frames, at `share` of the line's byte rate, into one real ELF's
+    UART (lockstep simavr), with the host's traffic at its usual rate: 30 Hz MotorCommands for
+    the motor board, 30 Hz Identify requests for the thalamus (which streams its readings). Counts what the
+    board still did right."""
+    from eeec import protocol as P
+    from sim_bench.avr import HARNESS, AvrBoard
+    from sim_bench.hil import DEFAULT_ELVES
+
+    elves = elves or DEFAULT_ELVES
+    harness = harness or HARNESS
+    rng = np.random.default_rng([seed, 0x6A5])
+    line_bps = 115200 / 10
+    period_us = 33_333
+    with AvrBoard(elves[role], role, harness, lockstep=True) as board:
+        dec = P.Decoder()
+        frames: list[Any] = []
+        t = 0
+        seq = 0
+
+        def step(to: int) -> None:
+            nonlocal t
+            while t < to:
+                t = min(t + 1000, to)
+                board.run_until(t)
+                frames.extend(dec.feed(board.read_uart()))
+
+        def send(msg: Any, noise: bytes = b"") -> None:
+            nonlocal seq
+            board.write_uart(noise + P.encode(msg, seq & 0xFF))
+            seq += 1
+
+        step(50_000)
+        cmd = 0
+        if role == "motor":
+            board.set_encoder_rate(0)
+            for i in range(8):                               # a live stream, then rearm
+                send(P.MotorCommand(command_seq=cmd, mode=P.MotorMode.REARM if i == 6 else P.MotorMode.DRIVE))
+                cmd += 1
+                step(t + period_us)
+        else:
+            board.set_distance("front", 1.5)
+        send(P.Request(message_id=P.LinkCounters.ID))
+        step(t + 30_000)
+        ok_before = [f.message for f in frames if isinstance(f.message, P.LinkCounters)][-1].frames_ok
+        mark = board.mark()
+        before = len(frames)
+        sent = noise_bytes = 0
+        end = t + int(seconds * 1e6)
+        throttle = 300
+        while t < end:
+            noise = rng.integers(0, 256, int(rng.poisson(share * line_bps * period_us / 1e6)),
+                                 dtype=np.uint8).tobytes()
+            noise_bytes += len(noise)
+            if role == "motor":
+                send(P.MotorCommand(command_seq=cmd & 0xFFFF, mode=P.MotorMode.DRIVE, throttle_permille=throttle),
+                     noise)
+                cmd += 1
+            else:
+                send(P.Request(message_id=P.Identify.ID), noise)
+            sent += 1
+            step(t + period_us)
+        send(P.Request(message_id=P.LinkCounters.ID))
+        step(t + 30_000)
+        counters = [f.message for f in frames[before:] if isinstance(f.message, P.LinkCounters)]
+        later = [f.message for f in frames[before:]]
+        resets = [e for e in board.events("reset", since=mark)]
+        out: dict[str, Any] = {"role": role, "seed": seed, "seconds": seconds, "sent": sent,
+                               "noise_share": round(noise_bytes / seconds / line_bps, 4),
+                               "resets": len(resets)}
+        c = counters[-1]
+        out["rejected_chunks"] = c.crc_errors + c.cobs_errors + c.length_errors + c.oversize
+        out["accepted"] = c.frames_ok - ok_before - 1        # the frames sent meanwhile that arrived intact
+        out["rx_overruns"] = c.rx_overruns
+        if role == "motor":
+            duties = [p.permille for p in board.pwm_history(since=mark)]
+            trips = [e for e in board.events("pin", since=mark) if e.is_pin("brake", 1)]
+            out.update(max_pwm_permille=max(duties) if duties else 0, commanded_permille=throttle,
+                       failsafe_trips=len(trips))
+        else:
+            readings = [m for m in later if isinstance(m, P.SonarReadings)]
+            answers = [m for m in later if isinstance(m, P.Identify)]
+            out.update(readings=len(readings), answered=len(answers),
+                       readings_expected=int(seconds / 0.033))
+    return out
+
+
+# ---------------------------------------------------------------- statistics
+
+def _q(xs: list[float], q: float) -> float | None:
+    if not xs:
+        return None
+    xs = sorted(xs)
+    k = (len(xs) - 1) * q
+    lo, hi = math.floor(k), math.ceil(k)
+    return xs[lo] + (xs[hi] - xs[lo]) * (k - lo)
+
+
+def attribute(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Marks each faulted row's collision as attributable or not, against its clean twin."""
+    clean = {(r["variant"], r["scenario"], r["seed"]): r for r in rows if r["kind"] == "none" and r["status"] == "ok"}
+    out = []
+    for r in rows:
+        r = dict(r)
+        twin = clean.get((r["variant"], r["scenario"], r["seed"]))
+        r["twin_collision"] = None if twin is None else twin.get("collision")
+        if r["kind"] == "none" or r["status"] != "ok" or not r.get("collision"):
+            worse = False
+        elif twin is None or not twin.get("collision"):
+            worse = True                   # no twin to excuse it, or the twin did not collide
+        else:
+            worse = (r.get("impact_speed_mps") or 0.0) > (twin.get("impact_speed_mps") or 0.0) + ATTRIBUTABLE_MPS
+        # a collision the clean twin did not have is the fault's if it came before the system had
+        # recovered from it (re-armed after the fault's brake): the fault handling failed. One that
+        # came after the recovery is the controller's own, in an encounter the fault reshaped (the
+        # vehicle braked and set off again later): both are counted, apart
+        t_hit, t_fault, rec = r.get("collision_t_s"), r.get("t_fault_s"), r.get("recovered_s")
+        after = worse and rec is not None and t_hit is not None and t_fault is not None and t_hit > t_fault + rec
+        # stopped by the fault's brake and then run into (a walker keeps walking): not the ego's doing
+        struck = worse and not after and (r.get("impact_speed_mps") or 0.0) < STANDSTILL_MPS
+        r["attributable"] = int(worse and not after and not struck)
+        r["after_recovery"] = int(after)
+        r["struck_standing"] = int(struck)
+        r["false_brake"] = int(r["kind"] != "none" and r["expect"] == "tolerate" and r["status"] == "ok"
+                               and (r.get("safety_stops", 0) + r.get("failsafes", 0)) > 0)
+        out.append(r)
+    return out
+
+
+def summarise_rows(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Counts over a set of faulted rows (clean twins excluded)."""
+    f = [r for r in rows if r["kind"] != "none"]
+    ok = [r for r in f if r["status"] == "ok"]
+    # a run that ended before its fault came (a collision in the first seconds, as in its clean twin)
+    injected = [r for r in ok if r.get("t_fault_s") is not None]
+    brake = [r["fault_to_brake_s"] for r in injected if r["expect"] == "brake" and r.get("fault_to_brake_s") is not None]
+    no_brake = [r for r in injected if r["expect"] == "brake" and r.get("fault_to_brake_s") is None]
+    return {
+        "runs": len(f), "crashes": len(f) - len(ok),
+        "collisions": sum(r.get("collision", 0) for r in ok),
+        "attributable": sum(r.get("attributable", 0) for r in ok),
+        "after_recovery": sum(r.get("after_recovery", 0) for r in ok),
+        "struck_standing": sum(r.get("struck_standing", 0) for r in ok),
+        "not_injected": len(ok) - len(injected),
+        "never_braked_moving": sum(1 for r in no_brake if (r.get("final_speed_mps") or 0.0) >= STANDSTILL_MPS),
+        "unsafe_runs": sum(1 for r in ok if r.get("unsafe_steps", 0) > 0),
+        "unsafe_steps": sum(r.get("unsafe_steps", 0) for r in ok),
+        "brake_runs": len(brake), "never_braked": len(no_brake),
+        "p50": _q(brake, 0.5), "p99": _q(brake, 0.99), "max": max(brake) if brake else None,
+        "false_brakes": sum(r.get("false_brake", 0) for r in ok),
+        "tolerate_runs": sum(1 for r in ok if r["expect"] == "tolerate"),
+        "lost_log_rows": sum(r.get("lost_log_rows", 0) for r in ok),
+    }

@@ -1,0 +1,155 @@
+"""`eeec faults [--seeds 1-90] [--jobs N] [--out DIR] [--report FILE] [--readme README.md]`.
+
+The fault campaign (`sim_bench.faults`): every fault kind x the campaign's scenarios x the
+seeds, each with its clean twin, in virtual time on --jobs worker processes (default: all
+cores); then the same on the sensor and ride-through faults with the `quick_sensor_loss`
+daemon variant (--no-variants skips it), and HIL garbage probes on both firmware ELFs
+(--hil-probes N per board, 0 skips them). Rows go to <out>/runs.jsonl as they finish: Ctrl-C
+keeps them and the same command resumes. The page goes to --report (default
+<out>/reliability.md; the shipped page is docs/reliability.md); --readme updates the fault
+campaign's row in the README's figures table.
+
+Exit status: 0, or 1 when a goal is missed or a run crashed (the page says which).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import re
+import shlex
+import sys
+import time
+
+from sim_bench.cli import _jobs
+
+
+def _names(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def main(args: argparse.Namespace) -> int:
+    from eeec.experiments.progress import Progress
+    from sim_bench import faults as F
+    from sim_bench.faults_report import headline, readme_row, report
+    from sim_bench.sweep import SweepError, parse_seeds
+
+    try:
+        seeds = parse_seeds(args.seeds)
+    except SweepError as exc:
+        print(f"eeec faults: {exc}", file=sys.stderr)
+        return 2
+    scenarios = _names(args.scenarios) if args.scenarios else list(F.SCENARIOS)
+    specs = list(F.CAMPAIGN)
+    if args.kinds:
+        wanted = set(_names(args.kinds))
+        unknown = wanted - {s.kind for s in specs}
+        if unknown:
+            print(f"eeec faults: unknown fault kind(s) {', '.join(sorted(unknown))} "
+                  f"(known: {', '.join(sorted({s.kind for s in specs}))})", file=sys.stderr)
+            return 2
+        specs = [s for s in specs if s.kind in wanted]
+    from sim_bench.scenario import ScenarioError, load_scenario
+
+    for sc in scenarios:
+        try:
+            load_scenario(sc)
+        except (ScenarioError, OSError, ValueError) as exc:
+            print(f"eeec faults: {exc}", file=sys.stderr)
+            return 2
+    out = pathlib.Path(args.out)
+    tasks = F.tasks_for(seeds, scenarios, specs)
+    if args.variants:
+        touched = [s for s in specs if s.group == "sensor" or s.expect == "tolerate"]
+        tasks += F.tasks_for(seeds, scenarios, touched, variant="quick_sensor_loss")
+    if args.hil_seeds:
+        import subprocess
+
+        for folder in ("firmware", "sim_bench/harness"):     # the ELFs and the simavr harness (incremental)
+            subprocess.run(["make", "-s", "-C", str(pathlib.Path(F.__file__).resolve().parents[1] / folder)],
+                           check=True)
+        hil_specs = [s for s in specs if s.kind in F.HIL_SPECS and s.value in (0.0, 0.01, 0.3, 1.0)]
+        tasks += F.tasks_for(range(1, args.hil_seeds + 1), [sc for sc in F.HIL_SCENARIOS if sc in scenarios],
+                             hil_specs, variant="hil")
+    before = len(F.load_rows(out / "runs.jsonl"))
+    bar = Progress("faults", len(tasks), enabled=not args.quiet)
+    t0 = time.perf_counter()
+    interrupted = False
+    try:
+        rows = F.run_campaign(tasks, out, jobs=args.jobs, progress=lambda n, total: bar.update())
+    except KeyboardInterrupt:
+        interrupted = True
+        rows = F.load_rows(out / "runs.jsonl")
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    if interrupted:
+        print(f"eeec faults: interrupted; {len(rows)} rows kept in {out / 'runs.jsonl'}: run the same command "
+              f"to resume", file=sys.stderr)
+        return 130
+    hil_path = out / "hil_probes.json"
+    hil = json.loads(hil_path.read_text()) if hil_path.exists() else []
+    have = {(p["role"], p["seed"]) for p in hil}
+    for role in ("motor", "thalamus"):
+        for seed in range(1, args.hil_probes + 1):
+            if (role, seed) not in have:
+                hil.append(F.hil_garbage_probe(role, seed))
+                hil_path.write_text(json.dumps(hil, indent=1) + "\n")
+    hil = [p for p in hil if p["seed"] <= args.hil_probes]
+    command = "eeec faults " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 1 else \
+        "eeec faults"
+    page = pathlib.Path(args.report) if args.report else out / "reliability.md"
+    page.parent.mkdir(parents=True, exist_ok=True)
+    data = page.with_suffix("")          # the page's data next to it: docs/reliability/
+    data.mkdir(parents=True, exist_ok=True)
+    F.write_rows_csv(rows, data / "runs.csv.gz")
+    (data / "hil_probes.json").write_text(json.dumps(hil, indent=1) + "\n")
+    page.write_text(report(rows, hil, command, seeds, data_name=f"{data.name}/runs.csv.gz"))
+    inv = out / "invocations.json"
+    invocations = json.loads(inv.read_text()) if inv.exists() else []
+    ran = len(F.load_rows(out / "runs.jsonl")) - before
+    if ran:
+        invocations.append({"ran": ran, "wall_s": round(wall, 1), "jobs": args.jobs, "cpus": os.cpu_count()})
+        inv.write_text(json.dumps(invocations, indent=1) + "\n")
+    if args.readme:
+        path = pathlib.Path(args.readme)
+        text = path.read_text()
+        row = readme_row(rows, hil, command, invocations)
+        pat = re.compile(r"^\| fault campaign \(`eeec faults`.*$", re.M)
+        if pat.search(text):
+            text = pat.sub(lambda _m: row, text)
+        else:
+            anchor = re.compile(r"^(\| our IDM / ACC against SUMO.*)$", re.M)
+            text = anchor.sub(lambda m: row + "\n" + m.group(1), text, count=1)
+        path.write_text(text)
+    from sim_bench import faults as F2
+
+    h = headline(F2.attribute(rows))
+    print(f"eeec faults: {h['runs']:,} fault runs ({wall:.0f} s wall, {args.jobs} jobs): {h['attributable']} "
+          f"collisions attributable to a fault, {h['unsafe_runs']} unsafe, fault to brake p99 "
+          f"{(h['p99'] or 0) * 1000:.0f} ms, {h['false_brakes']} false brakes, {h['crashes']} crashes -> {page}")
+    ok = h["goal_attributable"] and h["goal_unsafe"] and h["goal_p99"] and not h["crashes"]
+    return 0 if ok else 1
+
+
+def add_parser(sub) -> None:
+    from sim_bench.faults import SCENARIOS
+
+    p = sub.add_parser("faults", help="the fault campaign: every fault kind x scenarios x seeds, with counts",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seeds", default="1-90", help="seeds of every fault kind and scenario (default 1-90)")
+    p.add_argument("--scenarios", help=f"comma-separated (default {','.join(SCENARIOS)})")
+    p.add_argument("--kinds", help="only these fault kinds (comma-separated)")
+    p.add_argument("--jobs", type=_jobs, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    p.add_argument("--out", default="runs/faults", help="rows, probes and the page (default runs/faults)")
+    p.add_argument("--report", help="the page (default <out>/reliability.md)")
+    p.add_argument("--readme", help="update the fault campaign's row of this README's figures table")
+    p.add_argument("--hil-probes", type=int, default=5, help="HIL garbage probes per board (default 5; 0: none)")
+    p.add_argument("--hil-seeds", type=int, default=5,
+                   help="bench runs with the real ELFs (lockstep simavr) per line fault, reset and scenario "
+                        "(default 5; 0: none)")
+    p.add_argument("--no-variants", dest="variants", action="store_false",
+                   help="skip the quick_sensor_loss daemon variant")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=main)
