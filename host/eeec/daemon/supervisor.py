@@ -62,7 +62,6 @@ class LinkSupervisor:
         self.identify_deadline = 0.0
         self.next_identify_request = 0.0
         self.last_rx = float("-inf")
-        self.opened_at = float("-inf")
         self.quiet_until = float("-inf")   # boot wait: nothing is written before this
         self.booting = False
         self.last_identify_request = float("-inf")
@@ -153,7 +152,6 @@ class LinkSupervisor:
         self.generation += 1
         self.state = IDENTIFYING
         self.identity = None
-        self.opened_at = now
         self.last_rx = now
         if self.inbox is not None:
             self.reader = Reader(self.role, self.generation, port, self.inbox, self.clock)
