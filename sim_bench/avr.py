@@ -127,6 +127,16 @@ class PwmState:
     top: int
 
 
+@dataclasses.dataclass(frozen=True)
+class LedState:
+    """A PWM output without a direction (the motor board's fear indicator, ``fear`` lines)."""
+
+    permille: int
+    t_us: int
+    ocr: int
+    top: int
+
+
 class AvrBoard:
     """A firmware ELF running in the harness as the thalamus or motor board."""
 
@@ -179,6 +189,7 @@ class AvrBoard:
         self._dropped = 0                # events trimmed off the front so far
         self._pins: dict[str, PinState] = {}
         self._pwm: PwmState | None = None
+        self._fear: LedState | None = None
         self._stderr: collections.deque[str] = collections.deque(maxlen=200)
         self._eof = False
         self._closed = False
@@ -304,6 +315,8 @@ class AvrBoard:
         elif ev.kind == "pwm" and t is not None:
             self._pwm = PwmState(ev.int("duty"), ev.int("dir"), t,
                                  int(ev.fields.get("ocr", 0)), int(ev.fields.get("top", 0)))
+        elif ev.kind == "fear" and t is not None:
+            self._fear = LedState(ev.int("duty"), t, int(ev.fields.get("ocr", 0)), int(ev.fields.get("top", 0)))
 
     # ---- state --------------------------------------------------------------
 
@@ -331,6 +344,16 @@ class AvrBoard:
     def pwm_permille(self) -> int | None:
         p = self.pwm
         return p.permille if p else None
+
+    @property
+    def fear(self) -> LedState | None:
+        """The motor board's fear indicator (FEAR_LED_PIN): duty, OCR and TOP, when it last changed."""
+        with self._cond:
+            return self._fear
+
+    def fear_history(self, since: int = 0) -> list[LedState]:
+        return [LedState(e.int("duty"), e.t_us or 0, int(e.fields.get("ocr", 0)), int(e.fields.get("top", 0)))
+                for e in self.events("fear", since)]
 
     def events(self, kind: str | None = None, since: int = 0) -> list[Event]:
         """Copy of the event history (optionally one kind, from index `since`)."""

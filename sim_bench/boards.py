@@ -665,7 +665,6 @@ class MotorBoard(EmulatedBoard):
         self.actuation: Actuation = BRAKE       # what the pins drive; braked until the logic says otherwise
         self._pins: tuple | None = None
         self.last_command_seq = 0
-        self.fear_level = 0
         self.command_effects: list[int] = []    # C["CMD_*"] of every command, newest last (bounded)
         self._was_armed = False
         self._ticks_in: int | None = None
@@ -702,7 +701,14 @@ class MotorBoard(EmulatedBoard):
             self._ticks_in = ticks
 
     # -- protocol ---------------------------------------------------------------------
+    def fear_shown(self, now: float) -> fwlogic.FearShown:
+        """What the fear indicator pin shows now (the firmware's FearDisplay)."""
+        return self.logic.fear_show(self.board_ms(now))
+
     def _handle_own(self, msg: P.Message, now: float) -> None:
+        if isinstance(msg, P.FearState):
+            self.logic.fear_state(self.board_ms(now), msg.level, msg.intensity_permille)
+            return
         if not isinstance(msg, P.MotorCommand):
             return
         effect = self.logic.command(self.board_ms(now), int(msg.mode), msg.throttle_permille, msg.brake_level)
@@ -711,7 +717,6 @@ class MotorBoard(EmulatedBoard):
         if effect == C["CMD_INVALID"]:
             return
         self.last_command_seq = msg.command_seq
-        self.fear_level = msg.fear_level
 
     def _reply_to_request(self, message_id: int, now: float) -> P.Message | None:
         if message_id == P.MotorStatus.ID:
@@ -794,6 +799,7 @@ class MotorBoard(EmulatedBoard):
 
     def status(self, now: float) -> P.MotorStatus:
         out = self.output or self.logic.step(self.board_ms(now))
+        fear = self.logic.fear_show(self.board_ms(now))
         um = self.um_per_tick
         if out.pwm_permille == 0:
             direction = P.Direction.STOPPED
@@ -809,4 +815,5 @@ class MotorBoard(EmulatedBoard):
             brake_level=out.brake_level,
             failsafe_state=P.FailsafeState.ARMED if out.armed else P.FailsafeState.FAILSAFE,
             failsafe_reason=P.FailsafeReason(out.failsafe_reason),
-            command_age_ms=min(age, 0xFFFF), last_command_seq=self.last_command_seq, fear_level=self.fear_level)
+            command_age_ms=min(age, 0xFFFF), last_command_seq=self.last_command_seq,
+            fear_level=fear.level, fear_display=P.FearDisplay(fear.show))

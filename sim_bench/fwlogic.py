@@ -23,7 +23,7 @@ from typing import Any
 REPO = pathlib.Path(__file__).resolve().parents[1]
 HEADER = REPO / "firmware" / "lib" / "eeec_logic" / "eeec_logic_capi.h"
 DEFAULT_LIB = REPO / "firmware" / "build" / "native" / "libeeec_fw_logic.so"
-CAPI_VERSION_EXPECTED = 3
+CAPI_VERSION_EXPECTED = 4
 
 
 class FwLogicError(RuntimeError):
@@ -62,6 +62,10 @@ class _MotorOutput(ctypes.Structure):
                 ("armed", ctypes.c_uint8), ("failsafe_reason", ctypes.c_uint8), ("last_reason", ctypes.c_uint8),
                 ("mode", ctypes.c_uint8), ("target_permille", ctypes.c_int16), ("trips", ctypes.c_uint16),
                 ("command_age_ms", ctypes.c_uint32)]
+
+
+class _FearOutput(ctypes.Structure):
+    _fields_ = [("duty_permille", ctypes.c_uint16), ("show", ctypes.c_uint8), ("level", ctypes.c_uint8)]
 
 
 class _SonarReading(ctypes.Structure):
@@ -130,6 +134,9 @@ def _declare(lib: ctypes.CDLL) -> None:
         "eeec_motor_config_get": (i32, [vp, i]),
         "eeec_motor_command": (i, [vp, u32, i, i16, i]),
         "eeec_motor_step": (None, [vp, u32, P(_MotorOutput)]),
+        "eeec_motor_fear_state": (i, [vp, u32, i, i]),
+        "eeec_motor_fear_show": (None, [vp, u32, P(_FearOutput)]),
+        "eeec_fear_level_duty": (i, [i]),
         "eeec_wheel_speed_mm_s": (i32, [i32, u32, u32]),
         "eeec_sonar_echo_us_to_mm": (u32, [u32, u16]),
         "eeec_sonar_mm_to_echo_us": (u32, [u32, u16]),
@@ -259,6 +266,7 @@ class MotorLogic(_Handle):
     def __init__(self) -> None:
         super().__init__()
         self._out = _MotorOutput()
+        self._fear_out = _FearOutput()
 
     def boot(self, now_ms: int, reason: int = C["FS_BOOT"]) -> None:
         self._lib.eeec_motor_boot(self._h, _u32(now_ms), reason)
@@ -274,6 +282,29 @@ class MotorLogic(_Handle):
         return MotorOutput(o.applied_permille, o.pwm_permille, bool(o.reverse), bool(o.brake), o.brake_level,
                            bool(o.armed), o.failsafe_reason, o.last_reason, o.mode, o.target_permille, o.trips,
                            o.command_age_ms)
+
+
+    def fear_state(self, now_ms: int, level: int, intensity_permille: int) -> bool:
+        """A FearState from the host: True when obeyed (False: out of range, nothing changed)."""
+        return bool(self._lib.eeec_motor_fear_state(self._h, _u32(now_ms), int(level), int(intensity_permille)))
+
+    def fear_show(self, now_ms: int) -> FearShown:
+        """What the fear indicator shows at now_ms (failsafe as of the last step())."""
+        o = self._fear_out
+        self._lib.eeec_motor_fear_show(self._h, _u32(now_ms), ctypes.byref(o))
+        return FearShown(o.duty_permille, o.show, o.level)
+
+
+@dataclass(frozen=True)
+class FearShown:
+    duty_permille: int       # 0..1000 on the fear indicator pin
+    show: int                # protocol FearDisplay (C["FEAR_SHOW_*"])
+    level: int               # last level obeyed: MotorStatus.fear_level
+
+
+def fear_level_duty(level: int) -> int:
+    """The firmware's brightness map, permille per fear level."""
+    return int(load().eeec_fear_level_duty(int(level)))
 
 
 def wheel_speed_mm_s(ticks: int, dt_us: int, um_per_tick: int) -> int:

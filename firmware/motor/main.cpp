@@ -1,4 +1,5 @@
-// Motor board (Arduino Mega 2560): MotorCommand -> PWM, direction, brake.
+// Motor board (Arduino Mega 2560): MotorCommand -> PWM, direction, brake;
+// FearState -> the fear indicator (PWM LED on D46).
 //
 // Thin glue: the failsafe state machine and the comfort ramps are in
 // lib/eeec_logic (unit-tested natively, and run by the bench through the C
@@ -7,6 +8,8 @@
 // PWM: Timer 4 in mode 14 (fast PWM, TOP = ICR4) at 20 kHz on OC4A (D6),
 // configured here rather than with analogWrite(), whose phase-correct 8-bit
 // mode at 490 Hz is audible and invisible to simavr. Brake: active high.
+// Fear indicator: Timer 5 in mode 14 at 1 kHz on OC5A (D46); what it shows
+// (level, stale, failsafe) is lib/eeec_logic's FearDisplay.
 // Watchdog: 250 ms; a watchdog reset comes back as failsafe(watchdog_reset).
 #include <Arduino.h>
 #include <avr/io.h>
@@ -16,6 +19,7 @@
 #include "board_config.h"
 #include "board_core.h"
 #include "eeec_protocol.h"
+#include "fear_display.h"
 #include "link_policy.h"
 #include "motor_logic.h"
 #include "pins.h"
@@ -26,6 +30,10 @@ namespace P = eeec::proto;
 // the timer's TOP and the PWM frequency both live in pins.h: they must agree with the clock
 static_assert(static_cast<uint32_t>(F_CPU) / (MOTOR_PWM_TOP + 1UL) == MOTOR_PWM_HZ,
               "MOTOR_PWM_TOP does not give MOTOR_PWM_HZ at this F_CPU (prescaler 1, fast PWM)");
+static_assert(static_cast<uint32_t>(F_CPU) / FEAR_LED_PRESCALER / (FEAR_LED_TOP + 1UL) == FEAR_LED_HZ,
+              "FEAR_LED_TOP does not give FEAR_LED_HZ at this F_CPU (prescaler 8, fast PWM)");
+static_assert(FEAR_LED_TIMER == 5 && FEAR_LED_CHANNEL == 'A' && FEAR_LED_PRESCALER == 8,
+              "fear_led_init() programs Timer 5 channel A with prescaler 8");
 
 namespace {
 
@@ -38,7 +46,9 @@ eeec::Periodic led_blink(250);
 uint16_t applied_generation = 0xFFFF;
 bool was_armed = false;
 uint16_t last_command_seq = 0;
-uint8_t fear_level = 0;
+eeec::FearDisplay fear;
+eeec::FearDisplayOut fear_out = {0, eeec::FEAR_SHOW_STALE, 0};
+uint16_t fear_duty_now = 0xFFFF;  // forces the first write
 uint16_t pwm_now = 0xFFFF;  // forces the first write
 int16_t speed_mm_s = 0;
 int32_t odometer_mm = 0;
@@ -92,6 +102,39 @@ void pwm_write(uint16_t permille) {
     ocr = ocr ? ocr - 1u : 0u;
     OCR4A = static_cast<uint16_t>(ocr);  // double-buffered: takes effect at BOTTOM
     TCCR4A |= _BV(COM4A1);
+}
+
+// ---- fear indicator on Timer 5, mode 14 (WGM53:0 = 1110), prescaler 8
+void fear_led_init() {
+    pinMode(FEAR_LED_PIN, OUTPUT);
+    digitalWrite(FEAR_LED_PIN, LOW);
+    TCCR5A = 0;
+    TCCR5B = 0;
+    TCNT5 = 0;
+    ICR5 = FEAR_LED_TOP;
+    OCR5A = 0;
+    TCCR5A = _BV(WGM51);
+    TCCR5B = _BV(WGM53) | _BV(WGM52) | _BV(CS51);
+}
+
+void fear_led_write(uint16_t permille) {
+    if (permille == fear_duty_now) { return; }
+    fear_duty_now = permille;
+    if (permille == 0) {  // as pwm_write: OCR = 0 would still light it for one count
+        TCCR5A &= static_cast<uint8_t>(~(_BV(COM5A1) | _BV(COM5A0)));
+        digitalWrite(FEAR_LED_PIN, LOW);
+        return;
+    }
+    if (permille > 1000) { permille = 1000; }
+    uint32_t ocr = (static_cast<uint32_t>(permille) * (FEAR_LED_TOP + 1u) + 500u) / 1000u;
+    ocr = ocr ? ocr - 1u : 0u;
+    OCR5A = static_cast<uint16_t>(ocr);
+    TCCR5A |= _BV(COM5A1);
+}
+
+void update_fear(uint32_t now_ms) {
+    fear_out = fear.show(now_ms, !logic.failsafe().armed());
+    fear_led_write(fear_out.duty_permille);
 }
 
 // Pin levels last written (0xFF = unknown): outputs are written only when
@@ -161,7 +204,8 @@ void send_status(bool droppable) {
     m.failsafe_reason = static_cast<P::FailsafeReason>(fs.reason());
     m.command_age_ms = age > 0xFFFFu ? 0xFFFFu : static_cast<uint16_t>(age);
     m.last_command_seq = last_command_seq;
-    m.fear_level = fear_level;
+    m.fear_level = fear_out.level;
+    m.fear_display = static_cast<P::FearDisplay>(fear_out.show);
     core.send(m, droppable);
 }
 
@@ -184,9 +228,11 @@ void handle(const P::FrameDecoder& f) {
         in.brake_level = c.brake_level;
         if (logic.command(in, millis()) == eeec::CMD_INVALID) { return; }
         last_command_seq = c.command_seq;
-        fear_level = c.fear_level;
         apply_outputs(logic.output());  // emergency_stop acts now, not at the next step
         track_failsafe();
+    } else if (f.msg_id() == P::FearState::ID) {
+        P::FearState s;
+        if (f.get(s) && fear.state(s.level, s.intensity_permille, millis())) { update_fear(millis()); }
     } else if (f.msg_id() == P::Request::ID) {
         P::Request r;
         if (f.get(r) && r.message_id == P::MotorStatus::ID) { send_status(false); }
@@ -202,6 +248,7 @@ void setup() {
     pinMode(MOTOR_DIR_PIN, OUTPUT);
     write_pin(MOTOR_DIR_PIN, 0, &dir_now);
     pwm_init();
+    fear_led_init();
     pinMode(MOTOR_LED_PIN, OUTPUT);
 
 #if EEEC_ENCODER_MODE != 0
@@ -217,6 +264,8 @@ void setup() {
     const uint32_t now = millis();
     logic.boot(now, eeec::watchdog_reset() ? eeec::FS_WATCHDOG_RESET : eeec::FS_BOOT);
     apply_outputs(logic.output());
+    fear.boot(now);
+    update_fear(now);
     core.begin(MOTOR_SERIAL_BAUD);
     core.event(P::EventCode::failsafe_entered, logic.failsafe().reason());
     was_armed = false;
@@ -234,6 +283,7 @@ void loop() {
     now_ms = millis();
     apply_outputs(logic.step(now_ms));
     track_failsafe();
+    update_fear(now_ms);
 
     if (status_timer.due(now_ms)) {
         update_speed();

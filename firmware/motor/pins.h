@@ -49,6 +49,22 @@
 #define ENCODER_B_BIT 5
 #define ENCODER_B_INT 5 /* unused as an interrupt: read as a plain input */
 
+/* fear indicator (paper step 6a, fear expression): a PWM LED or brake-light
+ * lamp driver on OC5A (D46). Timer/Counter 5, mode 14 (fast PWM, TOP = ICR5),
+ * prescaler 8: f = 16 MHz / 8 / (ICR5 + 1) = 1 kHz (no flicker), 2000 steps,
+ * duty (OCR5A + 1) / (ICR5 + 1), 0 % = OC5A disconnected and the pin low, as
+ * for the motor PWM. Brightness by fear level, the stale blink and the
+ * failsafe display: lib/eeec_logic/src/fear_display.h. Timer 0 (millis) and
+ * Timer 4 (motor PWM) are not touched; OC5B/OC5C (D45/D44) stay plain pins. */
+#define FEAR_LED_PIN 46
+#define FEAR_LED_PORT 'L'
+#define FEAR_LED_BIT 3
+#define FEAR_LED_TIMER 5
+#define FEAR_LED_CHANNEL 'A' /* OC5A, compare register OCR5A */
+#define FEAR_LED_PRESCALER 8
+#define FEAR_LED_TOP 1999    /* ICR5 */
+#define FEAR_LED_HZ 1000
+
 /* on-board LED: on = armed, blinking 2 Hz = failsafe */
 #define MOTOR_LED_PIN 13
 #define MOTOR_LED_PORT 'B'

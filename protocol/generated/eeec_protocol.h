@@ -25,8 +25,8 @@
 namespace eeec {
 namespace proto {
 
-static const uint32_t SCHEMA_HASH = 0x78AA92CCUL;  ///< full hash of the definition (Identify)
-static const uint16_t SCHEMA_HASH16 = 0x92CCu;  ///< low 16 bits, in every frame header
+static const uint32_t SCHEMA_HASH = 0x67A9DC68UL;  ///< full hash of the definition (Identify)
+static const uint16_t SCHEMA_HASH16 = 0xDC68u;  ///< low 16 bits, in every frame header
 static const uint8_t PROTOCOL_VERSION = 1;
 static const uint8_t HEADER_SIZE = 6;
 static const uint8_t MAX_PAYLOAD = 64;
@@ -376,6 +376,32 @@ inline const char* to_string(EventCode v) {
         case EventCode::config_changed: return "config_changed";
         case EventCode::sensor_fault: return "sensor_fault";
         case EventCode::frame_refused: return "frame_refused";
+    }
+    return "?";
+}
+#endif
+
+/// What the motor board's fear indicator (FEAR_LED, firmware/README.md) shows now.
+enum class FearDisplay : uint8_t {
+    level = 0,  ///< the level of the last FearState, fresh (brightness by level)
+    stale = 1,  ///< no FearState for more than EEEC_FEAR_STALE_MS (1 s) or none since boot: a dim 1 Hz blink
+    failsafe = 2,  ///< the board is in failsafe (braked on its own): steady full brightness, like a brake light
+};
+inline bool is_valid(FearDisplay v) {
+    switch (v) {
+        case FearDisplay::level:
+        case FearDisplay::stale:
+        case FearDisplay::failsafe:
+            return true;
+    }
+    return false;
+}
+#ifdef EEEC_PROTOCOL_HAS_NAMES
+inline const char* to_string(FearDisplay v) {
+    switch (v) {
+        case FearDisplay::level: return "level";
+        case FearDisplay::stale: return "stale";
+        case FearDisplay::failsafe: return "failsafe";
     }
     return "?";
 }
@@ -775,22 +801,20 @@ inline bool unpack(const uint8_t* p, uint8_t len, SonarReadings& m) {
     return is_valid(m);
 }
 
-/// 0x20 MotorCommand (7 bytes, from host): The host's command, at the control rate. The host runs the speed loop; the firmware ramps throttle and enforces the command timeout.
+/// 0x20 MotorCommand (6 bytes, from host): The host's command, at the control rate. The host runs the speed loop; the firmware ramps throttle and enforces the command timeout.
 struct MotorCommand {
-    enum : uint8_t { ID = 0x20, PAYLOAD_SIZE = 7 };
+    enum : uint8_t { ID = 0x20, PAYLOAD_SIZE = 6 };
     uint16_t command_seq;  ///< increments per command; echoed in MotorStatus.last_command_seq
     MotorMode mode;
     int16_t throttle_permille;  ///< [permille]; signed duty target; < 0 reverses; range -1000..1000
     uint8_t brake_level;  ///< 0 = released, 255 = full; range 0..255
-    uint8_t fear_level;  ///< Very Low (0) .. Very High (4), for the display only; range 0..4
 };
 
 inline bool operator==(const MotorCommand& a, const MotorCommand& b) {
     return a.command_seq == b.command_seq &&
            a.mode == b.mode &&
            a.throttle_permille == b.throttle_permille &&
-           a.brake_level == b.brake_level &&
-           a.fear_level == b.fear_level;
+           a.brake_level == b.brake_level;
 }
 inline bool operator!=(const MotorCommand& a, const MotorCommand& b) { return !(a == b); }
 
@@ -798,8 +822,7 @@ inline bool operator!=(const MotorCommand& a, const MotorCommand& b) { return !(
 inline bool is_valid(const MotorCommand& m) {
     return is_valid(m.mode) &&
            m.throttle_permille >= -1000 &&
-           m.throttle_permille <= 1000 &&
-           m.fear_level <= 4;
+           m.throttle_permille <= 1000;
 }
 
 /// Writes exactly MotorCommand::PAYLOAD_SIZE bytes.
@@ -808,7 +831,6 @@ inline void pack(const MotorCommand& m, uint8_t* p) {
     put_u8(p + 2, static_cast<uint8_t>(m.mode));
     put_i16(p + 3, m.throttle_permille);
     put_u8(p + 5, m.brake_level);
-    put_u8(p + 6, m.fear_level);
 }
 
 /// False if the length is wrong or a field is out of range (`m` is then unspecified).
@@ -818,13 +840,12 @@ inline bool unpack(const uint8_t* p, uint8_t len, MotorCommand& m) {
     m.mode = static_cast<MotorMode>(get_u8(p + 2));
     m.throttle_permille = get_i16(p + 3);
     m.brake_level = get_u8(p + 5);
-    m.fear_level = get_u8(p + 6);
     return is_valid(m);
 }
 
-/// 0x21 MotorStatus (24 bytes, from motor): Every status_interval_ms: what the motor board is actually doing.
+/// 0x21 MotorStatus (25 bytes, from motor): Every status_interval_ms: what the motor board is actually doing.
 struct MotorStatus {
-    enum : uint8_t { ID = 0x21, PAYLOAD_SIZE = 24 };
+    enum : uint8_t { ID = 0x21, PAYLOAD_SIZE = 25 };
     uint32_t board_time_ms;  ///< [ms]
     int16_t applied_permille;  ///< [permille]; PWM duty now applied (after ramps), signed; range -1000..1000
     int16_t target_permille;  ///< [permille]; duty the ramp is heading to; range -1000..1000
@@ -837,7 +858,8 @@ struct MotorStatus {
     FailsafeReason failsafe_reason;
     uint16_t command_age_ms;  ///< [ms]; time since the last valid MotorCommand (saturates at 65535)
     uint16_t last_command_seq;
-    uint8_t fear_level;  ///< level shown on the display; range 0..4
+    uint8_t fear_level;  ///< level of the last FearState obeyed (0 if none since boot): the level the indicator shows when fear_display is level; range 0..4
+    FearDisplay fear_display;  ///< what the fear indicator shows now
 };
 
 inline bool operator==(const MotorStatus& a, const MotorStatus& b) {
@@ -853,7 +875,8 @@ inline bool operator==(const MotorStatus& a, const MotorStatus& b) {
            a.failsafe_reason == b.failsafe_reason &&
            a.command_age_ms == b.command_age_ms &&
            a.last_command_seq == b.last_command_seq &&
-           a.fear_level == b.fear_level;
+           a.fear_level == b.fear_level &&
+           a.fear_display == b.fear_display;
 }
 inline bool operator!=(const MotorStatus& a, const MotorStatus& b) { return !(a == b); }
 
@@ -867,7 +890,8 @@ inline bool is_valid(const MotorStatus& m) {
            is_valid(m.brake_state) &&
            is_valid(m.failsafe_state) &&
            is_valid(m.failsafe_reason) &&
-           m.fear_level <= 4;
+           m.fear_level <= 4 &&
+           is_valid(m.fear_display);
 }
 
 /// Writes exactly MotorStatus::PAYLOAD_SIZE bytes.
@@ -885,6 +909,7 @@ inline void pack(const MotorStatus& m, uint8_t* p) {
     put_u16(p + 19, m.command_age_ms);
     put_u16(p + 21, m.last_command_seq);
     put_u8(p + 23, m.fear_level);
+    put_u8(p + 24, static_cast<uint8_t>(m.fear_display));
 }
 
 /// False if the length is wrong or a field is out of range (`m` is then unspecified).
@@ -903,6 +928,40 @@ inline bool unpack(const uint8_t* p, uint8_t len, MotorStatus& m) {
     m.command_age_ms = get_u16(p + 19);
     m.last_command_seq = get_u16(p + 21);
     m.fear_level = get_u8(p + 23);
+    m.fear_display = static_cast<FearDisplay>(get_u8(p + 24));
+    return is_valid(m);
+}
+
+/// 0x22 FearState (3 bytes, from host): The agent's fear (paper step 6a: fear expression) for the motor board's fear indicator; the host sends it on every level change and every 200 ms (5 Hz). The board obeys it only from the host (link policy) and shows stale after EEEC_FEAR_STALE_MS without one. MotorStatus echoes the level. Controllers without a fear level send none.
+struct FearState {
+    enum : uint8_t { ID = 0x22, PAYLOAD_SIZE = 3 };
+    uint8_t level;  ///< fear level, Very Low (0) .. Very High (4): the indicator's brightness; range 0..4
+    uint16_t intensity_permille;  ///< [permille]; fear intensity (0..1 x 1000), for displays that show more than the level; range 0..1000
+};
+
+inline bool operator==(const FearState& a, const FearState& b) {
+    return a.level == b.level &&
+           a.intensity_permille == b.intensity_permille;
+}
+inline bool operator!=(const FearState& a, const FearState& b) { return !(a == b); }
+
+/// True if every field is in range (enum values defined, flags known, min/max).
+inline bool is_valid(const FearState& m) {
+    return m.level <= 4 &&
+           m.intensity_permille <= 1000;
+}
+
+/// Writes exactly FearState::PAYLOAD_SIZE bytes.
+inline void pack(const FearState& m, uint8_t* p) {
+    put_u8(p + 0, m.level);
+    put_u16(p + 1, m.intensity_permille);
+}
+
+/// False if the length is wrong or a field is out of range (`m` is then unspecified).
+inline bool unpack(const uint8_t* p, uint8_t len, FearState& m) {
+    if (len != FearState::PAYLOAD_SIZE) return false;
+    m.level = get_u8(p + 0);
+    m.intensity_permille = get_u16(p + 1);
     return is_valid(m);
 }
 
@@ -1001,6 +1060,60 @@ inline bool unpack(const uint8_t* p, uint8_t len, ConfigValue& m) {
     m.key = static_cast<ConfigKey>(get_u8(p + 0));
     m.value = get_i32(p + 1);
     m.status = static_cast<ConfigStatus>(get_u8(p + 5));
+    return is_valid(m);
+}
+
+/// 0x40 FearBroadcast (16 bytes, from host): V2V: a vehicle's fear expression for its neighbours (paper step 6a), one frame per UDP multicast datagram (docs/v2v.md); sender host. Unauthenticated: advisory, never a reason to accelerate.
+struct FearBroadcast {
+    enum : uint8_t { ID = 0x40, PAYLOAD_SIZE = 16 };
+    uint32_t vehicle_id;  ///< the sender's vehicle id ([v2v] vehicle_id); receivers drop ids they do not know
+    uint16_t seq;  ///< per-sender broadcast counter (wraps at 65536); receivers drop duplicates and stale ones
+    uint32_t time_ms;  ///< [ms]; sender's clock when sent (wraps every ~49.7 days); not synchronised between vehicles
+    uint8_t level;  ///< fear level, Very Low (0) .. Very High (4); range 0..4
+    uint16_t intensity_permille;  ///< [permille]; fear intensity (0..1 x 1000); range 0..1000
+    uint16_t speed_cm_s;  ///< [cm/s]; the sender's own speed (saturates at 65535)
+    uint8_t braking;  ///< 1 while the sender brakes (a brake command or an emergency stop); range 0..1
+};
+
+inline bool operator==(const FearBroadcast& a, const FearBroadcast& b) {
+    return a.vehicle_id == b.vehicle_id &&
+           a.seq == b.seq &&
+           a.time_ms == b.time_ms &&
+           a.level == b.level &&
+           a.intensity_permille == b.intensity_permille &&
+           a.speed_cm_s == b.speed_cm_s &&
+           a.braking == b.braking;
+}
+inline bool operator!=(const FearBroadcast& a, const FearBroadcast& b) { return !(a == b); }
+
+/// True if every field is in range (enum values defined, flags known, min/max).
+inline bool is_valid(const FearBroadcast& m) {
+    return m.level <= 4 &&
+           m.intensity_permille <= 1000 &&
+           m.braking <= 1;
+}
+
+/// Writes exactly FearBroadcast::PAYLOAD_SIZE bytes.
+inline void pack(const FearBroadcast& m, uint8_t* p) {
+    put_u32(p + 0, m.vehicle_id);
+    put_u16(p + 4, m.seq);
+    put_u32(p + 6, m.time_ms);
+    put_u8(p + 10, m.level);
+    put_u16(p + 11, m.intensity_permille);
+    put_u16(p + 13, m.speed_cm_s);
+    put_u8(p + 15, m.braking);
+}
+
+/// False if the length is wrong or a field is out of range (`m` is then unspecified).
+inline bool unpack(const uint8_t* p, uint8_t len, FearBroadcast& m) {
+    if (len != FearBroadcast::PAYLOAD_SIZE) return false;
+    m.vehicle_id = get_u32(p + 0);
+    m.seq = get_u16(p + 4);
+    m.time_ms = get_u32(p + 6);
+    m.level = get_u8(p + 10);
+    m.intensity_permille = get_u16(p + 11);
+    m.speed_cm_s = get_u16(p + 13);
+    m.braking = get_u8(p + 15);
     return is_valid(m);
 }
 
@@ -1117,6 +1230,17 @@ inline size_t encode(const MotorStatus& m, uint8_t seq, uint8_t* out, size_t cap
     return encode_motor_status(m, seq, out, cap, sender);
 }
 
+/// Encode a FearState frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
+inline size_t encode_fear_state(const FearState& m, uint8_t seq, uint8_t* out, size_t cap,
+                               uint8_t sender = EEEC_LOCAL_ROLE) {
+    uint8_t p[FearState::PAYLOAD_SIZE > 0 ? FearState::PAYLOAD_SIZE : 1];
+    pack(m, p);
+    return encode_frame(FearState::ID, p, FearState::PAYLOAD_SIZE, sender, seq, out, cap);
+}
+inline size_t encode(const FearState& m, uint8_t seq, uint8_t* out, size_t cap, uint8_t sender = EEEC_LOCAL_ROLE) {
+    return encode_fear_state(m, seq, out, cap, sender);
+}
+
 /// Encode a ConfigSet frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
 inline size_t encode_config_set(const ConfigSet& m, uint8_t seq, uint8_t* out, size_t cap,
                                uint8_t sender = EEEC_LOCAL_ROLE) {
@@ -1148,6 +1272,17 @@ inline size_t encode_config_value(const ConfigValue& m, uint8_t seq, uint8_t* ou
 }
 inline size_t encode(const ConfigValue& m, uint8_t seq, uint8_t* out, size_t cap, uint8_t sender = EEEC_LOCAL_ROLE) {
     return encode_config_value(m, seq, out, cap, sender);
+}
+
+/// Encode a FearBroadcast frame into `out`; returns bytes written incl. both delimiters, 0 if it does not fit.
+inline size_t encode_fear_broadcast(const FearBroadcast& m, uint8_t seq, uint8_t* out, size_t cap,
+                               uint8_t sender = EEEC_LOCAL_ROLE) {
+    uint8_t p[FearBroadcast::PAYLOAD_SIZE > 0 ? FearBroadcast::PAYLOAD_SIZE : 1];
+    pack(m, p);
+    return encode_frame(FearBroadcast::ID, p, FearBroadcast::PAYLOAD_SIZE, sender, seq, out, cap);
+}
+inline size_t encode(const FearBroadcast& m, uint8_t seq, uint8_t* out, size_t cap, uint8_t sender = EEEC_LOCAL_ROLE) {
+    return encode_fear_broadcast(m, seq, out, cap, sender);
 }
 
 /// Validates a payload against the message table (used by the decoder).
@@ -1193,6 +1328,11 @@ inline FrameError check_payload(uint8_t msg_id, const uint8_t* p, uint8_t len) {
             MotorStatus m;
             return unpack(p, len, m) ? FrameError::none : FrameError::invalid_field;
         }
+        case FearState::ID: {
+            if (len != FearState::PAYLOAD_SIZE) return FrameError::length;
+            FearState m;
+            return unpack(p, len, m) ? FrameError::none : FrameError::invalid_field;
+        }
         case ConfigSet::ID: {
             if (len != ConfigSet::PAYLOAD_SIZE) return FrameError::length;
             ConfigSet m;
@@ -1206,6 +1346,11 @@ inline FrameError check_payload(uint8_t msg_id, const uint8_t* p, uint8_t len) {
         case ConfigValue::ID: {
             if (len != ConfigValue::PAYLOAD_SIZE) return FrameError::length;
             ConfigValue m;
+            return unpack(p, len, m) ? FrameError::none : FrameError::invalid_field;
+        }
+        case FearBroadcast::ID: {
+            if (len != FearBroadcast::PAYLOAD_SIZE) return FrameError::length;
+            FearBroadcast m;
             return unpack(p, len, m) ? FrameError::none : FrameError::invalid_field;
         }
         default:
@@ -1224,9 +1369,11 @@ inline int16_t payload_size(uint8_t msg_id) {
         case SonarReadings::ID: return SonarReadings::PAYLOAD_SIZE;
         case MotorCommand::ID: return MotorCommand::PAYLOAD_SIZE;
         case MotorStatus::ID: return MotorStatus::PAYLOAD_SIZE;
+        case FearState::ID: return FearState::PAYLOAD_SIZE;
         case ConfigSet::ID: return ConfigSet::PAYLOAD_SIZE;
         case ConfigGet::ID: return ConfigGet::PAYLOAD_SIZE;
         case ConfigValue::ID: return ConfigValue::PAYLOAD_SIZE;
+        case FearBroadcast::ID: return FearBroadcast::PAYLOAD_SIZE;
         default: return -1;
     }
 }
@@ -1241,9 +1388,11 @@ inline const char* message_name(uint8_t msg_id) {
         case SonarReadings::ID: return "SonarReadings";
         case MotorCommand::ID: return "MotorCommand";
         case MotorStatus::ID: return "MotorStatus";
+        case FearState::ID: return "FearState";
         case ConfigSet::ID: return "ConfigSet";
         case ConfigGet::ID: return "ConfigGet";
         case ConfigValue::ID: return "ConfigValue";
+        case FearBroadcast::ID: return "FearBroadcast";
         default: return "?";
     }
 }
@@ -1251,7 +1400,7 @@ inline const char* message_name(uint8_t msg_id) {
 
 struct Schema {
     enum : uint8_t { HEADER_SIZE = 6, MAX_PAYLOAD = 64 };
-    enum : uint16_t { HASH16 = 0x92CCu };
+    enum : uint16_t { HASH16 = 0xDC68u };
     static FrameError check(uint8_t id, const uint8_t* p, uint8_t len) { return check_payload(id, p, len); }
 };
 

@@ -131,7 +131,6 @@ inline bool set_field(MotorCommand& m, const char* name, long long v) {
     if (strcmp(name, "mode") == 0) { m.mode = static_cast<MotorMode>(v); return true; }
     if (strcmp(name, "throttle_permille") == 0) { m.throttle_permille = static_cast<int16_t>(v); return true; }
     if (strcmp(name, "brake_level") == 0) { m.brake_level = static_cast<uint8_t>(v); return true; }
-    if (strcmp(name, "fear_level") == 0) { m.fear_level = static_cast<uint8_t>(v); return true; }
     return false;
 }
 inline void print_json(FILE* out, const MotorCommand& m) {
@@ -139,7 +138,6 @@ inline void print_json(FILE* out, const MotorCommand& m) {
     fprintf(out, ", \"mode\": %llu", static_cast<unsigned long long>(m.mode));
     fprintf(out, ", \"throttle_permille\": %lld", static_cast<long long>(m.throttle_permille));
     fprintf(out, ", \"brake_level\": %llu", static_cast<unsigned long long>(m.brake_level));
-    fprintf(out, ", \"fear_level\": %llu", static_cast<unsigned long long>(m.fear_level));
 }
 
 inline bool set_field(MotorStatus& m, const char* name, long long v) {
@@ -156,6 +154,7 @@ inline bool set_field(MotorStatus& m, const char* name, long long v) {
     if (strcmp(name, "command_age_ms") == 0) { m.command_age_ms = static_cast<uint16_t>(v); return true; }
     if (strcmp(name, "last_command_seq") == 0) { m.last_command_seq = static_cast<uint16_t>(v); return true; }
     if (strcmp(name, "fear_level") == 0) { m.fear_level = static_cast<uint8_t>(v); return true; }
+    if (strcmp(name, "fear_display") == 0) { m.fear_display = static_cast<FearDisplay>(v); return true; }
     return false;
 }
 inline void print_json(FILE* out, const MotorStatus& m) {
@@ -172,6 +171,17 @@ inline void print_json(FILE* out, const MotorStatus& m) {
     fprintf(out, ", \"command_age_ms\": %llu", static_cast<unsigned long long>(m.command_age_ms));
     fprintf(out, ", \"last_command_seq\": %llu", static_cast<unsigned long long>(m.last_command_seq));
     fprintf(out, ", \"fear_level\": %llu", static_cast<unsigned long long>(m.fear_level));
+    fprintf(out, ", \"fear_display\": %llu", static_cast<unsigned long long>(m.fear_display));
+}
+
+inline bool set_field(FearState& m, const char* name, long long v) {
+    if (strcmp(name, "level") == 0) { m.level = static_cast<uint8_t>(v); return true; }
+    if (strcmp(name, "intensity_permille") == 0) { m.intensity_permille = static_cast<uint16_t>(v); return true; }
+    return false;
+}
+inline void print_json(FILE* out, const FearState& m) {
+    fprintf(out, "\"level\": %llu", static_cast<unsigned long long>(m.level));
+    fprintf(out, ", \"intensity_permille\": %llu", static_cast<unsigned long long>(m.intensity_permille));
 }
 
 inline bool set_field(ConfigSet& m, const char* name, long long v) {
@@ -202,6 +212,26 @@ inline void print_json(FILE* out, const ConfigValue& m) {
     fprintf(out, "\"key\": %llu", static_cast<unsigned long long>(m.key));
     fprintf(out, ", \"value\": %lld", static_cast<long long>(m.value));
     fprintf(out, ", \"status\": %llu", static_cast<unsigned long long>(m.status));
+}
+
+inline bool set_field(FearBroadcast& m, const char* name, long long v) {
+    if (strcmp(name, "vehicle_id") == 0) { m.vehicle_id = static_cast<uint32_t>(v); return true; }
+    if (strcmp(name, "seq") == 0) { m.seq = static_cast<uint16_t>(v); return true; }
+    if (strcmp(name, "time_ms") == 0) { m.time_ms = static_cast<uint32_t>(v); return true; }
+    if (strcmp(name, "level") == 0) { m.level = static_cast<uint8_t>(v); return true; }
+    if (strcmp(name, "intensity_permille") == 0) { m.intensity_permille = static_cast<uint16_t>(v); return true; }
+    if (strcmp(name, "speed_cm_s") == 0) { m.speed_cm_s = static_cast<uint16_t>(v); return true; }
+    if (strcmp(name, "braking") == 0) { m.braking = static_cast<uint8_t>(v); return true; }
+    return false;
+}
+inline void print_json(FILE* out, const FearBroadcast& m) {
+    fprintf(out, "\"vehicle_id\": %llu", static_cast<unsigned long long>(m.vehicle_id));
+    fprintf(out, ", \"seq\": %llu", static_cast<unsigned long long>(m.seq));
+    fprintf(out, ", \"time_ms\": %llu", static_cast<unsigned long long>(m.time_ms));
+    fprintf(out, ", \"level\": %llu", static_cast<unsigned long long>(m.level));
+    fprintf(out, ", \"intensity_permille\": %llu", static_cast<unsigned long long>(m.intensity_permille));
+    fprintf(out, ", \"speed_cm_s\": %llu", static_cast<unsigned long long>(m.speed_cm_s));
+    fprintf(out, ", \"braking\": %llu", static_cast<unsigned long long>(m.braking));
 }
 
 /// Set fields from a message name and `name=value` pairs; false names the first unknown thing in *bad.
@@ -312,6 +342,19 @@ inline size_t encode_by_name(const char* msg, int argc, char** argv, uint8_t sen
         }
         return encode(m, seq, out, cap, sender);
     }
+    if (strcmp(msg, "FearState") == 0) {
+        FearState m = FearState();
+        for (int i = 0; i < argc; ++i) {
+            char name[40];
+            const char* eq = strchr(argv[i], '=');
+            size_t n = eq ? static_cast<size_t>(eq - argv[i]) : 0;
+            if (!eq || n >= sizeof name) { *bad = argv[i]; return 0; }
+            memcpy(name, argv[i], n);
+            name[n] = 0;
+            if (!set_field(m, name, strtoll(eq + 1, 0, 0))) { *bad = argv[i]; return 0; }
+        }
+        return encode(m, seq, out, cap, sender);
+    }
     if (strcmp(msg, "ConfigSet") == 0) {
         ConfigSet m = ConfigSet();
         for (int i = 0; i < argc; ++i) {
@@ -351,6 +394,19 @@ inline size_t encode_by_name(const char* msg, int argc, char** argv, uint8_t sen
         }
         return encode(m, seq, out, cap, sender);
     }
+    if (strcmp(msg, "FearBroadcast") == 0) {
+        FearBroadcast m = FearBroadcast();
+        for (int i = 0; i < argc; ++i) {
+            char name[40];
+            const char* eq = strchr(argv[i], '=');
+            size_t n = eq ? static_cast<size_t>(eq - argv[i]) : 0;
+            if (!eq || n >= sizeof name) { *bad = argv[i]; return 0; }
+            memcpy(name, argv[i], n);
+            name[n] = 0;
+            if (!set_field(m, name, strtoll(eq + 1, 0, 0))) { *bad = argv[i]; return 0; }
+        }
+        return encode(m, seq, out, cap, sender);
+    }
     *bad = msg;
     return 0;
 }
@@ -369,9 +425,11 @@ inline void print_frame_json(FILE* out, const D& dec) {
         case SonarReadings::ID: { SonarReadings m; if (dec.get(m)) print_json(out, m); break; }
         case MotorCommand::ID: { MotorCommand m; if (dec.get(m)) print_json(out, m); break; }
         case MotorStatus::ID: { MotorStatus m; if (dec.get(m)) print_json(out, m); break; }
+        case FearState::ID: { FearState m; if (dec.get(m)) print_json(out, m); break; }
         case ConfigSet::ID: { ConfigSet m; if (dec.get(m)) print_json(out, m); break; }
         case ConfigGet::ID: { ConfigGet m; if (dec.get(m)) print_json(out, m); break; }
         case ConfigValue::ID: { ConfigValue m; if (dec.get(m)) print_json(out, m); break; }
+        case FearBroadcast::ID: { FearBroadcast m; if (dec.get(m)) print_json(out, m); break; }
         default: break;
     }
     fprintf(out, "}}");

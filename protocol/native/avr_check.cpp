@@ -15,7 +15,7 @@ extern "C" uint8_t eeec_avr_check(uint8_t b, uint8_t seq) {
     size_t n = encode_sonar_readings(s, seq, tx, sizeof tx);
     if (decoder.feed(b)) {
         MotorCommand c;
-        if (decoder.get(c)) return static_cast<uint8_t>(c.fear_level + n);
+        if (decoder.get(c)) return static_cast<uint8_t>(c.brake_level + n);
     }
     return static_cast<uint8_t>(n);
 }

@@ -195,9 +195,15 @@ TEST_CASE("unpack rejects invalid fields; encode still frames them for testing p
     c.throttle_permille = 1001;
     CHECK_FALSE(is_valid(c));
     c.throttle_permille = -1000;
-    c.fear_level = 5;
-    CHECK_FALSE(is_valid(c));
-    c.fear_level = 4;
+    CHECK(is_valid(c));
+    FearState fs = FearState();
+    fs.level = 5;
+    CHECK_FALSE(is_valid(fs));
+    fs.level = 4;
+    fs.intensity_permille = 1001;
+    CHECK_FALSE(is_valid(fs));
+    fs.intensity_permille = 1000;
+    CHECK(is_valid(fs));
     c.mode = static_cast<MotorMode>(9);
     CHECK_FALSE(is_valid(c));
     uint8_t out[MAX_ENCODED];

@@ -9,6 +9,9 @@
  * PORT or DDR register involved schedules a re-read 10 µs later, stamped with
  * the time of that first write.
  *
+ * With FEAR_LED_PIN in pins.h (the fear indicator, a PWM LED) that pin's duty
+ * is read the same way and reported as `fear duty=..` lines.
+ *
  * The encoder side drives channel A with a square wave of the fed rate in
  * pulses per second (one pulse = one slot passing = one period = one rising
  * edge of A; a firmware counting RISING edges sees one tick per pulse, one
@@ -51,9 +54,22 @@ typedef struct channel {
     int comp;                   /* AVR_TIMER_COMPA.. */
 } channel_t;
 
-static struct {
-    channel_t ch[4];            /* timer channels wired to the PWM pin */
+typedef struct pwm_out {
+    int pin;
+    channel_t ch[4];            /* timer channels wired to the pin */
     int n_ch;
+} pwm_out_t;
+
+#ifdef FEAR_LED_PIN
+static pwm_out_t fear_out = {.pin = FEAR_LED_PIN};
+static struct {
+    int duty;                   /* last reported, -1: never */
+    unsigned long changes;
+} fear = {.duty = -1};
+#endif
+
+static struct {
+    pwm_out_t out;              /* the motor PWM pin */
     int duty, dir, brake;       /* last reported */
     unsigned ocr, top;
     int pending;
@@ -67,7 +83,7 @@ static struct {
     int enc_a, enc_b;
     int has_b;
     unsigned long long pulses;  /* rising edges of A generated */
-} m = {.duty = -1, .dir = -1, .brake = -1};
+} m = {.out = {.pin = MOTOR_PWM_PIN}, .duty = -1, .dir = -1, .brake = -1};
 
 static unsigned long long now_us(avr_t *avr)
 {
@@ -110,18 +126,18 @@ static unsigned pwm_top(avr_t *avr, avr_timer_t *t, int *fast)
     }
 }
 
-/* Duty in permille the PWM pin carries now; sets *ocr and *top (0 if digital). */
-static int pwm_duty(avr_t *avr, unsigned *ocr, unsigned *top)
+/* Duty in permille a PWM pin carries now; sets *ocr and *top (0 if digital). */
+static int pwm_duty(avr_t *avr, const pwm_out_t *out, unsigned *ocr, unsigned *top)
 {
     *ocr = *top = 0;
     uint16_t ddr_addr, pin_addr;
-    const mega_pin_t *p = mega_pin(MOTOR_PWM_PIN);
-    mega_port_regs(avr, MOTOR_PWM_PIN, NULL, &ddr_addr, &pin_addr);
+    const mega_pin_t *p = mega_pin(out->pin);
+    mega_port_regs(avr, out->pin, NULL, &ddr_addr, &pin_addr);
     if (!((avr->data[ddr_addr] >> p->bit) & 1))
         return 0; /* not an output: the driver input is pulled low */
-    for (int i = 0; i < m.n_ch; i++) {
-        avr_timer_t *t = m.ch[i].timer;
-        avr_timer_comp_t *c = &t->comp[m.ch[i].comp];
+    for (int i = 0; i < out->n_ch; i++) {
+        avr_timer_t *t = out->ch[i].timer;
+        avr_timer_comp_t *c = &t->comp[out->ch[i].comp];
         unsigned com = avr_regbit_get(avr, c->com);
         if (!com)
             continue; /* compare output disconnected: PORT drives the pin */
@@ -142,7 +158,7 @@ static int pwm_duty(avr_t *avr, unsigned *ocr, unsigned *top)
         int duty = num >= den ? 1000 : (int)((1000u * num + den / 2) / den);
         return com == 3 ? 1000 - duty : duty; /* COM=3: inverting */
     }
-    return mega_pin_level(avr, MOTOR_PWM_PIN, 0) ? 1000 : 0;
+    return mega_pin_level(avr, out->pin, 0) ? 1000 : 0;
 }
 
 static avr_cycle_count_t settle(avr_t *avr, avr_cycle_count_t when, void *param)
@@ -152,7 +168,15 @@ static avr_cycle_count_t settle(avr_t *avr, avr_cycle_count_t when, void *param)
     m.pending = 0;
     unsigned long long t = (unsigned long long)cycle_us(avr, m.pending_since);
     unsigned ocr, top;
-    int duty = pwm_duty(avr, &ocr, &top);
+#ifdef FEAR_LED_PIN
+    int fduty = pwm_duty(avr, &fear_out, &ocr, &top);
+    if (fduty != fear.duty) {
+        fear.duty = fduty;
+        fear.changes++;
+        emit("fear duty=%d t_us=%llu ocr=%u top=%u", fduty, t, ocr, top);
+    }
+#endif
+    int duty = pwm_duty(avr, &m.out, &ocr, &top);
     int dir = mega_pin_level(avr, MOTOR_DIR_PIN, 0);
     int brake = mega_pin_level(avr, MOTOR_BRAKE_PIN, MOTOR_BRAKE_IDLE_LEVEL);
     if (duty != m.duty || dir != m.dir) {
@@ -212,11 +236,11 @@ static void watch_timer(avr_t *avr, avr_timer_t *t)
         watch_register(avr, regs[i], outputs_touched, NULL);
 }
 
-static int find_pwm_channels(avr_t *avr)
+static int find_pwm_channels(avr_t *avr, pwm_out_t *out)
 {
     uint16_t port_addr;
-    const mega_pin_t *p = mega_pin(MOTOR_PWM_PIN);
-    mega_port_regs(avr, MOTOR_PWM_PIN, &port_addr, NULL, NULL);
+    const mega_pin_t *p = mega_pin(out->pin);
+    mega_port_regs(avr, out->pin, &port_addr, NULL, NULL);
     for (avr_io_t *io = avr->io_port; io; io = io->next) {
         if (!io->kind || strcmp(io->kind, "timer") != 0)
             continue;
@@ -224,17 +248,17 @@ static int find_pwm_channels(avr_t *avr)
         int watched = 0;
         for (int c = 0; c < AVR_TIMER_COMP_COUNT; c++) {
             avr_regbit_t pin = t->comp[c].com_pin;
-            if (!t->comp[c].r_ocr || pin.reg != port_addr || pin.bit != p->bit || m.n_ch >= 4)
+            if (!t->comp[c].r_ocr || pin.reg != port_addr || pin.bit != p->bit || out->n_ch >= 4)
                 continue;
-            m.ch[m.n_ch].timer = t;
-            m.ch[m.n_ch].comp = c;
-            m.n_ch++;
+            out->ch[out->n_ch].timer = t;
+            out->ch[out->n_ch].comp = c;
+            out->n_ch++;
             if (!watched)
                 watch_timer(avr, t);
             watched = 1;
         }
     }
-    return m.n_ch;
+    return out->n_ch;
 }
 
 /* ---- encoder side ----------------------------------------------------------- */
@@ -296,10 +320,18 @@ static int motor_init(avr_t *avr)
     if (mega_pin_int(ENCODER_A_PIN) < 0)
         warn("motor pins.h: encoder A pin %d is not an INT pin (2, 3, 18-21); simavr may never "
              "raise its pin-change interrupt", ENCODER_A_PIN);
-    if (!find_pwm_channels(avr))
+    if (!find_pwm_channels(avr, &m.out))
         warn("motor pins.h: PWM pin %d has no timer output; only its digital level is seen",
              MOTOR_PWM_PIN);
     mega_watch_port(avr, MOTOR_PWM_PIN, outputs_touched, NULL);
+#ifdef FEAR_LED_PIN
+    if (CHECK(FEAR_LED))
+        return -1;
+    if (!find_pwm_channels(avr, &fear_out))
+        warn("motor pins.h: fear LED pin %d has no timer output; only its digital level is seen",
+             FEAR_LED_PIN);
+    mega_watch_port(avr, FEAR_LED_PIN, outputs_touched, NULL);
+#endif
     mega_watch_port(avr, MOTOR_DIR_PIN, outputs_touched, NULL);
     mega_watch_port(avr, MOTOR_BRAKE_PIN, outputs_touched, NULL);
     m.has_b = ENCODER_B_PIN >= 0;
@@ -322,11 +354,21 @@ static void motor_reset(avr_t *avr)
 static void motor_report(avr_t *avr)
 {
     unsigned ocr, top;
-    m.duty = pwm_duty(avr, &ocr, &top);
+#ifdef FEAR_LED_PIN
+    unsigned focr, ftop;
+    fear.duty = pwm_duty(avr, &fear_out, &focr, &ftop);
+    const int fear_pin = FEAR_LED_PIN;
+#else
+    const int fear_pin = -1;
+#endif
+    m.duty = pwm_duty(avr, &m.out, &ocr, &top);
     m.dir = mega_pin_level(avr, MOTOR_DIR_PIN, 0);
     m.brake = mega_pin_level(avr, MOTOR_BRAKE_PIN, MOTOR_BRAKE_IDLE_LEVEL);
-    emit("motor pwm_pin=%d dir_pin=%d brake_pin=%d enc_pin=%d enc_b_pin=%d pwm_timers=%d",
-         MOTOR_PWM_PIN, MOTOR_DIR_PIN, MOTOR_BRAKE_PIN, ENCODER_A_PIN, ENCODER_B_PIN, m.n_ch);
+    emit("motor pwm_pin=%d dir_pin=%d brake_pin=%d enc_pin=%d enc_b_pin=%d pwm_timers=%d fear_pin=%d",
+         MOTOR_PWM_PIN, MOTOR_DIR_PIN, MOTOR_BRAKE_PIN, ENCODER_A_PIN, ENCODER_B_PIN, m.out.n_ch, fear_pin);
+#ifdef FEAR_LED_PIN
+    emit("fear duty=%d t_us=%llu ocr=%u top=%u", fear.duty, now_us(avr), focr, ftop);
+#endif
     emit("pwm duty=%d dir=%d t_us=%llu ocr=%u top=%u", m.duty, m.dir, now_us(avr), ocr, top);
     emit("pin dir %d t_us=%llu", m.dir, now_us(avr));
     emit("pin brake %d t_us=%llu", m.brake, now_us(avr));
@@ -356,7 +398,12 @@ static int motor_command(avr_t *avr, int argc, char **argv)
 
 static void motor_stats(char *buf, int size)
 {
+#ifdef FEAR_LED_PIN
+    snprintf(buf, (size_t)size, "pwm_changes=%lu enc_pulses=%llu fear_changes=%lu", m.changes, m.pulses,
+             fear.changes);
+#else
     snprintf(buf, (size_t)size, "pwm_changes=%lu enc_pulses=%llu", m.changes, m.pulses);
+#endif
 }
 
 const board_t board_motor = {

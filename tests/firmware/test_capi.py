@@ -153,3 +153,35 @@ def test_sonar_conversion_and_missing_echo(lib, capi):
     assert lib.eeec_sonar_classify(0, 0, 0, 0, 0, 29_999, 30_000, 20, 4000, 343, ctypes.byref(r)) == 0
     assert lib.eeec_sonar_classify(0, 0, 0, 0, 0, 30_000, 30_000, 20, 4000, 343, ctypes.byref(r)) == 1
     assert r.status == capi["SONAR_NO_ECHO"] and r.status != capi["SONAR_OK"]
+
+
+class FearOutput(ctypes.Structure):
+    _fields_ = [("duty_permille", ctypes.c_uint16), ("show", ctypes.c_uint8), ("level", ctypes.c_uint8)]
+
+
+def test_the_fear_indicator_through_the_c_api(lib, motor, capi):
+    from eeec.protocol import FearDisplay
+
+    assert (capi["FEAR_SHOW_LEVEL"], capi["FEAR_SHOW_STALE"], capi["FEAR_SHOW_FAILSAFE"]) == \
+        (FearDisplay.LEVEL, FearDisplay.STALE, FearDisplay.FAILSAFE)
+    lib.eeec_motor_fear_state.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int, ctypes.c_int]
+    lib.eeec_motor_fear_show.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.POINTER(FearOutput)]
+    lib.eeec_motor_boot.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint8]
+
+    def show(t: int) -> FearOutput:
+        out = FearOutput()
+        lib.eeec_motor_fear_show(motor, t, ctypes.byref(out))
+        return out
+
+    assert [lib.eeec_fear_level_duty(i) for i in range(5)] == [0, 100, 300, 600, 1000]
+    assert (show(0).show, show(0).duty_permille) == (capi["FEAR_SHOW_FAILSAFE"], 1000)   # boots in failsafe
+    t = _arm(lib, motor, capi)
+    _step(lib, motor, t)
+    assert show(t).show == capi["FEAR_SHOW_STALE"]                                       # nothing received yet
+    assert lib.eeec_motor_fear_state(motor, t, 3, 640) == 1
+    assert (show(t + 1).show, show(t + 1).duty_permille, show(t + 1).level) == (capi["FEAR_SHOW_LEVEL"], 600, 3)
+    assert lib.eeec_motor_fear_state(motor, t, 5, 0) == 0 and lib.eeec_motor_fear_state(motor, t, 1, 1001) == 0
+    assert show(t + 1).level == 3
+    assert show(t + 1002).show == capi["FEAR_SHOW_STALE"] and show(t + 1002).level == 3
+    lib.eeec_motor_boot(motor, t + 2000, capi["FS_BOOT"])
+    assert show(t + 2000).level == 0

@@ -7,7 +7,8 @@ import threading
 from typing import Iterator
 
 from eeec.link import Link
-from eeec.protocol import ConfigGet, ConfigKey, ConfigSet, ConfigStatus, ConfigValue, MotorCommand, MotorMode
+from eeec.protocol import (ConfigGet, ConfigKey, ConfigSet, ConfigStatus, ConfigValue, FearState, MotorCommand,
+                           MotorMode)
 
 from sim_bench.avr import AvrBoard, PwmState
 
@@ -36,13 +37,16 @@ def config_set(link: Link, key: ConfigKey, value: int, timeout: float = 2.0) -> 
 
 
 class CommandStream:
-    """Sends MotorCommand at a fixed rate from a thread, like the host's control loop."""
+    """Sends MotorCommand at a fixed rate from a thread, like the host's control loop; with
+    `fear` set (a level 0..4), a FearState after each command too."""
 
     def __init__(self, link: Link, period_s: float = 0.05) -> None:
         self.link = link
         self.period_s = period_s
         self.mode = MotorMode.DRIVE
         self.throttle = 0
+        self.fear: int | None = None
+        self.fear_sent = 0
         self.seq = 0
         self.sent = 0
         self._lock = threading.Lock()
@@ -64,10 +68,18 @@ class CommandStream:
         self.seq += 1
         self.sent += 1
 
+    def set_fear(self, level: int | None) -> None:
+        """None stops the FearStates (the commands go on)."""
+        with self._lock:
+            self.fear = level
+
     def _run(self) -> None:
         while not self._stop.wait(self.period_s):
             with self._lock:
                 self._send(self.mode, self.throttle)
+                if self.fear is not None:
+                    self.link.send(FearState(level=self.fear, intensity_permille=self.fear * 250))
+                    self.fear_sent += 1
 
     def stop(self) -> None:
         self._stop.set()

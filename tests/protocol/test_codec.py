@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from eeec import protocol as p
-from eeec.protocol import (BoardRole, ConfigGet, ConfigKey, Decoder, FieldError, FrameError, MotorCommand, MotorMode,
+from eeec.protocol import (BoardRole, ConfigGet, ConfigKey, Decoder, FearBroadcast, FearState, FieldError, FrameError, MotorCommand, MotorMode,
                            SonarMask, SonarReadings, SonarStatus, decode_one, encode, encode_raw)
 
 
@@ -67,8 +67,10 @@ def test_byte_by_byte_feeding_equals_one_shot(golden):
 def test_encode_refuses_bad_values_naming_field_and_value():
     with pytest.raises(ValueError, match=r"MotorCommand\.throttle_permille = 1500.*maximum 1000"):
         encode(MotorCommand(throttle_permille=1500), 0)
-    with pytest.raises(ValueError, match=r"MotorCommand\.fear_level = 5"):
-        encode(MotorCommand(fear_level=5), 0)
+    with pytest.raises(ValueError, match=r"FearState\.level = 5"):
+        encode(FearState(level=5), 0)
+    with pytest.raises(ValueError, match=r"FearBroadcast\.intensity_permille = 1001"):
+        encode(FearBroadcast(intensity_permille=1001), 0)
     with pytest.raises(ValueError, match=r"MotorCommand\.mode = 9: not a MotorMode"):
         encode(MotorCommand(mode=9), 0)
     with pytest.raises(ValueError, match=r"SonarReadings\.fresh_mask = 0x8: undefined SonarMask bits"):

@@ -119,7 +119,7 @@ def test_pty_host_to_board_frames_arrive_intact(pty_pair):
     master, path = pty_pair
     with Link.open(path) as link:
         for i in range(20):
-            link.send(MotorCommand(command_seq=i, mode=MotorMode.DRIVE, throttle_permille=i * 50 - 500, fear_level=i % 5))
+            link.send(MotorCommand(command_seq=i, mode=MotorMode.DRIVE, throttle_permille=i * 50 - 500))
         board = Decoder()
         frames = _read_frames(master, board, 20)
         assert [f.message.command_seq for f in frames] == list(range(20))

@@ -45,8 +45,9 @@ extern "C" {
 
 /* Bumped whenever a signature, struct or meaning below changes.
  * 2: protocol MotorMode commands, sparse protocol config keys, wire enum values.
- * 3: SONAR_TOO_CLOSE, the link policy (sender, locked keys), wire config status. */
-#define EEEC_CAPI_VERSION 3
+ * 3: SONAR_TOO_CLOSE, the link policy (sender, locked keys), wire config status.
+ * 4: the motor board's fear indicator (eeec_motor_fear_*, EEEC_FEAR_SHOW_*). */
+#define EEEC_CAPI_VERSION 4
 EEEC_API int eeec_capi_version(void);
 
 /* ---- enums (wire values) ---- */
@@ -86,6 +87,10 @@ EEEC_API int eeec_capi_version(void);
 #define EEEC_POLICY_OK 0
 #define EEEC_POLICY_NOT_HOST 1
 #define EEEC_POLICY_LOCKED 2
+/* FearDisplay: what the motor board's fear indicator shows (fear_display.h) */
+#define EEEC_FEAR_SHOW_LEVEL 0    /* a fresh FearState: brightness by level */
+#define EEEC_FEAR_SHOW_STALE 1    /* none for EEEC_FEAR_STALE_MS, or none since boot: dim blink */
+#define EEEC_FEAR_SHOW_FAILSAFE 2 /* the board is in failsafe: steady full */
 /* boards, for the config functions */
 #define EEEC_BOARD_THALAMUS 0
 #define EEEC_BOARD_MOTOR 1
@@ -144,6 +149,21 @@ EEEC_API int eeec_motor_command(eeec_motor* m, uint32_t now_ms, int mode, int16_
                        int brake_level);
 /* Advance to now_ms (checks the command timeout, moves the ramp) and fill *out. */
 EEEC_API void eeec_motor_step(eeec_motor* m, uint32_t now_ms, eeec_motor_output* out);
+
+/* ---- motor board: fear indicator (fear_display.h; part of the motor handle) ---- */
+typedef struct eeec_fear_output {
+    uint16_t duty_permille; /* 0..1000 on the indicator pin */
+    uint8_t show;           /* EEEC_FEAR_SHOW_* */
+    uint8_t level;          /* last level obeyed (0 if none since boot), MotorStatus.fear_level */
+} eeec_fear_output;
+
+/* A FearState (from the host) arrived: 1 obeyed, 0 refused (level > 4 or intensity > 1000).
+ * eeec_motor_boot() forgets it (stale again). */
+EEEC_API int eeec_motor_fear_state(eeec_motor* m, uint32_t now_ms, int level, int intensity_permille);
+/* What the indicator shows at now_ms, given the failsafe state of the last eeec_motor_step(). */
+EEEC_API void eeec_motor_fear_show(const eeec_motor* m, uint32_t now_ms, eeec_fear_output* out);
+/* Brightness of a fear level in permille (the map of fear_display.h). */
+EEEC_API int eeec_fear_level_duty(int level);
 
 /* ---- wheel speed ---- */
 /* mm/s for `ticks` counted over `dt_us` with `um_per_tick` (0 when dt_us is 0).

@@ -11,7 +11,7 @@ uint8_t key(P::ConfigKey k) { return static_cast<uint8_t>(k); }
 }  // namespace
 
 TEST_CASE("only the host commands a board or changes its settings") {
-    const uint8_t commands[] = {P::MotorCommand::ID, P::ConfigSet::ID};
+    const uint8_t commands[] = {P::MotorCommand::ID, P::ConfigSet::ID, P::FearState::ID};
     for (uint8_t id : commands) {
         CHECK(frame_policy(role(P::BoardRole::host), id) == POLICY_OK);
         CHECK(frame_policy(role(P::BoardRole::thalamus), id) == POLICY_NOT_HOST);

@@ -31,6 +31,20 @@ def serial_factory(device: str, role: str) -> PortFactory:
     return lambda: SerialPort(device, role)
 
 
+def _start_v2v(cfg: DaemonConfig, daemon: Daemon) -> Any:
+    """[v2v] enabled: the daemon's fear broadcasts go out by UDP multicast (docs/v2v.md)."""
+    if not cfg.v2v.enabled:
+        return None
+    from eeec.v2v import MulticastSender
+
+    v = cfg.v2v
+    sender = MulticastSender(v.group, v.port, v.ttl, v.interface)
+    daemon.v2v_sink = sender.send      # never raises: errors are counted (sender.errors)
+    print(f"eeec run: V2V fear broadcasts to {v.group}:{v.port} (TTL {v.ttl}) as vehicle {v.vehicle_id}"
+          + (f"; not yet: {sender.last_error}" if sender.last_error else ""), file=sys.stderr)
+    return sender
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         cfg: DaemonConfig = load_config(args.config)
@@ -52,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
              "motor": (args.motor, serial_factory(args.motor, "motor"))}
     status = StatusLine(sys.stdout, cfg.log.status_period_s)
     daemon = Daemon(controller, cfg, ports, log=log, status=status, started=started)
+    v2v = _start_v2v(cfg, daemon)
 
     def stop(signum: int, _frame: Any) -> None:
         daemon.request_stop()
@@ -66,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+        if v2v is not None:
+            v2v.close()
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

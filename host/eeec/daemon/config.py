@@ -41,6 +41,10 @@ class Timeouts:
     encoder_min_permille: int = 120
     heartbeat_period_s: float = 0.1  # host heartbeat to both boards
     command_period_s: float = 0.1    # re-send the current command at least this often
+    # FearState to the motor board's fear indicator: on every level change and at least this
+    # often (the firmware shows "stale" after 1 s without one); controllers without a fear
+    # level send none
+    fear_state_period_s: float = 0.2
     fresh_frames_to_rearm: int = 3   # consecutive valid sonar frames before re-arming
     # commands the motor firmware must see after a trip before it accepts a rearm
     # (its Failsafe rearm_min_commands, default 3)
@@ -96,6 +100,19 @@ class LogCfg:
 
 
 @dataclass(frozen=True)
+class V2VCfg:
+    """Fear expression to nearby vehicles: FearBroadcast datagrams by UDP multicast (docs/v2v.md)."""
+
+    enabled: bool = False
+    group: str = "239.255.70.70"      # IPv4 multicast group (organisation-local scope)
+    port: int = 47070
+    ttl: int = 1                      # 1: the local link only, no router forwards it
+    interface: str = ""               # "" = the OS's choice; an IPv4 address or a name (wlan0)
+    vehicle_id: int = 0               # must be set (1..2^32-1, unique nearby) when enabled
+    rate_hz: float = 10.0             # broadcasts a second (and one at every level change)
+
+
+@dataclass(frozen=True)
 class BoardSettings:
     """Runtime settings pushed to the boards after they identify (protocol ConfigKey names).
 
@@ -114,6 +131,7 @@ class DaemonConfig:
     percept: PerceptCfg = field(default_factory=PerceptCfg)
     log: LogCfg = field(default_factory=LogCfg)
     boards: BoardSettings = field(default_factory=BoardSettings)
+    v2v: V2VCfg = field(default_factory=V2VCfg)
 
 
 # (section, key) -> allowed strings
@@ -132,6 +150,7 @@ _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     ("timeouts", "encoder_min_permille"): (0, 1000),
     ("timeouts", "heartbeat_period_s"): (0.01, 5.0),
     ("timeouts", "command_period_s"): (0.01, 0.24),  # below the firmware's 250 ms failsafe
+    ("timeouts", "fear_state_period_s"): (0.02, 0.9),  # below the firmware's 1 s stale display
     ("timeouts", "fresh_frames_to_rearm"): (1, 100),
     ("timeouts", "rearm_min_commands"): (1, 100),
     ("reconnect", "backoff_initial_s"): (0.01, 10.0),
@@ -155,6 +174,10 @@ _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     ("percept", "max_range_m"): (0.1, 100.0),
     ("percept", "ego_window_s"): (0.05, 5.0),
     ("log", "status_period_s"): (0.01, 60.0),
+    ("v2v", "port"): (1, 65535),
+    ("v2v", "ttl"): (0, 255),
+    ("v2v", "vehicle_id"): (0, 0xFFFFFFFF),
+    ("v2v", "rate_hz"): (0.1, 50.0),
 }
 
 
@@ -184,6 +207,29 @@ def _check_value(section: str, key: str, value: Any, default: Any) -> Any:
     if lo is not None and value < lo or hi is not None and value > hi:
         raise ConfigError(f"{where}: out of range [{lo}, {hi}]")
     return value
+
+
+def _check_v2v(v: V2VCfg) -> None:
+    import ipaddress
+    import re
+
+    try:
+        group = ipaddress.IPv4Address(v.group)
+    except ValueError:
+        group = None
+    if group is None or not group.is_multicast:
+        raise ConfigError(f"[v2v] group = {v.group!r}: expected an IPv4 multicast address (224.0.0.0/4), "
+                          f"e.g. 239.255.70.70")
+    if v.interface:
+        try:
+            ipaddress.IPv4Address(v.interface)
+        except ValueError:
+            if not re.fullmatch(r"[A-Za-z0-9_.:-]{1,15}", v.interface):
+                raise ConfigError(f"[v2v] interface = {v.interface!r}: expected \"\" (the OS's choice), "
+                                  f"an IPv4 address or an interface name") from None
+    if v.enabled and v.vehicle_id == 0:
+        raise ConfigError("[v2v] vehicle_id = 0: set this vehicle's id (1..4294967295, unique among the "
+                          "vehicles nearby) when enabled = true")
 
 
 def _boards(table: Any) -> BoardSettings:
@@ -245,6 +291,7 @@ def config_from_dict(data: dict[str, Any]) -> DaemonConfig:
             changes[key] = _check_value(section, key, value, known[key])
         updates[section] = dataclasses.replace(current, **changes)
     cfg = dataclasses.replace(base, **updates)
+    _check_v2v(cfg.v2v)
     rc = cfg.reconnect
     if rc.backoff_max_s < rc.backoff_initial_s:
         raise ConfigError(f"[reconnect] backoff_max_s = {rc.backoff_max_s!r}: "

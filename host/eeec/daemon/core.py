@@ -34,6 +34,7 @@ from typing import Any, Callable, Iterable, Mapping, TextIO
 from eeec.controller import Command, Controller, Decision
 from eeec.runlog import GENERIC_COLUMNS, RunLogWriter
 from eeec.controller import log_columns
+from eeec.v2v.codec import FearMessage
 
 from . import board_rules, wire
 from .actuation import MODE_BRAKE, MODE_EMERGENCY, MODE_REARM, Actuation, SpeedController
@@ -93,7 +94,17 @@ class DaemonCore:
         self.encoder_fault = False       # latched until the motor board reconnects or reboots
         self._odo_ref: float | None = None
         self._odo_t = -math.inf
-        self.fear_level = 0
+        self.fear_level = 0              # the level FearState carries (0 until a controller gives one)
+        self.fear_intensity = 0.0
+        self.fear_known = False          # the controller has a fear level (baselines have none: no FearState)
+        self._fear_state_t = -math.inf
+        # V2V fear expression: a callable taking an eeec.v2v.FearMessage (eeec run: a MulticastSender's
+        # send when [v2v] enabled; the bench or a co-simulation may set its own); None: no broadcast
+        self.v2v_sink: Callable[[FearMessage], Any] | None = None
+        self.v2v_seq = 0
+        self.v2v_sent = 0
+        self.v2v_errors = 0
+        self._v2v_next = -math.inf
         self.next_heartbeat = 0.0
         self.loop_max_us = 0
         self.tick = 0
@@ -208,6 +219,7 @@ class DaemonCore:
         """Forget the state built from a board's earlier life (its clock, its data)."""
         if role == "motor":
             self.commands_since_trip = 0
+            self._fear_state_t = -math.inf   # a rebooted board has forgotten the level: at once
             self.ego.reset()
             self.motor_clock = wire.Unwrapper(1 << 32, 1e-3)
             self.motor_status = None
@@ -280,11 +292,11 @@ class DaemonCore:
         else:
             self.fresh_frames = 0
         decision = self.controller.step(percept, t_rx)
-        level = decision.details.get("level")
-        if isinstance(level, (int, float)) and not isinstance(level, bool) and level == level:
-            self.fear_level = max(0, min(4, int(level)))
+        fear_changed = self._take_fear(decision)
         act = self._actuation(decision, ego, t_rx)
         self._send_motor(act, self.now)
+        if fear_changed:
+            self._express_fear(self.now, True)   # after the command: it never waits behind a FearState
         t_sent = self.clock()   # for latency_ms only (the lockstep clock: = t_rx)
         self._maybe_arm(t_sent)
         self._log_tick(t_rx, t_sent, board_t, s, percept, decision, act, valid)
@@ -338,8 +350,7 @@ class DaemonCore:
         if not self.motor.writable:
             return      # no port, or the board may sit in its boot loader: not a byte to it
         self.command_seq = (self.command_seq + 1) & 0xFFFF
-        msg = wire.motor_command(self.command_seq, act.mode, act.throttle_permille,
-                                 act.brake_permille, self.fear_level)
+        msg = wire.motor_command(self.command_seq, act.mode, act.throttle_permille, act.brake_permille)
         notes = self.motor.send(msg, now)
         if act.mode == MODE_REARM:
             # after the rearm the board is stopped; hold the brake until armed is seen
@@ -368,12 +379,58 @@ class DaemonCore:
                 self._send_motor(self._hold_brake(), now)
             else:
                 self._send_motor(self._safety_brake(), now)
+        self._express_fear(now, False)
         if now >= self.next_heartbeat:
             self.next_heartbeat = now + to.heartbeat_period_s
             self._heartbeat(now)
         if self.status:
             self.status.update(now, {**self.last_row, "state": self.state,
                                      "thalamus": self.thalamus.state, "motor": self.motor.state})
+
+    # ------------------------------------------------------------------ fear expression
+    def _take_fear(self, decision: Decision) -> bool:
+        """The decision's fear level and intensity, if the controller has them; True when the level
+        changed (or is the first one)."""
+        level = decision.details.get("level")
+        if not isinstance(level, (int, float)) or isinstance(level, bool) or level != level:
+            return False
+        new = max(0, min(4, int(level)))
+        intensity = decision.details.get("fear_intensity")
+        if isinstance(intensity, (int, float)) and not isinstance(intensity, bool) and math.isfinite(intensity):
+            self.fear_intensity = min(1.0, max(0.0, float(intensity)))
+        else:
+            self.fear_intensity = new / 4.0
+        changed = not self.fear_known or new != self.fear_level
+        self.fear_level, self.fear_known = new, True
+        return changed
+
+    def _express_fear(self, now: float, changed: bool) -> None:
+        """FearState to the motor board's indicator and the V2V broadcast: on a level change and
+        periodically. A controller without a fear level expresses nothing (the indicator shows stale)."""
+        if not self.fear_known:
+            return
+        if self.motor.writable and (changed or now - self._fear_state_t >= self.cfg.timeouts.fear_state_period_s):
+            self._fear_state_t = now
+            self._notes(self.motor.send(wire.fear_state(self.fear_level, self.fear_intensity), now))
+        if self.v2v_sink is not None and (changed or now >= self._v2v_next):
+            self._broadcast(now)
+
+    def _broadcast(self, now: float) -> None:
+        period = 1.0 / self.cfg.v2v.rate_hz
+        if now >= self._v2v_next:   # a steady rate that keeps its phase; a level change does not move it
+            self._v2v_next = self._v2v_next + period if now - self._v2v_next < period else now + period
+        act = self.last_act
+        braking = act is not None and (act.mode in (MODE_BRAKE, MODE_EMERGENCY) or act.brake_permille > 0)
+        msg = FearMessage(self.cfg.v2v.vehicle_id, self.v2v_seq, now - self.started, self.fear_level,
+                          self.fear_intensity, abs(self.ego_speed), braking)
+        self.v2v_seq = (self.v2v_seq + 1) & 0xFFFF
+        try:
+            self.v2v_sink(msg)   # type: ignore[misc]
+            self.v2v_sent += 1
+        except Exception as exc:   # a sink must not stop the control loop
+            self.v2v_errors += 1
+            if self.v2v_errors == 1:
+                self._event("v2v_error", f"broadcast sink failed: {exc!r} (counted from now on)")
 
     def _heartbeat(self, now: float) -> None:
         ok = sum(s.counters().ok for s in self.sups.values())

@@ -109,14 +109,19 @@ def decode(msg: Any) -> Identity | Sonar | MotorState | BoardEvent | ConfigAck |
     return None
 
 
-def motor_command(seq: int, mode: str, throttle_permille: int, brake_permille: int,
-                  fear_level: int) -> Any:
+def motor_command(seq: int, mode: str, throttle_permille: int, brake_permille: int) -> Any:
     throttle = max(-1000, min(1000, int(throttle_permille)))
     brake = max(0, min(255, round(brake_permille * 255 / 1000)))
     if brake_permille > 0 and brake == 0:
         brake = 1
     return proto.MotorCommand(command_seq=seq & 0xFFFF, mode=_MODES[mode], throttle_permille=throttle,
-                              brake_level=brake, fear_level=max(0, min(4, int(fear_level))))
+                              brake_level=brake)
+
+
+def fear_state(level: int, intensity: float) -> Any:
+    """FearState for the motor board's fear indicator (level 0..4, intensity 0..1)."""
+    permille = 0 if not intensity > 0 else min(1000, round(float(intensity) * 1000))
+    return proto.FearState(level=max(0, min(4, int(level))), intensity_permille=permille)
 
 
 def config_set(key: str, value: int) -> Any:

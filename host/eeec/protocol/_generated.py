@@ -8,8 +8,8 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0x78AA92CC
-SCHEMA_HASH16 = 0x92CC
+SCHEMA_HASH = 0x67A9DC68
+SCHEMA_HASH16 = 0xDC68
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
@@ -130,6 +130,14 @@ class EventCode(enum.IntEnum):
     CONFIG_CHANGED = 6  # detail = ConfigKey
     SENSOR_FAULT = 7  # detail = SonarMask of sensors that timed out repeatedly
     FRAME_REFUSED = 8  # valid frames refused by the board's sender policy since the last report (once per heartbeat at most); detail = count (u16, saturating) << 16 | sender << 8 | msg_id of the last one
+
+
+class FearDisplay(enum.IntEnum):
+    """What the motor board's fear indicator (FEAR_LED, firmware/README.md) shows now."""
+
+    LEVEL = 0  # the level of the last FearState, fresh (brightness by level)
+    STALE = 1  # no FearState for more than EEEC_FEAR_STALE_MS (1 s) or none since boot: a dim 1 Hz blink
+    FAILSAFE = 2  # the board is in failsafe (braked on its own): steady full brightness, like a brake light
 
 
 class FrameError(enum.IntEnum):
@@ -321,21 +329,19 @@ class MotorCommand(Message):
     """0x20: The host's command, at the control rate. The host runs the speed loop; the firmware ramps throttle and enforces the command timeout."""
 
     ID: ClassVar[int] = 0x20
-    SIZE: ClassVar[int] = 7
+    SIZE: ClassVar[int] = 6
     SENDERS: ClassVar[tuple[BoardRole, ...]] = (BoardRole.HOST, )
     SPECS: ClassVar[tuple[FieldSpec, ...]] = (
         FieldSpec('command_seq', 'u16', None, None, None, '', False),
         FieldSpec('mode', 'u8', MotorMode, None, None, '', False),
         FieldSpec('throttle_permille', 'i16', None, -1000, 1000, 'permille', False),
         FieldSpec('brake_level', 'u8', None, 0, 255, '', False),
-        FieldSpec('fear_level', 'u8', None, 0, 4, '', False),
     )
 
     command_seq: int = 0  # increments per command; echoed in MotorStatus.last_command_seq
     mode: MotorMode | int = MotorMode.DRIVE
     throttle_permille: int = 0  # [permille] signed duty target; < 0 reverses
     brake_level: int = 0  # 0 = released, 255 = full
-    fear_level: int = 0  # Very Low (0) .. Very High (4), for the display only
 
 
 @dataclass
@@ -343,7 +349,7 @@ class MotorStatus(Message):
     """0x21: Every status_interval_ms: what the motor board is actually doing."""
 
     ID: ClassVar[int] = 0x21
-    SIZE: ClassVar[int] = 24
+    SIZE: ClassVar[int] = 25
     SENDERS: ClassVar[tuple[BoardRole, ...]] = (BoardRole.MOTOR, )
     SPECS: ClassVar[tuple[FieldSpec, ...]] = (
         FieldSpec('board_time_ms', 'u32', None, None, None, 'ms', False),
@@ -359,6 +365,7 @@ class MotorStatus(Message):
         FieldSpec('command_age_ms', 'u16', None, None, None, 'ms', False),
         FieldSpec('last_command_seq', 'u16', None, None, None, '', False),
         FieldSpec('fear_level', 'u8', None, 0, 4, '', False),
+        FieldSpec('fear_display', 'u8', FearDisplay, None, None, '', False),
     )
 
     board_time_ms: int = 0  # [ms]
@@ -373,7 +380,24 @@ class MotorStatus(Message):
     failsafe_reason: FailsafeReason | int = FailsafeReason.NONE
     command_age_ms: int = 0  # [ms] time since the last valid MotorCommand (saturates at 65535)
     last_command_seq: int = 0
-    fear_level: int = 0  # level shown on the display
+    fear_level: int = 0  # level of the last FearState obeyed (0 if none since boot): the level the indicator shows when fear_display is level
+    fear_display: FearDisplay | int = FearDisplay.LEVEL  # what the fear indicator shows now
+
+
+@dataclass
+class FearState(Message):
+    """0x22: The agent's fear (paper step 6a: fear expression) for the motor board's fear indicator; the host sends it on every level change and every 200 ms (5 Hz). The board obeys it only from the host (link policy) and shows stale after EEEC_FEAR_STALE_MS without one. MotorStatus echoes the level. Controllers without a fear level send none."""
+
+    ID: ClassVar[int] = 0x22
+    SIZE: ClassVar[int] = 3
+    SENDERS: ClassVar[tuple[BoardRole, ...]] = (BoardRole.HOST, )
+    SPECS: ClassVar[tuple[FieldSpec, ...]] = (
+        FieldSpec('level', 'u8', None, 0, 4, '', False),
+        FieldSpec('intensity_permille', 'u16', None, 0, 1000, 'permille', False),
+    )
+
+    level: int = 0  # fear level, Very Low (0) .. Very High (4): the indicator's brightness
+    intensity_permille: int = 0  # [permille] fear intensity (0..1 x 1000), for displays that show more than the level
 
 
 @dataclass
@@ -424,6 +448,32 @@ class ConfigValue(Message):
     status: ConfigStatus | int = ConfigStatus.OK
 
 
+@dataclass
+class FearBroadcast(Message):
+    """0x40: V2V: a vehicle's fear expression for its neighbours (paper step 6a), one frame per UDP multicast datagram (docs/v2v.md); sender host. Unauthenticated: advisory, never a reason to accelerate."""
+
+    ID: ClassVar[int] = 0x40
+    SIZE: ClassVar[int] = 16
+    SENDERS: ClassVar[tuple[BoardRole, ...]] = (BoardRole.HOST, )
+    SPECS: ClassVar[tuple[FieldSpec, ...]] = (
+        FieldSpec('vehicle_id', 'u32', None, None, None, '', False),
+        FieldSpec('seq', 'u16', None, None, None, '', False),
+        FieldSpec('time_ms', 'u32', None, None, None, 'ms', False),
+        FieldSpec('level', 'u8', None, 0, 4, '', False),
+        FieldSpec('intensity_permille', 'u16', None, 0, 1000, 'permille', False),
+        FieldSpec('speed_cm_s', 'u16', None, None, None, 'cm/s', False),
+        FieldSpec('braking', 'u8', None, 0, 1, '', False),
+    )
+
+    vehicle_id: int = 0  # the sender's vehicle id ([v2v] vehicle_id); receivers drop ids they do not know
+    seq: int = 0  # per-sender broadcast counter (wraps at 65536); receivers drop duplicates and stale ones
+    time_ms: int = 0  # [ms] sender's clock when sent (wraps every ~49.7 days); not synchronised between vehicles
+    level: int = 0  # fear level, Very Low (0) .. Very High (4)
+    intensity_permille: int = 0  # [permille] fear intensity (0..1 x 1000)
+    speed_cm_s: int = 0  # [cm/s] the sender's own speed (saturates at 65535)
+    braking: int = 0  # 1 while the sender brakes (a brake command or an emergency stop)
+
+
 MESSAGES: dict[int, type[Message]] = {
     Identify.ID: Identify,
     Heartbeat.ID: Heartbeat,
@@ -433,8 +483,10 @@ MESSAGES: dict[int, type[Message]] = {
     SonarReadings.ID: SonarReadings,
     MotorCommand.ID: MotorCommand,
     MotorStatus.ID: MotorStatus,
+    FearState.ID: FearState,
     ConfigSet.ID: ConfigSet,
     ConfigGet.ID: ConfigGet,
     ConfigValue.ID: ConfigValue,
+    FearBroadcast.ID: FearBroadcast,
 }
 MESSAGES_BY_NAME: dict[str, type[Message]] = {cls.__name__: cls for cls in MESSAGES.values()}

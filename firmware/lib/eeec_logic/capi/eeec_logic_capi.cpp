@@ -7,6 +7,7 @@
 
 #include "board_config.h"
 #include "eeec_protocol.h"
+#include "fear_display.h"
 #include "link_policy.h"
 #include "median.h"
 #include "motor_logic.h"
@@ -57,12 +58,21 @@ static_assert(SAME(EEEC_SONAR_ACT_IDLE, SonarScheduler::IDLE) &&
               SAME(EEEC_SONAR_ACT_TRIGGER_LOW, SonarScheduler::TRIGGER_LOW) &&
               SAME(EEEC_SONAR_ACT_READING, SonarScheduler::READING),
               "sonar actions");
+static_assert(SAME(EEEC_FEAR_SHOW_LEVEL, P::FearDisplay::level) && SAME(EEEC_FEAR_SHOW_LEVEL, FEAR_SHOW_LEVEL) &&
+              SAME(EEEC_FEAR_SHOW_STALE, P::FearDisplay::stale) && SAME(EEEC_FEAR_SHOW_STALE, FEAR_SHOW_STALE) &&
+              SAME(EEEC_FEAR_SHOW_FAILSAFE, P::FearDisplay::failsafe) &&
+              SAME(EEEC_FEAR_SHOW_FAILSAFE, FEAR_SHOW_FAILSAFE),
+              "FearDisplay");
 #undef SAME
 
 struct eeec_motor {
     ConfigStore config;
     MotorLogic logic;
-    eeec_motor() : config(MOTOR_SCHEMA), logic(motor_params(config)) { logic.boot(0, FS_BOOT); }
+    FearDisplay fear;
+    eeec_motor() : config(MOTOR_SCHEMA), logic(motor_params(config)) {
+        logic.boot(0, FS_BOOT);
+        fear.boot(0);
+    }
 };
 
 struct eeec_thalamus {
@@ -167,7 +177,27 @@ int eeec_motor_config_policy(int key, int armed) {
 eeec_motor* eeec_motor_create(void) { return new (std::nothrow) eeec_motor(); }
 void eeec_motor_destroy(eeec_motor* m) { delete m; }
 
-void eeec_motor_boot(eeec_motor* m, uint32_t now_ms, uint8_t reason) { m->logic.boot(now_ms, reason); }
+void eeec_motor_boot(eeec_motor* m, uint32_t now_ms, uint8_t reason) {
+    m->logic.boot(now_ms, reason);
+    m->fear.boot(now_ms);
+}
+
+int eeec_motor_fear_state(eeec_motor* m, uint32_t now_ms, int level, int intensity_permille) {
+    if (level < 0 || level > 255 || intensity_permille < 0 || intensity_permille > 0xFFFF) { return 0; }
+    return m->fear.state(static_cast<uint8_t>(level), static_cast<uint16_t>(intensity_permille), now_ms) ? 1 : 0;
+}
+
+void eeec_motor_fear_show(const eeec_motor* m, uint32_t now_ms, eeec_fear_output* out) {
+    if (!out) { return; }
+    const FearDisplayOut o = m->fear.show(now_ms, !m->logic.failsafe().armed());
+    out->duty_permille = o.duty_permille;
+    out->show = o.show;
+    out->level = o.level;
+}
+
+int eeec_fear_level_duty(int level) {
+    return fear_level_duty(static_cast<uint8_t>(level < 0 ? 0 : (level > 255 ? 255 : level)));
+}
 
 int eeec_motor_config_set(eeec_motor* m, int key, int32_t value) {
     if (key < 0 || key > 255) { return CFG_UNKNOWN_KEY; }

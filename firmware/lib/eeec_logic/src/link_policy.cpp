@@ -7,7 +7,8 @@ namespace eeec {
 namespace P = proto;
 
 uint8_t frame_policy(uint8_t sender, uint8_t msg_id) {
-    const bool commands = msg_id == P::MotorCommand::ID || msg_id == P::ConfigSet::ID;
+    // FearState drives the motor board's fear indicator: a command like the others
+    const bool commands = msg_id == P::MotorCommand::ID || msg_id == P::ConfigSet::ID || msg_id == P::FearState::ID;
     if (commands && sender != static_cast<uint8_t>(P::BoardRole::host)) { return POLICY_NOT_HOST; }
     return POLICY_OK;
 }

@@ -3,9 +3,10 @@
 // The serial line is shared by whatever is plugged in: the host daemon, a
 // terminal, the other board cross-wired by mistake. Every valid frame says
 // who sent it (header `sender`). A board obeys commands and settings only
-// from the host; a motor board that is armed keeps its safety settings (the
-// command timeout and the ramp limits) as they were when it armed, so nothing
-// can stretch the failsafe while the wheels may turn. Reads (Request,
+// from the host (MotorCommand, FearState, ConfigSet); a motor board that is
+// armed keeps its safety settings (the command timeout and the ramp limits)
+// as they were when it armed, so nothing can stretch the failsafe while the
+// wheels may turn. Reads (Request,
 // ConfigGet) are harmless and answered for anyone. Refusals are counted and
 // reported by the board (LinkCounters.refused, Event frame_refused), and a
 // refused ConfigSet is answered with its status.
