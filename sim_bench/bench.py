@@ -726,8 +726,11 @@ def _side_sonar_heading(opts: BenchOptions) -> float | None:
     return getattr(controller, "side_sonar_heading_deg", None)
 
 
-def run_bench(opts: BenchOptions, on_start: Callable[[Any, Any], None] | None = None) -> BenchResult:
-    """One run. `on_start(loop_or_physics, daemon)` is called when the scenario clock starts."""
+def run_bench(opts: BenchOptions, on_start: Callable[[Any, Any], None] | None = None,
+              progress: Callable[[float, float], None] | None = None) -> BenchResult:
+    """One run. `on_start(loop_or_physics, daemon)` is called when the scenario clock starts;
+    `progress(scenario_s, duration_s)` now and then while it runs (every second of bench time in
+    virtual time, twice a second of wall time in real time)."""
     sc = opts.scenario if isinstance(opts.scenario, Scenario) else load_scenario(opts.scenario)
     seed = sc.seed if opts.seed is None else int(opts.seed)
     duration = float(opts.duration_s if opts.duration_s is not None else sc.duration_s)
@@ -740,7 +743,7 @@ def run_bench(opts: BenchOptions, on_start: Callable[[Any, Any], None] | None = 
         # intrusion option): the virtual car is built as its config describes it
         world.sonars = SonarArray(world.sonars.params, corner_mounts(heading, world.ego.params.width_m))
     run = _run_realtime if opts.realtime else _run_lockstep
-    return run(opts, sc, seed, duration, out, world, on_start)
+    return run(opts, sc, seed, duration, out, world, on_start, progress)
 
 
 TRUTH_FULL_RATE_MAX = 20000   # truth samples kept at the full rate; longer runs keep every 10th
@@ -760,7 +763,8 @@ def _start_outputs(opts: BenchOptions, sc: Scenario, seed: int, duration: float,
 
 
 def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, out: pathlib.Path,
-                  world: World, on_start: Callable[[Any, Any], None] | None) -> BenchResult:
+                  world: World, on_start: Callable[[Any, Any], None] | None,
+                  progress: Callable[[float, float], None] | None = None) -> BenchResult:
     import gc
 
     from sim_bench.vlink import Cables
@@ -795,8 +799,11 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
             if now >= daemon.next_step or (daemon.running and cables.host_pending()):
                 daemon.step(now)
             k += 1
-            if stream is not None and k % 1000 == 0:
-                stream.write_new(loop.truth)
+            if k % 1000 == 0:
+                if stream is not None:
+                    stream.write_new(loop.truth)
+                if progress is not None and loop.started is not None:
+                    progress(now - loop.started, duration)
             if loop.started is None:
                 if now > LOCKSTEP_START_S or not daemon.alive:
                     raise BenchError(f"the daemon did not arm the motor board within {LOCKSTEP_START_S:g} s "
@@ -834,7 +841,8 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
 
 
 def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, out: pathlib.Path,
-                  world: World, on_start: Callable[[Any, Any], None] | None) -> BenchResult:
+                  world: World, on_start: Callable[[Any, Any], None] | None,
+                  progress: Callable[[float, float], None] | None = None) -> BenchResult:
     import gc
 
     # a full collection now rather than one that stalls the 1 kHz physics thread later (the
@@ -868,8 +876,11 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
         faults = _FaultPlan(opts.faults, rig, daemon, event, world)
         next_flush = time.monotonic()
         while not physics.finished.is_set():
-            if stream is not None and time.monotonic() >= next_flush:
-                stream.write_new(physics.loop.truth)
+            if time.monotonic() >= next_flush:
+                if stream is not None:
+                    stream.write_new(physics.loop.truth)
+                if progress is not None:
+                    progress(physics.scenario_time(time.monotonic()) or 0.0, duration)
                 next_flush = time.monotonic() + 0.5
             last = physics.last()
             faults.due(physics.scenario_time(time.monotonic()) or 0.0, last)

@@ -23,6 +23,12 @@ processes, one CSV row per seed (--out FILE.csv, default
 runs/sweep-<scenario>-<seeds>[-hil][-d<duration>].csv), then the aggregate:
 collision rate with its 95 % Wilson interval, quantiles of min gap and min TTC.
 Ctrl-C keeps the finished rows; the same command resumes.
+
+--ui [HOST:PORT] (with --realtime only: a virtual-time run outruns the wall clock,
+so there is nothing to watch live; replay it with `eeec view RUN.csv`) has the
+daemon serve the live view (docs/ui.md) on 127.0.0.1:8765 or HOST:PORT while the
+run goes. A run shows its progress on stderr (redrawn on a terminal; a line per
+tenth otherwise, for runs that take more than a few seconds); --quiet turns it off.
 """
 from __future__ import annotations
 
@@ -30,6 +36,7 @@ import argparse
 import json
 import os
 import sys
+import time
 
 from eeec.daemon.assemble import CONTROLLER_HELP, controller_arg
 from eeec.argtypes import whole_number
@@ -73,6 +80,13 @@ def _duration(text: str) -> float:
 
 def _conflicts(args: argparse.Namespace) -> str | None:
     """Argument combinations that make no sense, named (None: fine)."""
+    if args.ui is not None:
+        if args.seeds is not None:
+            return "--ui with --seeds: a sweep runs in virtual time, one seed after another; drop --ui"
+        if not args.realtime:
+            return ("--ui needs --realtime: a virtual-time run goes many times faster than the wall clock, so "
+                    "there is nothing to watch live; add --realtime, or replay the run afterwards with "
+                    "eeec view RUN.csv")
     if args.seeds is not None:
         if args.seed is not None:
             return "--seed and --seeds: give one seed or a sweep, not both"
@@ -100,8 +114,7 @@ def main(args: argparse.Namespace) -> int:
     from sim_bench.summary import format_summary
 
     if args.list:
-        for name in list_scenarios():
-            print(name)
+        _list_scenarios(list_scenarios, load_scenario, ScenarioError)
         return 0
     problem = _conflicts(args)
     if problem:
@@ -129,20 +142,30 @@ def main(args: argparse.Namespace) -> int:
     except ControllerError as exc:
         print(f"eeec bench: {exc}", file=sys.stderr)
         return 2
+    daemon_args: list[str] = []
+    if args.ui is not None:
+        daemon_args, problem = _ui_args(args)
+        if problem:
+            print(f"eeec bench: {problem}", file=sys.stderr)
+            return 2
     opts = BenchOptions(scenario=scenario, seed=args.seed, duration_s=args.duration, hil=args.hil,
                         realtime=args.realtime, out_dir=None if args.seeds else args.out,
                         faults=args.fault or [], daemon_config=args.daemon_config, plots=not args.no_plots,
-                        controller=args.controller)
+                        controller=args.controller, daemon_args=daemon_args)
     if seeds is not None:
         return _sweep(args, opts, sc.name, seeds)
+    bar = _RunProgress(f"{sc.name} seed {opts.seed if opts.seed is not None else sc.seed}",
+                       enabled=not args.quiet)
     try:
-        result = run_bench(opts)
+        result = run_bench(opts, progress=bar)
     except ScenarioError as exc:
         print(f"eeec bench: {exc}", file=sys.stderr)
         return 2
     except (BenchError, FileNotFoundError) as exc:
+        bar.close()
         print(f"eeec bench: {exc}", file=sys.stderr)
         return 1
+    bar.close()
     s = result.summary
     if args.json:
         ordered = {k: s[k] for k in JSON_KEYS if k in s}   # the EEEC items only for EEEC
@@ -156,6 +179,83 @@ def main(args: argparse.Namespace) -> int:
         if result.plots:
             print(f"plots         {result.plots[0].parent}/")
     return 0
+
+
+def _list_scenarios(list_scenarios, load_scenario, ScenarioError) -> None:
+    """Every shipped scenario with its description (the suites' folders too)."""
+    from sim_bench.scenario import SCENARIO_DIR
+
+    names = list_scenarios() + sorted(str(p.relative_to(SCENARIO_DIR).with_suffix(""))
+                                      for p in SCENARIO_DIR.glob("*/*.toml"))
+    width = max(len(n) for n in names)
+    for name in names:
+        try:
+            sc = load_scenario(name)
+            text = f"{sc.description or '(no description)'} [{sc.duration_s:g} s]"
+        except ScenarioError as exc:
+            text = f"(cannot be loaded: {exc})"
+        print(f"{name:<{width}}  {text}")
+
+
+def _ui_args(args: argparse.Namespace) -> tuple[list[str], str | None]:
+    """`eeec run` arguments for the live view, the address checked here (a port in use, a remote
+    address without --ui-allow-remote) so the bench refuses before it starts anything."""
+    try:
+        from eeec.ui.server import UIError, bind, check_remote, is_loopback, new_token, parse_address
+    except ImportError as exc:
+        return [], f"--ui: the live view needs the 'ui' extra (pip install -e '.[ui]'): {exc}"
+    try:
+        host, port = parse_address(args.ui)
+        check_remote(host, args.ui_allow_remote)
+        bind(host, port).close()   # the daemon binds it once it starts; this only checks it is free
+    except UIError as exc:
+        return [], str(exc)
+    shown = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+    extra = ["--ui", shown]
+    token = ""
+    if not is_loopback(host):
+        extra.append("--ui-allow-remote")
+        token = os.environ.get("EEEC_UI_TOKEN") or new_token()
+        os.environ["EEEC_UI_TOKEN"] = token    # the daemon subprocess inherits it
+    print(f"eeec bench: live view at http://{shown}/" + (f"?token={token}" if token else "")
+          + " (served by the daemon once it has started)", file=sys.stderr, flush=True)
+    return extra, None
+
+
+class _RunProgress:
+    """Scenario seconds done, on stderr: redrawn in place on a terminal; elsewhere a line per tenth,
+    once the run has taken more than PLAIN_AFTER_S of wall time (short runs stay quiet)."""
+
+    PLAIN_AFTER_S = 5.0
+
+    def __init__(self, label: str, stream=None, enabled: bool = True) -> None:
+        self.label, self.enabled = label, enabled
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.monotonic()
+        self._tenth = -1
+        self._drawn = False
+
+    def __call__(self, scenario_s: float, duration_s: float) -> None:
+        if not self.enabled or duration_s <= 0:
+            return
+        frac = max(0.0, min(1.0, scenario_s / duration_s))
+        wall = time.monotonic() - self.t0
+        if self.tty:
+            bar = "#" * int(24 * frac) + "-" * (24 - int(24 * frac))
+            self.stream.write(f"\r{self.label} [{bar}] {scenario_s:5.1f}/{duration_s:g} s, {wall:4.0f} s wall ")
+            self.stream.flush()
+            self._drawn = True
+        elif wall >= self.PLAIN_AFTER_S and int(10 * frac) != self._tenth:
+            self._tenth = int(10 * frac)
+            self.stream.write(f"{self.label}: {scenario_s:.1f}/{duration_s:g} s of scenario time, {wall:.0f} s wall\n")
+            self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled and self.tty and self._drawn:
+            self.stream.write("\r" + " " * 72 + "\r")
+            self.stream.flush()
+            self._drawn = False
 
 
 def _sweep(args: argparse.Namespace, opts, name: str, seeds: list[int]) -> int:
@@ -208,5 +308,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="inject a fault at scenario time S (repeatable); append +driving to wait until the "
                         "motor board is driving. Kinds: " + "; ".join(f"{k}: {v}" for k, v in FAULTS.items()))
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    p.add_argument("--list", action="store_true", help="list the shipped scenarios and exit")
+    p.add_argument("--list", action="store_true", help="list the shipped scenarios with their descriptions and exit")
+    p.add_argument("--ui", nargs="?", const="", default=None, metavar="HOST:PORT",
+                   help="with --realtime: the daemon serves the live view (default 127.0.0.1:8765)")
+    p.add_argument("--ui-allow-remote", action="store_true",
+                   help="allow --ui on an address other than the loopback (a token is printed and required)")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=main)

@@ -16,6 +16,8 @@ COMMANDS = {
     "compare": "sim_bench.compare_cli",
     "faults": "sim_bench.faults_cli",
     "v2v": "eeec.v2v.cli",
+    "view": "eeec.ui.cli",
+    "config": "eeec.config_cli",
 }
 
 

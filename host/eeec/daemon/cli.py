@@ -2,14 +2,26 @@
 
     eeec run --thalamus /dev/ttyACM0 --motor /dev/ttyACM1 [--model FILE]
              [--agent-config FILE] [--config FILE] [--log FILE] [--controller eeec]
+             [--ui [HOST:PORT] [--ui-allow-remote]] [--log-file FILE] [--log-level LEVEL]
+    eeec run --thalamus ... --motor ... --check     # identify both boards, print them, exit
+
+--ui serves the live view (docs/ui.md) on 127.0.0.1:8765 or HOST:PORT; another
+address than the loopback needs --ui-allow-remote and then a token (printed at
+start-up; EEEC_UI_TOKEN in the environment sets it). The page is read-only.
+The operator log (connects, identify, failsafes, reconnects, config) goes to
+stderr and, with --log-file, to a file as JSON lines; the run log (--log) is the
+per-tick CSV.
 
 Exit codes: 0 after SIGINT/SIGTERM (the motor board is told to brake first),
-2 for a refused board (wrong role or protocol schema) or a bad option/config,
-1 for an unexpected error.
+2 for a refused board (wrong role or protocol schema) or a bad option/config
+(a --ui port in use included: nothing is started then), 1 for an unexpected
+error (--check: a board that did not answer).
 """
 from __future__ import annotations
 
 import argparse
+import logging
+import os
 import signal
 import sys
 import time
@@ -22,6 +34,7 @@ from .ports import PortFactory
 from .status import StatusLine
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUSED = 0, 1, 2
+_log = logging.getLogger("eeec.daemon")
 
 
 def serial_factory(device: str, role: str) -> PortFactory:
@@ -29,6 +42,37 @@ def serial_factory(device: str, role: str) -> PortFactory:
     from .serial_port import SerialPort
 
     return lambda: SerialPort(device, role)
+
+
+def _log_config(cfg: DaemonConfig, path: str | None) -> None:
+    from eeec.config_cli import config_changes
+
+    changes = config_changes(cfg)
+    _log.info(f"daemon config {path or '(defaults)'}: {len(changes)} value(s) differ from the defaults",
+              extra={"fields": {"event": "config_loaded", "file": path or "defaults"}})
+    for key, (value, default) in changes.items():
+        _log.info(f"{key} = {value!r} (default {default!r})", extra={"fields": {"event": "config_value"}})
+
+
+def _start_ui(args: argparse.Namespace, controller: Any, cfg: DaemonConfig) -> Any:
+    """The live view, bound before anything else starts (a port in use: UIError, nothing started)."""
+    try:
+        from eeec.ui.hub import TelemetryHub
+        from eeec.ui.server import start_ui
+    except ImportError as exc:
+        from eeec.ui.server import UIError
+
+        raise UIError(f"--ui: the live view needs the 'ui' extra (pip install -e '.[ui]'): {exc}") from None
+    from .assemble import controller_meta
+
+    meta = {"controller": getattr(controller, "name", type(controller).__name__), "thalamus": args.thalamus,
+            "motor": args.motor, "eeec": hasattr(controller, "config"), **controller_meta(controller)}
+    hub = TelemetryHub(meta=meta)
+    server = start_ui(args.ui, hub=hub, allow_remote=args.ui_allow_remote,
+                      token=os.environ.get("EEEC_UI_TOKEN") or None)
+    print(f"eeec run: live view at {server.url}", file=sys.stderr, flush=True)
+    _log.info(f"live view at {server.url}", extra={"fields": {"event": "ui_started"}})
+    return hub, server
 
 
 def _start_v2v(cfg: DaemonConfig, daemon: Daemon) -> Any:
@@ -46,16 +90,38 @@ def _start_v2v(cfg: DaemonConfig, daemon: Daemon) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    from eeec.logsetup import setup_logging
+
+    try:
+        setup_logging(args.log_level, args.log_file)
+    except OSError as exc:
+        print(f"eeec run: --log-file {args.log_file!r}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_REFUSED
     try:
         cfg: DaemonConfig = load_config(args.config)
     except ConfigError as exc:
         print(f"eeec run: {exc}", file=sys.stderr)
         return EXIT_REFUSED
+    _log_config(cfg, args.config)
+    if args.check:
+        from .check import check_boards
+
+        return check_boards(cfg, {"thalamus": (args.thalamus, serial_factory(args.thalamus, "thalamus")),
+                                  "motor": (args.motor, serial_factory(args.motor, "motor"))}, sys.stdout)
     try:
         controller = make_controller(args.controller, args.model, args.agent_config)
     except (ValueError, OSError) as exc:  # ModelError/ConfigError are ValueErrors
         print(f"eeec run: {exc}", file=sys.stderr)
         return EXIT_REFUSED
+    ui = None
+    if args.ui is not None:
+        from eeec.ui.server import UIError
+
+        try:
+            hub, ui = _start_ui(args, controller, cfg)
+        except UIError as exc:
+            print(f"eeec run: {exc}", file=sys.stderr)
+            return EXIT_REFUSED
     started = time.monotonic()   # host_time_s = 0 in the log (its meta says so, for alignment)
     log_path = args.log or cfg.log.path or None
     log = None
@@ -66,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
              "motor": (args.motor, serial_factory(args.motor, "motor"))}
     status = StatusLine(sys.stdout, cfg.log.status_period_s)
     daemon = Daemon(controller, cfg, ports, log=log, status=status, started=started)
+    if ui is not None:
+        daemon.telemetry = hub
     v2v = _start_v2v(cfg, daemon)
 
     def stop(signum: int, _frame: Any) -> None:
@@ -81,6 +149,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+        if ui is not None:
+            ui.stop()
         if v2v is not None:
             v2v.close()
 
@@ -96,4 +166,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--agent-config", metavar="FILE", help="amygdala config TOML (default: shipped)")
     p.add_argument("--config", metavar="FILE", help="daemon config TOML (timeouts, speed loop, log)")
     p.add_argument("--log", metavar="FILE", help="run-log CSV (see docs/runlog.md)")
+    p.add_argument("--log-file", metavar="FILE",
+                   help="operator log as JSON lines (connects, identify, failsafes, config); also on stderr")
+    p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"),
+                   help="operator log level (default info)")
+    p.add_argument("--check", action="store_true",
+                   help="identify both boards, print role, firmware build, schema and board config, exit")
+    p.add_argument("--ui", nargs="?", const="", default=None, metavar="HOST:PORT",
+                   help="serve the live view (read-only web page) on 127.0.0.1:8765 or HOST:PORT")
+    p.add_argument("--ui-allow-remote", action="store_true",
+                   help="allow --ui on an address other than the loopback (a token is printed and required)")
     p.set_defaults(func=run)

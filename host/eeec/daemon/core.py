@@ -24,6 +24,7 @@ clock, and a loop that calls `step` whenever frames arrive or 10 ms pass.
 """
 from __future__ import annotations
 
+import logging
 import math
 import queue
 import sys
@@ -52,6 +53,10 @@ VALID_FRONT = ("ok", "out_of_range", "too_close")
 def _echo_m(distance_m: float, status: str) -> float | None:
     return distance_m if status == "ok" else 0.0 if status == "too_close" else None
 REARM_RETRY_S = 0.3
+_log = logging.getLogger("eeec.daemon")
+# events an operator must see (the rest are INFO: connects, identify, config, arming)
+_WARN_EVENTS = frozenset({"disconnect", "open_failed", "failsafe", "stop", "encoder_fault", "board_reset",
+                          "identity_mismatch"})
 
 
 class DaemonCore:
@@ -112,6 +117,8 @@ class DaemonCore:
         self.now = self.started
         self.exit_code = 0
         self.last_row: dict[str, Any] = {}
+        # the live view's eeec.ui.hub.TelemetryHub (eeec run --ui); None: no UI, nothing published
+        self.telemetry: Any = None
 
     # ------------------------------------------------------------------ the step
     def step(self, now: float, items: Iterable[Inbound] = ()) -> None:
@@ -150,8 +157,14 @@ class DaemonCore:
 
     # ------------------------------------------------------------------ events
     def _event(self, name: str, detail: str = "") -> None:
+        t = self.now - self.started
         if self.log:
-            self.log.event(self.now - self.started, name, detail)
+            self.log.event(t, name, detail)
+        level = logging.WARNING if name in _WARN_EVENTS else logging.INFO
+        if _log.isEnabledFor(level):
+            _log.log(level, detail, extra={"fields": {"event": name, "t_s": round(t, 3), "state": self.state}})
+        if self.telemetry is not None:
+            self.telemetry.event(t, name, detail)
         if self.status:
             self.status.message(f"[{name}] {detail}")
 
@@ -386,6 +399,8 @@ class DaemonCore:
         if self.status:
             self.status.update(now, {**self.last_row, "state": self.state,
                                      "thalamus": self.thalamus.state, "motor": self.motor.state})
+        if self.telemetry is not None:
+            self.telemetry.periodic(now, self)
 
     # ------------------------------------------------------------------ fear expression
     def _take_fear(self, decision: Decision) -> bool:
@@ -473,6 +488,8 @@ class DaemonCore:
             c = sup.counters()
             row[f"{role}_ok"], row[f"{role}_crc_errors"], row[f"{role}_seq_gaps"] = c.ok, c.crc_errors, c.seq_gaps
         self.last_row = row
+        if self.telemetry is not None:
+            self.telemetry.tick(row)
         if self.log:
             self.log.tick(row)
 

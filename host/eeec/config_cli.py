@@ -1,0 +1,160 @@
+"""`eeec config show`: the effective daemon and controller configuration, and where each value came from.
+
+    eeec config show [--config FILE] [--controller NAME[:FILE]] [--agent-config FILE] [--model FILE] [--json]
+
+Takes the same options as `eeec run` and prints every value the daemon and the
+controller would run with. Sources: `default` (built into eeec), the shipped
+file a value comes from (the EEEC agent's default_config.toml, a baseline's
+data/*.toml), or the file given on the command line. Board settings not set in
+the daemon config are the boards' own defaults (`eeec run --check` reads them
+off the boards).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterator
+
+
+def _flatten(obj: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        key = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            yield from _flatten(value, key + ".")
+        else:
+            yield key, value
+
+
+def _toml_keys(path: str | Path | None, text: str | None = None) -> set[str]:
+    if path is None and text is None:
+        return set()
+    data = tomllib.loads(text) if text is not None else tomllib.loads(Path(path).read_text("utf-8"))
+    out: set[str] = set()
+
+    def walk(d: dict[str, Any], prefix: str) -> None:
+        for k, v in d.items():
+            if isinstance(v, dict):
+                walk(v, f"{prefix}{k}.")
+            else:
+                out.add(f"{prefix}{k}")
+    walk(data, "")
+    return out
+
+
+def config_changes(cfg: Any) -> dict[str, tuple[Any, Any]]:
+    """Daemon config values that differ from the defaults: key -> (value, default)."""
+    from eeec.daemon.config import DaemonConfig
+
+    default = dict(_flatten(DaemonConfig()))
+    return {k: (v, default.get(k)) for k, v in _flatten(cfg) if v != default.get(k)}
+
+
+def daemon_rows(path: str | None) -> list[dict[str, Any]]:
+    from eeec.daemon.config import load_config
+
+    cfg = load_config(path)
+    in_file = _toml_keys(path)
+    rows = []
+    for key, value in _flatten(cfg):
+        if key.startswith("boards."):
+            continue
+        rows.append({"key": key, "value": value, "source": path if key in in_file else "default"})
+    from eeec.protocol import CONFIG_KEYS
+
+    for role in ("thalamus", "motor"):
+        given = dict(getattr(cfg.boards, role))
+        for k in CONFIG_KEYS:
+            name = k.name.lower()
+            if name in given:
+                rows.append({"key": f"boards.{role}.{name}", "value": given[name], "source": path})
+    return rows
+
+
+def controller_rows(text: str, agent_config: str | None, model: str | None) -> tuple[list[dict[str, Any]], list[str]]:
+    """(rows, notes) for the controller `text` (NAME[:FILE])."""
+    from eeec.daemon.assemble import CONTROLLERS, make_controller, parse_controller
+
+    name, params = parse_controller(text)
+    spec = CONTROLLERS[name]
+    controller = make_controller(text, model, agent_config)
+    notes = [f"controller {name}: {spec.description}"]
+    rows: list[dict[str, Any]] = []
+    cfg = getattr(controller, "config", None)
+    if spec.eeec and cfg is not None:
+        user = params or agent_config
+        shipped_default = resources.files("eeec.amygdala").joinpath("default_config.toml")
+        if user is not None:
+            base_keys, base_src = _toml_keys(user), str(user)
+        else:
+            # which file the controller loaded: its own shipped variant, or default_config.toml
+            import inspect
+
+            variant = None
+            closure = inspect.getclosurevars(spec.factory).nonlocals
+            if closure.get("config_default"):
+                variant = resources.files("eeec.amygdala").joinpath(closure["config_default"])
+            src_file = variant or shipped_default
+            base_keys, base_src = _toml_keys(None, src_file.read_text("utf-8")), f"{Path(str(src_file)).name} (shipped)"
+        for key, value in _flatten(cfg):
+            rows.append({"key": f"agent.{key}", "value": list(value) if isinstance(value, tuple) else value,
+                         "source": base_src if key in base_keys else "default"})
+        notes.append(f"fuzzy model: {model or 'shipped default (eeec-table2.toml)'}")
+    p = getattr(controller, "params", None)
+    if p is not None and dataclasses.is_dataclass(p):
+        from eeec.baselines.params import shipped_path
+
+        import inspect
+
+        data_name = inspect.getclosurevars(spec.factory).nonlocals.get("data", name)
+        shipped = shipped_path(data_name)
+        user_keys = _toml_keys(params) if params else set()
+        for key, value in _flatten(p):
+            rows.append({"key": f"params.{key}", "value": value,
+                         "source": params if key in user_keys else f"{Path(shipped).name} (shipped)"})
+    return rows, notes
+
+
+def show(args: argparse.Namespace) -> int:
+    from eeec.daemon.assemble import ControllerError
+    from eeec.daemon.config import ConfigError
+
+    try:
+        drows = daemon_rows(args.config)
+        crows, notes = controller_rows(args.controller, args.agent_config, args.model)
+    except (ConfigError, ControllerError, ValueError, OSError) as exc:
+        print(f"eeec config show: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps({"daemon": drows, "controller": crows, "notes": notes}, default=str))
+        return 0
+    print(f"# daemon config ({args.config or 'defaults'}); board settings not listed are the boards' own defaults")
+    width = max(len(r["key"]) for r in drows + crows)
+    for r in drows:
+        print(f"{r['key']:<{width}}  {r['value']!s:<16}  {r['source']}")
+    print()
+    for n in notes:
+        print(f"# {n}")
+    for r in crows:
+        print(f"{r['key']:<{width}}  {r['value']!s:<16}  {r['source']}")
+    return 0
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from eeec.daemon.assemble import CONTROLLER_HELP, controller_arg
+
+    p = subparsers.add_parser("config", help="show the effective configuration and where each value came from",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="config_command", required=True)
+    s = sub.add_parser("show", help="print the effective daemon and controller configuration with sources")
+    s.add_argument("--config", metavar="FILE", help="daemon config TOML (as eeec run --config)")
+    s.add_argument("--controller", default="eeec", type=controller_arg, metavar="NAME[:FILE]", help=CONTROLLER_HELP)
+    s.add_argument("--agent-config", metavar="FILE", help="amygdala config TOML (as eeec run --agent-config)")
+    s.add_argument("--model", metavar="FILE", help="fuzzy model TOML (as eeec run --model)")
+    s.add_argument("--json", action="store_true", help="one JSON object")
+    s.set_defaults(func=show)
