@@ -15,6 +15,7 @@ COMMANDS = {
     "experiment": "eeec.experiments.cli",
     "compare": "sim_bench.compare_cli",
     "faults": "sim_bench.faults_cli",
+    "sumo": "sim_bench.traffic.cli",
     "v2v": "eeec.v2v.cli",
     "view": "eeec.ui.cli",
     "config": "eeec.config_cli",

@@ -22,6 +22,8 @@ class Percept:
     right_m: float | None = None
     left_fresh: bool = True        # this tick's frame updated the left / right reading
     right_fresh: bool = True
+    ahead_fear: float | None = None  # fear intensity the vehicle ahead expresses by V2V (paper step 6a),
+                                     # in [0, 1]; None = nothing fresh received (docs/traffic.md)
 
 
 @dataclass(frozen=True)

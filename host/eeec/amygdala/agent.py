@@ -20,7 +20,7 @@ from .learning import TrafficPatternLearner
 from .levels import LevelTracker
 from .rules import Rule, command_for, keep_braking, select_rule
 
-__all__ = ["EEECAgent", "DETAIL_KEYS"]
+__all__ = ["EEECAgent", "DETAIL_KEYS", "expressed_floor"]
 
 # The stable keys of Decision.details (run logs rely on them), in log order.
 DETAIL_KEYS = (
@@ -29,6 +29,13 @@ DETAIL_KEYS = (
     "level", "level_name", "rule", "learned_mode", "switches_in_window",
     "gap_m", "approach_speed_mps", "ssd_m", "required_gap_m",
 )
+
+
+def expressed_floor(ahead_fear: float | None, weight: float) -> float:
+    """The Likelihood floor the fear expressed ahead gives (0 when none or not a number)."""
+    if ahead_fear is None or not ahead_fear == ahead_fear:
+        return 0.0
+    return weight * min(1.0, max(0.0, ahead_fear))
 
 
 class EEECAgent:
@@ -79,7 +86,7 @@ class EEECAgent:
         if self._intrusion is not None:
             percept, intrusion_m = self._with_intrusion(percept, t)
         a = appraise(percept, cfg.appraisal)
-        f = self._fear.compute(a)
+        f = self._fear.compute(a, expressed_floor(percept.ahead_fear, cfg.expression.likelihood_weight))
         level = self._levels.update(f.fear_intensity)
         learned = self._learner.update(level, t)
         rule = select_rule(level, learned.learned)

@@ -20,6 +20,7 @@ from typing import Any, Mapping
 
 __all__ = [
     "AppraisalConfig", "FearConfig", "LevelsConfig", "RulesConfig", "LearningConfig", "IntrusionConfig",
+    "ExpressionConfig",
     "Config", "ConfigError", "load_config", "config_from_dict", "DEFAULT_CONFIG_NAME",
 ]
 
@@ -145,6 +146,16 @@ class IntrusionConfig:
 
 
 @dataclass(frozen=True)
+class ExpressionConfig:
+    """Fear expressed by the vehicle ahead (V2V, paper step 6a; docs/traffic.md): an early
+    warning that raises the stretched Likelihood factor to at least `likelihood_weight` x the
+    expressed fear intensity. Fear stays a product, so a follower far from its required gap
+    (Undesirability, Ig near 0) is not moved by it. Used only when a percept carries one."""
+
+    likelihood_weight: float = _num(1.0, 0.0, 1.0)   # 0 = ignore what the vehicle ahead expresses
+
+
+@dataclass(frozen=True)
 class Config:
     appraisal: AppraisalConfig = field(default_factory=AppraisalConfig)
     fear: FearConfig = field(default_factory=FearConfig)
@@ -152,6 +163,7 @@ class Config:
     rules: RulesConfig = field(default_factory=RulesConfig)
     learning: LearningConfig = field(default_factory=LearningConfig)
     intrusion: IntrusionConfig = field(default_factory=IntrusionConfig)
+    expression: ExpressionConfig = field(default_factory=ExpressionConfig)
 
     def __post_init__(self) -> None:
         # Checks that involve several keys; the per-key checks run in the loader

@@ -86,10 +86,15 @@ class FearComputer:
         s = (y - lo) * inv
         return 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
 
-    def compute(self, a: Appraisal) -> FearResult:
+    def compute(self, a: Appraisal, likelihood_floor: float = 0.0) -> FearResult:
+        """`likelihood_floor`: a lower bound on the stretched Likelihood factor (the fear the
+        vehicle ahead expresses, already weighted; 0 = none)."""
         ev = self.engine.evaluate
         u = float(ev("undesirability", a.imp_goal, a.ach_goal))
         l = float(ev("likelihood", a.distance, a.speed))
         ig = float(ev("ig", a.sense_of_reality, a.proximity))
-        p = fear_potential(self._stretched(0, u), self._stretched(1, l), self._stretched(2, ig), self.cfg.lift)
+        ls = self._stretched(1, l)
+        if likelihood_floor > ls:
+            ls = likelihood_floor
+        p = fear_potential(self._stretched(0, u), ls, self._stretched(2, ig), self.cfg.lift)
         return FearResult(u, l, ig, p, fear_intensity(p, self.cfg.threshold))

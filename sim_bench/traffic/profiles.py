@@ -1,0 +1,184 @@
+"""Platform profiles as data: `profiles/<name>.toml` (prototype, passenger).
+
+A profile says what the vehicle can do (top speed, acceleration, brake limit, actuation
+delay, size), what it senses with (the bench's sonar model, or a radar), how SUMO's own
+human drivers behave at that scale, and how the controllers are scaled to it: the
+amygdala config overrides (`[agent]`: the appraisal's SSD parameters, Distance/Speed
+normalisation, the driving rules' rates) and the baselines' parameter overrides
+(`[controllers.<name>]`). docs/traffic.md explains the scaling.
+"""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import MISSING, dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+__all__ = ["Profile", "VehicleSpec", "SensorSpec", "ProfileError", "load_profile", "profile_names"]
+
+
+class ProfileError(ValueError):
+    """A bad profile: the message names the file, the key and the value."""
+
+
+def _f(lo: float, hi: float | None = None, lo_open: bool = False) -> dict[str, Any]:
+    return {"lo": lo, "hi": hi, "lo_open": lo_open}
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    length_m: float = field(metadata=_f(0.0, 30.0, True))
+    width_m: float = field(metadata=_f(0.0, 5.0, True))
+    v_max_mps: float = field(metadata=_f(0.0, 80.0, True))
+    accel_max_mps2: float = field(metadata=_f(0.0, 15.0, True))
+    brake_max_mps2: float = field(metadata=_f(0.0, 15.0, True))
+    actuation_delay_s: float = field(metadata=_f(0.0, 5.0))
+    min_gap_m: float = field(metadata=_f(0.0, 20.0))
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    kind: str                              # "sonar" (the bench's model) or "radar"
+    max_range_m: float
+    period_s: float
+    hold_s: float
+    min_range_m: float = 0.02
+    noise_sd_m: float = 0.005
+    noise_rel: float = 0.002
+    dropout_prob: float = 0.01
+    resolution_m: float = 0.001
+    range_rate_noise_mps: float = 0.0      # radar only: the closing speed is measured
+    closing_tau_s: float = 0.2             # sonar only: the closing speed is filtered from ranges
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    description: str
+    step_s: float
+    vehicle: VehicleSpec
+    sensor: SensorSpec
+    agent: Mapping[str, Any]               # amygdala config overrides (config_from_dict form)
+    human: Mapping[str, Any]               # SUMO vType attributes of the human drivers
+    controllers: Mapping[str, Mapping[str, Any]]   # baseline name -> parameter overrides
+
+    def agent_config(self, desired_speed_mps: float | None = None):
+        """The amygdala config for this platform (a scenario's desired speed as rule i/ii's cruise)."""
+        from eeec.amygdala.config import config_from_dict
+
+        data = {k: dict(v) for k, v in self.agent.items()}
+        if desired_speed_mps is not None:
+            data.setdefault("rules", {})["v_max_mps"] = desired_speed_mps
+        return config_from_dict(data)
+
+    def controller_overrides(self, name: str, desired_speed_mps: float | None = None) -> dict[str, Any]:
+        out = dict(self.controllers.get(name, {}))
+        if desired_speed_mps is not None:
+            key = "set_speed_mps" if name in ("aeb", "fuzzy-ttc") else "desired_speed_mps"
+            out[key] = desired_speed_mps
+        return out
+
+
+def profile_names() -> list[str]:
+    root = resources.files(__package__).joinpath("profiles")
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def _number(where: str, key: str, value: Any, meta: Mapping[str, Any]) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ProfileError(f"{where}: {key} = {value!r}: must be a number")
+    lo, hi, lo_open = meta.get("lo"), meta.get("hi"), meta.get("lo_open", False)
+    if lo is not None and (value < lo or (lo_open and value == lo)):
+        raise ProfileError(f"{where}: {key} = {value!r}: must be {'>' if lo_open else '>='} {lo:g}")
+    if hi is not None and value > hi:
+        raise ProfileError(f"{where}: {key} = {value!r}: must be <= {hi:g}")
+    return float(value)
+
+
+def _section(cls: type, data: Any, where: str, prefix: str) -> Any:
+    if not isinstance(data, Mapping):
+        raise ProfileError(f"{where}: [{prefix}] = {data!r}: must be a table")
+    known = {f.name: f for f in fields(cls)}
+    for key in data:
+        if key not in known:
+            raise ProfileError(f"{where}: unknown key {prefix}.{key} (known: {', '.join(known)})")
+    out: dict[str, Any] = {}
+    for name, f in known.items():
+        if name not in data:
+            if f.default is MISSING:   # no default: required
+                raise ProfileError(f"{where}: {prefix}.{name} is missing")
+            continue
+        value = data[name]
+        if f.type in ("str", str):
+            if not isinstance(value, str):
+                raise ProfileError(f"{where}: {prefix}.{name} = {value!r}: must be a string")
+            out[name] = value
+        else:
+            out[name] = _number(where, f"{prefix}.{name}", value, f.metadata or _f(0.0))
+    return cls(**out)
+
+
+def load_profile(name_or_path: str) -> Profile:
+    """A shipped profile by name, or a profile TOML file."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        where, label = str(path), path.stem
+        try:
+            text = path.read_text("utf-8")
+        except OSError as exc:
+            raise ProfileError(f"profile {name_or_path!r}: cannot read: {exc.strerror or exc}") from None
+    else:
+        if name_or_path not in profile_names():
+            raise ProfileError(f"profile {name_or_path!r}: unknown (shipped: {', '.join(profile_names())})")
+        where, label = f"profiles/{name_or_path}.toml", name_or_path
+        text = resources.files(__package__).joinpath("profiles", f"{name_or_path}.toml").read_text("utf-8")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProfileError(f"{where}: not valid TOML: {exc}") from None
+    allowed = {"description", "step_s", "vehicle", "sensor", "agent", "human", "controllers"}
+    for key in data:
+        if key not in allowed:
+            raise ProfileError(f"{where}: unknown key {key!r} (known: {', '.join(sorted(allowed))})")
+    for key in ("vehicle", "sensor"):
+        if key not in data:
+            raise ProfileError(f"{where}: [{key}] is missing")
+    vehicle = _section(VehicleSpec, data["vehicle"], where, "vehicle")
+    sensor = _section(SensorSpec, data["sensor"], where, "sensor")
+    if sensor.kind not in ("sonar", "radar"):
+        raise ProfileError(f"{where}: sensor.kind = {sensor.kind!r}: must be 'sonar' or 'radar'")
+    if sensor.period_s <= 0.0 or sensor.max_range_m <= sensor.min_range_m:
+        raise ProfileError(f"{where}: sensor.period_s = {sensor.period_s!r} / max_range_m = {sensor.max_range_m!r}: "
+                           "the period must be > 0 and the range above min_range_m")
+    if sensor.dropout_prob > 1.0:
+        raise ProfileError(f"{where}: sensor.dropout_prob = {sensor.dropout_prob!r}: must be <= 1")
+    step = _number(where, "step_s", data.get("step_s", 0.1), _f(0.0, 1.0, True))
+    agent = data.get("agent", {})
+    try:
+        from eeec.amygdala.config import ConfigError, config_from_dict
+        config_from_dict(agent)
+    except ConfigError as exc:
+        raise ProfileError(f"{where}: [agent]: {exc}") from None
+    controllers = data.get("controllers", {})
+    _check_controllers(controllers, where)
+    return Profile(name=label, description=str(data.get("description", "")), step_s=step, vehicle=vehicle,
+                   sensor=sensor, agent=agent, human=dict(data.get("human", {})), controllers=controllers)
+
+
+def _check_controllers(controllers: Any, where: str) -> None:
+    """Each [controllers.NAME] table must load over the shipped file of that baseline."""
+    from eeec.baselines.params import ParamsError, load_params
+    from sim_bench.traffic.fleet import BASELINES
+
+    if not isinstance(controllers, Mapping):
+        raise ProfileError(f"{where}: [controllers] = {controllers!r}: must be a table")
+    for name, over in controllers.items():
+        if name not in BASELINES:
+            raise ProfileError(f"{where}: controllers.{name}: unknown baseline (known: {', '.join(BASELINES)})")
+        module, _cls, params_cls, data = BASELINES[name]
+        import importlib
+        try:
+            load_params(getattr(importlib.import_module(f"eeec.baselines.{module}"), params_cls), data, dict(over))
+        except ParamsError as exc:
+            raise ProfileError(f"{where}: controllers.{name}: {exc}") from None

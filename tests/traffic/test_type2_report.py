@@ -1,0 +1,53 @@
+"""Type 2 in SUMO agrees with the NetLogo re-implementation; the traffic page is computed from its rows."""
+import json
+import re
+
+import pytest
+
+from eeec.experiments import netlogo, paper
+from eeec.experiments.netfear import NetLogoFear
+from sim_bench.traffic import type2
+from sim_bench.traffic.report import write_report
+from sim_bench.traffic.suite import Task, run_suite
+
+
+@pytest.mark.parametrize("rule", netlogo.RULES)
+def test_sumo_type2_reproduces_the_netlogo_reimplementation(rule):
+    setup = netlogo.Setup.from_table7(paper.TABLE7[0])
+    fear = NetLogoFear()
+    a = netlogo.simulate(setup, 11, fear, ticks=paper.TICKS, rule=rule)
+    fear.reset()
+    b = type2.sumo_run(setup, 11, fear, ticks=paper.TICKS, rule=rule)
+    assert len(a) == len(b) == paper.TICKS
+    assert max(abs(x["distance"] - y["distance"]) for x, y in zip(a, b)) < 0.05      # patches (1.5 m)
+    assert max(abs(x["fear"] - y["fear"]) for x, y in zip(a, b)) < 0.02
+    assert [x["collision"] for x in a] == [y["collision"] for y in b]
+    assert [x["target_speed"] for x in a] == [y["target_speed"] for y in b]        # the same coin flips
+
+
+def test_eeec_drives_the_type2_bullet_without_collision():
+    r = type2.closed_loop(netlogo.Setup.from_table7(paper.TABLE7[0]), 1)
+    assert r["collisions"] == 0 and r["min_gap_m"] > 5.0 and r["max_level"] >= 3
+
+
+def test_the_page_is_computed_from_the_rows(tmp_path):
+    tasks = [Task("ring", "eeec", 0.0, 1, record=True), Task("ring", "eeec", 1.0, 1, record=True),
+             Task("platoon", "eeec", 1.0, 1), Task("platoon", "eeec+v2v", 1.0, 1)]
+    out = tmp_path / "traffic"
+    rows = run_suite(out, tasks, duration=60.0)           # the platoon's leader brakes at 40 s
+    assert len(rows) == 4 and all("error" not in r for r in rows)
+    again = run_suite(out, tasks, duration=60.0)                    # resumed: nothing run twice
+    assert [r["wall_s"] for r in again] == [r["wall_s"] for r in rows]
+    t2 = {"compare": type2.compare(reps=1, setups=(2,)), "closed_loop": []}
+    md = tmp_path / "traffic.md"
+    write_report(rows, t2, md, out, "test", 1.0)
+    text = md.read_text()
+    ring0 = next(r for r in rows if r["scenario"] == "ring" and r["penetration"] == 0.0)
+    ring1 = next(r for r in rows if r["scenario"] == "ring" and r["penetration"] == 1.0)
+    assert f"{ring0['throughput_veh_h']:.0f} to {ring1['throughput_veh_h']:.0f} veh/h" in text
+    assert "| 0 % | off | 1 | 0 (0) |" in text
+    for img in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text):
+        assert (md.parent / img).exists(), img
+    assert "### String stability" in text and "| eeec+v2v | 1 |" in text
+    assert "## The paper's Type 2 setups in SUMO" in text
+    assert "## Where EEEC loses or differs" in text
