@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import inspect
 import json
 import sys
 import tomllib
@@ -93,8 +94,6 @@ def controller_rows(text: str, agent_config: str | None, model: str | None) -> t
             base_keys, base_src = _toml_keys(user), str(user)
         else:
             # which file the controller loaded: its own shipped variant, or default_config.toml
-            import inspect
-
             variant = None
             closure = inspect.getclosurevars(spec.factory).nonlocals
             if closure.get("config_default"):
@@ -108,8 +107,6 @@ def controller_rows(text: str, agent_config: str | None, model: str | None) -> t
     p = getattr(controller, "params", None)
     if p is not None and dataclasses.is_dataclass(p):
         from eeec.baselines.params import shipped_path
-
-        import inspect
 
         data_name = inspect.getclosurevars(spec.factory).nonlocals.get("data", name)
         shipped = shipped_path(data_name)

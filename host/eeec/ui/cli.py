@@ -20,13 +20,6 @@ from typing import Any
 EXIT_OK, EXIT_BAD = 0, 2
 
 
-def add_ui_arguments(p: argparse.ArgumentParser, default_help: str) -> None:
-    p.add_argument("--ui", nargs="?", const="", default=None, metavar="HOST:PORT",
-                   help=f"serve the live view (default address 127.0.0.1:8765){default_help}")
-    p.add_argument("--ui-allow-remote", action="store_true",
-                   help="allow --ui on an address other than the loopback (a token is printed and required)")
-
-
 def view(args: argparse.Namespace) -> int:
     from .replay import ReplayError, build_replay, replay_bytes
     from .server import UIError, start_ui
