@@ -46,6 +46,7 @@ class RunOptions:
     gui: bool = False
     duration_s: float | None = None
     record: bool = True                   # keep the per-step trajectories (time-space plots, the CSV)
+    record_every: int = 1                 # ... every this many steps
     progress: Callable[[float, float], None] | None = None
 
 
@@ -352,7 +353,7 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
                         if now and not was:
                             passages += 1
                         laps[vid] = now
-                if opts.record:
+                if opts.record and k % opts.record_every == 0:
                     s = fleet.slot.get(vid)
                     traj["t"].append(t)
                     traj["vid"].append(index[vid])

@@ -49,7 +49,9 @@ def plan(seeds: int | None = None, scenarios: tuple[str, ...] = TRAFFIC_SCENARIO
             continue
         for p in sc.penetrations:
             for ctl in (("eeec", "eeec+v2v") if p > 0 else ("eeec",)):
-                tasks += [Task(name, ctl, p, s, record=(s == 1 and sc.kind == "ring")) for s in range(1, n + 1)]
+                # time-space diagrams: seed 1 of the ring at 0, 50 and 100 %, and 50 % with expression
+                shown = sc.kind == "ring" and (p in (0.0, 1.0) and ctl == "eeec" or p == 0.5)
+                tasks += [Task(name, ctl, p, s, record=shown and s == 1) for s in range(1, n + 1)]
     return tasks
 
 
@@ -67,7 +69,7 @@ def _one(args: tuple[Task, float | None, str]) -> dict[str, Any]:
     try:
         r = run(sc, RunOptions(controller=ctl, penetration=task.penetration, seed=task.seed,
                                v2v=ChannelParams.from_dict({**sc.v2v, "enabled": v2v}),
-                               duration_s=duration, record=task.record))
+                               duration_s=duration, record=task.record, record_every=5))
     except Exception as exc:   # one failed run is a row, not the end of the study
         return {"key": task.key, "error": f"{type(exc).__name__}: {exc}", **task.__dict__}
     row = dict(r.summary)
@@ -75,7 +77,7 @@ def _one(args: tuple[Task, float | None, str]) -> dict[str, Any]:
     if task.record and r.traj:
         path = Path(traj_dir) / f"{task.scenario}_{task.controller}_p{task.penetration:g}.npz"
         kinds = np.array([1 if n.startswith("e") else 0 for n in r.names])
-        np.savez_compressed(path, kind=kinds, **{k: v for k, v in r.traj.items()})
+        np.savez_compressed(path, kind=kinds, **{k: v.astype(np.float32) for k, v in r.traj.items()})
         row["traj"] = path.name
     return row
 
