@@ -68,7 +68,9 @@ class V2VMedium:
         self.params = params
         self.step_s = step_s
         self.rng = rng
-        self.delay_steps = max(0, int(round(params.latency_s / step_s)))
+        # what is sent in a step is read by the follower at the start of a later step: a latency of
+        # k steps (rounded; at least one, the stepped simulation's shortest) is k - 1 steps in the queue
+        self.delay_steps = max(0, int(round(params.latency_s / step_s)) - 1)
         self._queue: deque[list[tuple[str, bytes]]] = deque([[] for _ in range(self.delay_steps + 1)])
         self._numbers: dict[str, int] = {}      # SUMO id -> V2V vehicle id
         self._seq: dict[str, int] = {}

@@ -47,6 +47,13 @@ def test_bad_arguments_are_named(args, needle):
     assert "Traceback" not in r.stderr
 
 
+def test_gui_without_a_display_says_so():
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = _run(["--gui", "--duration", "5"], env=env)
+    assert r.returncode == 4
+    assert "--gui needs a display" in r.stderr and "Traceback" not in r.stderr
+
+
 @pytest.mark.parametrize("content, needle", [
     ("hello, not a network", "Error: invalid document structure"),          # SUMO's own message
     ('<net version="1.20"><edge id="a" from="x" to="y"><lane id="a_0" index="0" speed="x" length="10" '
