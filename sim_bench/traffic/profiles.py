@@ -9,11 +9,10 @@ normalisation, the driving rules' rates) and the baselines' parameter overrides
 """
 from __future__ import annotations
 
-import tomllib
 from dataclasses import MISSING, dataclass, field, fields
-from importlib import resources
-from pathlib import Path
 from typing import Any, Mapping
+
+from .datafiles import read_toml, shipped
 
 __all__ = ["Profile", "VehicleSpec", "SensorSpec", "ProfileError", "load_profile", "profile_names"]
 
@@ -81,8 +80,7 @@ class Profile:
 
 
 def profile_names() -> list[str]:
-    root = resources.files(__package__).joinpath("profiles")
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+    return shipped("profiles")
 
 
 def _number(where: str, key: str, value: Any, meta: Mapping[str, Any]) -> float:
@@ -121,22 +119,7 @@ def _section(cls: type, data: Any, where: str, prefix: str) -> Any:
 
 def load_profile(name_or_path: str) -> Profile:
     """A shipped profile by name, or a profile TOML file."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        where, label = str(path), path.stem
-        try:
-            text = path.read_text("utf-8")
-        except OSError as exc:
-            raise ProfileError(f"profile {name_or_path!r}: cannot read: {exc.strerror or exc}") from None
-    else:
-        if name_or_path not in profile_names():
-            raise ProfileError(f"profile {name_or_path!r}: unknown (shipped: {', '.join(profile_names())})")
-        where, label = f"profiles/{name_or_path}.toml", name_or_path
-        text = resources.files(__package__).joinpath("profiles", f"{name_or_path}.toml").read_text("utf-8")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ProfileError(f"{where}: not valid TOML: {exc}") from None
+    data, where, label = read_toml(name_or_path, "profiles", "profile", ProfileError)
     allowed = {"description", "step_s", "vehicle", "sensor", "agent", "human", "controllers"}
     for key in data:
         if key not in allowed:

@@ -8,11 +8,11 @@ Every key is checked; an unknown key or a bad value names the file, the key and 
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
+
+from .datafiles import read_toml, shipped
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "scenario_names", "KINDS"]
 
@@ -62,8 +62,7 @@ _LEADER_KEYS = {"drop_to_mps", "decel_mps2", "at_s", "hold_s", "accel_mps2"}
 
 
 def scenario_names() -> list[str]:
-    root = resources.files(__package__).joinpath("scenarios")
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+    return shipped("scenarios")
 
 
 def _fail(where: str, key: str, value: Any, why: str) -> ScenarioError:
@@ -80,22 +79,7 @@ def _num(where: str, key: str, value: Any, lo: float, hi: float | None = None, l
 
 
 def load_scenario(name_or_path: str) -> Scenario:
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        where, label = str(path), path.stem
-        try:
-            text = path.read_text("utf-8")
-        except OSError as exc:
-            raise ScenarioError(f"scenario {name_or_path!r}: cannot read: {exc.strerror or exc}") from None
-    else:
-        if name_or_path not in scenario_names():
-            raise ScenarioError(f"scenario {name_or_path!r}: unknown (shipped: {', '.join(scenario_names())})")
-        where, label = f"scenarios/{name_or_path}.toml", name_or_path
-        text = resources.files(__package__).joinpath("scenarios", f"{name_or_path}.toml").read_text("utf-8")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
+    data, where, label = read_toml(name_or_path, "scenarios", "scenario", ScenarioError)
     return scenario_from_dict(data, where, label)
 
 
