@@ -781,6 +781,9 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     # cycles: the cyclic collector's passes over a growing truth list cost a quarter of the run
     gc_was_enabled = gc.isenabled()
     gc.disable()
+    watch: _SafetyWatch | None = None     # set before the try: a failing daemon start must show its own error
+    k = 0
+    t_loop0 = time.perf_counter()
     try:
         daemon = LockstepDaemon(opts, cables, clock, log_path, world)
         faults = _FaultPlan(opts.faults, rig, daemon, event, world, cables, clock)
@@ -788,7 +791,6 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
         if watch is not None:
             loop.monitor = watch
         period = opts.period_s
-        k = 0
         started_logged = False
         t_loop0 = time.perf_counter()
         while not loop.done:
