@@ -189,12 +189,38 @@ def _scenario_section(w, groups, sc_name: str, fig_dir: pathlib.Path, rel: str) 
         w(f"From 0 to {100 * p1:.0f} % EEEC vehicles the throughput goes from {q0:.0f} to {q1:.0f} veh/h "
           f"({_pct(q1, q0)}) and the speed spread from {s0:.2f} to {s1:.2f} m/s ({_pct(s1, s0)}).\n")
         if q1 < q0 * 0.95:
+            why = ""
+            if sc.kind == "ring":
+                from eeec.amygdala.appraisal import stopping_sight_distance
+                a = prof.agent_config(sc.desired_speed_mps).appraisal
+                # at the speed the humans alone drive on this ring
+                v = float(np.mean([r["mean_speed_mps"] for r in base]))
+                need = a.margin_m + stopping_sight_distance(v, a.reaction_time_s, a.decel_mps2)
+                length = full[0]["ring_length_m"] or 0.0
+                human_len = float(prof.human.get("length", prof.vehicle.length_m))
+                spacing = length / sc.vehicles - human_len
+                why = (f"; the {prof.name} profile's required gap at the humans' {v:.2f} m/s is {need:.1f} m, "
+                       + ("more" if need > spacing else "less") + f" than the {spacing:.1f} m between evenly "
+                       "spread vehicles on this ring")
+            v0 = np.mean([r["mean_speed_mps"] for r in base])
+            v1 = np.mean([r["mean_speed_mps"] for r in full])
             findings.append(f"{sc_name}: EEEC vehicles lower the throughput ({q0:.0f} -> {q1:.0f} veh/h at "
-                            f"{100 * p1:.0f} %): the brick-wall stopping distance makes them keep gaps longer "
-                            "than the humans', and in dense traffic they brake whenever the gap is inside it.")
+                            f"{100 * p1:.0f} %; mean speed {v0:.2f} -> {v1:.2f} m/s){why}.")
         if s1 > s0 * 1.05:
-            findings.append(f"{sc_name}: the speed spread grows with EEEC vehicles ({s0:.2f} -> {s1:.2f} m/s): "
-                            "their rule-iii brakes are stop-and-go of their own.")
+            findings.append(f"{sc_name}: the speed spread grows with EEEC vehicles ({s0:.2f} -> {s1:.2f} m/s at "
+                            f"{100 * p1:.0f} %).")
+        # the first share above zero: what a few EEEC vehicles do to the humans' traffic
+        first = min((k[2] for k in keys if k[2] > 0.0 and k[1] == "eeec"), default=None)
+        if first is not None and first < p1:
+            few = groups[(sc_name, "eeec", first)]
+            sf = np.mean([math.sqrt(r["speed_var_m2ps2"]) for r in few])
+            st0 = np.mean([r["stops_per_veh_h"] for r in base])
+            stf = np.mean([r["stops_per_veh_h"] for r in few])
+            qf = np.mean([r["throughput_veh_h"] for r in few])
+            if sf < s0 * 0.8:
+                findings.append(f"{sc_name}: {100 * first:.0f} % EEEC vehicles damp the humans' speed waves "
+                                f"(speed sd {s0:.2f} -> {sf:.2f} m/s, stop-and-go {st0:.1f} -> {stf:.1f} per "
+                                f"vehicle-hour), at a throughput of {qf:.0f} against {q0:.0f} veh/h.")
         ours = sum(r["collisions_controlled"] for k in keys for r in groups[k])
         if ours:
             findings.append(f"{sc_name}: {ours} collisions with one of our vehicles behind.")
@@ -314,11 +340,20 @@ def _type2_section(w, t2: dict[str, Any]) -> list[str]:
           f"{r['netlogo_distance_min']:.2f} / {r['sumo_distance_min']:.2f} | "
           f"{r['netlogo_collisions']} / {r['sumo_collisions']} |")
     w("")
-    w(f"The two implementations agree to {worst_d:.3f} patches ({worst_d * 30.48:.2f} m) in distance and "
-      f"{worst_f:.3f} in fear over every tick of every run; "
+    from .cosim import lane_lengths
+    from .networks import network_path
+    lanes = lane_lengths(network_path("ring_netlogo"))
+    ring = lanes["top_0"] + lanes["bot_0"] + lanes[":A_0_0"] + lanes[":B_0_0"]
+    torus = 51 * 30.48
+    w(f"The two implementations agree to {worst_d:.2g} patches ({worst_d * 30.48:.2g} m) in distance and "
+      f"{worst_f:.2g} in fear over every tick of every run; "
       + (f"the collision counts differ in {', '.join(mismatch)}." if mismatch else "the collision counts are equal.")
-      + " The differences come from SUMO's geometry (its ring is 1,554.47 m against 51 x 30.48 = 1,554.48 m, "
-        "positions along lane shapes) and grow where a tick lands a fear level on a boundary.\n")
+      + f" SUMO's ring is {ring:.2f} m long (its network file) against the torus's 51 x 30.48 = {torus:.2f} m"
+      + (", as much as the distance difference." if worst_d * 30.48 <= abs(ring - torus) + 1e-6 else
+         f"; the distance differs by more than that ({worst_d * 30.48:.3f} m), so the difference is not the "
+         "geometry alone."))
+    w("SUMO's clock counts milliseconds (a tick is 0.682 s there, not 0.681818 s); the speed set in SUMO is a "
+      "tick's distance over SUMO's step, so a tick moves the vehicles as far as NetLogo's `fd`.\n")
     if worst_d > 0.1:
         findings.append(f"type2: SUMO and the NetLogo re-implementation differ by up to {worst_d:.2f} patches.")
     cl = t2.get("closed_loop") or []

@@ -86,11 +86,14 @@ def sumo_run(setup: netlogo.Setup, seed: int, fear: NetLogoFear, ticks: int = pa
             x_b0, x_t0 = 0.0, setup.separation * M_PER_PATCH
             prev = float(setup.separation)
             collisions = 0
+            # SUMO's clock counts milliseconds: its step is 0.682 s, not the tick's 0.681818 s. A tick moves
+            # `fd speed` patches, so the speed set is that distance over SUMO's own step.
+            per_tick = M_PER_PATCH / T.simulation.getDeltaT()
             for tick in range(1, ticks + 1):
                 # 1. move, both at the speed chosen last tick (SUMO integrates x += v dt)
                 vb_used, vt_used = v_b, v_t
-                T.vehicle.setSpeed("bullet", v_b * MPS)
-                T.vehicle.setSpeed("target", v_t * MPS)
+                T.vehicle.setSpeed("bullet", v_b * per_tick)
+                T.vehicle.setSpeed("target", v_t * per_tick)
                 T.simulationStep()
                 xb = x_b0 + T.vehicle.getDistance("bullet")
                 xt = x_t0 + T.vehicle.getDistance("target")

@@ -19,8 +19,9 @@ def test_sumo_type2_reproduces_the_netlogo_reimplementation(rule):
     fear.reset()
     b = type2.sumo_run(setup, 11, fear, ticks=paper.TICKS, rule=rule)
     assert len(a) == len(b) == paper.TICKS
-    assert max(abs(x["distance"] - y["distance"]) for x, y in zip(a, b)) < 0.05      # patches (1.5 m)
-    assert max(abs(x["fear"] - y["fear"]) for x, y in zip(a, b)) < 0.02
+    # the SUMO ring is 1 cm shorter than the torus: NetLogo's wrap-around distance moves by that
+    assert max(abs(x["distance"] - y["distance"]) for x, y in zip(a, b)) < 0.001      # patches (3 cm)
+    assert max(abs(x["fear"] - y["fear"]) for x, y in zip(a, b)) < 1e-3
     assert [x["collision"] for x in a] == [y["collision"] for y in b]
     assert [x["target_speed"] for x in a] == [y["target_speed"] for y in b]        # the same coin flips
 
