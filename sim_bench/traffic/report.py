@@ -58,8 +58,18 @@ def _timespace(npz: pathlib.Path, title: str, out: pathlib.Path, ring_m: float, 
     import matplotlib.pyplot as plt
 
     d = np.load(npz)
+    # the speed field: mean speed of the vehicles in each (1 s, ring / 60) cell; white = nobody there
+    t, x, v = d["t"], d["pos_m"], d["speed"]
+    tb = np.arange(np.floor(t.min()), np.ceil(t.max()) + 1.0, 1.0)
+    xb = np.linspace(0.0, ring_m, 61)
+    vmax = max(float(np.percentile(v, 99.5)), 1e-3) if v.size else vmax   # the colours span what was driven
+    total, _, _ = np.histogram2d(t, x, bins=(tb, xb), weights=v)
+    count, _, _ = np.histogram2d(t, x, bins=(tb, xb))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        field = np.where(count > 0, total / count, np.nan)
     fig, ax = plt.subplots(figsize=(8, 3.6))
-    sc = ax.scatter(d["t"], d["pos_m"], c=d["speed"], s=0.3, cmap="RdYlGn", vmin=0.0, vmax=vmax, rasterized=True)
+    sc = ax.imshow(field.T, origin="lower", aspect="auto", extent=(tb[0], tb[-1], 0.0, ring_m), cmap="RdYlGn",
+                   vmin=0.0, vmax=vmax, interpolation="nearest")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("position on the ring (m)")
     ax.set_ylim(0, ring_m)
@@ -296,6 +306,15 @@ def _expression_section(w, groups, fig_dir: pathlib.Path, rel: str) -> list[str]
                                 f"(amplification {a0:.2f} -> {a1:.2f}; SUMO's CACC "
                                 f"{amp.get('sumo:CACC', float('nan')):.2f}): a fear level is not the leader's "
                                 "acceleration, and EEEC's rules brake at fixed rates.")
+        for name in sorted(amp):
+            rs = groups[("platoon", name, 1.0)]
+            n_coll = sum(r["collisions"] for r in rs)
+            if n_coll and not name.startswith("sumo:"):
+                w(f"`{name}` collides {n_coll} times in {len(rs)} runs: it drives with the profile's "
+                  f"{load_profile(sc.profile).vehicle.actuation_delay_s:g} s actuation delay and its sensor, as "
+                  "every controller of ours does here; SUMO's own models (`sumo:`) act at once on exact gaps.\n")
+                findings.append(f"platoon: our `{name}` baseline collides {n_coll} times in {len(rs)} runs "
+                                "(with the profile's actuation delay and sensor).")
         png = fig_dir / "platoon_drops.png"
         if _platoon_plot(groups, png):
             w(f"![platoon]({rel}/{png.name})\n")
