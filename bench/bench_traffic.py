@@ -6,8 +6,9 @@ Prints, from one run of each on this machine (ratios, not timed asserts):
 * the `ring_big` scenario (1,000 vehicles, 34.5 km ring, 20 m/s) with every vehicle EEEC,
   stepped through `BatchEEEC` (one call per step), sensor model, TraCI reads and writes:
   wall time, real-time factor, vehicle-steps per second, microseconds per vehicle-step;
-* the same ring with every vehicle driven by SUMO's own IDM (no TraCI control): the cost of
-  SUMO alone; the difference is what our controller loop costs per vehicle-step;
+* the same ring with every vehicle driven by SUMO's own IDM: the same loop (subscriptions, metrics),
+  but no sensor, no controller and no setSpeed; the difference is what driving the vehicles with
+  our controller costs per vehicle-step;
 * the batch agent alone against 1,000 scalar EEECAgent.step calls (the speed-up of batch mode);
 * the same EEEC ring with fear expression on (every vehicle encodes and decodes a datagram).
 """
@@ -73,7 +74,7 @@ def main() -> int:
     print(f"  EEEC (batch), SUMO + sensor + TraCI: {wall_e:.2f} s wall = {sim / wall_e:.2f}x real time, "
           f"{vs / wall_e:,.0f} vehicle-steps/s, {1e6 * wall_e / vs:.1f} us per vehicle-step "
           f"(collisions {s_e['collisions']}, mean speed {s_e['mean_speed_mps']:.1f} m/s)")
-    print(f"  SUMO's own IDM, no TraCI control:     {wall_i:.2f} s wall = {sim / wall_i:.2f}x real time, "
+    print(f"  SUMO's own IDM (same loop, no control): {wall_i:.2f} s wall = {sim / wall_i:.2f}x real time, "
           f"{vs / wall_i:,.0f} vehicle-steps/s, {1e6 * wall_i / vs:.1f} us per vehicle-step")
     print(f"  EEEC cost over SUMO's IDM: {1e6 * (wall_e - wall_i) / vs:.1f} us per vehicle-step "
           f"({wall_e / wall_i:.1f}x the IDM run)")
