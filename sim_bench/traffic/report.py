@@ -227,6 +227,11 @@ def _scenario_section(w, groups, sc_name: str, fig_dir: pathlib.Path, rel: str) 
             st0 = np.mean([r["stops_per_veh_h"] for r in base])
             stf = np.mean([r["stops_per_veh_h"] for r in few])
             qf = np.mean([r["throughput_veh_h"] for r in few])
+            h0, hf = _p5s(base, "min_ttc_human_s"), _p5s(few, "min_ttc_human_s")
+            if h0 and hf and np.mean(hf) < 0.5 * np.mean(h0):
+                findings.append(f"{sc_name}: the humans' closest calls get closer with {100 * first:.0f} % EEEC "
+                                f"vehicles among them (min TTC p5 {np.mean(h0):.2f} -> {np.mean(hf):.2f} s); "
+                                f"ours keep {np.mean(_p5s(few, 'min_ttc_controlled_s')):.2f} s.")
             if sf < s0 * 0.8:
                 findings.append(f"{sc_name}: {100 * first:.0f} % EEEC vehicles damp the humans' speed waves "
                                 f"(speed sd {s0:.2f} -> {sf:.2f} m/s, stop-and-go {st0:.1f} -> {stf:.1f} per "
