@@ -265,11 +265,13 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
     aggressive_until: dict[str, float] = {}
     brakes = sc.aggressive.get("brakes_per_min", 0.0)
     ev_rng = random.Random(opts.seed * 7919 + 1)
-    fear_of = np.full(n_ctl, np.nan)
-    level_of = np.full(n_ctl, -1)
     pl_min: dict[str, float] = {}
     max_decel: dict[str, float] = {}
     prev_speed: dict[str, float] = {}
+    human_gap = float(sc.human.get("minGap", prof.human.get("minGap", 2.5)))
+    min_gap_of = {"ctl": setup.ctl_min_gap, "human": human_gap, "lead": human_gap,
+                  "aggressive": float(sc.aggressive.get("minGap", human_gap))}
+    recorded: list[tuple[int, int]] = []      # (trajectory row, fleet slot) of ours this step
     fatal = sumo.fatal_errors()
     t = 0.0
     k = 0
@@ -300,6 +302,7 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
             measuring = t >= sc.warmup_s
             # ---- state of every vehicle
             leader_of: dict[str, tuple[str, float]] = {}
+            recorded.clear()
             for vid in present:
                 r = res.get(vid)
                 if not r:
@@ -307,10 +310,7 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
                 v = r[C.VAR_SPEED]
                 lead = r.get(C.VAR_LEADER)
                 if lead and lead[0]:
-                    mg = setup.ctl_min_gap if vid in setup.controlled else float(
-                        setup.prof.human.get("minGap", 2.5)) if vid not in setup.aggressive else float(
-                        sc.aggressive.get("minGap", setup.prof.human.get("minGap", 2.5)))
-                    gap = lead[1] + mg
+                    gap = lead[1] + min_gap_of[setup.kind_of.get(vid, "human")]   # SUMO's gap is less minGap
                     leader_of[vid] = (lead[0], gap)
                     lr = res.get(lead[0])
                     if measuring and lr:
@@ -355,12 +355,14 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
                         laps[vid] = now
                 if opts.record and k % opts.record_every == 0:
                     s = fleet.slot.get(vid)
+                    if s is not None:
+                        recorded.append((len(traj["t"]), s))    # its fear: this step's decision, below
                     traj["t"].append(t)
                     traj["vid"].append(index[vid])
                     traj["pos_m"].append(pos)
                     traj["speed"].append(v)
-                    traj["fear"].append(fear_of[s] if s is not None else math.nan)
-                    traj["level"].append(level_of[s] if s is not None else -1)
+                    traj["fear"].append(math.nan)
+                    traj["level"].append(-1)
             # ---- the controlled vehicles
             if drive and fleet.slot:
                 n = fleet.capacity
@@ -382,7 +384,9 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
                         ahead[s] = medium.ahead_fear(t, vid, lo[0] if lo else None)
                 pc = sensors.update(t, gap_true, closing_true, ego)
                 out = fleet.step(t, pc.front_m, pc.closing_mps, pc.confidence, ego, ahead)
-                fear_of, level_of = out.fear, out.level
+                for row, s in recorded:
+                    traj["fear"][row] = float(out.fear[s])
+                    traj["level"][row] = int(out.level[s])
                 v_next = np.clip(ego + out.accel * step, 0.0, prof.vehicle.v_max_mps)
                 for vid, s in fleet.slot.items():
                     if vid in present:

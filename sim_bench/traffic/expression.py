@@ -75,24 +75,21 @@ class V2VMedium:
         self._numbers: dict[str, int] = {}      # SUMO id -> V2V vehicle id
         self._seq: dict[str, int] = {}
         self._receivers: dict[str, Any] = {}
+        self._known: set[int] = set()
         self._Receiver = Receiver
         self.sent = self.lost = self.delivered = self.corrupted = self.rogue = self.stale = 0
 
     def join(self, sumo_id: str) -> int:
         """A vehicle that expresses and listens; returns its V2V vehicle id."""
         if sumo_id not in self._numbers:
-            self._numbers[sumo_id] = len(self._numbers) + 1
+            num = len(self._numbers) + 1
+            self._numbers[sumo_id] = num
             self._seq[sumo_id] = 0
-            self._refresh_known()
+            self._known.add(num)
+            rx = self._Receiver(own_id=num)
+            rx.known = self._known        # one set of the run's ids, shared, grown as vehicles join
+            self._receivers[sumo_id] = rx
         return self._numbers[sumo_id]
-
-    def _refresh_known(self) -> None:
-        known = set(self._numbers.values())
-        for sid, num in self._numbers.items():
-            if sid not in self._receivers:
-                self._receivers[sid] = self._Receiver(known=known, own_id=num)
-            else:
-                self._receivers[sid].known = known
 
     def send(self, t: float, sumo_id: str, level: int, intensity: float, speed_mps: float, braking: bool) -> None:
         from eeec.v2v import FearMessage, encode
