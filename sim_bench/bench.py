@@ -149,6 +149,7 @@ class BenchOptions:
     # booted). It sets where the sonar round robin stands when the scenario clock starts; real
     # time has whatever the process start gave (tests/bench_e2e/test_virtual_time.py samples it)
     daemon_start_s: float = 0.0
+    motor_start_s: float = 0.0                       # emulated boards: the motor board boots this much later
     stop_on_collision_s: float | None = 1.0          # end a run this long after a collision
 
 
@@ -341,10 +342,15 @@ class EmulatedRig:
     mode = "emulated"
 
     def __init__(self, world: World, link_dir: pathlib.Path | None = None, seed: int = 0,
-                 clock: Callable[[], float] = time.monotonic, cables: Any = None) -> None:
+                 clock: Callable[[], float] = time.monotonic, cables: Any = None,
+                 motor_start_s: float = 0.0) -> None:
         import numpy as np
 
         from sim_bench.boards import MotorBoard, ThalamusBoard
+
+        # the motor board powers up this long after the thalamus (on the wall clock the two start
+        # at whatever moment their processes do; in virtual time at 0 unless a run says otherwise)
+        self.motor_start_s = float(motor_start_s)
 
         world.auto_sonar = False          # the thalamus emulation keeps the firmware's schedule
         rngs = [np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(9, k))) for k in range(2)]
@@ -372,7 +378,9 @@ class EmulatedRig:
     def poll(self, now: float, world: World) -> MotorPins:
         with self._lock:
             # a board with nothing due is not polled (EmulatedBoard.due): its outputs hold
-            if self.motor.due(now):
+            if now < self.motor_start_s:
+                pass                       # the motor board has not powered up yet: no output, brake pins
+            elif self.motor.due(now):
                 if self._motor_skipped:
                     self.motor.catch_up(self._prev_now)
                 self._motor_skipped = False
@@ -619,7 +627,7 @@ def make_rig(opts: BenchOptions, world: World, out: pathlib.Path, seed: int, cab
         from sim_bench.hil import HilRig
 
         return HilRig(world, elves=opts.elves, harness=opts.harness, seed=seed)
-    return EmulatedRig(world, out / "dev", seed=seed, clock=clock, cables=cables)
+    return EmulatedRig(world, out / "dev", seed=seed, clock=clock, cables=cables, motor_start_s=opts.motor_start_s)
 
 
 class _SafetyWatch:

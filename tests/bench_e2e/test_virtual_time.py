@@ -94,6 +94,10 @@ REALTIME_REPS = 3
 # daemon process starts against the sonar round robin (one of its three 33 ms slots)
 STEPS_S = (0.0009, 0.00095, 0.001, 0.00105, 0.0011)
 DAEMON_STARTS_S = (0.0, 0.033, 0.066)
+# ... and when the motor board powers up against the thalamus: the vehicle arms on its status
+# frames, so this sets the scenario clock against the pings (pedestrian seed 3: 0.36, 0.45 or
+# 0.55 m of min gap by which 33 ms slot; a CI run met 0.55 m when only the daemon's start varied)
+MOTOR_STARTS_S = (0.0, 0.033, 0.066)
 
 
 def test_real_time_outcomes_are_outcomes_of_virtual_time(bench_run, tmp_path):
@@ -103,7 +107,7 @@ def test_real_time_outcomes_are_outcomes_of_virtual_time(bench_run, tmp_path):
     boundary at 0.62, seen on stationary_hazard_10m seed 2) a difference in the fourth decimal
     moves the decision by one front-sonar cycle, 0.3 m at 3 m/s, and two real-time runs of
     the seed differ in the same way. So virtual time runs the seed over what the wall clock
-    varies (STEPS_S x DAEMON_STARTS_S), and each real-time run's outcome must lie within that
+    varies (STEPS_S x DAEMON_STARTS_S x MOTOR_STARTS_S), and each real-time run's outcome must lie within that
     ensemble's range widened by the tolerance: the same collision outcome, the min gap within
     0.1 m (or half the ensemble's own spread, if wider), the gap at each level's first tick within 0.15 m, for each level that both reach
     (whether fear touches a level at all can flip in the same way). A real-time run whose
@@ -112,9 +116,11 @@ def test_real_time_outcomes_are_outcomes_of_virtual_time(bench_run, tmp_path):
         virt = []
         for k, step in enumerate(STEPS_S):
             for start in DAEMON_STARTS_S:
-                out = tmp_path / f"{scenario}-{k}-{start}"
-                virt.append(run_bench(BenchOptions(scenario, seed=seed, duration_s=duration, out_dir=out,
-                                                   plots=False, period_s=step, daemon_start_s=start)).summary)
+                for motor in MOTOR_STARTS_S:
+                    out = tmp_path / f"{scenario}-{k}-{start}-{motor}"
+                    virt.append(run_bench(BenchOptions(scenario, seed=seed, duration_s=duration, out_dir=out,
+                                                       plots=False, truth_csv=False, period_s=step,
+                                                       daemon_start_s=start, motor_start_s=motor)).summary)
         clean = []
         for i in range(2 * REALTIME_REPS):
             if len(clean) == REALTIME_REPS:
