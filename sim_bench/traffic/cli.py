@@ -148,12 +148,9 @@ def _list() -> int:
 
 
 def _type2(sc, args) -> int:
-    from eeec.experiments import netlogo, paper
-
     from . import type2
-    rows = type2.compare(reps=sc.reps, setups=sc.setups, backend=args.backend)
-    closed = [type2.closed_loop(netlogo.Setup.from_table7(r), seed, backend=args.backend)
-              for r in paper.TABLE7 if r["setup"] in sc.setups for seed in range(1, sc.seeds + 1)]
+    t2 = type2.study(sc.reps, sc.seeds, sc.setups, backend=args.backend)
+    rows, closed = t2["compare"], t2["closed_loop"]
     if args.json:
         print(json.dumps({"compare": rows, "closed_loop": closed}, default=float))
         return 0
@@ -170,8 +167,6 @@ def _type2(sc, args) -> int:
 
 
 def _report(args) -> int:
-    from eeec.experiments import netlogo, paper
-
     from . import type2
     from .report import write_report
     from .suite import TRAFFIC_SCENARIOS, plan, run_suite
@@ -201,11 +196,7 @@ def _report(args) -> int:
             t2 = json.loads(t2_path.read_text())
         else:
             sc = load_scenario("type2")
-            reps = args.seeds or sc.reps
-            t2 = {"compare": type2.compare(reps=reps, setups=sc.setups, backend=args.backend),
-                  "closed_loop": [type2.closed_loop(netlogo.Setup.from_table7(r), seed, backend=args.backend)
-                                  for r in paper.TABLE7 if r["setup"] in sc.setups
-                                  for seed in range(1, (args.seeds or sc.seeds) + 1)]}
+            t2 = type2.study(args.seeds or sc.reps, args.seeds or sc.seeds, sc.setups, backend=args.backend)
             t2_path.write_text(json.dumps(t2, default=float))
     cmd = "eeec sumo " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "eeec sumo --report"
     write_report(rows, t2, md, out, cmd, time.monotonic() - t0)

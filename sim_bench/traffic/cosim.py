@@ -247,7 +247,10 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
     L = setup.ring_length
     # stop-and-go: below 2.5 % of the platform's top speed (1 m/s for a car), then above 7.5 % again
     v_jam, v_free = 0.025 * prof.vehicle.v_max_mps, 0.075 * prof.vehicle.v_max_mps
-    present: set[str] = set()
+    # vehicles in the network, in the order they departed: a dict, not a set, because a set of
+    # strings iterates in an order that changes with the process's hash seed (PYTHONHASHSEED),
+    # and the iteration order feeds sums and who draws which random number
+    present: dict[str, None] = {}
     index: dict[str, int] = {}
     names: list[str] = []
     laps: dict[str, int] = {}
@@ -281,7 +284,7 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
         while k < steps:
             t = T.simulation.getTime()
             for vid in T.simulation.getDepartedIDList():
-                present.add(vid)
+                present[vid] = None
                 if vid not in index:
                     index[vid] = len(names)
                     names.append(vid)
@@ -296,7 +299,7 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
                 if vid == "lead":
                     T.vehicle.setSpeedMode(vid, 0)
             for vid in T.simulation.getArrivedIDList():
-                present.discard(vid)
+                present.pop(vid, None)
                 fleet.remove(vid)
             res = T.vehicle.getAllSubscriptionResults()
             measuring = t >= sc.warmup_s
@@ -447,12 +450,12 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
 
 
 def _aggressive_brakes(T, res, C, setup: _Setup, sc: Scenario, t: float, step: float, per_min: float,
-                       until: dict[str, float], rng: random.Random, present: set[str]) -> None:
+                       until: dict[str, float], rng: random.Random, present: dict[str, None]) -> None:
     """Aggressive human drivers brake suddenly now and then (a Poisson process per driver)."""
     p = step * per_min / 60.0
     decel = float(sc.aggressive.get("brake_decel_mps2", 6.0))
     drop = float(sc.aggressive.get("brake_drop", 0.5))
-    for vid in setup.aggressive:
+    for vid in sorted(setup.aggressive):     # a fixed order: each driver draws its own number
         if vid not in present or until.get(vid, -1.0) > t:
             continue
         if rng.random() < p:

@@ -90,8 +90,7 @@ def _ttc_plot(groups, scenario: str, out: pathlib.Path) -> bool:
         if s != scenario:
             continue
         for key, who in (("min_ttc_human_s", "human"), ("min_ttc_controlled_s", c)):
-            vals = [min(v, 30.0) for r in rs for v in r.get(f"{key}_all", [])] or [
-                min(r[key]["min"], 30.0) for r in rs if r[key]["min"] is not None]
+            vals = [min(r[key]["min"], 30.0) for r in rs if r[key]["min"] is not None]
             if vals:
                 data.append(vals)
                 labels.append(f"{who}\np={p:g}")

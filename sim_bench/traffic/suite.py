@@ -35,8 +35,7 @@ class Task:
         return f"{self.scenario}|{self.controller}|{self.penetration:g}|{self.seed}"
 
 
-def plan(seeds: int | None = None, scenarios: tuple[str, ...] = TRAFFIC_SCENARIOS + ("platoon",),
-         duration_scale: float = 1.0) -> list[Task]:
+def plan(seeds: int | None = None, scenarios: tuple[str, ...] = TRAFFIC_SCENARIOS + ("platoon",)) -> list[Task]:
     from .scenarios import load_scenario
 
     tasks: list[Task] = []

@@ -136,10 +136,6 @@ class Sumo:
             raise SumoFailed(f"SUMO did not start: {exc}") from None
         self.open = True
 
-    @property
-    def pid(self) -> int | None:
-        return self._proc.pid if self._proc is not None else os.getpid()
-
     def failure(self, exc: BaseException, t: float) -> SumoFailed:
         """The SumoFailed for an exception out of a TraCI call at simulation time t."""
         reason = _exit_reason(self._proc) if self.backend == "traci" else str(exc)

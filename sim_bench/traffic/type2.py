@@ -30,7 +30,7 @@ from .cosim import lane_lengths
 from .networks import network_path
 from .sumo_backend import Sumo
 
-__all__ = ["sumo_run", "compare", "closed_loop"]
+__all__ = ["sumo_run", "compare", "closed_loop", "study"]
 
 M_PER_PATCH = netlogo.PATCH_FT * 0.3048
 MPS = netlogo.MPH_PER_SPEED * netlogo.MPH_TO_MPS      # m/s per patch/tick
@@ -173,7 +173,7 @@ def compare(reps: int = 10, setups: tuple[int, ...] = (1, 2, 3, 4, 5), backend: 
 
 
 def closed_loop(setup: netlogo.Setup, seed: int, ticks_s: float = paper.TICKS * TICK, step_s: float = 0.1,
-                backend: str = "auto", v2v: bool = False) -> dict[str, Any]:
+                backend: str = "auto") -> dict[str, Any]:
     """The EEEC agent (passenger profile, radar) drives the bullet behind Table 7's random target
     on one lane, at 10 Hz; the target flips its fair coin once per NetLogo tick."""
     from eeec.amygdala.batch import BatchEEEC
@@ -252,3 +252,11 @@ def closed_loop(setup: netlogo.Setup, seed: int, ticks_s: float = paper.TICKS * 
     return {"setup": setup.setup, "seed": seed, "collisions": collisions,
             "min_gap_m": min_gap if math.isfinite(min_gap) else None,
             "min_ttc_s": min_ttc if math.isfinite(min_ttc) else None, "max_level": max(levels) if levels else 0}
+
+
+def study(reps: int, seeds: int, setups: tuple[int, ...] = (1, 2, 3, 4, 5), backend: str = "auto") -> dict[str, Any]:
+    """The Type 2 part of the traffic page: `compare` with `reps` seeds per setup and rule, and
+    `closed_loop` for seeds 1..`seeds` of each setup."""
+    closed = [closed_loop(netlogo.Setup.from_table7(r), seed, backend=backend)
+              for r in paper.TABLE7 if r["setup"] in setups for seed in range(1, seeds + 1)]
+    return {"compare": compare(reps=reps, setups=setups, backend=backend), "closed_loop": closed}

@@ -123,3 +123,17 @@ def test_sumo_dying_mid_run_exits_non_zero_with_the_reason(tmp_path):
     assert p.returncode == 4
     assert "SUMO stopped at t =" in err and "SIGKILL" in err
     assert "Traceback" not in err
+
+
+def test_the_same_seed_gives_the_same_run_in_any_process(tmp_path):
+    """Nothing may depend on the process's hash seed (a set's iteration order): two processes with
+    different PYTHONHASHSEED run the highway (aggressive brakes, V2V loss draws) to the same summary."""
+    out = []
+    for hs in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=hs)
+        r = _run(["highway", "--duration", "150", "--penetration", "0.5", "--v2v", "--json", "--no-plots",
+                  "--out", str(tmp_path / hs)], env=env)
+        assert r.returncode == 0, r.stderr
+        out.append(json.loads(r.stdout))
+    assert out[0]["vehicles"] > 20 and out[0]["v2v_counters"]["rx_accepted"] > 0
+    assert out[0] == out[1]
