@@ -8,7 +8,8 @@
    fuzzy controller, protocol encode and decode of every frame, the run log, truth and
    summary), and the stepping loop alone (bench seconds per wall second);
 2. HIL: the same scenario with both firmware ELFs in simavr, stepped in lockstep;
-3. `eeec experiment all` on all cores (wall seconds);
+3. the paper's experiments at its repetitions (types 1, 2, 3A-C, without 3C's 1,000-seed
+   sweep), then the whole of `eeec experiment all`, on all cores (wall seconds);
 4. a sweep of leader_aggressive (60 s per seed) on all cores: seeds per minute, and the
    wall time a 1,000-seed sweep takes (measured when --sweep-seeds is 1000, otherwise
    extrapolated from the seeds run, and said so).
@@ -29,6 +30,7 @@ from sim_bench.bench import BenchOptions, run_bench
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 SCENARIO = "leader_aggressive"
+PAPER_EXPERIMENTS = ("type1", "type2", "type3a", "type3b", "type3c")
 
 
 def one_run(out: pathlib.Path, **kw) -> tuple[float, float, dict[str, float]]:
@@ -64,10 +66,23 @@ def main(argv: list[str] | None = None) -> int:
             print(f"HIL (both ELFs in simavr), virtual time: {sim_s:.1f} s in {wall:.2f} s wall = "
                   f"{sim_s / wall:.2f}x real time")
         if "experiments" not in skip:
+            # the paper's experiments at the paper's repetitions (what `all` was when it took 599 s
+            # in real time), then `all` as it is now (plus the 1,000-seed 3C sweep and the
+            # sensitivity study, which later work added to it)
+            parts_s = {}
+            for name in PAPER_EXPERIMENTS:
+                t0 = time.perf_counter()
+                subprocess.run([*eeec, "experiment", name, "--out", str(t / "paper"), "--no-progress",
+                                "--wide-seeds", "0"], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                parts_s[name] = time.perf_counter() - t0
+            print(f"the paper's experiments at its repetitions ({', '.join(PAPER_EXPERIMENTS)}; 3C's 1,000-seed "
+                  f"sweep off): {sum(parts_s.values()):.1f} s wall on {cores} core(s) "
+                  f"({', '.join(f'{k} {v:.1f} s' for k, v in parts_s.items())})")
             t0 = time.perf_counter()
             subprocess.run([*eeec, "experiment", "all", "--out", str(t / "exp"), "--no-progress"], check=True,
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            print(f"eeec experiment all: {time.perf_counter() - t0:.1f} s wall on {cores} core(s)")
+            print(f"eeec experiment all (with the 1,000-seed 3C sweep and the sensitivity study): "
+                  f"{time.perf_counter() - t0:.1f} s wall on {cores} core(s)")
         if "sweep" not in skip:
             n = args.sweep_seeds
             t0 = time.perf_counter()

@@ -201,6 +201,7 @@ class BenchLoop:
         # held since the previous tick (zero-order hold)
         self.pins = MotorPins(BRAKE_PINS, False)
         self._hold_ticks = 0.0                     # virtual encoder count while the World is held
+        self._held_ticks = 0                       # int(_hold_ticks) once the scenario runs
         self._tick_len = world.ego.params.tick_length_m
         self._need_duty = world.ego.params.duty_for_speed(self.v0) * 1000.0 if self.v0 > 0 else 0.0
         # sonar noise before the scenario starts comes from a stream of its own: how long the
@@ -237,40 +238,46 @@ class BenchLoop:
     def tick(self, now: float, dt: float) -> None:
         pins = self.pins
         if self.started is not None:
-            world, ego = self.world, self.world.ego
+            world = self.world
+            ego = world.ego
             prev_v = ego.v
             if dt > 0:
                 world.advance(dt, pins.actuation)
             v = ego.v
             # the sensors first, then the boards: the motor board must not measure a
             # stalled interval against an encoder count from before the stall
-            self.rig.feed(now, world, int(self._hold_ticks) + ego.encoder_ticks, v)
+            self.rig.feed(now, world, self._held_ticks + ego.encoder_ticks, v)
             gap, lead_v = world.lead()
             closing = v - lead_v if lead_v is not None else 0.0
             ttc = gap / closing if gap is not None and closing > 0.0 and gap > 0.0 else None
-            sample = TruthSample(world.t, ego.x, v, (v - prev_v) / dt if dt > 0 else 0.0, gap, lead_v, ttc,
-                                 world.collision_t is not None, pins.actuation.duty_permille,
-                                 pins.actuation.brake, pins.armed)
-            self.truth.append(sample)   # one append: atomic for a reader thread (samples(), last())
-            if world.t >= self.duration_s:
+            t = world.t
+            act = pins.actuation
+            self.truth.append(TruthSample(t, ego.x, v, (v - prev_v) / dt if dt > 0 else 0.0, gap, lead_v, ttc,
+                                          world.collision_t is not None, act.duty_permille, act.brake,
+                                          pins.armed))  # one append: atomic for a reader thread
+            if t >= self.duration_s:
                 self.done = True
             elif self._end_still is not None:
                 if v < STILL_MPS and all(u.speed_mps == 0.0 for u in world.users if _in_lane(u, world)):
                     if self._still_since is None:
-                        self._still_since = world.t
-                    elif world.t - self._still_since >= self._end_still:
+                        self._still_since = t
+                    elif t - self._still_since >= self._end_still:
                         self.done = True   # nothing will move again unless the controller does
                 else:
                     self._still_since = None
-        else:
-            # held: the vehicle "rolls" at v0 as far as the encoder can tell
-            self._hold_ticks += self.v0 * dt / self._tick_len
-            self.rig.feed(now, self.world, int(self._hold_ticks), self.v0)
-        self.pins = self.rig.poll(now, self.world)
+            self.pins = pins = self.rig.poll(now, world)
+            if self.monitor is not None:
+                self.monitor(now, pins)
+            return
+        # held: the vehicle "rolls" at v0 as far as the encoder can tell
+        self._hold_ticks += self.v0 * dt / self._tick_len
+        self.rig.feed(now, self.world, int(self._hold_ticks), self.v0)
+        self.pins = pins = self.rig.poll(now, self.world)
         if self.monitor is not None:
-            self.monitor(now, self.pins)
-        if self.started is None and self._ready(now, self.pins):
+            self.monitor(now, pins)
+        if self._ready(now, pins):
             self.started = now
+            self._held_ticks = int(self._hold_ticks)    # the count the scenario starts from
             self.world.sonar_rng = self._scenario_sonar_rng
 
     def samples(self) -> list[TruthSample]:
@@ -386,9 +393,11 @@ class EmulatedRig:
                 self._motor_skipped = False
                 self.motor.poll(now)
                 out = self.motor.output
-                pins = MotorPins(self.motor.actuation, bool(out is not None and out.armed))
-                if pins != self._pins:     # a held output stays the same object (the physics' fast path)
-                    self._pins = pins
+                act, armed = self.motor.actuation, bool(out is not None and out.armed)
+                held = self._pins
+                # a held output stays the same object (the physics' fast path)
+                if armed != held.armed or (act is not held.actuation and act != held.actuation):
+                    self._pins = MotorPins(act, armed)
             else:
                 self._motor_skipped = True
             self._prev_now = now
@@ -800,13 +809,14 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
             loop.monitor = watch
         period = opts.period_s
         started_logged = False
+        tick, host_pending = loop.tick, cables.host_pending
         t_loop0 = time.perf_counter()
         while not loop.done:
             # integer steps: the bench time is k * period exactly, never a drifting sum
             now = k * period
             clock.t = now
-            loop.tick(now, period if k else 0.0)
-            if now >= daemon.next_step or (daemon.running and cables.host_pending()):
+            tick(now, period if k else 0.0)
+            if now >= daemon.next_step or (daemon.running and host_pending()):
                 daemon.step(now)
             k += 1
             if k % 1000 == 0:

@@ -543,14 +543,14 @@ class ThalamusBoard(EmulatedBoard):
         for _ in range(8):   # a few scheduler actions can be due at one instant
             cap = self._capture_at(us)
             kind, sensor, reading = self.logic.poll(us, cap)
-            if kind == C["SONAR_ACT_TRIGGER_HIGH"]:
+            if kind == _ACT_TRIGGER_HIGH:
                 self._trigger(sensor, us)
-            elif kind == C["SONAR_ACT_TRIGGER_LOW"]:
+            elif kind == _ACT_TRIGGER_LOW:
                 self._phase = "wait"
-            elif kind == C["SONAR_ACT_READING"] and reading is not None:
+            elif kind == _ACT_READING and reading is not None:
                 self._phase = "idle"
                 self._publish(reading, now)
-            elif kind == C["SONAR_ACT_IDLE"]:
+            elif kind == _ACT_IDLE:
                 break
         self._wake_us = self._next_wake(us)
 
@@ -642,6 +642,10 @@ class ThalamusBoard(EmulatedBoard):
             self.faulty_mask &= ~bit
 
 
+_ACT_TRIGGER_HIGH, _ACT_TRIGGER_LOW, _ACT_READING, _ACT_IDLE = (
+    C["SONAR_ACT_TRIGGER_HIGH"], C["SONAR_ACT_TRIGGER_LOW"], C["SONAR_ACT_READING"], C["SONAR_ACT_IDLE"])
+
+
 def _reached(now: int, deadline: int) -> bool:
     return ((now - deadline) & 0xFFFFFFFF) < 0x80000000
 
@@ -694,6 +698,8 @@ class MotorBoard(EmulatedBoard):
     # -- the plant side --------------------------------------------------------------
     def feed_encoder(self, ticks: int) -> None:
         """The wheel encoder's running edge count (monotonic, as the vehicle model gives it)."""
+        if ticks == self._ticks_in:
+            return            # most bench steps: no new edge (and nothing to change)
         with self.lock:
             if self._ticks_in is not None and ticks > self._ticks_in:
                 reverse = self.output.reverse if self.output is not None else False

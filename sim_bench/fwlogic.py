@@ -12,6 +12,7 @@ Handles are not thread-safe: use each from one thread.
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import pathlib
 import re
@@ -39,9 +40,11 @@ def _header_constants() -> dict[str, int]:
             for m in re.finditer(r"^#define\s+EEEC_(\w+)\s+(-?(?:0x[0-9A-Fa-f]+|\d+))\b", text, re.M)}
 
 
+@functools.lru_cache(maxsize=None)
 def build_constant(name: str) -> int:
     """A build-time setting of the firmware (#ifndef NAME / #define NAME value in board_config.h),
-    for the settings the protocol has no ConfigKey for (heartbeat period, wheel um per tick...)."""
+    for the settings the protocol has no ConfigKey for (heartbeat period, wheel um per tick...).
+    Read once per name: the boards ask at every heartbeat."""
     path = REPO / "firmware" / "lib" / "eeec_logic" / "src" / "board_config.h"
     m = re.search(rf"^#define\s+{re.escape(name)}\s+(0x[0-9A-Fa-f]+|\d+)\b", path.read_text(), re.M)
     if m is None:
@@ -266,6 +269,7 @@ class MotorLogic(_Handle):
     def __init__(self) -> None:
         super().__init__()
         self._out = _MotorOutput()
+        self._out_ref = ctypes.byref(self._out)     # made once: step() runs at every bench step
         self._fear_out = _FearOutput()
 
     def boot(self, now_ms: int, reason: int = C["FS_BOOT"]) -> None:
@@ -278,7 +282,7 @@ class MotorLogic(_Handle):
 
     def step(self, now_ms: int) -> MotorOutput:
         o = self._out
-        self._lib.eeec_motor_step(self._h, _u32(now_ms), ctypes.byref(o))
+        self._lib.eeec_motor_step(self._h, int(now_ms) & 0xFFFFFFFF, self._out_ref)
         return MotorOutput(o.applied_permille, o.pwm_permille, bool(o.reverse), bool(o.brake), o.brake_level,
                            bool(o.armed), o.failsafe_reason, o.last_reason, o.mode, o.target_permille, o.trips,
                            o.command_age_ms)
@@ -322,6 +326,9 @@ class FwSonarReading:
     trigger_us: int
 
 
+_ACT_READING = C["SONAR_ACT_READING"]
+
+
 def _reading(r: _SonarReading) -> FwSonarReading:
     return FwSonarReading(r.sensor, r.status, r.distance_mm, r.echo_us, r.trigger_us)
 
@@ -353,6 +360,7 @@ class ThalamusLogic(_Handle):
         super().__init__()
         self._sensor = ctypes.c_uint8()
         self._out = _SonarReading()
+        self._refs = (ctypes.byref(self._sensor), ctypes.byref(self._out))   # made once: poll() is hot
 
     def params(self) -> dict[str, int]:
         """Effective sonar parameters after the config (the echo timeout is cut to the interval)."""
@@ -366,7 +374,6 @@ class ThalamusLogic(_Handle):
     def poll(self, now_us: int, cap: EchoCapture) -> tuple[int, int, FwSonarReading | None]:
         """(action C["SONAR_ACT_*"], sensor, the filtered reading when action is READING)."""
         kind = self._lib.eeec_thalamus_poll(self._h, _u32(now_us), int(cap.rose), _u32(cap.rise_us),
-                                            int(cap.fell), _u32(cap.fall_us), ctypes.byref(self._sensor),
-                                            ctypes.byref(self._out))
-        reading = _reading(self._out) if kind == C["SONAR_ACT_READING"] else None
+                                            int(cap.fell), _u32(cap.fall_us), *self._refs)
+        reading = _reading(self._out) if kind == _ACT_READING else None
         return kind, self._sensor.value, reading

@@ -145,11 +145,11 @@ class HumanDrivenVehicle:
         return self._brake_decel > 0.0
 
     def step(self, t: float, dt: float, ego_x: float) -> None:
-        p = self.profile
         end = t + dt
         # events due within this step take effect now, in time order, so the random stream
         # (and every event time) does not depend on dt
         while self._next_change <= end or self._next_brake <= end:
+            p = self.profile
             if self._next_change <= self._next_brake:
                 self._pick_accel()
                 self._next_change += self._exp(p.change_rate_hz)
@@ -163,15 +163,18 @@ class HumanDrivenVehicle:
             self._next_brake += self._exp(p.brake_rate_hz)
         if t >= self._brake_until:
             self._brake_decel = 0.0
-        a = -self._brake_decel if self.braking else self._target_a
+        decel = self._brake_decel
+        a = -decel if decel > 0.0 else self._target_a      # self.braking, inline (every 1 ms)
         a = max(a, -self.mu * G)
-        v = min(self.v_max, max(0.0, self.v + a * dt))
-        self.a = (v - self.v) / dt if dt > 0.0 else 0.0
+        v0 = self.v
+        v = min(self.v_max, max(0.0, v0 + a * dt))
+        self.a = (v - v0) / dt if dt > 0.0 else 0.0
         self.x += v * dt
         self.v = v
 
     def box(self) -> Box | None:
-        return Box.around(self.x, self.length, self.y, self.width)
+        x, y, half = self.x, self.y, self.width / 2.0     # Box.around, inline (every 1 ms)
+        return Box(x - self.length, x, y - half, y + half)
 
     @property
     def speed_mps(self) -> float:

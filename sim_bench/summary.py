@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import math
+import operator
 import os
 from dataclasses import asdict, dataclass, fields
 from typing import Any, Iterable, Sequence
@@ -55,6 +56,7 @@ class TruthStream:
 
     def __init__(self, path: str | os.PathLike[str], stride: int = 1) -> None:
         self.names = [f.name for f in fields(TruthSample)]
+        self._get = operator.attrgetter(*self.names)     # a sample's fields in column order
         self.stride = max(1, int(stride))
         self._fh = open(path, "w", newline="")
         self._w = csv.writer(self._fh, lineterminator="\n")
@@ -66,12 +68,10 @@ class TruthStream:
         if self._fh is None:
             return
         n = len(samples)
-        names = self.names
-        for i in range(self._next, n, self.stride):
-            s = samples[i]
-            self._w.writerow(["" if v is None else (int(v) if isinstance(v, bool) else
-                                                    f"{v:.6g}" if isinstance(v, float) else v)
-                              for v in (getattr(s, k) for k in names)])
+        get = self._get
+        self._w.writerows([["" if v is None else (int(v) if isinstance(v, bool) else
+                                                  f"{v:.6g}" if isinstance(v, float) else v)
+                            for v in get(samples[i])] for i in range(self._next, n, self.stride)])
         if n > self._next:
             self._next += -(-(n - self._next) // self.stride) * self.stride
         self._fh.flush()

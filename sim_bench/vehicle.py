@@ -174,9 +174,19 @@ class Actuation:
     def from_pins(cls, pwm_permille: int, forward: bool, brake: bool | float) -> "Actuation":
         """From the motor board's pins: unsigned PWM duty, direction pin, brake pin or level."""
         duty = int(pwm_permille) if forward else -int(pwm_permille)
-        return cls(duty, float(brake))
+        key = (duty, float(brake))
+        act = _FROM_PINS.get(key) if cls is Actuation else None
+        if act is None:
+            act = cls(*key)
+            if cls is Actuation:
+                # immutable, so shared: a ramping motor board makes one per bench step otherwise
+                if len(_FROM_PINS) > 4096:
+                    _FROM_PINS.clear()
+                _FROM_PINS[key] = act
+        return act
 
 
+_FROM_PINS: dict[tuple[int, float], Actuation] = {}
 BRAKE = Actuation(0, 1.0)
 COAST = Actuation(0, 0.0)
 
@@ -214,6 +224,9 @@ class Vehicle:
         self.duty = 0.0
         self.brake = 0.0
         self._cmd = COAST
+        self._lag_h: float | None = None      # the step length and params the cached lag factors are for
+        self._lag_p: VehicleParams | None = None
+        self._lag_k: tuple[float | None, float | None] = (None, None)
         if self.v > 0.0 and cruising:
             # created at speed: the drive is already holding that speed
             self.duty = min(1.0, self.params.duty_for_speed(min(self.v, self.params.steady_speed(1.0, self.mu))))
@@ -228,14 +241,15 @@ class Vehicle:
 
     def advance(self, dt: float, actuation: Actuation = COAST) -> None:
         """`step` without building the state (the World's sub-steps)."""
-        if not dt >= 0.0 or not math.isfinite(dt):
+        if not 0.0 <= dt < math.inf:          # NaN, negative and infinite steps fail here
             raise ParamError(f"dt = {dt!r}: must be a finite number >= 0")
         pending = self._pending
+        p = self.params
         if not pending or pending[-1][1] is not actuation:   # the same input held: no new entry
-            pending.append((self.t + self.params.dead_time_s, actuation))
+            pending.append((self.t + p.dead_time_s, actuation))
         if dt == 0.0:
             return
-        h_max = self.params.integration_dt_s
+        h_max = p.integration_dt_s
         if dt <= h_max * (1.0 + 1e-9):
             self._substep(dt)                  # one sub-step: no loop
             return
@@ -265,18 +279,34 @@ class Vehicle:
 
     # -- internals ----------------------------------------------------------------
     def _substep(self, h: float) -> None:
+        # the bench's every millisecond: locals, and the lag factors cached per step length
+        # (the lag is y + (target - y) * (1 - exp(-h / tau)), as always)
         p = self.params
-        while self._pending and self._pending[0][0] <= self.t + 1e-12:
-            self._cmd = self._pending.popleft()[1]
-        self.duty = _lag(self.duty, self._cmd.duty_permille / 1000.0, h, p.motor_lag_s)
-        self.brake = _lag(self.brake, self._cmd.brake, h, p.brake_lag_s)
+        pending = self._pending
+        if pending:
+            due = self.t + 1e-12
+            while pending and pending[0][0] <= due:
+                self._cmd = pending.popleft()[1]
+        cmd = self._cmd
+        if h != self._lag_h or p is not self._lag_p:
+            self._lag_h, self._lag_p = h, p
+            self._lag_k = (_lag_factor(h, p.motor_lag_s), _lag_factor(h, p.brake_lag_s))
+        k_motor, k_brake = self._lag_k
+        duty = self.duty
+        target = cmd.duty_permille / 1000.0
+        if duty != target:
+            duty = self.duty = target if k_motor is None else duty + (target - duty) * k_motor
+        brake_in = self.brake
+        target = cmd.brake
+        if brake_in != target:
+            brake_in = self.brake = target if k_brake is None else brake_in + (target - brake_in) * k_brake
 
         m, v = p.mass_kg, self.v
-        motor = p.stall_force_n * (self.duty - v / p.no_load_speed_mps)
+        motor = p.stall_force_n * (duty - v / p.no_load_speed_mps)
         if not p.engine_braking:
             # fast decay: the motor pushes in the commanded direction or not at all
-            motor = max(0.0, motor) if self.duty >= 0.0 else min(0.0, motor)
-        brake = self.brake * p.brake_decel_max_mps2 * m
+            motor = max(0.0, motor) if duty >= 0.0 else min(0.0, motor)
+        brake = brake_in * p.brake_decel_max_mps2 * m
         grip = self.mu * m * G
         rolling = p.rolling_resistance * m * G
 
@@ -305,20 +335,9 @@ class Vehicle:
         self.t += h
 
 
-def _lag(y: float, target: float, h: float, tau: float) -> float:
-    if tau <= 0.0:
-        return target
-    if y == target:
-        return y
-    k = _LAG_FACTORS.get((h, tau))
-    if k is None:   # a bench uses one or two step lengths: exp once per (h, tau)
-        k = _LAG_FACTORS[(h, tau)] = 1.0 - math.exp(-h / tau)
-        if len(_LAG_FACTORS) > 1024:
-            _LAG_FACTORS.clear()
-    return y + (target - y) * k
-
-
-_LAG_FACTORS: dict[tuple[float, float], float] = {}
+def _lag_factor(h: float, tau: float) -> float | None:
+    """The first-order lag's factor for one step h (None: no lag, the target at once)."""
+    return None if tau <= 0.0 else 1.0 - math.exp(-h / tau)
 
 
 def with_overrides(params: VehicleParams, **overrides: Any) -> VehicleParams:

@@ -175,10 +175,14 @@ class BoardEnd:
             self.wire = None
 
     def has_input(self) -> bool:
-        return self.wire is not None and bool(self.wire.to_board)
+        wire = self.wire
+        return wire is not None and bool(wire.to_board)
 
     def read(self) -> bytes:
-        return self.wire.board_read() if self.is_open else b""
+        wire = self.wire     # the board polls this at every step it is due: nothing waiting is the rule
+        if wire is None or not wire.connected or not wire.to_board:
+            return b""
+        return wire.board_read()
 
     def write(self, data: bytes) -> bool:
         if not self.is_open:

@@ -20,7 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
-from sim_bench.road_users import RoadUser, lateral_overlap
+from sim_bench.road_users import RoadUser
 from sim_bench.sonar import Box, SonarArray, SonarReading
 from sim_bench.vehicle import COAST, Actuation, ParamError, Vehicle, VehicleState
 
@@ -131,13 +131,15 @@ class World:
 
     def _in_path(self) -> list[tuple[float, RoadUser]]:
         ego = self.ego
-        rear = ego.x - ego.params.length_m
+        x = ego.x
+        rear = x - ego.params.length_m
+        half = ego.params.width_m / 2.0       # lateral_overlap with the lane centred on y = 0, inline
         out = []
         for u in self.users:
             b = u.box()
-            if b is None or not lateral_overlap(b, 0.0, ego.params.width_m) or b.x_front <= rear:
+            if b is None or not (b.y_right < half and b.y_left > -half) or b.x_front <= rear:
                 continue
-            out.append((b.x_rear - ego.x, u))
+            out.append((b.x_rear - x, u))
         return out
 
     def _contact(self) -> None:

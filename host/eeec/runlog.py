@@ -107,10 +107,16 @@ class RunLogWriter:
             os.fsync(self._fh.fileno())
 
     def _write(self, values: Mapping[str, Any]) -> None:
-        unknown = values.keys() - self._column_set
-        if unknown:
+        if not self._column_set.issuperset(values):
+            unknown = values.keys() - self._column_set
             raise KeyError(f"unknown run-log column(s): {sorted(unknown)}")
-        self._csv.writerow([_fmt(values.get(c)) for c in self.columns])
+        # _fmt inlined for the common cell types (missing, float, text): a row is written on every
+        # tick; what `_fmt` does for these, without a call per cell
+        self._csv.writerow(["" if v is None
+                            else (f"{v:.6g}" if v == v else "") if type(v) is float   # NaN: empty
+                            else v if type(v) is str
+                            else _fmt(v)
+                            for v in map(values.get, self.columns)])
         self._flush()
         self.rows += 1
 

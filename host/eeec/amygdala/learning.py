@@ -61,7 +61,8 @@ class TrafficPatternLearner:
             raise ValueError(f"learner time went backwards: t = {t!r} after {self._last_t!r}")
         self._last_t = t
         side = learner_side(level)
-        switched = self._prev_side is not None and {side, self._prev_side} == {1, 2}
+        prev = self._prev_side
+        switched = (side == 1 and prev == 2) or (side == 2 and prev == 1)   # {side, prev} == {1, 2}
         self._prev_side = side
         horizon = t - self.window_s
         while self._switches and self._switches[0] <= horizon:

@@ -23,10 +23,11 @@ class FearLevel(IntEnum):
     @property
     def label(self) -> str:
         """The paper's name: 'Very Low' ... 'Very High'."""
-        return self.name.replace("_", " ").title()
+        return _LABELS[self]   # made once: the agent logs it on every tick
 
 
 _LEVELS = tuple(FearLevel)
+_LABELS = {level: level.name.replace("_", " ").title() for level in FearLevel}
 
 
 def classify(intensity: float, boundaries: Sequence[float]) -> FearLevel:

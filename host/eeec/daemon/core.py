@@ -70,6 +70,9 @@ class DaemonCore:
         self.controller, self.cfg, self.log, self.clock = controller, cfg, log, clock
         # the controller's own columns: the log's header when there is a log, else what it declares
         self._columns = tuple(c for c in log.columns) if log is not None else log_columns(controller)
+        # what _log_tick takes from Decision.details, and the link counter columns (once, not per tick)
+        generic = frozenset(GENERIC_COLUMNS)
+        self._detail_columns = tuple(c for c in self._columns if c not in generic)
         self.status = status
         self.err = err or sys.stderr
         # with an inbox, reader threads fill it (Daemon); without one, step() polls the ports
@@ -77,6 +80,8 @@ class DaemonCore:
         self.sups = {role: LinkSupervisor(role, device, factory, inbox, cfg, clock)
                      for role, (device, factory) in ports.items()}
         self.thalamus, self.motor = self.sups["thalamus"], self.sups["motor"]
+        self._counter_columns = tuple((sup, f"{role}_ok", f"{role}_crc_errors", f"{role}_seq_gaps")
+                                      for role, sup in self.sups.items())
         self.builder = PerceptBuilder(cfg.percept)
         self.speed = SpeedController(cfg.speed_loop)
         self.ego = EgoSpeed(cfg.percept.ego_window_s)
@@ -448,8 +453,9 @@ class DaemonCore:
                 self._event("v2v_error", f"broadcast sink failed: {exc!r} (counted from now on)")
 
     def _heartbeat(self, now: float) -> None:
-        ok = sum(s.counters().ok for s in self.sups.values())
-        errors = sum(s.counters().crc_errors + s.counters().other_errors for s in self.sups.values())
+        counts = [s.counters() for s in self.sups.values()]
+        ok = sum(c.ok for c in counts)
+        errors = sum(c.crc_errors + c.other_errors for c in counts)
         msg = wire.heartbeat(int((now - self.started) * 1000), ok, errors, self.loop_max_us)
         self.loop_max_us = 0
         for sup in self.sups.values():
@@ -478,15 +484,16 @@ class DaemonCore:
                                (self.motor_status.failsafe_reason if self.motor_status.failsafe else "armed")),
             "latency_ms": (t_sent - t_rx) * 1000.0,
         }
-        for key in self._columns:
-            if key in decision.details and key not in GENERIC_COLUMNS:
-                value = decision.details[key]
+        details = decision.details
+        for key in self._detail_columns:
+            if key in details:
+                value = details[key]
                 if isinstance(value, (bool, int)):   # bools and IntEnums as plain numbers
                     value = int(value)
                 row[key] = value
-        for role, sup in self.sups.items():
+        for sup, ok_key, crc_key, gaps_key in self._counter_columns:
             c = sup.counters()
-            row[f"{role}_ok"], row[f"{role}_crc_errors"], row[f"{role}_seq_gaps"] = c.ok, c.crc_errors, c.seq_gaps
+            row[ok_key], row[crc_key], row[gaps_key] = c.ok, c.crc_errors, c.seq_gaps
         self.last_row = row
         if self.telemetry is not None:
             self.telemetry.tick(row)

@@ -32,6 +32,7 @@ from .config import DaemonConfig
 from .ports import Inbound, LinkCounts, Port, PortFactory, Reader, Stamped
 
 DOWN, IDENTIFYING, UP = "down", "identifying", "up"
+_NO_COUNTS = LinkCounts()   # the totals before any connection closed
 
 
 class IdentityMismatch(RuntimeError):
@@ -67,7 +68,7 @@ class LinkSupervisor:
         self.last_identify_request = float("-inf")
         self.connects = 0
         self.disconnects = 0
-        self._counts_base = LinkCounts()   # totals of closed connections
+        self._counts_base = _NO_COUNTS   # totals of closed connections
         self._last_error = ""
         self._open_failed_logged = False
         self._closing: list[tuple[Port | None, Reader | None]] = []
@@ -77,8 +78,10 @@ class LinkSupervisor:
 
     # -- counters over all connections of this run ------------------------------
     def counters(self) -> LinkCounts:
-        cur = self.port.counters() if self.port is not None else LinkCounts()
+        cur = self.port.counters() if self.port is not None else _NO_COUNTS
         b = self._counts_base
+        if b is _NO_COUNTS:
+            return cur   # nothing to add (the usual case, on every tick); LinkCounts is frozen
         return LinkCounts(b.ok + cur.ok, b.crc_errors + cur.crc_errors, b.seq_gaps + cur.seq_gaps,
                           b.other_errors + cur.other_errors,
                           b.schema_mismatches + cur.schema_mismatches,

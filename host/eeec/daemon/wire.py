@@ -20,8 +20,17 @@ _MODES = {
 }
 
 
+_LOWER_NAMES: dict[type, dict[int, str]] = {}   # enum type -> value -> lower-case name
+
+
 def _name(value: Any, enum_cls: type) -> str:
     """Lower-case enum name; an unknown raw number reads 'unknown(<n>)'."""
+    names = _LOWER_NAMES.get(enum_cls)
+    if names is None:   # once per enum type: several names per frame are looked up
+        names = _LOWER_NAMES[enum_cls] = {m.value: m.name.lower() for m in enum_cls}
+    name = names.get(value)
+    if name is not None:
+        return name
     try:
         return enum_cls(value).name.lower()
     except ValueError:
@@ -82,6 +91,10 @@ class Beat:
     uptime_ms: int
 
 
+_FRONT, _LEFT, _RIGHT = int(proto.SonarMask.FRONT), int(proto.SonarMask.LEFT), int(proto.SonarMask.RIGHT)
+_BRAKE_APPLIED, _FAILSAFE = int(proto.BrakeState.APPLIED), int(proto.FailsafeState.FAILSAFE)
+
+
 def decode(msg: Any) -> Identity | Sonar | MotorState | BoardEvent | ConfigAck | Beat | None:
     """The daemon's view of one decoded protocol message (None: not of interest)."""
     if isinstance(msg, proto.SonarReadings):
@@ -89,12 +102,10 @@ def decode(msg: Any) -> Identity | Sonar | MotorState | BoardEvent | ConfigAck |
         return Sonar(int(msg.timestamp_us), msg.front_mm / 1000.0, msg.left_mm / 1000.0,
                      msg.right_mm / 1000.0, _name(msg.front_status, proto.SonarStatus),
                      _name(msg.left_status, proto.SonarStatus), _name(msg.right_status, proto.SonarStatus),
-                     bool(fresh & int(proto.SonarMask.FRONT)), bool(fresh & int(proto.SonarMask.LEFT)),
-                     bool(fresh & int(proto.SonarMask.RIGHT)))
+                     bool(fresh & _FRONT), bool(fresh & _LEFT), bool(fresh & _RIGHT))
     if isinstance(msg, proto.MotorStatus):
         return MotorState(int(msg.board_time_ms), msg.wheel_speed_mm_s / 1000.0, int(msg.applied_permille),
-                          int(msg.brake_state) == int(proto.BrakeState.APPLIED),
-                          int(msg.failsafe_state) == int(proto.FailsafeState.FAILSAFE),
+                          int(msg.brake_state) == _BRAKE_APPLIED, int(msg.failsafe_state) == _FAILSAFE,
                           _name(msg.failsafe_reason, proto.FailsafeReason),
                           int(msg.command_age_ms), int(msg.last_command_seq), msg.odometer_mm / 1000.0)
     if isinstance(msg, proto.Identify):

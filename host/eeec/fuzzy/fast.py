@@ -226,10 +226,11 @@ def _scalar_centroid(cs: _Compiled, h: list[float]) -> float:
 
     lo, hi = cs.out_lo, cs.out_hi
     area = moment = 0.0
-    x0, y0 = pts[0], pts[1]
-    for i in range(2, len(pts), 2):
-        x1, y1 = pts[i], pts[i + 1]
-        if x1 > x0 and (y0 > 0.0 or y1 > 0.0) and x1 > lo and x0 < hi:
+    it = iter(pts)
+    x0, y0 = next(it), next(it)
+    for xn, yn in zip(it, it):   # the polyline's segments (x0, y0) -> (xn, yn)
+        if xn > x0 and (y0 > 0.0 or yn > 0.0) and xn > lo and x0 < hi:
+            x1, y1 = xn, yn
             if x0 < lo:   # shoulder term sticking out of the universe: cut at lo
                 y0 = y0 + (y1 - y0) * (lo - x0) / (x1 - x0)
                 x0 = lo
@@ -239,8 +240,23 @@ def _scalar_centroid(cs: _Compiled, h: list[float]) -> float:
             dx = x1 - x0
             area += dx * (y0 + y1)
             moment += dx * (x0 * (y0 + y0 + y1) + x1 * (y0 + y1 + y1))
-        x0, y0 = pts[i], pts[i + 1]
+        x0, y0 = xn, yn
     return moment / (3.0 * area)
+
+
+def _scalar_ordered(cs: _Compiled, x1: float, x2: float) -> float:
+    """Crisp output for clipped scalar inputs of a system with an ordered output partition."""
+    h = [0.0] * len(cs.out)
+    table = cs.table
+    m2 = _memberships(x2, cs.t2, cs.peaks2, cs.ordered2)
+    for i, mi in _memberships(x1, cs.t1, cs.peaks1, cs.ordered1):
+        row = table[i]
+        for j, mj in m2:
+            w = mi if mi < mj else mj
+            o = row[j]
+            if w > h[o]:
+                h[o] = w
+    return _scalar_centroid(cs, h)
 
 
 # --------------------------------------------------------------------------- array path
@@ -337,22 +353,25 @@ class FastEngine(Engine):
     def __init__(self, model: Model) -> None:
         super().__init__(model)
         self._compiled = {name: _compile(s) for name, s in model.systems.items()}
+        # system name -> (compiled, input universes) for the closed form, for `evaluate`'s plain-float path
+        self._direct = {name: (cs, *s.inputs[0].universe, *s.inputs[1].universe)
+                        for (name, s), cs in zip(model.systems.items(), self._compiled.values()) if cs.scalar_ok}
+
+    def evaluate(self, system: str, x1, x2):
+        # Two plain floats (the control loop: three calls per tick) go straight to the closed form,
+        # clipped as Engine.evaluate clips them; anything else (arrays, NaN, ...) takes the generic path.
+        direct = self._direct.get(system) if type(x1) is float and type(x2) is float else None
+        if direct is None or x1 != x1 or x2 != x2:
+            return super().evaluate(system, x1, x2)
+        cs, lo1, hi1, lo2, hi2 = direct
+        return _scalar_ordered(cs, lo1 if x1 < lo1 else hi1 if x1 > hi1 else x1,
+                               lo2 if x2 < lo2 else hi2 if x2 > hi2 else x2)
 
     def _scalar(self, system: System, x1: float, x2: float) -> float:
         cs = self._compiled[system.name]
         if not cs.scalar_ok:
             return float(self._array(system, np.array([x1]), np.array([x2]))[0])
-        h = [0.0] * len(cs.out)
-        table = cs.table
-        m2 = _memberships(x2, cs.t2, cs.peaks2, cs.ordered2)
-        for i, mi in _memberships(x1, cs.t1, cs.peaks1, cs.ordered1):
-            row = table[i]
-            for j, mj in m2:
-                w = mi if mi < mj else mj
-                o = row[j]
-                if w > h[o]:
-                    h[o] = w
-        return _scalar_centroid(cs, h)
+        return _scalar_ordered(cs, x1, x2)
 
     def _array(self, system: System, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
         cs = self._compiled[system.name]

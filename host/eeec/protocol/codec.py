@@ -16,6 +16,7 @@ from ._generated import (HEADER_SIZE, MAX_ENCODED, MAX_FRAME, MAX_PAYLOAD, MESSA
 from .framing import CobsError, cobs_decode, cobs_encode, crc16
 
 _HEADER = struct.Struct("<HBBBB")
+_CRC = struct.Struct("<H")
 _MAX_CHUNK = MAX_ENCODED - 2  # COBS bytes of the longest valid frame, without its two delimiters
 
 
@@ -26,7 +27,7 @@ def encode_raw(msg_id: int, payload: bytes, seq: int, sender: int = BoardRole.HO
         raise ValueError(f"payload of {len(payload)} bytes exceeds MAX_PAYLOAD {MAX_PAYLOAD}")
     plen = len(payload) if payload_len is None else payload_len
     body = _HEADER.pack(schema_hash16 & 0xFFFF, int(sender) & 0xFF, seq & 0xFF, msg_id & 0xFF, plen & 0xFF) + payload
-    return b"\x00" + cobs_encode(body + struct.pack("<H", crc16(body))) + b"\x00"
+    return b"\x00" + cobs_encode(body + _CRC.pack(crc16(body))) + b"\x00"
 
 
 def encode(msg: Message, seq: int, sender: int = BoardRole.HOST) -> bytes:
@@ -86,11 +87,11 @@ _COUNTER = {
 }
 
 
+_ROLES: dict[int, BoardRole] = {int(r): r for r in BoardRole}
+
+
 def _role(sender: int) -> BoardRole | int:
-    try:
-        return BoardRole(sender)
-    except ValueError:
-        return sender
+    return _ROLES.get(sender, sender)   # BoardRole(sender) without the enum call on every frame
 
 
 @dataclass
@@ -139,28 +140,28 @@ class Decoder:
     def feed(self, data: bytes) -> list[Frame]:
         frames: list[Frame] = []
         self.counters.bytes_in += len(data)
-        start, n = 0, len(data)
-        while start <= n:
-            idx = data.find(0, start)
-            if idx < 0:
-                if not self._hunting:
-                    self._buf += data[start:]
-                    if len(self._buf) > _MAX_CHUNK:
-                        self._reject(FrameError.OVERSIZE, f"more than {_MAX_CHUNK} bytes without a delimiter")
-                        self._buf.clear()
-                        self._hunting = True
-                break
+        # every piece but the last ends at a delimiter (bytes.split is C: one pass over the data)
+        *pieces, tail = bytes(data).split(b"\x00")
+        for piece in pieces:
             if self._hunting:
-                self._hunting = False
-            else:
-                self._buf += data[start:idx]
-                if self._buf:
-                    chunk = bytes(self._buf)
-                    self._buf.clear()
-                    frame = self._chunk(chunk)
-                    if frame is not None:
-                        frames.append(frame)
-            start = idx + 1
+                self._hunting = False   # the rest of an oversize frame, up to this delimiter
+                continue
+            if self._buf:
+                self._buf += piece
+                chunk = bytes(self._buf)
+                self._buf.clear()
+            else:   # the whole chunk is in `data` (the usual case): no copy through the buffer
+                chunk = piece
+            if chunk:
+                frame = self._chunk(chunk)
+                if frame is not None:
+                    frames.append(frame)
+        if not self._hunting:
+            self._buf += tail
+            if len(self._buf) > _MAX_CHUNK:
+                self._reject(FrameError.OVERSIZE, f"more than {_MAX_CHUNK} bytes without a delimiter")
+                self._buf.clear()
+                self._hunting = True
         return frames
 
     def _reject(self, error: FrameError, detail: str, chunk: bytes = b"") -> None:
