@@ -10,7 +10,7 @@ import pytest
 
 from eeec import protocol as proto
 from eeec.protocol._base import _PRIMS, FieldError
-from eeec.protocol.framing import CobsError, cobs_decode, cobs_encode
+from eeec.protocol.framing import _cobs_decode_blocks, cobs_decode, cobs_encode
 
 MESSAGES = list(proto.MESSAGES.values())
 
@@ -60,28 +60,6 @@ def test_unpack_fast_path_matches_check(cls):
     for _ in range(500):
         payload = bytes(rnd.choice([0, 1, 2, 3, 4, 5, 7, 8, 0xE8, 0xFF, rnd.randrange(256)]) for _ in range(cls.SIZE))
         assert _outcome(cls.unpack, payload) == _outcome(_slow_unpack, cls, payload)
-
-
-def _cobs_decode_blocks(data: bytes) -> bytes:
-    """The block loop alone (what cobs_decode did before its fast path)."""
-    if not data:
-        raise CobsError("empty frame")
-    out, i, n = bytearray(), 0, len(data)
-    while i < n:
-        code = data[i]
-        if code == 0:
-            raise CobsError(f"0x00 inside the frame at {i}")
-        end = i + code
-        if end > n:
-            raise CobsError(f"block at {i} needs {code - 1} bytes, {n - i - 1} left")
-        block = data[i + 1:end]
-        if 0 in block:
-            raise CobsError("0x00 inside the frame")
-        out += block
-        i = end
-        if code != 0xFF and i < n:
-            out.append(0)
-    return bytes(out)
 
 
 def test_cobs_fast_paths():

@@ -76,6 +76,14 @@ def cobs_decode(data: bytes) -> bytes:
         if i == n and buf[0] != 0xFF:
             del buf[0]
             return bytes(buf)
+    return _cobs_decode_blocks(data)
+
+
+def _cobs_decode_blocks(data: bytes) -> bytes:
+    """COBS decoding block by block: the definition, and what names the error of a bad frame."""
+    if not data:
+        raise CobsError("empty frame")
+    n = len(data)
     out = bytearray()
     i = 0
     while i < n:
