@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/bench_virtual_time.py [--skip hil,experiments,sweep] [--sweep-seeds 1000]
 
+0. a machine probe: a fixed pure-Python loop, timed around part 1 (the host's speed drifts);
 1. emulated boards: the default scenario (leader_aggressive, 60 s) in virtual time, one
    process, best of 3: scenario seconds per wall second, everything included (the World at
    1 kHz, both board emulations with the firmware's C++ logic, the daemon's core with the
@@ -39,6 +40,30 @@ def one_run(out: pathlib.Path, **kw) -> tuple[float, float, dict[str, float]]:
     return res.summary["duration_s"], time.perf_counter() - t0, res.wall_s
 
 
+def probe_ms() -> float:
+    """A fixed pure-Python workload (float arithmetic, attribute access, calls), best of 5, in ms:
+    how fast this machine runs Python right now. Shared hosts drift (the same run has taken 1.6x
+    longer an hour later); printed before and after part 1, so a figure can be read against it."""
+    class Body:
+        __slots__ = ("x", "v")
+
+        def __init__(self) -> None:
+            self.x, self.v = 0.0, 1.0
+
+        def step(self, h: float) -> None:
+            self.v += (2.0 - self.v) * 0.01 - 0.001 * self.v * abs(self.v)
+            self.x += self.v * h
+
+    best = float("inf")
+    for _ in range(5):
+        b = Body()
+        t0 = time.perf_counter()
+        for _ in range(200_000):
+            b.step(0.001)
+        best = min(best, time.perf_counter() - t0)
+    return best * 1000.0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--skip", default="", help="comma-separated parts to skip: hil, experiments, sweep")
@@ -50,7 +75,10 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="eeec-vt-bench-") as tmp:
         t = pathlib.Path(tmp)
         one_run(t / "warm", duration_s=2.0)          # imports and the fuzzy engine, once
+        before = probe_ms()
         runs = [one_run(t / f"emu{i}") for i in range(3)]
+        print(f"machine probe (a fixed pure-Python loop, best of 5): {before:.1f} ms before part 1, "
+              f"{probe_ms():.1f} ms after")
         sim_s, wall, parts = min(runs, key=lambda r: r[1])
         print(f"emulated boards, virtual time: {sim_s:.1f} s of {SCENARIO} in {wall:.2f} s wall = "
               f"{sim_s / wall:.1f}x real time, end to end (one process; best of 3, the others "
