@@ -39,15 +39,21 @@ class TruthSample:   # one per bench step: slots, not frozen
     armed: bool                 # motor board out of failsafe
 
 
+TRUTH_COLUMNS = tuple(f.name for f in fields(TruthSample))
+_truth_values = operator.attrgetter(*TRUTH_COLUMNS)     # a sample's fields in column order
+
+
+def _truth_row(s: TruthSample) -> list[Any]:
+    """One truth.csv row: empty for None, 0/1 for bools, floats to 6 significant digits."""
+    return ["" if v is None else (int(v) if isinstance(v, bool) else f"{v:.6g}" if isinstance(v, float) else v)
+            for v in _truth_values(s)]
+
+
 def write_truth(samples: Sequence[TruthSample], path: str | os.PathLike[str]) -> None:
-    names = [f.name for f in fields(TruthSample)]
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh, lineterminator="\n")
-        w.writerow(names)
-        for s in samples:
-            w.writerow(["" if v is None else (int(v) if isinstance(v, bool) else
-                                              f"{v:.6g}" if isinstance(v, float) else v)
-                        for v in (getattr(s, n) for n in names)])
+        w.writerow(TRUTH_COLUMNS)
+        w.writerows(map(_truth_row, samples))
 
 
 class TruthStream:
@@ -55,12 +61,10 @@ class TruthStream:
     the last call (every `stride`-th one) and flushes, so a killed run keeps what it had."""
 
     def __init__(self, path: str | os.PathLike[str], stride: int = 1) -> None:
-        self.names = [f.name for f in fields(TruthSample)]
-        self._get = operator.attrgetter(*self.names)     # a sample's fields in column order
         self.stride = max(1, int(stride))
         self._fh = open(path, "w", newline="")
         self._w = csv.writer(self._fh, lineterminator="\n")
-        self._w.writerow(self.names)
+        self._w.writerow(TRUTH_COLUMNS)
         self._fh.flush()
         self._next = 0
 
@@ -68,10 +72,7 @@ class TruthStream:
         if self._fh is None:
             return
         n = len(samples)
-        get = self._get
-        self._w.writerows([["" if v is None else (int(v) if isinstance(v, bool) else
-                                                  f"{v:.6g}" if isinstance(v, float) else v)
-                            for v in get(samples[i])] for i in range(self._next, n, self.stride)])
+        self._w.writerows([_truth_row(samples[i]) for i in range(self._next, n, self.stride)])
         if n > self._next:
             self._next += -(-(n - self._next) // self.stride) * self.stride
         self._fh.flush()

@@ -110,13 +110,7 @@ class RunLogWriter:
         if not self._column_set.issuperset(values):
             unknown = values.keys() - self._column_set
             raise KeyError(f"unknown run-log column(s): {sorted(unknown)}")
-        # _fmt inlined for the common cell types (missing, float, text): a row is written on every
-        # tick; what `_fmt` does for these, without a call per cell
-        self._csv.writerow(["" if v is None
-                            else (f"{v:.6g}" if v == v else "") if type(v) is float   # NaN: empty
-                            else v if type(v) is str
-                            else _fmt(v)
-                            for v in map(values.get, self.columns)])
+        self._csv.writerow([_fmt(v) for v in map(values.get, self.columns)])
         self._flush()
         self.rows += 1
 

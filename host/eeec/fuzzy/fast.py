@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .engine import Engine
+from .engine import Engine, _clip_scalars
 from .model import Model, System, Variable
 from .reference import sampled_universe
 
@@ -353,19 +353,18 @@ class FastEngine(Engine):
     def __init__(self, model: Model) -> None:
         super().__init__(model)
         self._compiled = {name: _compile(s) for name, s in model.systems.items()}
-        # system name -> (compiled, input universes) for the closed form, for `evaluate`'s plain-float path
-        self._direct = {name: (cs, *s.inputs[0].universe, *s.inputs[1].universe)
-                        for (name, s), cs in zip(model.systems.items(), self._compiled.values()) if cs.scalar_ok}
+        # system name -> (compiled, system) for the closed form, for `evaluate`'s plain-float path
+        self._direct = {name: (cs, s) for (name, s), cs in zip(model.systems.items(), self._compiled.values())
+                        if cs.scalar_ok}
 
     def evaluate(self, system: str, x1, x2):
         # Two plain floats (the control loop: three calls per tick) go straight to the closed form,
-        # clipped as Engine.evaluate clips them; anything else (arrays, NaN, ...) takes the generic path.
+        # clipped (and NaN refused) by the base's _clip_scalars; anything else takes the generic path.
         direct = self._direct.get(system) if type(x1) is float and type(x2) is float else None
-        if direct is None or x1 != x1 or x2 != x2:
+        if direct is None:
             return super().evaluate(system, x1, x2)
-        cs, lo1, hi1, lo2, hi2 = direct
-        return _scalar_ordered(cs, lo1 if x1 < lo1 else hi1 if x1 > hi1 else x1,
-                               lo2 if x2 < lo2 else hi2 if x2 > hi2 else x2)
+        cs, sys_ = direct
+        return _scalar_ordered(cs, *_clip_scalars(sys_, x1, x2))
 
     def _scalar(self, system: System, x1: float, x2: float) -> float:
         cs = self._compiled[system.name]

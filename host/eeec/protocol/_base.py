@@ -192,21 +192,20 @@ class Message:
             raise FieldError(f"{cls.__name__}: payload is {len(payload)} bytes, expected {cls.SIZE}")
         raw = cls._STRUCT.unpack(payload)
         # struct yields exact ints in each field's prim range: only enums and min/max need a look
-        values = list(raw)
-        for i, members, lo, hi in cls._UNPACK_PLAN:
-            if members is None:
-                if lo <= values[i] <= hi:
-                    continue
+        if _spec_order(cls):
+            values = list(raw)
+            for i, members, lo, hi in cls._UNPACK_PLAN:
+                if members is None:
+                    if lo <= values[i] <= hi:
+                        continue
+                else:
+                    m = members.get(values[i])
+                    if m is not None:
+                        values[i] = m
+                        continue
+                break   # _check decides: the error, or an open enum's unknown value as a plain int
             else:
-                m = members.get(values[i])
-                if m is not None:
-                    values[i] = m
-                    continue
-            break   # _check decides: the error, or an open enum's unknown value as a plain int
-        else:
-            if _spec_order(cls):
                 return cls(*values)
-            return cls(**dict(zip([s.name for s in cls.SPECS], values)))
         return cls(**{spec.name: cls._check(spec, v) for spec, v in zip(cls.SPECS, raw)})
 
     def to_dict(self) -> dict[str, Any]:

@@ -33,16 +33,9 @@ def crc16(data: bytes, crc: int = 0xFFFF) -> int:
 def cobs_encode(data: bytes) -> bytes:
     """COBS without the trailing delimiter; the result contains no 0x00."""
     out = bytearray()
-    data = bytes(data)
-    if len(data) < 254:
-        # every frame: no block can reach 254 bytes, so each run of non-zero bytes is one block
-        for block in data.split(b"\x00"):
-            out.append(len(block) + 1)
-            out += block
-        return bytes(out)
     # a block per run of non-zero bytes (bytes.split is C); a block of 254 bytes or more is
     # cut into 0xFF-coded pieces of 254, which imply no zero after them
-    for block in data.split(b"\x00"):
+    for block in bytes(data).split(b"\x00"):
         while len(block) >= 254:
             out.append(0xFF)
             out += block[:254]
@@ -58,10 +51,8 @@ class CobsError(ValueError):
 
 def cobs_decode(data: bytes) -> bytes:
     """Inverse of cobs_encode for one frame without its delimiter."""
-    if not data:
-        raise CobsError("empty frame")
     n = len(data)
-    if 0 not in data:
+    if n and 0 not in data:
         # The common case, every frame: without 0xFF codes the decoded bytes are the input with
         # each code byte after the first turned into the zero it stands for (no per-block copies).
         # Anything else (an error, a 254-byte block) takes the block loop below.
