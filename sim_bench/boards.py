@@ -514,6 +514,7 @@ class ThalamusBoard(EmulatedBoard):
         self._edges: tuple[int | None, int | None] = (None, None)   # planned rise/fall (board us)
         # before a sensor's first reading: nothing heard yet
         self._latest = [(int(SonarStatus.NO_ECHO), 0)] * 3
+        self._latest_us: list[int | None] = [None, None, None]   # trigger time of each sensor's newest reading
         self._bad_streak = [0, 0, 0]
         self._stuck_high = [False, False, False]
         self.faulty_mask = 0
@@ -621,11 +622,15 @@ class ThalamusBoard(EmulatedBoard):
     def _publish(self, r: fwlogic.FwSonarReading, now: float) -> None:
         if r.sensor < 3:
             self._latest[r.sensor] = (r.status, r.distance_mm if r.status == C["SONAR_OK"] else 0)
+            self._latest_us[r.sensor] = r.trigger_us
             self._track_fault(r, now)
         (fs, fd), (ls, ld), (rs, rd) = self._latest
+        fa, la, ra = (_age_ms(r.trigger_us, t) for t in self._latest_us)
         msg = P.SonarReadings(timestamp_us=r.trigger_us, front_mm=fd, left_mm=ld, right_mm=rd,
                               front_status=P.SonarStatus(fs), left_status=P.SonarStatus(ls),
-                              right_status=P.SonarStatus(rs), fresh_mask=P.SonarMask(1 << r.sensor))
+                              right_status=P.SonarStatus(rs), fresh_mask=P.SonarMask(1 << r.sensor),
+                              front_age_ms=fa, left_age_ms=la, right_age_ms=ra,
+                              range_mm=self._params()["max_mm"])
         if self.send(msg):
             self.readings_sent += 1
 
@@ -644,6 +649,13 @@ class ThalamusBoard(EmulatedBoard):
 
 _ACT_TRIGGER_HIGH, _ACT_TRIGGER_LOW, _ACT_READING, _ACT_IDLE = (
     C["SONAR_ACT_TRIGGER_HIGH"], C["SONAR_ACT_TRIGGER_LOW"], C["SONAR_ACT_READING"], C["SONAR_ACT_IDLE"])
+
+
+def _age_ms(now_us: int, then_us: int | None) -> int:
+    """SonarReadings' per-sensor age, as the sketch: 65535 for none since boot, else saturating at 65534."""
+    if then_us is None:
+        return 0xFFFF
+    return min(((now_us - then_us) & 0xFFFFFFFF) // 1000, 0xFFFE)
 
 
 def _reached(now: int, deadline: int) -> bool:
@@ -822,4 +834,5 @@ class MotorBoard(EmulatedBoard):
             failsafe_state=P.FailsafeState.ARMED if out.armed else P.FailsafeState.FAILSAFE,
             failsafe_reason=P.FailsafeReason(out.failsafe_reason),
             command_age_ms=min(age, 0xFFFF), last_command_seq=self.last_command_seq,
-            fear_level=fear.level, fear_display=P.FearDisplay(fear.show))
+            fear_level=fear.level, fear_display=P.FearDisplay(fear.show),
+            envelope_rule=P.EnvelopeRule.NONE, envelope_gap_mm=0xFFFF, front_age_ms=0xFFFF)

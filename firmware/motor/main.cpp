@@ -206,6 +206,9 @@ void send_status(bool droppable) {
     m.last_command_seq = last_command_seq;
     m.fear_level = fear_out.level;
     m.fear_display = static_cast<P::FearDisplay>(fear_out.show);
+    m.envelope_rule = P::EnvelopeRule::none;  // the envelope is not wired in yet
+    m.envelope_gap_mm = 0xFFFFu;
+    m.front_age_ms = 0xFFFFu;
     core.send(m, droppable);
 }
 

@@ -10,6 +10,7 @@
 
 #include "board_config.h"
 #include "board_core.h"
+#include "eeec_time.h"
 #include "eeec_protocol.h"
 #include "median.h"
 #include "pins.h"
@@ -58,6 +59,7 @@ eeec::BoardCore core(P::BoardRole::thalamus, config);
 SonarScheduler sched(N);
 eeec::MedianFilter filters[N];
 SonarReading latest[N];
+bool measured[N];  // latest[i] holds a reading (trigger_us valid)
 uint8_t bad_streak[N];
 uint8_t faulty_mask = 0;
 uint16_t applied_generation = 0xFFFF;
@@ -87,6 +89,13 @@ void apply_config() {
 
 P::SonarStatus wire_status(uint8_t s) { return static_cast<P::SonarStatus>(s); }
 
+// per-sensor age for SonarReadings: 65535 = none since boot, else saturating at 65534
+uint16_t age_ms(uint8_t s, uint32_t now_us) {
+    if (!measured[s]) { return 0xFFFFu; }
+    const uint32_t ms = eeec::elapsed(now_us, latest[s].trigger_us) / 1000u;
+    return ms > 0xFFFEu ? static_cast<uint16_t>(0xFFFEu) : static_cast<uint16_t>(ms);
+}
+
 void send_readings(uint32_t timestamp_us, uint8_t fresh_mask, bool droppable) {
     P::SonarReadings m = P::SonarReadings();
     m.timestamp_us = timestamp_us;
@@ -97,12 +106,18 @@ void send_readings(uint32_t timestamp_us, uint8_t fresh_mask, bool droppable) {
     m.left_status = wire_status(latest[1].status);
     m.right_status = wire_status(latest[2].status);
     m.fresh_mask = fresh_mask;
+    m.front_age_ms = age_ms(0, timestamp_us);
+    m.left_age_ms = age_ms(1, timestamp_us);
+    m.right_age_ms = age_ms(2, timestamp_us);
+    m.range_mm = sched.params().max_mm;
     core.send(m, droppable);
 }
 
 void publish(const SonarReading& raw) {
     const uint8_t s = raw.sensor;
     latest[s] = filters[s].push(raw);
+    latest[s].trigger_us = raw.trigger_us;
+    measured[s] = true;
     send_readings(raw.trigger_us, static_cast<uint8_t>(1u << s), true);
 
     // a sensor that keeps not answering is reported once, until it recovers
@@ -133,6 +148,7 @@ void setup() {
         latest[i].sensor = i;
         latest[i].status = eeec::SONAR_NO_ECHO;  // nothing measured yet
         latest[i].distance_mm = 0;
+        measured[i] = false;
         bad_streak[i] = 0;
         attachInterrupt(digitalPinToInterrupt(ECHO[i]), ISRS[i], CHANGE);
     }

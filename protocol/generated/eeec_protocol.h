@@ -25,8 +25,8 @@
 namespace eeec {
 namespace proto {
 
-static const uint32_t SCHEMA_HASH = 0x67A9DC68UL;  ///< full hash of the definition (Identify)
-static const uint16_t SCHEMA_HASH16 = 0xDC68u;  ///< low 16 bits, in every frame header
+static const uint32_t SCHEMA_HASH = 0xFC5E2AF0UL;  ///< full hash of the definition (Identify)
+static const uint16_t SCHEMA_HASH16 = 0x2AF0u;  ///< low 16 bits, in every frame header
 static const uint8_t PROTOCOL_VERSION = 1;
 static const uint8_t HEADER_SIZE = 6;
 static const uint8_t MAX_PAYLOAD = 64;
@@ -98,9 +98,10 @@ inline const char* to_string(ResetCause v) {
 enum class SonarStatus : uint8_t {
     ok = 0,  ///< echo received, distance within [min, sonar_max_range_mm]
     no_echo = 1,  ///< echo pin never went high after the trigger
-    out_of_range = 2,  ///< echo received but the distance is beyond sonar_max_range_mm: nothing within range (a clear road)
+    out_of_range = 2,  ///< an echo heard that ended beyond sonar_max_range_mm (between its round trip and the echo timeout): nothing within range_mm, and the sensor hears
     timeout = 3,  ///< echo pin stayed high too long (sensor stuck or unplugged)
     too_close = 4,  ///< echo shorter than the blind zone (EEEC_SONAR_MIN_RANGE_MM): an object is touching close; the host reads it as a gap of 0, never as a clear road
+    no_target = 5,  ///< nothing heard: the echo line was still high at the echo timeout, past the round trip of sonar_max_range_mm (an HC-SR04 answers a ~38 ms pulse when it hears nothing). A clear road and a deaf or covered transducer look the same: never a distance, never proof of a clear road
 };
 inline bool is_valid(SonarStatus v) {
     switch (v) {
@@ -109,6 +110,7 @@ inline bool is_valid(SonarStatus v) {
         case SonarStatus::out_of_range:
         case SonarStatus::timeout:
         case SonarStatus::too_close:
+        case SonarStatus::no_target:
             return true;
     }
     return false;
@@ -121,6 +123,7 @@ inline const char* to_string(SonarStatus v) {
         case SonarStatus::out_of_range: return "out_of_range";
         case SonarStatus::timeout: return "timeout";
         case SonarStatus::too_close: return "too_close";
+        case SonarStatus::no_target: return "no_target";
     }
     return "?";
 }
@@ -240,6 +243,7 @@ enum class FailsafeReason : uint8_t {
     host_request = 2,  ///< MotorCommand mode emergency_stop
     boot = 3,  ///< the board starts in failsafe and waits for rearm
     watchdog_reset = 4,  ///< the board restarted after a watchdog reset
+    encoder_stall = 5,  ///< throttle above EEEC_STALL_PERMILLE for EEEC_STALL_MS with no wheel-encoder tick (checked on the board every millisecond)
 };
 inline bool is_valid(FailsafeReason v) {
     switch (v) {
@@ -248,6 +252,7 @@ inline bool is_valid(FailsafeReason v) {
         case FailsafeReason::host_request:
         case FailsafeReason::boot:
         case FailsafeReason::watchdog_reset:
+        case FailsafeReason::encoder_stall:
             return true;
     }
     return false;
@@ -260,6 +265,51 @@ inline const char* to_string(FailsafeReason v) {
         case FailsafeReason::host_request: return "host_request";
         case FailsafeReason::boot: return "boot";
         case FailsafeReason::watchdog_reset: return "watchdog_reset";
+        case FailsafeReason::encoder_stall: return "encoder_stall";
+    }
+    return "?";
+}
+#endif
+
+/// The motor board's safety envelope (firmware/lib/eeec_logic/src/envelope.h): which rule clipped the host's request. Host commands are requests; the board clips them whatever the host says.
+enum class EnvelopeRule : uint8_t {
+    none = 0,  ///< the request passed unchanged
+    front_stale = 1,  ///< braked: no valid front reading within EEEC_FRONT_STALE_MS while moving or asked to move
+    stopping_distance = 2,  ///< braked: the front gap is at or below reaction + braking distance + margin at the board's own speed (the worst plausible speed when that is unknown)
+    object_vanished = 3,  ///< braked: a tracked object inside the braking envelope vanished into no echo; its gap is dead-reckoned with odometry
+    speed_cap = 4,  ///< throttle cut: the wheel speed is at or above the hard speed cap
+    throttle_cap = 5,  ///< throttle clipped to the hard throttle cap
+    creep = 6,  ///< throttle limited to creep: the front sonar has heard no echo since power-on or for longer than EEEC_NO_ECHO_CREEP_MS, or its range is shorter than the stopping distance
+    stale_command = 7,  ///< refused: the command's sequence number is not newer than the last one obeyed
+    command_rate = 8,  ///< refused: commands arrive faster than EEEC_MIN_COMMAND_INTERVAL_MS apart
+};
+inline bool is_valid(EnvelopeRule v) {
+    switch (v) {
+        case EnvelopeRule::none:
+        case EnvelopeRule::front_stale:
+        case EnvelopeRule::stopping_distance:
+        case EnvelopeRule::object_vanished:
+        case EnvelopeRule::speed_cap:
+        case EnvelopeRule::throttle_cap:
+        case EnvelopeRule::creep:
+        case EnvelopeRule::stale_command:
+        case EnvelopeRule::command_rate:
+            return true;
+    }
+    return false;
+}
+#ifdef EEEC_PROTOCOL_HAS_NAMES
+inline const char* to_string(EnvelopeRule v) {
+    switch (v) {
+        case EnvelopeRule::none: return "none";
+        case EnvelopeRule::front_stale: return "front_stale";
+        case EnvelopeRule::stopping_distance: return "stopping_distance";
+        case EnvelopeRule::object_vanished: return "object_vanished";
+        case EnvelopeRule::speed_cap: return "speed_cap";
+        case EnvelopeRule::throttle_cap: return "throttle_cap";
+        case EnvelopeRule::creep: return "creep";
+        case EnvelopeRule::stale_command: return "stale_command";
+        case EnvelopeRule::command_rate: return "command_rate";
     }
     return "?";
 }
@@ -308,7 +358,7 @@ enum class ConfigStatus : uint8_t {
     unknown_key = 1,
     out_of_range = 2,  ///< value rejected; ConfigValue.value carries the unchanged current value
     not_permitted = 3,  ///< refused: only the host may change settings (the frame's sender is not host)
-    locked = 4,  ///< refused: a safety key (command timeout, ramp limits) cannot change while the motor board is armed
+    locked = 4,  ///< refused: a safety key cannot change while the vehicle is armed (the motor board's command timeout and ramp limits while it is armed; the thalamus's sonar keys while the motor board's status on the inter-board link says armed)
     conflict = 5,  ///< refused: the value cannot work with another key's value in force (e.g. a ping interval shorter than the echo round trip of sonar_max_range_mm)
 };
 inline bool is_valid(ConfigStatus v) {
@@ -348,6 +398,7 @@ enum class EventCode : uint8_t {
     config_changed = 6,  ///< detail = ConfigKey
     sensor_fault = 7,  ///< detail = SonarMask of sensors that timed out repeatedly
     frame_refused = 8,  ///< valid frames refused by the board's sender policy since the last report (once per heartbeat at most); detail = count (u16, saturating) << 16 | sender << 8 | msg_id of the last one
+    envelope_clip = 9,  ///< the motor board's safety envelope began clipping the host's requests with another rule; detail = EnvelopeRule (0 when it stopped clipping)
 };
 inline bool is_valid(EventCode v) {
     switch (v) {
@@ -360,6 +411,7 @@ inline bool is_valid(EventCode v) {
         case EventCode::config_changed:
         case EventCode::sensor_fault:
         case EventCode::frame_refused:
+        case EventCode::envelope_clip:
             return true;
     }
     return false;
@@ -376,6 +428,7 @@ inline const char* to_string(EventCode v) {
         case EventCode::config_changed: return "config_changed";
         case EventCode::sensor_fault: return "sensor_fault";
         case EventCode::frame_refused: return "frame_refused";
+        case EventCode::envelope_clip: return "envelope_clip";
     }
     return "?";
 }
@@ -742,9 +795,9 @@ inline bool unpack(const uint8_t* p, uint8_t len, Event& m) {
     return is_valid(m);
 }
 
-/// 0x10 SonarReadings (14 bytes, from thalamus): After every ping: the latest filtered distance of all three sonars; fresh_mask says which one this ping updated.
+/// 0x10 SonarReadings (22 bytes, from thalamus): After every ping, to the host (Serial) and to the motor board (Serial1): the latest filtered distance of all three sonars, each with its own status and age; fresh_mask says which one this ping updated. Only a fresh sensor's status is news: the others repeat what they said before.
 struct SonarReadings {
-    enum : uint8_t { ID = 0x10, PAYLOAD_SIZE = 14 };
+    enum : uint8_t { ID = 0x10, PAYLOAD_SIZE = 22 };
     uint32_t timestamp_us;  ///< [us]; board time of the ping (micros(), wraps every ~71 min)
     uint16_t front_mm;  ///< [mm]
     uint16_t left_mm;  ///< [mm]
@@ -753,6 +806,10 @@ struct SonarReadings {
     SonarStatus left_status;
     SonarStatus right_status;
     uint8_t fresh_mask;  ///< SonarMask bits
+    uint16_t front_age_ms;  ///< [ms]; from the front sensor's newest reading to timestamp_us (0 when fresh; saturates; 65535 = none since boot)
+    uint16_t left_age_ms;  ///< [ms]; as front_age_ms, for the left sensor
+    uint16_t right_age_ms;  ///< [ms]; as front_age_ms, for the right sensor
+    uint16_t range_mm;  ///< [mm]; sonar_max_range_mm in force for these readings: out_of_range and no_target say nothing about what lies beyond it
 };
 
 inline bool operator==(const SonarReadings& a, const SonarReadings& b) {
@@ -763,7 +820,11 @@ inline bool operator==(const SonarReadings& a, const SonarReadings& b) {
            a.front_status == b.front_status &&
            a.left_status == b.left_status &&
            a.right_status == b.right_status &&
-           a.fresh_mask == b.fresh_mask;
+           a.fresh_mask == b.fresh_mask &&
+           a.front_age_ms == b.front_age_ms &&
+           a.left_age_ms == b.left_age_ms &&
+           a.right_age_ms == b.right_age_ms &&
+           a.range_mm == b.range_mm;
 }
 inline bool operator!=(const SonarReadings& a, const SonarReadings& b) { return !(a == b); }
 
@@ -785,6 +846,10 @@ inline void pack(const SonarReadings& m, uint8_t* p) {
     put_u8(p + 11, static_cast<uint8_t>(m.left_status));
     put_u8(p + 12, static_cast<uint8_t>(m.right_status));
     put_u8(p + 13, m.fresh_mask);
+    put_u16(p + 14, m.front_age_ms);
+    put_u16(p + 16, m.left_age_ms);
+    put_u16(p + 18, m.right_age_ms);
+    put_u16(p + 20, m.range_mm);
 }
 
 /// False if the length is wrong or a field is out of range (`m` is then unspecified).
@@ -798,6 +863,10 @@ inline bool unpack(const uint8_t* p, uint8_t len, SonarReadings& m) {
     m.left_status = static_cast<SonarStatus>(get_u8(p + 11));
     m.right_status = static_cast<SonarStatus>(get_u8(p + 12));
     m.fresh_mask = get_u8(p + 13);
+    m.front_age_ms = get_u16(p + 14);
+    m.left_age_ms = get_u16(p + 16);
+    m.right_age_ms = get_u16(p + 18);
+    m.range_mm = get_u16(p + 20);
     return is_valid(m);
 }
 
@@ -843,9 +912,9 @@ inline bool unpack(const uint8_t* p, uint8_t len, MotorCommand& m) {
     return is_valid(m);
 }
 
-/// 0x21 MotorStatus (25 bytes, from motor): Every status_interval_ms: what the motor board is actually doing.
+/// 0x21 MotorStatus (30 bytes, from motor): Every status_interval_ms: what the motor board is actually doing.
 struct MotorStatus {
-    enum : uint8_t { ID = 0x21, PAYLOAD_SIZE = 25 };
+    enum : uint8_t { ID = 0x21, PAYLOAD_SIZE = 30 };
     uint32_t board_time_ms;  ///< [ms]
     int16_t applied_permille;  ///< [permille]; PWM duty now applied (after ramps), signed; range -1000..1000
     int16_t target_permille;  ///< [permille]; duty the ramp is heading to; range -1000..1000
@@ -860,6 +929,9 @@ struct MotorStatus {
     uint16_t last_command_seq;
     uint8_t fear_level;  ///< level of the last FearState obeyed (0 if none since boot): the level the indicator shows when fear_display is level; range 0..4
     FearDisplay fear_display;  ///< what the fear indicator shows now
+    EnvelopeRule envelope_rule;  ///< the safety-envelope rule clipping the host's request now (none if it passes unchanged)
+    uint16_t envelope_gap_mm;  ///< [mm]; the front gap the envelope works with: its own copy of the thalamus's front reading, dead-reckoned with odometry since (65535 = nothing in range or unknown)
+    uint16_t front_age_ms;  ///< [ms]; age of the newest valid front reading the board has from the thalamus (saturates; 65535 = none since boot)
 };
 
 inline bool operator==(const MotorStatus& a, const MotorStatus& b) {
@@ -876,7 +948,10 @@ inline bool operator==(const MotorStatus& a, const MotorStatus& b) {
            a.command_age_ms == b.command_age_ms &&
            a.last_command_seq == b.last_command_seq &&
            a.fear_level == b.fear_level &&
-           a.fear_display == b.fear_display;
+           a.fear_display == b.fear_display &&
+           a.envelope_rule == b.envelope_rule &&
+           a.envelope_gap_mm == b.envelope_gap_mm &&
+           a.front_age_ms == b.front_age_ms;
 }
 inline bool operator!=(const MotorStatus& a, const MotorStatus& b) { return !(a == b); }
 
@@ -891,7 +966,8 @@ inline bool is_valid(const MotorStatus& m) {
            is_valid(m.failsafe_state) &&
            is_valid(m.failsafe_reason) &&
            m.fear_level <= 4 &&
-           is_valid(m.fear_display);
+           is_valid(m.fear_display) &&
+           is_valid(m.envelope_rule);
 }
 
 /// Writes exactly MotorStatus::PAYLOAD_SIZE bytes.
@@ -910,6 +986,9 @@ inline void pack(const MotorStatus& m, uint8_t* p) {
     put_u16(p + 21, m.last_command_seq);
     put_u8(p + 23, m.fear_level);
     put_u8(p + 24, static_cast<uint8_t>(m.fear_display));
+    put_u8(p + 25, static_cast<uint8_t>(m.envelope_rule));
+    put_u16(p + 26, m.envelope_gap_mm);
+    put_u16(p + 28, m.front_age_ms);
 }
 
 /// False if the length is wrong or a field is out of range (`m` is then unspecified).
@@ -929,6 +1008,9 @@ inline bool unpack(const uint8_t* p, uint8_t len, MotorStatus& m) {
     m.last_command_seq = get_u16(p + 21);
     m.fear_level = get_u8(p + 23);
     m.fear_display = static_cast<FearDisplay>(get_u8(p + 24));
+    m.envelope_rule = static_cast<EnvelopeRule>(get_u8(p + 25));
+    m.envelope_gap_mm = get_u16(p + 26);
+    m.front_age_ms = get_u16(p + 28);
     return is_valid(m);
 }
 
@@ -1400,7 +1482,7 @@ inline const char* message_name(uint8_t msg_id) {
 
 struct Schema {
     enum : uint8_t { HEADER_SIZE = 6, MAX_PAYLOAD = 64 };
-    enum : uint16_t { HASH16 = 0xDC68u };
+    enum : uint16_t { HASH16 = 0x2AF0u };
     static FrameError check(uint8_t id, const uint8_t* p, uint8_t len) { return check_payload(id, p, len); }
 };
 

@@ -113,6 +113,10 @@ inline bool set_field(SonarReadings& m, const char* name, long long v) {
     if (strcmp(name, "left_status") == 0) { m.left_status = static_cast<SonarStatus>(v); return true; }
     if (strcmp(name, "right_status") == 0) { m.right_status = static_cast<SonarStatus>(v); return true; }
     if (strcmp(name, "fresh_mask") == 0) { m.fresh_mask = static_cast<uint8_t>(v); return true; }
+    if (strcmp(name, "front_age_ms") == 0) { m.front_age_ms = static_cast<uint16_t>(v); return true; }
+    if (strcmp(name, "left_age_ms") == 0) { m.left_age_ms = static_cast<uint16_t>(v); return true; }
+    if (strcmp(name, "right_age_ms") == 0) { m.right_age_ms = static_cast<uint16_t>(v); return true; }
+    if (strcmp(name, "range_mm") == 0) { m.range_mm = static_cast<uint16_t>(v); return true; }
     return false;
 }
 inline void print_json(FILE* out, const SonarReadings& m) {
@@ -124,6 +128,10 @@ inline void print_json(FILE* out, const SonarReadings& m) {
     fprintf(out, ", \"left_status\": %llu", static_cast<unsigned long long>(m.left_status));
     fprintf(out, ", \"right_status\": %llu", static_cast<unsigned long long>(m.right_status));
     fprintf(out, ", \"fresh_mask\": %llu", static_cast<unsigned long long>(m.fresh_mask));
+    fprintf(out, ", \"front_age_ms\": %llu", static_cast<unsigned long long>(m.front_age_ms));
+    fprintf(out, ", \"left_age_ms\": %llu", static_cast<unsigned long long>(m.left_age_ms));
+    fprintf(out, ", \"right_age_ms\": %llu", static_cast<unsigned long long>(m.right_age_ms));
+    fprintf(out, ", \"range_mm\": %llu", static_cast<unsigned long long>(m.range_mm));
 }
 
 inline bool set_field(MotorCommand& m, const char* name, long long v) {
@@ -155,6 +163,9 @@ inline bool set_field(MotorStatus& m, const char* name, long long v) {
     if (strcmp(name, "last_command_seq") == 0) { m.last_command_seq = static_cast<uint16_t>(v); return true; }
     if (strcmp(name, "fear_level") == 0) { m.fear_level = static_cast<uint8_t>(v); return true; }
     if (strcmp(name, "fear_display") == 0) { m.fear_display = static_cast<FearDisplay>(v); return true; }
+    if (strcmp(name, "envelope_rule") == 0) { m.envelope_rule = static_cast<EnvelopeRule>(v); return true; }
+    if (strcmp(name, "envelope_gap_mm") == 0) { m.envelope_gap_mm = static_cast<uint16_t>(v); return true; }
+    if (strcmp(name, "front_age_ms") == 0) { m.front_age_ms = static_cast<uint16_t>(v); return true; }
     return false;
 }
 inline void print_json(FILE* out, const MotorStatus& m) {
@@ -172,6 +183,9 @@ inline void print_json(FILE* out, const MotorStatus& m) {
     fprintf(out, ", \"last_command_seq\": %llu", static_cast<unsigned long long>(m.last_command_seq));
     fprintf(out, ", \"fear_level\": %llu", static_cast<unsigned long long>(m.fear_level));
     fprintf(out, ", \"fear_display\": %llu", static_cast<unsigned long long>(m.fear_display));
+    fprintf(out, ", \"envelope_rule\": %llu", static_cast<unsigned long long>(m.envelope_rule));
+    fprintf(out, ", \"envelope_gap_mm\": %llu", static_cast<unsigned long long>(m.envelope_gap_mm));
+    fprintf(out, ", \"front_age_ms\": %llu", static_cast<unsigned long long>(m.front_age_ms));
 }
 
 inline bool set_field(FearState& m, const char* name, long long v) {

@@ -8,8 +8,8 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0x67A9DC68
-SCHEMA_HASH16 = 0xDC68
+SCHEMA_HASH = 0xFC5E2AF0
+SCHEMA_HASH16 = 0x2AF0
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
@@ -41,9 +41,10 @@ class SonarStatus(enum.IntEnum):
 
     OK = 0  # echo received, distance within [min, sonar_max_range_mm]
     NO_ECHO = 1  # echo pin never went high after the trigger
-    OUT_OF_RANGE = 2  # echo received but the distance is beyond sonar_max_range_mm: nothing within range (a clear road)
+    OUT_OF_RANGE = 2  # an echo heard that ended beyond sonar_max_range_mm (between its round trip and the echo timeout): nothing within range_mm, and the sensor hears
     TIMEOUT = 3  # echo pin stayed high too long (sensor stuck or unplugged)
     TOO_CLOSE = 4  # echo shorter than the blind zone (EEEC_SONAR_MIN_RANGE_MM): an object is touching close; the host reads it as a gap of 0, never as a clear road
+    NO_TARGET = 5  # nothing heard: the echo line was still high at the echo timeout, past the round trip of sonar_max_range_mm (an HC-SR04 answers a ~38 ms pulse when it hears nothing). A clear road and a deaf or covered transducer look the same: never a distance, never proof of a clear road
 
 
 class SonarMask(enum.IntFlag):
@@ -93,6 +94,21 @@ class FailsafeReason(enum.IntEnum):
     HOST_REQUEST = 2  # MotorCommand mode emergency_stop
     BOOT = 3  # the board starts in failsafe and waits for rearm
     WATCHDOG_RESET = 4  # the board restarted after a watchdog reset
+    ENCODER_STALL = 5  # throttle above EEEC_STALL_PERMILLE for EEEC_STALL_MS with no wheel-encoder tick (checked on the board every millisecond)
+
+
+class EnvelopeRule(enum.IntEnum):
+    """The motor board's safety envelope (firmware/lib/eeec_logic/src/envelope.h): which rule clipped the host's request. Host commands are requests; the board clips them whatever the host says."""
+
+    NONE = 0  # the request passed unchanged
+    FRONT_STALE = 1  # braked: no valid front reading within EEEC_FRONT_STALE_MS while moving or asked to move
+    STOPPING_DISTANCE = 2  # braked: the front gap is at or below reaction + braking distance + margin at the board's own speed (the worst plausible speed when that is unknown)
+    OBJECT_VANISHED = 3  # braked: a tracked object inside the braking envelope vanished into no echo; its gap is dead-reckoned with odometry
+    SPEED_CAP = 4  # throttle cut: the wheel speed is at or above the hard speed cap
+    THROTTLE_CAP = 5  # throttle clipped to the hard throttle cap
+    CREEP = 6  # throttle limited to creep: the front sonar has heard no echo since power-on or for longer than EEEC_NO_ECHO_CREEP_MS, or its range is shorter than the stopping distance
+    STALE_COMMAND = 7  # refused: the command's sequence number is not newer than the last one obeyed
+    COMMAND_RATE = 8  # refused: commands arrive faster than EEEC_MIN_COMMAND_INTERVAL_MS apart
 
 
 class ConfigKey(enum.IntEnum):
@@ -114,7 +130,7 @@ class ConfigStatus(enum.IntEnum):
     UNKNOWN_KEY = 1
     OUT_OF_RANGE = 2  # value rejected; ConfigValue.value carries the unchanged current value
     NOT_PERMITTED = 3  # refused: only the host may change settings (the frame's sender is not host)
-    LOCKED = 4  # refused: a safety key (command timeout, ramp limits) cannot change while the motor board is armed
+    LOCKED = 4  # refused: a safety key cannot change while the vehicle is armed (the motor board's command timeout and ramp limits while it is armed; the thalamus's sonar keys while the motor board's status on the inter-board link says armed)
     CONFLICT = 5  # refused: the value cannot work with another key's value in force (e.g. a ping interval shorter than the echo round trip of sonar_max_range_mm)
 
 
@@ -130,6 +146,7 @@ class EventCode(enum.IntEnum):
     CONFIG_CHANGED = 6  # detail = ConfigKey
     SENSOR_FAULT = 7  # detail = SonarMask of sensors that timed out repeatedly
     FRAME_REFUSED = 8  # valid frames refused by the board's sender policy since the last report (once per heartbeat at most); detail = count (u16, saturating) << 16 | sender << 8 | msg_id of the last one
+    ENVELOPE_CLIP = 9  # the motor board's safety envelope began clipping the host's requests with another rule; detail = EnvelopeRule (0 when it stopped clipping)
 
 
 class FearDisplay(enum.IntEnum):
@@ -298,10 +315,10 @@ class Event(Message):
 
 @dataclass
 class SonarReadings(Message):
-    """0x10: After every ping: the latest filtered distance of all three sonars; fresh_mask says which one this ping updated."""
+    """0x10: After every ping, to the host (Serial) and to the motor board (Serial1): the latest filtered distance of all three sonars, each with its own status and age; fresh_mask says which one this ping updated. Only a fresh sensor's status is news: the others repeat what they said before."""
 
     ID: ClassVar[int] = 0x10
-    SIZE: ClassVar[int] = 14
+    SIZE: ClassVar[int] = 22
     SENDERS: ClassVar[tuple[BoardRole, ...]] = (BoardRole.THALAMUS, )
     SPECS: ClassVar[tuple[FieldSpec, ...]] = (
         FieldSpec('timestamp_us', 'u32', None, None, None, 'us', False),
@@ -312,6 +329,10 @@ class SonarReadings(Message):
         FieldSpec('left_status', 'u8', SonarStatus, None, None, '', False),
         FieldSpec('right_status', 'u8', SonarStatus, None, None, '', False),
         FieldSpec('fresh_mask', 'u8', SonarMask, None, None, '', False),
+        FieldSpec('front_age_ms', 'u16', None, None, None, 'ms', False),
+        FieldSpec('left_age_ms', 'u16', None, None, None, 'ms', False),
+        FieldSpec('right_age_ms', 'u16', None, None, None, 'ms', False),
+        FieldSpec('range_mm', 'u16', None, None, None, 'mm', False),
     )
 
     timestamp_us: int = 0  # [us] board time of the ping (micros(), wraps every ~71 min)
@@ -322,6 +343,10 @@ class SonarReadings(Message):
     left_status: SonarStatus | int = SonarStatus.OK
     right_status: SonarStatus | int = SonarStatus.OK
     fresh_mask: SonarMask | int = SonarMask(0)
+    front_age_ms: int = 0  # [ms] from the front sensor's newest reading to timestamp_us (0 when fresh; saturates; 65535 = none since boot)
+    left_age_ms: int = 0  # [ms] as front_age_ms, for the left sensor
+    right_age_ms: int = 0  # [ms] as front_age_ms, for the right sensor
+    range_mm: int = 0  # [mm] sonar_max_range_mm in force for these readings: out_of_range and no_target say nothing about what lies beyond it
 
 
 @dataclass
@@ -349,7 +374,7 @@ class MotorStatus(Message):
     """0x21: Every status_interval_ms: what the motor board is actually doing."""
 
     ID: ClassVar[int] = 0x21
-    SIZE: ClassVar[int] = 25
+    SIZE: ClassVar[int] = 30
     SENDERS: ClassVar[tuple[BoardRole, ...]] = (BoardRole.MOTOR, )
     SPECS: ClassVar[tuple[FieldSpec, ...]] = (
         FieldSpec('board_time_ms', 'u32', None, None, None, 'ms', False),
@@ -366,6 +391,9 @@ class MotorStatus(Message):
         FieldSpec('last_command_seq', 'u16', None, None, None, '', False),
         FieldSpec('fear_level', 'u8', None, 0, 4, '', False),
         FieldSpec('fear_display', 'u8', FearDisplay, None, None, '', False),
+        FieldSpec('envelope_rule', 'u8', EnvelopeRule, None, None, '', False),
+        FieldSpec('envelope_gap_mm', 'u16', None, None, None, 'mm', False),
+        FieldSpec('front_age_ms', 'u16', None, None, None, 'ms', False),
     )
 
     board_time_ms: int = 0  # [ms]
@@ -382,6 +410,9 @@ class MotorStatus(Message):
     last_command_seq: int = 0
     fear_level: int = 0  # level of the last FearState obeyed (0 if none since boot): the level the indicator shows when fear_display is level
     fear_display: FearDisplay | int = FearDisplay.LEVEL  # what the fear indicator shows now
+    envelope_rule: EnvelopeRule | int = EnvelopeRule.NONE  # the safety-envelope rule clipping the host's request now (none if it passes unchanged)
+    envelope_gap_mm: int = 0  # [mm] the front gap the envelope works with: its own copy of the thalamus's front reading, dead-reckoned with odometry since (65535 = nothing in range or unknown)
+    front_age_ms: int = 0  # [ms] age of the newest valid front reading the board has from the thalamus (saturates; 65535 = none since boot)
 
 
 @dataclass
