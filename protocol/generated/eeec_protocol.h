@@ -25,8 +25,8 @@
 namespace eeec {
 namespace proto {
 
-static const uint32_t SCHEMA_HASH = 0xFC5E2AF0UL;  ///< full hash of the definition (Identify)
-static const uint16_t SCHEMA_HASH16 = 0x2AF0u;  ///< low 16 bits, in every frame header
+static const uint32_t SCHEMA_HASH = 0xE4D79E9FUL;  ///< full hash of the definition (Identify)
+static const uint16_t SCHEMA_HASH16 = 0x9E9Fu;  ///< low 16 bits, in every frame header
 static const uint8_t PROTOCOL_VERSION = 1;
 static const uint8_t HEADER_SIZE = 6;
 static const uint8_t MAX_PAYLOAD = 64;
@@ -317,13 +317,13 @@ inline const char* to_string(EnvelopeRule v) {
 
 /// Runtime-tunable settings. default/min/max are the firmware's accepted range; unit is documentation.
 enum class ConfigKey : uint8_t {
-    sonar_interval_ms = 1,  ///< time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next; each sensor is read every 3 intervals)
-    sonar_max_range_mm = 2,  ///< echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval; beyond 5 m the echo timeout grows to the round trip, so raise sonar_interval_ms above it, 60 for 10 m, and use a sensor that sees that far: an HC-SR04's 38 ms no-target pulse reads as 6.5 m)
-    median_window = 3,  ///< length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading of delay)
+    sonar_interval_ms = 1,  ///< time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next). Each sensor is read every 3 intervals: at most 38 ms, so the front is measured at least every 3 x 38 + 30 (the echo timeout at 5 m) = 144 ms, inside the motor board's front-stale bound (150 ms). Must leave room for the echo timeout of sonar_max_range_mm (its round trip + 1 ms; conflict otherwise)
+    sonar_max_range_mm = 2,  ///< echoes that end beyond this (before the echo timeout, its round trip + 1 ms) are out_of_range; a pulse still high at the timeout is no_target. At least 2 m: the stopping distance at the 3 m/s speed cap (reaction 0.30 s: front revisit 144 ms + median delay 114 ms + link 5 ms + actuator 35 ms, i.e. 0.90 m; braking 9 / (2 x 7.85) = 0.57 m) plus 0.5 m margin. At most 5 m: the echo timeout (30 ms) must end before an HC-SR04's ~38 ms nothing-heard pulse, or that pulse would read as an echo at 6.5 m, and the front must be measured every 150 ms
+    median_window = 3,  ///< length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading, 3 x sonar_interval_ms, of delay: at most 114 ms, inside the stopping budget of sonar_max_range_mm's minimum; longer windows delay a nearing object beyond it). A ping that heard nothing (no_echo, no_target, timeout) is never filtered into a distance
     ramp_up_permille_per_s = 4,  ///< largest throttle increase rate
-    ramp_down_permille_per_s = 5,  ///< largest throttle decrease rate (emergency_stop bypasses it)
-    command_timeout_ms = 6,  ///< failsafe after this long without a valid MotorCommand
-    status_interval_ms = 7,  ///< period of MotorStatus / Heartbeat-driven reports
+    ramp_down_permille_per_s = 5,  ///< largest throttle decrease rate (brake and emergency_stop do not wait for it): at least 2000, full throttle to 0 within 0.5 s
+    command_timeout_ms = 6,  ///< failsafe after this long without a valid MotorCommand: at most 250 ms (0.75 m at the 3 m/s speed cap)
+    status_interval_ms = 7,  ///< period of MotorStatus / Heartbeat-driven reports: at most 250 ms, so at least two reach the thalamus (its settings lock: EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms) and the host (motor_status_loss_s) within their silence bounds
 };
 inline bool is_valid(ConfigKey v) {
     switch (v) {
@@ -536,13 +536,13 @@ inline ConfigKey config_key_at(uint8_t index) {
 /// False (and `out` untouched) for an unknown key.
 inline bool config_key_info(ConfigKey k, ConfigKeyInfo& out) {
     switch (k) {
-        case ConfigKey::sonar_interval_ms: out.default_value = 33L; out.min_value = 20L; out.max_value = 1000L; return true;  // ms
-        case ConfigKey::sonar_max_range_mm: out.default_value = 5000L; out.min_value = 200L; out.max_value = 10000L; return true;  // mm
-        case ConfigKey::median_window: out.default_value = 3L; out.min_value = 1L; out.max_value = 9L; return true;  // samples
+        case ConfigKey::sonar_interval_ms: out.default_value = 33L; out.min_value = 20L; out.max_value = 38L; return true;  // ms
+        case ConfigKey::sonar_max_range_mm: out.default_value = 5000L; out.min_value = 2000L; out.max_value = 5000L; return true;  // mm
+        case ConfigKey::median_window: out.default_value = 3L; out.min_value = 1L; out.max_value = 3L; return true;  // samples
         case ConfigKey::ramp_up_permille_per_s: out.default_value = 500L; out.min_value = 1L; out.max_value = 10000L; return true;  // permille/s
-        case ConfigKey::ramp_down_permille_per_s: out.default_value = 2000L; out.min_value = 1L; out.max_value = 20000L; return true;  // permille/s
-        case ConfigKey::command_timeout_ms: out.default_value = 250L; out.min_value = 50L; out.max_value = 5000L; return true;  // ms
-        case ConfigKey::status_interval_ms: out.default_value = 50L; out.min_value = 10L; out.max_value = 1000L; return true;  // ms
+        case ConfigKey::ramp_down_permille_per_s: out.default_value = 2000L; out.min_value = 2000L; out.max_value = 20000L; return true;  // permille/s
+        case ConfigKey::command_timeout_ms: out.default_value = 250L; out.min_value = 50L; out.max_value = 250L; return true;  // ms
+        case ConfigKey::status_interval_ms: out.default_value = 50L; out.min_value = 10L; out.max_value = 250L; return true;  // ms
     }
     return false;
 }
@@ -1482,7 +1482,7 @@ inline const char* message_name(uint8_t msg_id) {
 
 struct Schema {
     enum : uint8_t { HEADER_SIZE = 6, MAX_PAYLOAD = 64 };
-    enum : uint16_t { HASH16 = 0x2AF0u };
+    enum : uint16_t { HASH16 = 0x9E9Fu };
     static FrameError check(uint8_t id, const uint8_t* p, uint8_t len) { return check_payload(id, p, len); }
 };
 

@@ -46,8 +46,10 @@ extern "C" {
 /* Bumped whenever a signature, struct or meaning below changes.
  * 2: protocol MotorMode commands, sparse protocol config keys, wire enum values.
  * 3: SONAR_TOO_CLOSE, the link policy (sender, locked keys), wire config status.
- * 4: the motor board's fear indicator (eeec_motor_fear_*, EEEC_FEAR_SHOW_*). */
-#define EEEC_CAPI_VERSION 4
+ * 4: the motor board's fear indicator (eeec_motor_fear_*, EEEC_FEAR_SHOW_*).
+ * 5: EEEC_SONAR_NO_TARGET; the thalamus's settings lock (eeec_thalamus_config_policy,
+ *    eeec_thalamus_motor_status, eeec_thalamus_vehicle_armed). */
+#define EEEC_CAPI_VERSION 5
 EEEC_API int eeec_capi_version(void);
 
 /* ---- enums (wire values) ---- */
@@ -74,6 +76,7 @@ EEEC_API int eeec_capi_version(void);
 #define EEEC_SONAR_OUT_OF_RANGE 2
 #define EEEC_SONAR_TIMEOUT 3
 #define EEEC_SONAR_TOO_CLOSE 4    /* an echo shorter than the blind zone: a near object */
+#define EEEC_SONAR_NO_TARGET 5    /* nothing heard: still high at the echo timeout (never a clear road) */
 /* config result; the board maps it to the protocol's ConfigStatus with
  * eeec_config_status() */
 #define EEEC_CFG_OK 0
@@ -116,6 +119,9 @@ EEEC_API int eeec_config_status(int result);
 EEEC_API int eeec_frame_policy(int sender, int msg_id);
 /* EEEC_POLICY_*: may the motor board's `key` change now (`armed` != 0: out of failsafe)? */
 EEEC_API int eeec_motor_config_policy(int key, int armed);
+/* EEEC_POLICY_*: may the thalamus's `key` change now (`vehicle_armed` != 0: see
+ * eeec_thalamus_vehicle_armed)? */
+EEEC_API int eeec_thalamus_config_policy(int key, int vehicle_armed);
 
 /* ---- motor board: failsafe + comfort ramp ---- */
 typedef struct eeec_motor eeec_motor;
@@ -206,6 +212,13 @@ EEEC_API int32_t eeec_thalamus_config_get(const eeec_thalamus* t, int key);
 /* Effective sonar parameters (after the config): ping interval, echo timeout, range. */
 EEEC_API void eeec_thalamus_params(const eeec_thalamus* t, uint32_t* interval_us, uint32_t* echo_timeout_us,
                           uint16_t* min_mm, uint16_t* max_mm, uint16_t* sound_speed_mps);
+/* A MotorStatus from the motor board arrived on the inter-board link at now_ms
+ * (`armed` != 0: its failsafe_state is armed). The thalamus's MotorLinkWatch. */
+EEEC_API void eeec_thalamus_motor_status(eeec_thalamus* t, int armed, uint32_t now_ms);
+/* 1 when the thalamus must take the vehicle as armed at now_ms (its settings locked): the
+ * newest MotorStatus, younger than EEEC_MOTOR_STATUS_SILENCE_MS, says armed, or one was heard
+ * since boot and none for that long; 0 when none since boot or the fresh one says failsafe. */
+EEEC_API int eeec_thalamus_vehicle_armed(eeec_thalamus* t, uint32_t now_ms);
 /* One scheduler step at now_us given the echo capture of the sensor in flight.
  * Returns EEEC_SONAR_ACT_*; *sensor gets the sensor concerned. */
 EEEC_API int eeec_thalamus_poll(eeec_thalamus* t, uint32_t now_us, int rose, uint32_t rise_us, int fell,

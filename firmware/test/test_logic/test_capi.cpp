@@ -1,6 +1,7 @@
 // The C ABI the bench loads through ctypes behaves like the C++ classes.
 #include "doctest_include.h"
 #include "eeec_logic_capi.h"
+#include "link_policy.h"
 
 #include <string.h>
 
@@ -105,4 +106,20 @@ TEST_CASE("capi: wheel speed") {
     CHECK(eeec_wheel_speed_mm_s(5, 50000, 10000) == 1000);
     CHECK(eeec_wheel_speed_mm_s(5, 0, 10000) == 0);
     CHECK(eeec_capi_version() == EEEC_CAPI_VERSION);
+}
+
+TEST_CASE("capi: the thalamus's settings lock while the motor board's status says armed") {
+    const int rng = eeec_config_key_lookup(EEEC_BOARD_THALAMUS, "sonar_max_range_mm");
+    CHECK(eeec_thalamus_config_policy(rng, 1) == EEEC_POLICY_LOCKED);
+    CHECK(eeec_thalamus_config_policy(rng, 0) == EEEC_POLICY_OK);
+    eeec_thalamus* t = eeec_thalamus_create();
+    REQUIRE(t != 0);
+    CHECK(eeec_thalamus_vehicle_armed(t, 0) == 0);              // nothing heard: a lone thalamus
+    eeec_thalamus_motor_status(t, 1, 100);
+    CHECK(eeec_thalamus_vehicle_armed(t, 100) == 1);
+    eeec_thalamus_motor_status(t, 0, 150);
+    CHECK(eeec_thalamus_vehicle_armed(t, 150) == 0);
+    CHECK(eeec_thalamus_vehicle_armed(t, 150 + EEEC_MOTOR_STATUS_SILENCE_MS) == 1);   // silent: locked
+    eeec_thalamus_destroy(t);
+    CHECK(EEEC_SONAR_NO_TARGET == 5);
 }

@@ -98,56 +98,104 @@ TEST_CASE("keys of the other board and unknown keys are rejected") {
     CHECK(c.get(200) == 0);
 }
 
-TEST_CASE("the echo timeout grows with a range beyond 5 m, within the ping interval") {
+namespace {
+ConfigKeySpec spec_of(P::ConfigKey k) {
+    ConfigKeySpec s;
+    ConfigStore t(THALAMUS_SCHEMA);
+    REQUIRE(t.spec(key(k), &s));
+    return s;
+}
+}  // namespace
+
+TEST_CASE("the echo timeout is the range's round trip + margin, within the ping interval") {
     ConfigStore c(THALAMUS_SCHEMA);
-    CHECK(thalamus_sonar_params(c).echo_timeout_us == EEEC_SONAR_ECHO_TIMEOUT_US);   // 5 m: unchanged
-    // the interval first: 10 m with 33 ms pings cannot work (see the conflict test below)
-    REQUIRE(c.set(key(P::ConfigKey::sonar_interval_ms), 60) == CFG_OK);
-    REQUIRE(c.set(key(P::ConfigKey::sonar_max_range_mm), 10000) == CFG_OK);
     SonarParams p = thalamus_sonar_params(c);
-    CHECK(p.max_mm == 10000u);
-    CHECK(p.echo_timeout_us == mm_to_echo_us(10000u, EEEC_SOUND_SPEED_MPS) + 1000u);   // 59.3 ms
-    CHECK(p.echo_timeout_us > 59000u);
-    CHECK(p.echo_timeout_us < p.interval_us);
-    // a 9.5 m echo classifies as a distance, not a timeout
+    CHECK(p.max_mm == 5000u);
+    CHECK(p.echo_timeout_us == mm_to_echo_us(5000u, EEEC_SOUND_SPEED_MPS) + EEEC_SONAR_ECHO_MARGIN_US);  // 30.2 ms
+    CHECK(p.echo_timeout_us <= p.interval_us);   // the reading comes before the next ping is due
+    // a shorter range: a shorter timeout (the reading comes sooner)
+    REQUIRE(c.set(key(P::ConfigKey::sonar_max_range_mm), 2000) == CFG_OK);
+    p = thalamus_sonar_params(c);
+    CHECK(p.echo_timeout_us == mm_to_echo_us(2000u, EEEC_SOUND_SPEED_MPS) + EEEC_SONAR_ECHO_MARGIN_US);  // 12.7 ms
+    // a 1.9 m echo is a distance; one from 2.05 m that ends before the timeout is out_of_range
+    // (an echo heard); the HC-SR04's 38 ms nothing-heard pulse is still high at the timeout: no_target
     SonarReading r;
-    EchoCapture cap = {true, true, 100u, 100u + mm_to_echo_us(9500u, EEEC_SOUND_SPEED_MPS)};
-    REQUIRE(classify_echo(p, 0u, cap, 59000u, &r));
+    EchoCapture in = {true, true, 450u, 450u + mm_to_echo_us(1900u, EEEC_SOUND_SPEED_MPS)};
+    REQUIRE(classify_echo(p, 0u, in, p.echo_timeout_us, &r));
     CHECK(r.status == SONAR_OK);
-    CHECK(r.distance_mm >= 9499u);
-    CHECK(r.distance_mm <= 9501u);
-    // nothing within 10 m: a pulse still high past the farthest echo is out_of_range, not a timeout
-    EchoCapture open = {true, false, 450u, 0u};
-    const uint32_t past = 450u + mm_to_echo_us(10000u, EEEC_SOUND_SPEED_MPS) + 1u;
-    REQUIRE(past < p.echo_timeout_us);
-    REQUIRE(classify_echo(p, 0u, open, past, &r));
+    CHECK(r.distance_mm == 1900u);
+    EchoCapture beyond = {true, true, 450u, 450u + mm_to_echo_us(2050u, EEEC_SOUND_SPEED_MPS)};
+    REQUIRE(beyond.fall_us < p.echo_timeout_us);
+    REQUIRE(classify_echo(p, 0u, beyond, p.echo_timeout_us, &r));
     CHECK(r.status == SONAR_OUT_OF_RANGE);
-    // back to the default interval: refused while the range needs 60 ms
-    CHECK(c.set(key(P::ConfigKey::sonar_interval_ms), 33) == CFG_CONFLICT);
-    CHECK(c.get(key(P::ConfigKey::sonar_interval_ms)) == 60);
+    EchoCapture nothing = {true, false, 450u, 0u};
+    CHECK_FALSE(classify_echo(p, 0u, nothing, p.echo_timeout_us - 1u, &r));
+    REQUIRE(classify_echo(p, 0u, nothing, p.echo_timeout_us, &r));
+    CHECK(r.status == SONAR_NO_TARGET);
+    CHECK(r.distance_mm == 0);
+}
+
+TEST_CASE("every range the protocol allows tells nothing heard from an echo beyond range on an HC-SR04") {
+    // the echo timeout (round trip + margin) must end before the sensor's ~38 ms nothing-heard
+    // pulse (rising ~0.45 ms after the trigger): otherwise that pulse ends inside the timeout and
+    // reads as an echo (at 10 m: a distance of 6.5 m)
+    const ConfigKeySpec rng = spec_of(P::ConfigKey::sonar_max_range_mm);
+    for (int32_t mm = rng.min; mm <= rng.max; mm += 50) {
+        ConfigStore c(THALAMUS_SCHEMA);
+        REQUIRE(c.set(key(P::ConfigKey::sonar_max_range_mm), mm) == CFG_OK);
+        const SonarParams p = thalamus_sonar_params(c);
+        CHECK(p.echo_timeout_us < EEEC_SONAR_NO_TARGET_PULSE_US);
+        SonarReading r;
+        EchoCapture hc = {true, true, 450u, 450u + EEEC_SONAR_NO_TARGET_PULSE_US};
+        // polled late, after the pulse already ended: still no_target, never out_of_range or a distance
+        REQUIRE(classify_echo(p, 0u, hc, 450u + EEEC_SONAR_NO_TARGET_PULSE_US + 100u, &r));
+        CHECK(r.status == SONAR_NO_TARGET);
+    }
+    // a range whose timeout would outlast that pulse is refused whatever the protocol's bounds say
+    uint32_t mm = 5000;
+    while (sonar_interval_needed_us(mm) < EEEC_SONAR_NO_TARGET_PULSE_US) { ++mm; }
+    CHECK(mm > 6000u);   // ~6.3 m
+    REQUIRE(THALAMUS_SCHEMA.allowed != 0);
+    CHECK(THALAMUS_SCHEMA.allowed(key(P::ConfigKey::sonar_max_range_mm), static_cast<int32_t>(mm - 1)));
+    CHECK_FALSE(THALAMUS_SCHEMA.allowed(key(P::ConfigKey::sonar_max_range_mm), static_cast<int32_t>(mm)));
+}
+
+TEST_CASE("every ping interval and range the protocol allows measures the front every 150 ms") {
+    // the motor board's front-stale bound: three sensors round robin, so the front's reading
+    // is at most 3 intervals + its echo timeout old when the next one comes
+    const ConfigKeySpec ivl = spec_of(P::ConfigKey::sonar_interval_ms);
+    const ConfigKeySpec rng = spec_of(P::ConfigKey::sonar_max_range_mm);
+    CHECK(3u * static_cast<uint32_t>(ivl.max) * 1000u + sonar_interval_needed_us(static_cast<uint32_t>(rng.max)) <=
+          150000u);
+    // the longest interval is accepted with the longest range (no conflict)
+    ConfigStore c(THALAMUS_SCHEMA);
+    CHECK(c.set(key(P::ConfigKey::sonar_interval_ms), ivl.max) == CFG_OK);
+    CHECK(c.set(key(P::ConfigKey::sonar_max_range_mm), rng.max) == CFG_OK);
 }
 
 TEST_CASE("a ping interval too short for the farthest echo's round trip is refused, naming the other key") {
     ConfigStore c(THALAMUS_SCHEMA);
     const uint8_t ki = key(P::ConfigKey::sonar_interval_ms), kr = key(P::ConfigKey::sonar_max_range_mm);
     uint8_t other = 0;
-    // 10 m takes 58.3 ms there and back (+1 ms for the burst): 33 ms pings cannot hear it
-    CHECK(c.set(kr, 10000, &other) == CFG_CONFLICT);
-    CHECK(other == ki);
-    CHECK(c.get(kr) == 5000);
-    // 5 m (29.2 + 1 ms) does not fit 20 ms pings either
-    other = 0;
+    // 5 m takes 29.2 ms there and back (+1 ms for the burst): 20 ms pings cannot hear it
     CHECK(c.set(ki, 20, &other) == CFG_CONFLICT);
     CHECK(other == kr);
     CHECK(c.get(ki) == 33);
+    // with 2 m (11.7 + 1 ms) they can; then 5 m is refused, naming the interval
+    REQUIRE(c.set(kr, 2000) == CFG_OK);
+    REQUIRE(c.set(ki, 20) == CFG_OK);
+    other = 0;
+    CHECK(c.set(kr, 5000, &other) == CFG_CONFLICT);
+    CHECK(other == ki);
+    CHECK(c.get(kr) == 2000);
     // the boundary: exactly the round trip + margin is accepted, one millisecond less is not
-    const uint32_t need = sonar_interval_needed_us(10000u);
-    CHECK(need == mm_to_echo_us(10000u, EEEC_SOUND_SPEED_MPS) + EEEC_SONAR_ECHO_MARGIN_US);
-    const int32_t ok_ms = static_cast<int32_t>((need + 999u) / 1000u);
+    const uint32_t need = sonar_interval_needed_us(5000u);
+    CHECK(need == mm_to_echo_us(5000u, EEEC_SOUND_SPEED_MPS) + EEEC_SONAR_ECHO_MARGIN_US);
+    const int32_t ok_ms = static_cast<int32_t>((need + 999u) / 1000u);   // 31
     REQUIRE(c.set(ki, ok_ms) == CFG_OK);
-    CHECK(c.set(kr, 10000) == CFG_OK);
+    CHECK(c.set(kr, 5000) == CFG_OK);
     CHECK(c.set(ki, ok_ms - 1) == CFG_CONFLICT);
-    // every value the defaults allow is consistent with the other default
+    // the defaults are consistent with each other
     ConfigStore d(THALAMUS_SCHEMA);
     CHECK(d.check(ki, 33) == CFG_OK);
     CHECK(d.check(kr, 5000) == CFG_OK);
@@ -163,13 +211,26 @@ TEST_CASE("config results map to the protocol's ConfigStatus") {
     CHECK(config_status(CFG_LOCKED) == static_cast<uint8_t>(P::ConfigStatus::locked));
 }
 
-TEST_CASE("the echo timeout shrinks to a short ping interval") {
-    ConfigStore c(THALAMUS_SCHEMA);
-    REQUIRE(c.set(key(P::ConfigKey::sonar_max_range_mm), 3000) == CFG_OK);   // 17.5 ms round trip
-    REQUIRE(c.set(key(P::ConfigKey::sonar_interval_ms), 20) == CFG_OK);
-    const SonarParams p = thalamus_sonar_params(c);
-    CHECK(p.interval_us == 20000u);
-    CHECK(p.echo_timeout_us == 20000u);
+TEST_CASE("for every pair of interval and range the board accepts, the reading comes before the next ping") {
+    const ConfigKeySpec ivl = spec_of(P::ConfigKey::sonar_interval_ms);
+    const ConfigKeySpec rng = spec_of(P::ConfigKey::sonar_max_range_mm);
+    int accepted = 0;
+    for (int32_t ms = ivl.min; ms <= ivl.max; ++ms) {
+        for (int32_t mm = rng.min; mm <= rng.max; mm += 100) {
+            ConfigStore c(THALAMUS_SCHEMA);
+            // from the smallest range (any interval fits it), then the range asked for
+            REQUIRE(c.set(key(P::ConfigKey::sonar_max_range_mm), rng.min) == CFG_OK);
+            REQUIRE(c.set(key(P::ConfigKey::sonar_interval_ms), ms) == CFG_OK);
+            if (c.set(key(P::ConfigKey::sonar_max_range_mm), mm) != CFG_OK) { continue; }
+            ++accepted;
+            const SonarParams p = thalamus_sonar_params(c);
+            CHECK(p.echo_timeout_us == sonar_interval_needed_us(static_cast<uint32_t>(mm)));
+            CHECK(p.echo_timeout_us <= p.interval_us);
+            // an echo from the far limit, rising 0.45 ms after the trigger, ends inside the timeout
+            CHECK(450u + mm_to_echo_us(static_cast<uint32_t>(mm), EEEC_SOUND_SPEED_MPS) < p.echo_timeout_us);
+        }
+    }
+    CHECK(accepted > 100);
 }
 
 namespace {

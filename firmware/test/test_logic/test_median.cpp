@@ -58,16 +58,33 @@ TEST_CASE("window 5 median") {
     CHECK(out == 300);
 }
 
-TEST_CASE("one dropout between good echoes is bridged, a lasting one is reported") {
+TEST_CASE("one far echo between good echoes is bridged, a lasting one is reported") {
     MedianFilter f(3);
     f.push(ok(800));
     f.push(ok(820));
-    SonarReading r = f.push(bad());
-    CHECK(r.status == SONAR_OK);  // 2 of 3 valid
+    SonarReading r = f.push(bad(SONAR_OUT_OF_RANGE));
+    CHECK(r.status == SONAR_OK);  // 2 of 3 valid: a far spike
     CHECK(r.distance_mm == 800);
     r = f.push(bad(SONAR_OUT_OF_RANGE));
     CHECK(r.status == SONAR_OUT_OF_RANGE);  // 1 of 3 valid: the newest status passes
     CHECK(r.distance_mm == 0);
+}
+
+TEST_CASE("a ping that heard nothing is never filtered into a distance or a clear road") {
+    const uint8_t nothing[] = {SONAR_NO_ECHO, SONAR_NO_TARGET, SONAR_TIMEOUT};
+    for (uint8_t window = 1; window <= MedianFilter::MAX_WINDOW; ++window) {
+        for (uint8_t st : nothing) {
+            MedianFilter f(window);
+            for (uint8_t i = 0; i < window; ++i) { f.push(ok(700)); }
+            // a full window of good echoes, then the sensor hears nothing: it says so at once
+            SonarReading r = f.push(bad(st));
+            CHECK(r.status == st);
+            CHECK(r.distance_mm == 0);
+            r = f.push(bad(st));
+            CHECK(r.status == st);
+            CHECK(r.status != SONAR_OUT_OF_RANGE);
+        }
+    }
 }
 
 TEST_CASE("a new obstacle after silence is reported at once") {

@@ -70,14 +70,54 @@ TEST_CASE("classify: too near is too_close, never a clear road; too far is out_o
     CHECK(r.distance_mm == 4000);
 }
 
-TEST_CASE("classify: an echo still high beyond max range ends early as out_of_range") {
-    // the HC-SR04's ~38 ms "heard nothing" pulse is recognised without waiting for it
+TEST_CASE("classify: a pulse still high at the timeout past the range's round trip is no_target") {
+    // the HC-SR04's ~38 ms "heard nothing" pulse: nothing heard, never a clear road
+    SonarParams p = default_sonar_params();
+    const uint32_t max_us = mm_to_echo_us(p.max_mm, p.sound_speed_mps);
+    REQUIRE(p.echo_timeout_us > 450 + max_us);
+    SonarReading r;
+    // past the round trip but before the timeout: it may still end as an echo heard
+    CHECK_FALSE(classify_echo(p, 0, open(450), 450 + max_us + 1, &r));
+    CHECK_FALSE(classify_echo(p, 0, open(450), p.echo_timeout_us - 1, &r));
+    REQUIRE(classify_echo(p, 0, open(450), p.echo_timeout_us, &r));
+    CHECK(r.status == SONAR_NO_TARGET);
+    CHECK(r.distance_mm == 0);
+    CHECK(r.echo_us == p.echo_timeout_us - 450);
+    // the same pulse seen by a late poll after it fell at 38 ms: the line was high at the
+    // timeout, so still no_target (never out_of_range, never a distance)
+    REQUIRE(classify_echo(p, 0, pulse(450, 450 + 38000), 40000, &r));
+    CHECK(r.status == SONAR_NO_TARGET);
+    CHECK(r.echo_us == p.echo_timeout_us - 450);
+}
+
+TEST_CASE("classify: a pulse that ends beyond max range before the timeout is out_of_range (an echo heard)") {
     SonarParams p = default_sonar_params();
     const uint32_t max_us = mm_to_echo_us(p.max_mm, p.sound_speed_mps);
     SonarReading r;
-    CHECK_FALSE(classify_echo(p, 0, open(450), 450 + max_us, &r));
-    REQUIRE(classify_echo(p, 0, open(450), 450 + max_us + 1, &r));
+    const uint32_t fall = 450 + max_us + 1;
+    REQUIRE(fall < p.echo_timeout_us);
+    CHECK_FALSE(classify_echo(p, 0, open(450), fall, &r));
+    REQUIRE(classify_echo(p, 0, pulse(450, fall), fall, &r));
     CHECK(r.status == SONAR_OUT_OF_RANGE);
+    CHECK(r.distance_mm == 0);
+    CHECK(r.echo_us == max_us + 1);
+    // the last microsecond before the timeout still counts as heard; the timeout itself does not
+    REQUIRE(classify_echo(p, 0, pulse(450, p.echo_timeout_us - 1), p.echo_timeout_us + 10, &r));
+    CHECK(r.status == SONAR_OUT_OF_RANGE);
+    REQUIRE(classify_echo(p, 0, pulse(450, p.echo_timeout_us), p.echo_timeout_us + 10, &r));
+    CHECK(r.status == SONAR_NO_TARGET);
+}
+
+TEST_CASE("classify: a rise at or after the timeout is no_echo, whenever it is polled") {
+    SonarParams p = default_sonar_params();
+    SonarReading r;
+    REQUIRE(classify_echo(p, 0, open(p.echo_timeout_us), p.echo_timeout_us + 100, &r));
+    CHECK(r.status == SONAR_NO_ECHO);
+    REQUIRE(classify_echo(p, 0, pulse(p.echo_timeout_us + 5, p.echo_timeout_us + 600), p.echo_timeout_us + 700, &r));
+    CHECK(r.status == SONAR_NO_ECHO);
+    // one microsecond earlier it rose in time: the line was high at the timeout
+    REQUIRE(classify_echo(p, 0, open(p.echo_timeout_us - 1), p.echo_timeout_us, &r));
+    CHECK(r.status == SONAR_TIMEOUT);
 }
 
 TEST_CASE("classify: a late rise that does not end by the timeout is timeout") {
@@ -96,6 +136,41 @@ TEST_CASE("classify works across the micros() wrap") {
     REQUIRE(classify_echo(p, t0, pulse(t0 + 400, t0 + 400 + 5831), t0 + 7000, &r));
     CHECK(r.status == SONAR_OK);
     CHECK(r.distance_mm == 1000);
+    CHECK_FALSE(classify_echo(p, t0, open(t0 + 450), t0 + p.echo_timeout_us - 1, &r));
+    REQUIRE(classify_echo(p, t0, open(t0 + 450), t0 + p.echo_timeout_us, &r));
+    CHECK(r.status == SONAR_NO_TARGET);
+    REQUIRE(classify_echo(p, t0, none(), t0 + p.echo_timeout_us, &r));
+    CHECK(r.status == SONAR_NO_ECHO);
+}
+
+TEST_CASE("scheduler: a sensor that hears nothing reports no_target and the rotation goes on") {
+    struct NoTarget {
+        static void run(SonarScheduler& s, uint32_t from, uint32_t to, SonarReading* got, int* n) {
+            EchoCapture cap = none();
+            uint32_t trig = 0;
+            for (uint32_t t = from; t < to; t += 4) {
+                if (s.active() != SonarScheduler::NONE && !cap.rose && t - trig >= 460) { cap = open(t); }
+                if (cap.rose && !cap.fell && t - cap.rise_us >= 38000) { cap.fell = true; cap.fall_us = t; }
+                SonarReading r;
+                const SonarScheduler::Action a = s.poll(t, cap, &r);
+                if (a.kind == SonarScheduler::TRIGGER_HIGH) { cap = none(); trig = t; }
+                if (a.kind == SonarScheduler::READING && *n < 8) { got[(*n)++] = r; }
+            }
+        }
+    };
+    SonarScheduler s(3);
+    SonarReading got[8];
+    int n = 0;
+    NoTarget::run(s, 0, 33000 * 3, got, &n);
+    REQUIRE(n == 3);
+    for (int i = 0; i < n; ++i) {
+        CHECK(got[i].sensor == i);
+        CHECK(got[i].status == SONAR_NO_TARGET);
+        CHECK(got[i].distance_mm == 0);
+        // the reading comes at the timeout, before the next ping is due
+        CHECK(got[i].trigger_us == static_cast<uint32_t>(i) * 33000u);
+    }
+    CHECK(s.status_count(SONAR_NO_TARGET) == 3);
 }
 
 namespace {

@@ -8,8 +8,8 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0xFC5E2AF0
-SCHEMA_HASH16 = 0x2AF0
+SCHEMA_HASH = 0xE4D79E9F
+SCHEMA_HASH16 = 0x9E9F
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
@@ -114,13 +114,13 @@ class EnvelopeRule(enum.IntEnum):
 class ConfigKey(enum.IntEnum):
     """Runtime-tunable settings. default/min/max are the firmware's accepted range; unit is documentation."""
 
-    SONAR_INTERVAL_MS = 1  # time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next; each sensor is read every 3 intervals)
-    SONAR_MAX_RANGE_MM = 2  # echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval; beyond 5 m the echo timeout grows to the round trip, so raise sonar_interval_ms above it, 60 for 10 m, and use a sensor that sees that far: an HC-SR04's 38 ms no-target pulse reads as 6.5 m)
-    MEDIAN_WINDOW = 3  # length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading of delay)
+    SONAR_INTERVAL_MS = 1  # time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next). Each sensor is read every 3 intervals: at most 38 ms, so the front is measured at least every 3 x 38 + 30 (the echo timeout at 5 m) = 144 ms, inside the motor board's front-stale bound (150 ms). Must leave room for the echo timeout of sonar_max_range_mm (its round trip + 1 ms; conflict otherwise)
+    SONAR_MAX_RANGE_MM = 2  # echoes that end beyond this (before the echo timeout, its round trip + 1 ms) are out_of_range; a pulse still high at the timeout is no_target. At least 2 m: the stopping distance at the 3 m/s speed cap (reaction 0.30 s: front revisit 144 ms + median delay 114 ms + link 5 ms + actuator 35 ms, i.e. 0.90 m; braking 9 / (2 x 7.85) = 0.57 m) plus 0.5 m margin. At most 5 m: the echo timeout (30 ms) must end before an HC-SR04's ~38 ms nothing-heard pulse, or that pulse would read as an echo at 6.5 m, and the front must be measured every 150 ms
+    MEDIAN_WINDOW = 3  # length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading, 3 x sonar_interval_ms, of delay: at most 114 ms, inside the stopping budget of sonar_max_range_mm's minimum; longer windows delay a nearing object beyond it). A ping that heard nothing (no_echo, no_target, timeout) is never filtered into a distance
     RAMP_UP_PERMILLE_PER_S = 4  # largest throttle increase rate
-    RAMP_DOWN_PERMILLE_PER_S = 5  # largest throttle decrease rate (emergency_stop bypasses it)
-    COMMAND_TIMEOUT_MS = 6  # failsafe after this long without a valid MotorCommand
-    STATUS_INTERVAL_MS = 7  # period of MotorStatus / Heartbeat-driven reports
+    RAMP_DOWN_PERMILLE_PER_S = 5  # largest throttle decrease rate (brake and emergency_stop do not wait for it): at least 2000, full throttle to 0 within 0.5 s
+    COMMAND_TIMEOUT_MS = 6  # failsafe after this long without a valid MotorCommand: at most 250 ms (0.75 m at the 3 m/s speed cap)
+    STATUS_INTERVAL_MS = 7  # period of MotorStatus / Heartbeat-driven reports: at most 250 ms, so at least two reach the thalamus (its settings lock: EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms) and the host (motor_status_loss_s) within their silence bounds
 
 
 class ConfigStatus(enum.IntEnum):
@@ -181,13 +181,13 @@ class ConfigKeyInfo:
 
 
 CONFIG_KEYS: dict[ConfigKey, ConfigKeyInfo] = {
-    ConfigKey.SONAR_INTERVAL_MS: ConfigKeyInfo(ConfigKey.SONAR_INTERVAL_MS, 33, 20, 1000, 'ms', "time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next; each sensor is read every 3 intervals)"),
-    ConfigKey.SONAR_MAX_RANGE_MM: ConfigKeyInfo(ConfigKey.SONAR_MAX_RANGE_MM, 5000, 200, 10000, 'mm', "echoes beyond this are reported out_of_range (5 m: a 29 ms round trip fits inside the 33 ms ping interval; beyond 5 m the echo timeout grows to the round trip, so raise sonar_interval_ms above it, 60 for 10 m, and use a sensor that sees that far: an HC-SR04's 38 ms no-target pulse reads as 6.5 m)"),
-    ConfigKey.MEDIAN_WINDOW: ConfigKeyInfo(ConfigKey.MEDIAN_WINDOW, 3, 1, 9, 'samples', 'length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading of delay)'),
+    ConfigKey.SONAR_INTERVAL_MS: ConfigKeyInfo(ConfigKey.SONAR_INTERVAL_MS, 33, 20, 38, 'ms', "time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next). Each sensor is read every 3 intervals: at most 38 ms, so the front is measured at least every 3 x 38 + 30 (the echo timeout at 5 m) = 144 ms, inside the motor board's front-stale bound (150 ms). Must leave room for the echo timeout of sonar_max_range_mm (its round trip + 1 ms; conflict otherwise)"),
+    ConfigKey.SONAR_MAX_RANGE_MM: ConfigKeyInfo(ConfigKey.SONAR_MAX_RANGE_MM, 5000, 2000, 5000, 'mm', "echoes that end beyond this (before the echo timeout, its round trip + 1 ms) are out_of_range; a pulse still high at the timeout is no_target. At least 2 m: the stopping distance at the 3 m/s speed cap (reaction 0.30 s: front revisit 144 ms + median delay 114 ms + link 5 ms + actuator 35 ms, i.e. 0.90 m; braking 9 / (2 x 7.85) = 0.57 m) plus 0.5 m margin. At most 5 m: the echo timeout (30 ms) must end before an HC-SR04's ~38 ms nothing-heard pulse, or that pulse would read as an echo at 6.5 m, and the front must be measured every 150 ms"),
+    ConfigKey.MEDIAN_WINDOW: ConfigKeyInfo(ConfigKey.MEDIAN_WINDOW, 3, 1, 3, 'samples', "length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading, 3 x sonar_interval_ms, of delay: at most 114 ms, inside the stopping budget of sonar_max_range_mm's minimum; longer windows delay a nearing object beyond it). A ping that heard nothing (no_echo, no_target, timeout) is never filtered into a distance"),
     ConfigKey.RAMP_UP_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_UP_PERMILLE_PER_S, 500, 1, 10000, 'permille/s', 'largest throttle increase rate'),
-    ConfigKey.RAMP_DOWN_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_DOWN_PERMILLE_PER_S, 2000, 1, 20000, 'permille/s', 'largest throttle decrease rate (emergency_stop bypasses it)'),
-    ConfigKey.COMMAND_TIMEOUT_MS: ConfigKeyInfo(ConfigKey.COMMAND_TIMEOUT_MS, 250, 50, 5000, 'ms', 'failsafe after this long without a valid MotorCommand'),
-    ConfigKey.STATUS_INTERVAL_MS: ConfigKeyInfo(ConfigKey.STATUS_INTERVAL_MS, 50, 10, 1000, 'ms', 'period of MotorStatus / Heartbeat-driven reports'),
+    ConfigKey.RAMP_DOWN_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_DOWN_PERMILLE_PER_S, 2000, 2000, 20000, 'permille/s', 'largest throttle decrease rate (brake and emergency_stop do not wait for it): at least 2000, full throttle to 0 within 0.5 s'),
+    ConfigKey.COMMAND_TIMEOUT_MS: ConfigKeyInfo(ConfigKey.COMMAND_TIMEOUT_MS, 250, 50, 250, 'ms', 'failsafe after this long without a valid MotorCommand: at most 250 ms (0.75 m at the 3 m/s speed cap)'),
+    ConfigKey.STATUS_INTERVAL_MS: ConfigKeyInfo(ConfigKey.STATUS_INTERVAL_MS, 50, 10, 250, 'ms', 'period of MotorStatus / Heartbeat-driven reports: at most 250 ms, so at least two reach the thalamus (its settings lock: EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms) and the host (motor_status_loss_s) within their silence bounds'),
 }
 
 

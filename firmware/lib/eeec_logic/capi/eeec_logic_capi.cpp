@@ -39,7 +39,8 @@ static_assert(SAME(EEEC_SONAR_OK, P::SonarStatus::ok) && SAME(EEEC_SONAR_OK, SON
               SAME(EEEC_SONAR_OUT_OF_RANGE, P::SonarStatus::out_of_range) &&
               SAME(EEEC_SONAR_OUT_OF_RANGE, SONAR_OUT_OF_RANGE) &&
               SAME(EEEC_SONAR_TIMEOUT, P::SonarStatus::timeout) && SAME(EEEC_SONAR_TIMEOUT, SONAR_TIMEOUT) &&
-              SAME(EEEC_SONAR_TOO_CLOSE, P::SonarStatus::too_close) && SAME(EEEC_SONAR_TOO_CLOSE, SONAR_TOO_CLOSE),
+              SAME(EEEC_SONAR_TOO_CLOSE, P::SonarStatus::too_close) && SAME(EEEC_SONAR_TOO_CLOSE, SONAR_TOO_CLOSE) &&
+              SAME(EEEC_SONAR_NO_TARGET, P::SonarStatus::no_target) && SAME(EEEC_SONAR_NO_TARGET, SONAR_NO_TARGET),
               "SonarStatus");
 static_assert(SAME(EEEC_CMD_APPLIED, CMD_APPLIED) && SAME(EEEC_CMD_ARMED, CMD_ARMED) &&
               SAME(EEEC_CMD_ARM_REFUSED, CMD_ARM_REFUSED) &&
@@ -79,6 +80,7 @@ struct eeec_thalamus {
     ConfigStore config;
     SonarScheduler sched;
     MedianFilter filters[3];
+    MotorLinkWatch motor_link;
     eeec_thalamus() : config(THALAMUS_SCHEMA), sched(3) { apply(); }
     void apply() {
         sched.configure(thalamus_sonar_params(config));
@@ -172,6 +174,10 @@ int eeec_frame_policy(int sender, int msg_id) {
 
 int eeec_motor_config_policy(int key, int armed) {
     return motor_config_policy(static_cast<uint8_t>(key & 0xFF), armed != 0);
+}
+
+int eeec_thalamus_config_policy(int key, int vehicle_armed) {
+    return thalamus_config_policy(static_cast<uint8_t>(key & 0xFF), vehicle_armed != 0);
 }
 
 eeec_motor* eeec_motor_create(void) { return new (std::nothrow) eeec_motor(); }
@@ -296,6 +302,14 @@ void eeec_thalamus_params(const eeec_thalamus* t, uint32_t* interval_us, uint32_
     if (min_mm) { *min_mm = p.min_mm; }
     if (max_mm) { *max_mm = p.max_mm; }
     if (sound_speed_mps) { *sound_speed_mps = p.sound_speed_mps; }
+}
+
+void eeec_thalamus_motor_status(eeec_thalamus* t, int armed, uint32_t now_ms) {
+    t->motor_link.heard(armed != 0, now_ms);
+}
+
+int eeec_thalamus_vehicle_armed(eeec_thalamus* t, uint32_t now_ms) {
+    return t->motor_link.vehicle_armed(now_ms) ? 1 : 0;
 }
 
 int eeec_thalamus_poll(eeec_thalamus* t, uint32_t now_us, int rose, uint32_t rise_us, int fell,

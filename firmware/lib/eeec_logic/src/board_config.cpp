@@ -32,13 +32,18 @@ uint8_t thalamus_key_at(uint8_t i) {
 
 bool thalamus_allowed(uint8_t key, int32_t v) {
     if (key == k(K::median_window)) { return v >= 1 && v <= MedianFilter::MAX_WINDOW; }
-    if (key == k(K::sonar_max_range_mm)) { return v > EEEC_SONAR_MIN_RANGE_MM; }
+    if (key == k(K::sonar_max_range_mm)) {
+        // the echo timeout of the range must end before an HC-SR04's nothing-heard pulse
+        return v > EEEC_SONAR_MIN_RANGE_MM &&
+               sonar_interval_needed_us(static_cast<uint32_t>(v)) < EEEC_SONAR_NO_TARGET_PULSE_US;
+    }
     return true;
 }
 
-// A ping interval too short for the farthest echo's round trip cannot work: the echo of
-// one ping would still be under way when the next sensor fires, and far echoes would
-// read as timeouts. Refused whichever of the two keys is set last.
+// A ping interval too short for the farthest echo's round trip cannot work: the reading
+// (at the echo timeout, the round trip + margin) must come before the next ping is due, or
+// the echo of one ping would still be under way when the next sensor fires. Refused
+// whichever of the two keys is set last.
 bool thalamus_consistent(const ConfigStore& store, uint8_t key, int32_t value, uint8_t* other) {
     const uint8_t ki = k(K::sonar_interval_ms);
     const uint8_t kr = k(K::sonar_max_range_mm);
@@ -88,14 +93,11 @@ SonarParams thalamus_sonar_params(const ConfigStore& c) {
     p.interval_us = static_cast<uint32_t>(c.get(k(K::sonar_interval_ms))) * 1000u;
     p.min_mm = EEEC_SONAR_MIN_RANGE_MM;
     p.max_mm = static_cast<uint16_t>(c.get(k(K::sonar_max_range_mm)));
-    // the echo timeout outlasts the farthest accepted echo (beyond 5 m, more than the built-in
-    // 30 ms): its round trip plus 1 ms for the sensor's burst before the echo line rises, so an
-    // over-long pulse is classed out_of_range, not timeout. A ping must be over before the next
-    // one is due. Computed once per config change, not in the poll path.
-    uint32_t timeout = EEEC_SONAR_ECHO_TIMEOUT_US;
-    const uint32_t needed = mm_to_echo_us(p.max_mm, EEEC_SOUND_SPEED_MPS) + 1000u;
-    if (p.max_mm > 5000u && needed > timeout) { timeout = needed; }
-    p.echo_timeout_us = timeout < p.interval_us ? timeout : p.interval_us;
+    // the echo timeout: the farthest accepted echo's round trip plus the burst before the echo
+    // line rises. An echo heard beyond range ends before it (out_of_range); the HC-SR04's 38 ms
+    // nothing-heard pulse is still high then (no_target). The conflict rule keeps it inside the
+    // ping interval, so the reading comes before the next ping is due.
+    p.echo_timeout_us = sonar_interval_needed_us(p.max_mm);
     p.sound_speed_mps = EEEC_SOUND_SPEED_MPS;
     p.enabled_mask = EEEC_SONAR_ENABLED_MASK;
     finish_sonar_params(&p);

@@ -16,9 +16,6 @@
 #include "sonar.h"
 
 // ---- build-time settings without a ConfigKey (yet) ----
-#ifndef EEEC_SONAR_ECHO_TIMEOUT_US
-#define EEEC_SONAR_ECHO_TIMEOUT_US 30000  // cut short to the ping interval if that is shorter
-#endif
 #ifndef EEEC_SONAR_MIN_RANGE_MM
 #define EEEC_SONAR_MIN_RANGE_MM 20  // HC-SR04 blind zone
 #endif
@@ -45,9 +42,16 @@
 #endif
 
 // Margin of a ping over its farthest echo's round trip: the HC-SR04 sends its burst
-// (~0.45 ms) before the echo line rises. sonar_interval_ms must leave that much room.
+// (~0.45 ms) before the echo line rises. The echo timeout is the round trip of
+// sonar_max_range_mm plus this margin, and sonar_interval_ms must leave that much room.
 #ifndef EEEC_SONAR_ECHO_MARGIN_US
 #define EEEC_SONAR_ECHO_MARGIN_US 1000
+#endif
+// The HC-SR04's echo pulse when it heard nothing (datasheet: ~38 ms). The echo timeout must
+// end before it, or that pulse would end inside the timeout and read as an echo: a range whose
+// timeout does not is refused (sonar_max_range_mm <= 6.3 m; the protocol's range stops at 5 m).
+#ifndef EEEC_SONAR_NO_TARGET_PULSE_US
+#define EEEC_SONAR_NO_TARGET_PULSE_US 38000
 #endif
 
 namespace eeec {
@@ -55,7 +59,8 @@ namespace eeec {
 // The protocol's ConfigStatus for a ConfigResult (CFG_*).
 uint8_t config_status(uint8_t result);
 
-// The shortest ping interval (us) in which an echo from `max_mm` ends before the next ping.
+// The shortest ping interval (us) in which an echo from `max_mm` ends before the next ping:
+// its round trip plus EEEC_SONAR_ECHO_MARGIN_US. Also the echo timeout of that range.
 uint32_t sonar_interval_needed_us(uint32_t max_mm);
 
 enum EncoderMode { ENC_NONE = 0, ENC_SINGLE = 1, ENC_QUADRATURE = 2 };

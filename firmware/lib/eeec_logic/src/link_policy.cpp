@@ -1,6 +1,7 @@
 #include "link_policy.h"
 
 #include "eeec_protocol.h"
+#include "eeec_time.h"
 
 namespace eeec {
 
@@ -21,6 +22,38 @@ bool motor_safety_key(uint8_t key) {
 
 uint8_t motor_config_policy(uint8_t key, bool armed) {
     return armed && motor_safety_key(key) ? POLICY_LOCKED : POLICY_OK;
+}
+
+bool thalamus_safety_key(uint8_t key) {
+    return key == static_cast<uint8_t>(P::ConfigKey::sonar_interval_ms) ||
+           key == static_cast<uint8_t>(P::ConfigKey::sonar_max_range_mm) ||
+           key == static_cast<uint8_t>(P::ConfigKey::median_window);
+}
+
+uint8_t thalamus_config_policy(uint8_t key, bool vehicle_armed) {
+    return vehicle_armed && thalamus_safety_key(key) ? POLICY_LOCKED : POLICY_OK;
+}
+
+MotorLinkWatch::MotorLinkWatch() { reset(); }
+
+void MotorLinkWatch::reset() {
+    heard_ = false;
+    armed_ = false;
+    silent_ = false;
+    last_ms_ = 0;
+}
+
+void MotorLinkWatch::heard(bool armed, uint32_t now_ms) {
+    heard_ = true;
+    armed_ = armed;
+    silent_ = false;
+    last_ms_ = now_ms;
+}
+
+bool MotorLinkWatch::vehicle_armed(uint32_t now_ms) {
+    if (!heard_) { return false; }
+    if (!silent_ && elapsed(now_ms, last_ms_) >= EEEC_MOTOR_STATUS_SILENCE_MS) { silent_ = true; }
+    return silent_ || armed_;
 }
 
 }  // namespace eeec

@@ -43,7 +43,10 @@ SonarReading MedianFilter::push(const SonarReading& r) {
         }
     }
     SonarReading out = r;
-    if (ok || 2u * n > fill_) {
+    // only an echo heard beyond range is bridged: a ping that heard nothing (no_echo, no_target,
+    // timeout) passes through as it is, never as an older distance or a clear road
+    const bool bridge = r.status == SONAR_OUT_OF_RANGE && 2u * n > fill_;
+    if (ok || bridge) {
         out.distance_mm = v[(n - 1) / 2];
         // OK readings are >= min_mm > 0: a median of 0 comes from too-close echoes
         out.status = out.distance_mm == 0 ? SONAR_TOO_CLOSE : SONAR_OK;

@@ -1,11 +1,15 @@
 // Optional per-sensor median filter over the last 1..9 readings.
 //
-// Invalid readings (no echo, out of range, timeout) take a slot in the window
-// but no part in the median. A too-close echo counts as a distance of 0 and
-// comes out as SONAR_TOO_CLOSE when it is the median. The output is valid when the newest reading is
-// valid or when valid readings are the majority of the window (so one
-// dropout between good echoes is bridged); otherwise the newest reading's
-// status passes through. With an even number of valid readings the lower
+// Invalid readings (no echo, no target, out of range, timeout) take a slot in
+// the window but no part in the median. A too-close echo counts as a distance
+// of 0 and comes out as SONAR_TOO_CLOSE when it is the median. The output is
+// valid when the newest reading is valid, or when it is an echo heard beyond
+// range (out_of_range) and valid readings are the majority of the window (one
+// far spike between good echoes is bridged). A ping that heard nothing
+// (no_echo, no_target, timeout) always passes through as it is: the filter
+// never turns it into a distance or a clear road. The delay the filter adds
+// to a step in distance is (window - 1) / 2 readings of that sensor; the
+// protocol's median_window range keeps it inside the stopping budget. With an even number of valid readings the lower
 // middle value is used: the closer obstacle is the safer guess.
 // Window 1 passes readings through unchanged. Odd windows (3, 5) are the
 // usual choice; even ones work, with the lower middle value.

@@ -47,15 +47,18 @@ uint32_t age_us(uint32_t now, uint32_t since) {
 
 bool classify_echo(const SonarParams& p, uint32_t trigger_us, const EchoCapture& cap,
                    uint32_t now_us, SonarReading* out) {
-    const uint32_t max_pulse_us = p.max_pulse_us;
-    const bool timed_out = age_us(now_us, trigger_us) >= p.echo_timeout_us;
+    const uint32_t timeout = p.echo_timeout_us;
+    const bool timed_out = age_us(now_us, trigger_us) >= timeout;
     out->distance_mm = 0;
     out->echo_us = 0;
-    if (cap.rose && cap.fell) {
+    // an edge at or after the timeout came after the ping was over (seen by a late poll)
+    const bool rose = cap.rose && elapsed(cap.rise_us, trigger_us) < timeout;
+    const bool fell = rose && cap.fell && elapsed(cap.fall_us, trigger_us) < timeout;
+    if (fell) {
         const uint32_t width = elapsed(cap.fall_us, cap.rise_us);
         out->echo_us = width;
-        if (width > max_pulse_us) {
-            out->status = SONAR_OUT_OF_RANGE;
+        if (width > p.max_pulse_us) {
+            out->status = SONAR_OUT_OF_RANGE;    // an echo heard, from beyond the range
             return true;
         }
         // once per ping, at its end: the one division of a reading
@@ -70,27 +73,18 @@ bool classify_echo(const SonarParams& p, uint32_t trigger_us, const EchoCapture&
         }
         return true;
     }
-    if (cap.rose) {
-        const uint32_t so_far = age_us(now_us, cap.rise_us);
-        // already wider than the farthest target we accept: no need to wait
-        // for the sensor's own ~38 ms "nothing heard" pulse to end
-        if (so_far > max_pulse_us) {
-            out->status = SONAR_OUT_OF_RANGE;
-            out->echo_us = so_far;
-            return true;
-        }
-        if (timed_out) {
-            out->status = SONAR_TIMEOUT;
-            out->echo_us = so_far;
-            return true;
-        }
-        return false;
-    }
-    if (timed_out) {
+    if (!timed_out) { return false; }
+    if (!rose) {
         out->status = SONAR_NO_ECHO;
         return true;
     }
-    return false;
+    // the line was still high at the timeout: its width then (rise_us is before the timeout)
+    const uint32_t high_us = timeout - elapsed(cap.rise_us, trigger_us);
+    out->echo_us = high_us;
+    // wider than the farthest accepted echo: nothing heard within range (HC-SR04: its ~38 ms
+    // nothing-heard pulse); narrower: it rose too late to be measured
+    out->status = high_us > p.max_pulse_us ? SONAR_NO_TARGET : SONAR_TIMEOUT;
+    return true;
 }
 
 SonarScheduler::SonarScheduler(uint8_t sensor_count)

@@ -12,6 +12,14 @@
 // blind zone is SONAR_TOO_CLOSE (the host reads it as a gap of 0), and an echo
 // edge that the interrupt stamped after the caller read `now_us` counts as
 // just begun, not as a pulse that wrapped around the clock.
+//
+// "Nothing heard" is kept apart from "an echo beyond range": the echo timeout
+// lies past the round trip of max_mm (board_config: round trip + 1 ms) and
+// before the end of the HC-SR04's ~38 ms nothing-heard pulse. A pulse that
+// ends before the timeout but beyond max_mm is an echo heard (OUT_OF_RANGE);
+// one still high at the timeout is NO_TARGET, which a deaf or covered
+// transducer gives too. Edges at or after the timeout (a late poll) count as
+// not seen by then, so a late poll cannot turn NO_TARGET into OUT_OF_RANGE.
 #ifndef EEEC_SONAR_H
 #define EEEC_SONAR_H
 
@@ -22,11 +30,13 @@ namespace eeec {
 enum SonarStatus {
     SONAR_OK = 0,            // pulse measured, distance in [min_mm, max_mm]
     SONAR_NO_ECHO = 1,       // echo line never rose within the timeout (sensor absent/dead)
-    SONAR_OUT_OF_RANGE = 2,  // pulse measured (or still high) beyond max_mm: nothing within range
-    SONAR_TIMEOUT = 3,       // echo rose but did not fall within the timeout
-    SONAR_TOO_CLOSE = 4      // pulse shorter than min_mm: an object inside the blind zone
+    SONAR_OUT_OF_RANGE = 2,  // an echo heard: the pulse ended before the timeout, beyond max_mm
+    SONAR_TIMEOUT = 3,       // echo rose late (within max_mm of the timeout) and was still high then
+    SONAR_TOO_CLOSE = 4,     // pulse shorter than min_mm: an object inside the blind zone
+    SONAR_NO_TARGET = 5      // nothing heard: the line was still high at the timeout, past max_mm's
+                             // round trip (an HC-SR04's ~38 ms pulse); never a clear road
 };
-const uint8_t SONAR_STATUS_COUNT = 5;
+const uint8_t SONAR_STATUS_COUNT = 6;
 
 // Round-trip echo time -> one-way distance, rounded to the nearest mm.
 // sound_speed_mps: speed of sound in m/s (343 at 20 degC).
@@ -62,7 +72,8 @@ struct SonarReading {
     uint8_t sensor;
     uint8_t status;        // SonarStatus
     uint16_t distance_mm;  // meaningful only when status == SONAR_OK (else 0)
-    uint32_t echo_us;      // measured pulse width (0 when none was measured)
+    uint32_t echo_us;      // measured pulse width (0 when none was measured; at the timeout when
+                           // still high then)
     uint32_t trigger_us;   // board time the ping was triggered
 };
 
