@@ -390,7 +390,7 @@ class EmulatedBoard:
                                         status=P.ConfigStatus(fwlogic.config_status(C["CFG_NOT_PERMITTED"]))))
             return
         if isinstance(msg, P.ConfigSet) and int(msg.key) in self._fw_key_numbers():
-            refusal = self._config_policy(int(msg.key))
+            refusal = self._config_policy(int(msg.key), now)
             if refusal != C["CFG_OK"]:
                 self._refuse(frame)
                 self.send(P.ConfigValue(key=int(msg.key), value=self._config_get(int(msg.key)),
@@ -453,8 +453,8 @@ class EmulatedBoard:
     def _config_value_or_zero(self, key: int) -> int:
         return self._config_get(key) if key in self._fw_key_numbers() else 0
 
-    def _config_policy(self, key: int) -> int:
-        """C["CFG_OK"], or the refusal of a setting now (the sketch's config policy)."""
+    def _config_policy(self, key: int, now: float) -> int:
+        """C["CFG_OK"], or the refusal of a setting at `now` (the sketch's config policy)."""
         return C["CFG_OK"]
 
     def _config_set(self, key: int | str, value: int) -> int:
@@ -532,6 +532,26 @@ class ThalamusBoard(EmulatedBoard):
     def _close_logic(self) -> None:
         self.logic.close()
 
+    # -- the inter-board link -----------------------------------------------------------
+    def motor_status_heard(self, armed: bool, now: float) -> None:
+        """A MotorStatus from the motor board arrived on the inter-board link (Serial1):
+        `armed` = its failsafe_state is armed. Feeds the firmware's MotorLinkWatch, which
+        locks this board's settings while the vehicle is armed (link_policy.h)."""
+        with self.lock:
+            self.logic.motor_status(armed, self.board_ms(now))
+
+    def vehicle_armed(self, now: float) -> bool:
+        """Whether this board takes the vehicle as armed now (its settings locked)."""
+        with self.lock:
+            return self.logic.vehicle_armed(self.board_ms(now))
+
+    def _config_policy(self, key: int, now: float) -> int:
+        # as the thalamus sketch: the sonar keys lock while the motor board's status says armed
+        # (or its link fell silent after it was heard)
+        armed = self.logic.vehicle_armed(self.board_ms(now))
+        policy = fwlogic.thalamus_config_policy(key, armed)
+        return C["CFG_OK"] if policy == C["POLICY_OK"] else C["CFG_LOCKED"]
+
     def _tick(self, now: float) -> None:
         us = self.board_us(now)
         if self._wake_us is not None:
@@ -566,9 +586,10 @@ class ThalamusBoard(EmulatedBoard):
             # the next ping waits for the interval configured now (SonarScheduler::poll: params_)
             return (t0 + self._params()["interval_us"]) & 0xFFFFFFFF
         rise, fall = self._edges
+        # the reading comes when the pulse falls, or at the echo timeout (classify_echo)
         ahead = [(t0 + fp["echo_timeout_us"]) & 0xFFFFFFFF]
         if rise is not None:
-            ahead += [rise, (rise + fp["max_pulse_us"] + 1) & 0xFFFFFFFF]
+            ahead.append(rise)
             if fall is not None:
                 ahead.append(fall)
         ahead = [t for t in ahead if not _reached(us, t)]
@@ -772,7 +793,7 @@ class MotorBoard(EmulatedBoard):
         self._status_period = self._timeout_ms = None
         self._wake = None
 
-    def _config_policy(self, key: int) -> int:
+    def _config_policy(self, key: int, now: float) -> int:
         # as the motor sketch: the safety keys stay as they were when the board armed
         armed = self.output is not None and self.output.armed
         return C["CFG_OK"] if fwlogic.motor_config_policy(key, armed) == C["POLICY_OK"] else C["CFG_LOCKED"]

@@ -24,7 +24,7 @@ from typing import Any
 REPO = pathlib.Path(__file__).resolve().parents[1]
 HEADER = REPO / "firmware" / "lib" / "eeec_logic" / "eeec_logic_capi.h"
 DEFAULT_LIB = REPO / "firmware" / "build" / "native" / "libeeec_fw_logic.so"
-CAPI_VERSION_EXPECTED = 4
+CAPI_VERSION_EXPECTED = 5
 
 
 class FwLogicError(RuntimeError):
@@ -41,11 +41,12 @@ def _header_constants() -> dict[str, int]:
 
 
 @functools.lru_cache(maxsize=None)
-def build_constant(name: str) -> int:
-    """A build-time setting of the firmware (#ifndef NAME / #define NAME value in board_config.h),
-    for the settings the protocol has no ConfigKey for (heartbeat period, wheel um per tick...).
-    Read once per name: the boards ask at every heartbeat."""
-    path = REPO / "firmware" / "lib" / "eeec_logic" / "src" / "board_config.h"
+def build_constant(name: str, header: str = "board_config.h") -> int:
+    """A build-time setting of the firmware (#ifndef NAME / #define NAME value in board_config.h,
+    or in another header of firmware/lib/eeec_logic/src), for the settings the protocol has no
+    ConfigKey for (heartbeat period, wheel um per tick...). Read once per name: the boards ask
+    at every heartbeat."""
+    path = REPO / "firmware" / "lib" / "eeec_logic" / "src" / header
     m = re.search(rf"^#define\s+{re.escape(name)}\s+(0x[0-9A-Fa-f]+|\d+)\b", path.read_text(), re.M)
     if m is None:
         raise FwLogicError(f"{path} has no #define {name}")
@@ -130,6 +131,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "eeec_config_status": (i, [i]),
         "eeec_frame_policy": (i, [i, i]),
         "eeec_motor_config_policy": (i, [i, i]),
+        "eeec_thalamus_config_policy": (i, [i, i]),
         "eeec_motor_create": (vp, []),
         "eeec_motor_destroy": (None, [vp]),
         "eeec_motor_boot": (None, [vp, u32, u8]),
@@ -150,6 +152,8 @@ def _declare(lib: ctypes.CDLL) -> None:
         "eeec_thalamus_config_get": (i32, [vp, i]),
         "eeec_thalamus_params": (None, [vp, P(u32), P(u32), P(u16), P(u16), P(u16)]),
         "eeec_thalamus_poll": (i, [vp, u32, i, u32, i, u32, P(u8), P(_SonarReading)]),
+        "eeec_thalamus_motor_status": (None, [vp, i, u32]),
+        "eeec_thalamus_vehicle_armed": (i, [vp, u32]),
     }
     for name, (res, args) in sig.items():
         try:
@@ -206,6 +210,12 @@ def frame_policy(sender: int, msg_id: int) -> int:
 def motor_config_policy(key: int, armed: bool) -> int:
     """C["POLICY_*"]: whether a motor setting may change now (locked safety keys while armed)."""
     return int(load().eeec_motor_config_policy(int(key), 1 if armed else 0))
+
+
+def thalamus_config_policy(key: int, vehicle_armed: bool) -> int:
+    """C["POLICY_*"]: whether a thalamus setting may change now (its sonar keys lock while the
+    vehicle is armed; `vehicle_armed` from ThalamusLogic.vehicle_armed)."""
+    return int(load().eeec_thalamus_config_policy(int(key), 1 if vehicle_armed else 0))
 
 
 # ------------------------------------------------------------------ motor board
@@ -370,6 +380,16 @@ class ThalamusLogic(_Handle):
                                        ctypes.byref(hi), ctypes.byref(ss))
         return {"interval_us": iv.value, "echo_timeout_us": to.value, "min_mm": lo.value, "max_mm": hi.value,
                 "sound_speed_mps": ss.value}
+
+    def motor_status(self, armed: bool, now_ms: int) -> None:
+        """A MotorStatus from the motor board arrived on the inter-board link (MotorLinkWatch)."""
+        self._lib.eeec_thalamus_motor_status(self._h, 1 if armed else 0, _u32(now_ms))
+
+    def vehicle_armed(self, now_ms: int) -> bool:
+        """Whether the thalamus takes the vehicle as armed now (its settings locked): the newest
+        MotorStatus says armed, or the link has been silent for EEEC_MOTOR_STATUS_SILENCE_MS
+        after one was heard; False when none was heard since boot."""
+        return bool(self._lib.eeec_thalamus_vehicle_armed(self._h, _u32(now_ms)))
 
     def poll(self, now_us: int, cap: EchoCapture) -> tuple[int, int, FwSonarReading | None]:
         """(action C["SONAR_ACT_*"], sensor, the filtered reading when action is READING)."""

@@ -4,7 +4,10 @@ A sonar sees the nearest point of any object box inside its beam cone; the readi
 is that range plus Gaussian noise, quantised to the resolution, or a status:
   ok            echo within [min_range, max_range]
   no_echo       a random dropout (the echo was lost: soft target, bad angle, crosstalk)
-  out_of_range  nothing in the beam within max_range
+  no_target     nothing in the beam within max_range: the sensor hears nothing (an HC-SR04
+                answers its ~38 ms nothing-heard pulse; a deaf transducer looks the same)
+  out_of_range  an echo heard from beyond max_range (the measured range, noise included, is
+                past it; the echo pulse is still put out)
   too_close     the target is in the blind zone (its short echo still comes back)
 Status numbers are the firmware's and the protocol's (`SonarStatus` in
 firmware/lib/eeec_logic/src/sonar.h, `SonarStatus` in protocol/messages.toml).
@@ -43,6 +46,7 @@ class SonarStatus(IntEnum):
     OUT_OF_RANGE = 2
     TIMEOUT = 3   # sensor stuck high; the model never produces it, the firmware can
     TOO_CLOSE = 4
+    NO_TARGET = 5  # nothing heard within range (never a clear road: a deaf sensor says the same)
 
 
 @dataclass(slots=True)
@@ -233,7 +237,7 @@ class Sonar:
                 echo_us = max(1, int(round(2.0 * ghost / p.sound_speed_mps * 1e6)))
                 return SonarReading(i, name, t, SonarStatus.OK, ghost, true, echo_us)
         if true is None or true > p.max_range_m:
-            return SonarReading(i, name, t, SonarStatus.OUT_OF_RANGE, None, true, 0)
+            return SonarReading(i, name, t, SonarStatus.NO_TARGET, None, true, 0)
         if u_drop < p.dropout_prob:
             return SonarReading(i, name, t, SonarStatus.NO_ECHO, None, true, 0)
         measured = true + z * (p.noise_sd_m + p.noise_rel * true)

@@ -68,20 +68,43 @@ def test_thalamus_identifies_itself_and_reports_every_ping(clock, open_link, dra
     fronts = [r for r in readings[6:] if r.fresh_mask == P.SonarMask.FRONT]
     assert all(r.front_status == P.SonarStatus.OK for r in fronts)
     assert all(abs(r.front_mm - 2500) < 60 for r in fronts)
-    assert all(r.left_status == P.SonarStatus.OUT_OF_RANGE for r in readings[6:])
+    # nothing beside the road: the side sonars hear nothing (the HC-SR04's 38 ms pulse)
+    assert all(r.left_status == P.SonarStatus.NO_TARGET for r in readings[6:])
     assert len(of(msgs, P.Heartbeat)) == 3
+
+
+def front_statuses(clock, open_link, drain, distance_m: float | None) -> list:
+    world = hazard_world(distance_m) if distance_m is not None else \
+        World(Vehicle(VehicleParams()), [], SonarArray(SonarParams()), sonar_rng=np.random.default_rng(3),
+              auto_sonar=False)
+    board = ThalamusBoard(world.ping, clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 1.0)
+    settle()
+    fronts = [r for r in of(drain(link), P.SonarReadings) if r.fresh_mask == P.SonarMask.FRONT]
+    assert fronts and all(r.front_mm == 0 for r in fronts if r.front_status != P.SonarStatus.OK)
+    assert all(r.range_mm == board.logic.config_get("sonar_max_range_mm") for r in fronts)
+    return [r.front_status for r in fronts]
 
 
 def test_thalamus_applies_the_firmware_range_limit(clock, open_link, drain):
     # the model's sonar (10 m) sees the hazard; the firmware's sonar_max_range_mm does not accept it
     max_m = fwlogic.config_keys(fwlogic.BOARD_THALAMUS)["sonar_max_range_mm"].default / 1000.0
     assert SonarParams().max_range_m > max_m + 0.5
-    board = ThalamusBoard(hazard_world(max_m + 0.5).ping, clock=clock)
-    link = open_link(board.path)
-    run(board, clock, 1.0)
-    settle()
-    fronts = [r for r in of(drain(link), P.SonarReadings) if r.fresh_mask == P.SonarMask.FRONT]
-    assert fronts and all(r.front_status == P.SonarStatus.OUT_OF_RANGE and r.front_mm == 0 for r in fronts)
+    # an echo from just beyond the limit ends before the echo timeout (round trip + 1 ms): heard
+    statuses = front_statuses(clock, open_link, drain, max_m + 0.05)
+    assert set(statuses) == {P.SonarStatus.OUT_OF_RANGE}
+
+
+def test_thalamus_says_no_target_when_it_hears_nothing_in_range(clock, open_link, drain):
+    # nothing at all: the HC-SR04's 38 ms nothing-heard pulse is still high at the echo timeout
+    assert set(front_statuses(clock, open_link, drain, None)) == {P.SonarStatus.NO_TARGET}
+
+
+def test_thalamus_cannot_hear_a_far_echo_in_time_and_says_no_target(clock, open_link, drain):
+    # 0.5 m past the limit the echo is still on its way at the timeout: as nothing heard
+    max_m = fwlogic.config_keys(fwlogic.BOARD_THALAMUS)["sonar_max_range_mm"].default / 1000.0
+    assert set(front_statuses(clock, open_link, drain, max_m + 0.5)) == {P.SonarStatus.NO_TARGET}
 
 
 def test_thalamus_lost_echoes_become_no_echo(clock, open_link, drain):
@@ -104,7 +127,7 @@ def test_config_changes_the_ping_interval_and_bad_values_are_refused(clock, open
     board = ThalamusBoard(hazard_world().ping, clock=clock)
     link = open_link(board.path)
     run(board, clock, 0.1)
-    link.send(P.ConfigSet(key=P.ConfigKey.SONAR_INTERVAL_MS, value=100))
+    link.send(P.ConfigSet(key=P.ConfigKey.SONAR_INTERVAL_MS, value=36))
     link.send(P.ConfigSet(key=P.ConfigKey.SONAR_INTERVAL_MS, value=5))          # below the minimum
     link.send(P.ConfigGet(key=P.ConfigKey.COMMAND_TIMEOUT_MS))                   # a motor key
     link.send(P.ConfigGet(key=99))                                               # nobody's key
@@ -114,13 +137,13 @@ def test_config_changes_the_ping_interval_and_bad_values_are_refused(clock, open
     msgs = drain(link)
     answers = of(msgs, P.ConfigValue)
     assert [(a.key, a.value, a.status) for a in answers] == [
-        (P.ConfigKey.SONAR_INTERVAL_MS, 100, P.ConfigStatus.OK),
-        (P.ConfigKey.SONAR_INTERVAL_MS, 100, P.ConfigStatus.OUT_OF_RANGE),
+        (P.ConfigKey.SONAR_INTERVAL_MS, 36, P.ConfigStatus.OK),
+        (P.ConfigKey.SONAR_INTERVAL_MS, 36, P.ConfigStatus.OUT_OF_RANGE),
         (P.ConfigKey.COMMAND_TIMEOUT_MS, 0, P.ConfigStatus.UNKNOWN_KEY),
         (99, 0, P.ConfigStatus.UNKNOWN_KEY)]
     assert any(e.code == P.EventCode.CONFIG_CHANGED for e in of(msgs, P.Event))
     late = of(msgs, P.SonarReadings)[-5:]
-    assert statistics.median(np.diff([r.timestamp_us for r in late])) == pytest.approx(100_000, abs=1500)
+    assert statistics.median(np.diff([r.timestamp_us for r in late])) == pytest.approx(36_000, abs=1500)
 
 
 # ------------------------------------------------------------------ motor
@@ -434,7 +457,7 @@ def test_the_emulated_motor_keeps_the_firmware_link_policy(clock, open_link, dra
         stream(link, board, clock, 0.04, P.MotorMode.DRIVE, throttle=300)
     assert board.actuation.duty_permille == 300
     command(link, P.MotorMode.DRIVE, 300)
-    link.send(P.ConfigSet(key=P.ConfigKey.RAMP_DOWN_PERMILLE_PER_S, value=1))
+    link.send(P.ConfigSet(key=P.ConfigKey.RAMP_DOWN_PERMILLE_PER_S, value=3000))
     settle_short()
     run(board, clock, 0.02)
     link.send(P.Request(message_id=P.LinkCounters.ID))
@@ -448,3 +471,43 @@ def test_the_emulated_motor_keeps_the_firmware_link_policy(clock, open_link, dra
         (P.ConfigKey.RAMP_DOWN_PERMILLE_PER_S, P.ConfigStatus.LOCKED)]
     assert board.logic.config_get("command_timeout_ms") == 250
     assert of(msgs, P.LinkCounters)[-1].refused == 1 + 5 + 1
+
+
+def thalamus_answers(board, link, clock, drain, key, value) -> P.ConfigValue:
+    link.send(P.ConfigSet(key=key, value=value))
+    settle_short()
+    run(board, clock, 0.002)
+    settle()
+    return of(drain(link), P.ConfigValue)[-1]
+
+
+def test_the_thalamus_locks_its_settings_while_the_motor_board_says_armed(clock, open_link, drain):
+    board = ThalamusBoard(hazard_world().ping, clock=clock)
+    link = open_link(board.path)
+    run(board, clock, 0.1)
+    drain(link, timeout=0.1)
+    rng = P.ConfigKey.SONAR_MAX_RANGE_MM
+    # a lone thalamus (no MotorStatus ever heard): the host configures it
+    v = thalamus_answers(board, link, clock, drain, rng, 4000)
+    assert (v.value, v.status) == (4000, P.ConfigStatus.OK)
+    # the motor board's status on the inter-board link says armed: every sonar key is locked
+    for key, value in ((rng, 3000), (P.ConfigKey.SONAR_INTERVAL_MS, 36), (P.ConfigKey.MEDIAN_WINDOW, 1)):
+        board.motor_status_heard(True, clock())
+        v = thalamus_answers(board, link, clock, drain, key, value)
+        assert v.status == P.ConfigStatus.LOCKED, key
+    assert board.logic.config_get("sonar_max_range_mm") == 4000
+    assert board.logic.config_get("median_window") == 3
+    # in failsafe: unlocked again
+    board.motor_status_heard(False, clock())
+    v = thalamus_answers(board, link, clock, drain, rng, 3000)
+    assert (v.value, v.status) == (3000, P.ConfigStatus.OK)
+    # the link falls silent after it was heard (a cut wire): unknown, so locked
+    run(board, clock, fwlogic.build_constant("EEEC_MOTOR_STATUS_SILENCE_MS", "link_policy.h") / 1000.0)
+    assert board.vehicle_armed(clock())
+    v = thalamus_answers(board, link, clock, drain, rng, 2500)
+    assert (v.value, v.status) == (3000, P.ConfigStatus.LOCKED)
+    # a reboot forgets the motor board: a lone thalamus again
+    board.reboot()
+    run(board, clock, 0.1)
+    drain(link, timeout=0.1)
+    assert not board.vehicle_armed(clock())

@@ -45,13 +45,22 @@ def test_readings_are_quantised_to_the_resolution():
                 assert r.distance_m / res == pytest.approx(round(r.distance_m / res), abs=1e-6)
 
 
-def test_range_limits_give_out_of_range_and_the_blind_zone_too_close():
+def test_nothing_in_range_is_no_target_an_echo_past_the_limit_out_of_range_the_blind_zone_too_close():
     sonar = Sonar(FRONT, SonarParams(max_range_m=4.0, dropout_prob=0.0))
     far, = pings(sonar, [wall(5.0)], 1)
-    assert far.status is SonarStatus.OUT_OF_RANGE and far.distance_m is None and far.distance_mm == 0
-    assert far.true_range_m == pytest.approx(5.0)
+    # beyond the sensor's range: it hears nothing, no pulse width to measure
+    assert far.status is SonarStatus.NO_TARGET and far.distance_m is None and far.distance_mm == 0
+    assert far.echo_us == 0 and far.true_range_m == pytest.approx(5.0)
     nothing, = pings(sonar, [], 1)
-    assert nothing.status is SonarStatus.OUT_OF_RANGE and nothing.true_range_m is None
+    assert nothing.status is SonarStatus.NO_TARGET and nothing.true_range_m is None and nothing.echo_us == 0
+    assert SonarStatus.NO_TARGET == 5 and SonarStatus.OUT_OF_RANGE == 2     # the protocol's numbers
+    # an object right at the limit whose noisy echo comes back from just beyond it: an echo
+    # heard (with its pulse), reported out_of_range, never no_target
+    noisy = Sonar(FRONT, SonarParams(max_range_m=4.0, dropout_prob=0.0, noise_sd_m=0.05, noise_rel=0.0))
+    edge = pings(noisy, [wall(3.999)], 400)
+    beyond = [r for r in edge if r.status is SonarStatus.OUT_OF_RANGE]
+    assert beyond and all(r.echo_us > 0 and r.distance_m is None for r in beyond)
+    assert all(r.status in (SonarStatus.OK, SonarStatus.OUT_OF_RANGE) for r in edge)
     blind, = pings(sonar, [wall(0.005)], 1)
     # a near object is never a clear road: its short echo comes back and says too close
     assert blind.status is SonarStatus.TOO_CLOSE and blind.echo_us > 0

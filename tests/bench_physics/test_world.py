@@ -55,7 +55,8 @@ def test_front_sonar_reads_the_gap_on_the_firmware_schedule():
     assert len(readings) == pytest.approx(1.0 / SonarParams().interval_s, abs=1)
     fronts = [(r, gap) for r, gap in readings if r.name == "front"]
     assert all(r.status is SonarStatus.OK and r.distance_m == pytest.approx(gap, abs=0.05) for r, gap in fronts)
-    assert all(r.status is SonarStatus.OUT_OF_RANGE for r, _ in readings if r.name != "front")
+    # nothing beside the road: the side sonars hear nothing (never a clear road by itself)
+    assert all(r.status is SonarStatus.NO_TARGET for r, _ in readings if r.name != "front")
 
 
 def test_ping_on_demand_for_a_board_emulation():
