@@ -36,6 +36,8 @@ TICK_COLUMNS = [
     "controller", "target_accel_mps2", "brake_request",
     "target_speed_mps", "throttle_permille", "brake_permille", "mode",
     "fear_level_sent", "daemon_state", "motor_failsafe", "latency_ms",
+    # the motor board's safety envelope (MotorStatus) and the daemon's own guards (issue 21)
+    "envelope_rule", "envelope_gap_mm", "guard", "creep", "speed_unknown", "permanence_gap_m",
 ]
 # EEEC_Agent internals (Decision.details keys); empty for other controllers.
 EEEC_COLUMNS = [
@@ -60,7 +62,7 @@ def columns_for(controller_columns: Iterable[str] | None = None) -> list[str]:
 
 # Columns whose values are text; every other column is numeric (empty = missing).
 TEXT_COLUMNS = {"front_status", "left_status", "right_status", "controller", "mode", "daemon_state",
-                "motor_failsafe", "level_name", "event", "event_detail"}
+                "motor_failsafe", "level_name", "event", "event_detail", "envelope_rule", "guard", "creep"}
 NUMERIC_COLUMNS = [c for c in COLUMNS if c not in TEXT_COLUMNS]
 _COLUMN_SET = frozenset(COLUMNS)
 

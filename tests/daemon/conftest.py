@@ -137,7 +137,8 @@ class FakeThalamus(FakeBoard):
                 left_mm=0, right_mm=0,
                 front_status=proto.SonarStatus.OK if ok else proto.SonarStatus.OUT_OF_RANGE,
                 left_status=proto.SonarStatus.OUT_OF_RANGE, right_status=proto.SonarStatus.OUT_OF_RANGE,
-                fresh_mask=proto.SonarMask.FRONT))
+                fresh_mask=proto.SonarMask.FRONT, front_age_ms=0, left_age_ms=NONE_SINCE_BOOT,
+                right_age_ms=NONE_SINCE_BOOT, range_mm=5000))
 
     def stop(self) -> None:
         self._stop.set()
@@ -340,3 +341,198 @@ def pty_boards():
     yield make
     for b in made:
         b.close()
+
+
+# ---------------------------------------------------------------- a scripted rig on a virtual clock
+class ScriptPort:
+    """A port whose board is a script: the test decides every frame (no threads, no waiting)."""
+
+    resets_on_open = False
+
+    def __init__(self, role: proto.BoardRole) -> None:
+        self.role = role
+        self.inbox: list[object] = []     # board -> host, taken by recv
+        self.sent: list[object] = []      # host -> board
+        self.is_open = False
+
+    def open(self) -> None:
+        self.is_open = True
+
+    def close(self) -> None:
+        self.is_open = False
+
+    def send(self, msg: object) -> None:
+        if not self.is_open:
+            raise OSError("closed")
+        self.sent.append(msg)
+        if isinstance(msg, proto.Request) and msg.message_id == proto.Identify.ID:
+            self.inbox.append(identify(self.role))
+
+    def recv(self, timeout: float) -> object | None:
+        if not self.is_open:
+            raise OSError("closed")
+        return self.inbox.pop(0) if self.inbox else None
+
+    def counters(self) -> LinkCounts:
+        return LinkCounts()
+
+
+def identify(role: proto.BoardRole) -> proto.Identify:
+    return proto.Identify(role=role, fw_major=0, fw_minor=1, fw_patch=0, build_id=1,
+                          schema_hash=proto.SCHEMA_HASH, reset_cause=proto.ResetCause.POWER_ON)
+
+
+NONE_SINCE_BOOT = 65535
+
+
+class ScriptedRig:
+    """DaemonCore between two scripted boards, stepped on a virtual clock.
+
+    The thalamus pings front, left, right in turn every `ping_s` (the firmware's round robin:
+    the front once per three frames); `front(t, odometer_m)` gives the front's status name and
+    distance in metres for each front ping (None = the front is not pinged: its frame is a
+    side frame that repeats the last front reading, not fresh). The motor board keeps the
+    failsafe's rules (a rearm after >= 3 commands, emergency_stop trips it) and reports every
+    50 ms; its wheel follows the throttle, its odometer the wheel unless `encoder_dead`."""
+
+    def __init__(self, front: Callable[[float, float], tuple[str, float] | None], cfg=None,
+                 controller=None, ping_s: float = 0.033, speed0: float = 0.0, range_mm: int = 5000) -> None:
+        from eeec.daemon.config import DaemonConfig
+        from eeec.daemon.core import DaemonCore
+
+        self.t = 0.0
+        self.front = front
+        self.ping_s = ping_s
+        self.range_mm = range_mm
+        self.ports = {"thalamus": ScriptPort(proto.BoardRole.THALAMUS), "motor": ScriptPort(proto.BoardRole.MOTOR)}
+        self.cfg = cfg or DaemonConfig()
+        self.core = DaemonCore(controller or Cruise(), self.cfg,
+                               {r: (f"/dev/{r}", (lambda p=p: p)) for r, p in self.ports.items()},
+                               clock=lambda: self.t, started=0.0)
+        self.next_ping = 0.01
+        self.sensor = 0
+        self.boot_us = 0.0                 # the thalamus's micros() origin
+        self.latest = [("out_of_range", 0.0, None)] * 3   # per sensor: status, m, time of reading
+        self.next_status = 0.02
+        self.failsafe, self.reason, self.streak, self.last_cmd_t = True, proto.FailsafeReason.BOOT, 0, -1.0
+        self.last_seq = 0
+        self.throttle, self.braking = 0, True
+        self.speed, self.odometer, self.encoder_m = speed0, 0.0, 0.0
+        self.encoder_dead = False
+        self.envelope_rule = proto.EnvelopeRule.NONE
+        self.commands: list[tuple[float, proto.MotorCommand]] = []
+        self.taken = 0
+
+    # -- the boards ------------------------------------------------------------
+    def _thalamus(self) -> None:
+        port = self.ports["thalamus"]
+        while self.t >= self.next_ping:
+            tp = self.next_ping
+            self.next_ping += self.ping_s
+            s = self.sensor
+            self.sensor = (s + 1) % 3
+            if s == 0:
+                r = self.front(tp, self.odometer)
+                if r is None:
+                    continue       # the front is not measured: no frame says it is fresh
+                self.latest[0] = (r[0], r[1], tp)
+            else:
+                self.latest[s] = ("out_of_range", 0.0, tp)
+            if not port.is_open:
+                continue
+
+            def field(i):
+                st, m, when = self.latest[i]
+                age = NONE_SINCE_BOOT if when is None else min(65534, round((tp - when) * 1000))
+                return proto.SonarStatus[st.upper()], round(m * 1000) if st == "ok" else 0, age
+            (fs, fm, fa), (ls, lm, la), (rs, rm, ra) = field(0), field(1), field(2)
+            port.inbox.append(proto.SonarReadings(
+                timestamp_us=int((tp - self.boot_us) * 1e6) & 0xFFFFFFFF, front_mm=fm, left_mm=lm,
+                right_mm=rm, front_status=fs, left_status=ls, right_status=rs,
+                fresh_mask=proto.SonarMask(1 << s), front_age_ms=fa, left_age_ms=la, right_age_ms=ra,
+                range_mm=self.range_mm))
+
+    def reboot_thalamus(self) -> None:
+        """The thalamus resets: its readings and clock start again, it says so unasked."""
+        self.boot_us = self.t
+        self.latest = [("out_of_range", 0.0, None)] * 3
+        self.ports["thalamus"].inbox.append(identify(proto.BoardRole.THALAMUS))
+
+    def _motor(self, dt: float) -> None:
+        port = self.ports["motor"]
+        for m in port.sent[self.taken:]:
+            if not isinstance(m, proto.MotorCommand):
+                continue
+            self.commands.append((self.t, m))
+            self.streak = self.streak + 1 if self.t - self.last_cmd_t <= 0.25 else 1
+            self.last_cmd_t, self.last_seq = self.t, m.command_seq
+            mode = proto.MotorMode(m.mode)
+            if mode == proto.MotorMode.REARM and self.failsafe and self.streak >= 3:
+                self.failsafe, self.reason = False, proto.FailsafeReason.NONE
+            elif mode == proto.MotorMode.EMERGENCY_STOP:
+                self.failsafe, self.reason = True, proto.FailsafeReason.HOST_REQUEST
+            if self.failsafe or mode != proto.MotorMode.DRIVE:
+                self.throttle, self.braking = 0, True
+            else:
+                self.throttle, self.braking = m.throttle_permille, m.brake_level > 0
+        self.taken = len(port.sent)
+        if not self.failsafe and self.t - self.last_cmd_t > 0.25:
+            self.failsafe, self.reason = True, proto.FailsafeReason.COMMAND_TIMEOUT
+            self.throttle, self.braking = 0, True
+        if self.braking:
+            self.speed = max(0.0, self.speed - 7.0 * dt)
+        else:
+            self.speed += (self.throttle * 0.004 - self.speed) * dt / 0.3
+        self.odometer += self.speed * dt
+        if not self.encoder_dead:
+            self.encoder_m = self.odometer
+        if self.t >= self.next_status:
+            self.next_status += 0.05
+            if port.is_open:
+                port.inbox.append(proto.MotorStatus(
+                    board_time_ms=int(self.t * 1000), applied_permille=self.throttle,
+                    target_permille=self.throttle,
+                    wheel_speed_mm_s=0 if self.encoder_dead else int(self.speed * 1000),
+                    odometer_mm=int(self.encoder_m * 1000),
+                    direction=proto.Direction.FORWARD if self.speed > 0 else proto.Direction.STOPPED,
+                    brake_state=proto.BrakeState.APPLIED if self.braking else proto.BrakeState.RELEASED,
+                    brake_level=255 if self.braking else 0,
+                    failsafe_state=proto.FailsafeState.FAILSAFE if self.failsafe else proto.FailsafeState.ARMED,
+                    failsafe_reason=self.reason, command_age_ms=min(65535, int((self.t - self.last_cmd_t) * 1000)),
+                    last_command_seq=self.last_seq, fear_level=0, envelope_rule=self.envelope_rule,
+                    envelope_gap_mm=65535, front_age_ms=65535))
+
+    def run(self, seconds: float, dt: float = 0.002) -> None:
+        end = self.t + seconds
+        while self.t < end - 1e-9:
+            self.t = round(self.t + dt, 9)
+            self._motor(dt)
+            self._thalamus()
+            self.core.step(self.t)
+
+    # -- what was sent ---------------------------------------------------------------
+    def driving(self, since: float = 0.0) -> bool:
+        """A DRIVE command with throttle went out after `since`."""
+        return any(t > since and proto.MotorMode(m.mode) == proto.MotorMode.DRIVE and m.throttle_permille > 0
+                   for t, m in self.commands)
+
+    def first_brake_after(self, since: float) -> float | None:
+        brakes = (proto.MotorMode.BRAKE, proto.MotorMode.EMERGENCY_STOP)
+        return next((t for t, m in self.commands if t > since and proto.MotorMode(m.mode) in brakes), None)
+
+
+class Cruise:
+    """Asks for gentle acceleration whatever it sees (the daemon's rules must hold it back)."""
+
+    name = "cruise"
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, percept, t):
+        return Decision(Command(accel_mps2=1.0))
+
+
+@pytest.fixture
+def scripted():
+    return ScriptedRig

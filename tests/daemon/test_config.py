@@ -17,8 +17,8 @@ def test_no_file_gives_the_defaults():
 
 
 def test_a_file_overrides_only_what_it_names(tmp_path):
-    cfg = load_config(write(tmp_path, "[timeouts]\nsonar_loss_s = 0.5\n[speed_loop]\nkp_permille_per_mps = 100\n"))
-    assert cfg.timeouts.sonar_loss_s == 0.5
+    cfg = load_config(write(tmp_path, "[timeouts]\nsonar_loss_s = 0.25\n[speed_loop]\nkp_permille_per_mps = 100\n"))
+    assert cfg.timeouts.sonar_loss_s == 0.25
     assert cfg.speed_loop.kp_permille_per_mps == 100.0
     assert cfg.timeouts.identify_s == DaemonConfig().timeouts.identify_s
 
@@ -27,7 +27,7 @@ def test_a_file_overrides_only_what_it_names(tmp_path):
     ("[timeouts]\nsonar_loss_s = -1\n", ["sonar_loss_s", "-1", "range"]),
     ("[timeouts]\nsonar_los_s = 0.3\n", ["sonar_los_s", "unknown key"]),
     ("[speed_loop]\nkp_permille_per_mps = \"fast\"\n", ["kp_permille_per_mps", "'fast'", "number"]),
-    ("[timeouts]\nfresh_frames_to_rearm = 2.5\n", ["fresh_frames_to_rearm", "2.5", "integer"]),
+    ("[timeouts]\nfront_pings_to_rearm = 2.5\n", ["front_pings_to_rearm", "2.5", "integer"]),
     ("[timeouts]\nloss_brake_mode = \"coast\"\n", ["loss_brake_mode", "'coast'", "emergency_stop"]),
     ("[log]\nfsync = 1\n", ["fsync", "true or false"]),
     ("[motor]\nx = 1\n", ["[motor]", "unknown section"]),

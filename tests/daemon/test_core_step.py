@@ -5,7 +5,6 @@ cables; the test owns the clock and steps everything itself, so each timeout is 
 the millisecond instead of with wall-clock slack."""
 from __future__ import annotations
 
-import dataclasses
 import threading
 
 import numpy as np
@@ -46,9 +45,10 @@ class Rig:
         world = World(Vehicle(VehicleParams()), [StationaryHazard(2.5)], SonarArray(SonarParams()),
                       sonar_rng=np.random.default_rng(3), auto_sonar=False)
         self.thalamus = ThalamusBoard(world.ping, clock=clock, port=_end(self.cables, "thalamus"), loop_timer=lambda: 0.0)
-        # the World is never stepped, so the wheel never turns: no encoder check here
+        # the World is never stepped: the wheel's encoder ticks every 20 ms while it is driven
+        # (a silent encoder under throttle is unknown speed, then a fault)
         cfg = cfg or DaemonConfig()
-        cfg = dataclasses.replace(cfg, timeouts=dataclasses.replace(cfg.timeouts, encoder_min_permille=0))
+        self.ticks = 0
         self.core = DaemonCore(Cruise(), cfg,
                                {r: (self.cables.path(r), self.cables.factory(r)) for r in ("thalamus", "motor")},
                                clock=clock, started=0.0)
@@ -59,6 +59,10 @@ class Rig:
             self.k += 1
             self.t = self.k * STEP_S
             n = len(self.motor.received)
+            out = self.motor.output
+            if out is not None and out.applied_permille > 0 and self.k % 20 == 0:
+                self.ticks += 1
+            self.motor.feed_encoder(self.ticks)
             self.motor.poll(self.t)
             self.thalamus.poll(self.t)
             self.core.step(self.t)

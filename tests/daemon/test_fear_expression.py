@@ -6,7 +6,6 @@ The boards are the bench's emulations (the firmware's logic, FearDisplay include
 virtual cables, stepped on a virtual clock as in test_core_step."""
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 
@@ -55,7 +54,7 @@ class Rig:
         self.thalamus = ThalamusBoard(world.ping, clock=clock, port=BoardEnd(self.cables, "thalamus"),
                                       loop_timer=lambda: 0.0)
         cfg = cfg or DaemonConfig()
-        cfg = dataclasses.replace(cfg, timeouts=dataclasses.replace(cfg.timeouts, encoder_min_permille=0))
+        self.ticks = 0    # the World is never stepped: the encoder ticks every 20 ms while driven
         self.core = DaemonCore(controller, cfg,
                                {r: (self.cables.path(r), self.cables.factory(r)) for r in ("thalamus", "motor")},
                                clock=clock, started=0.0)
@@ -68,6 +67,10 @@ class Rig:
             self.k += 1
             self.t = self.k * STEP_S
             n = len(self.motor.received)
+            out = self.motor.output
+            if out is not None and out.applied_permille > 0 and self.k % 20 == 0:
+                self.ticks += 1
+            self.motor.feed_encoder(self.ticks)
             self.motor.poll(self.t)
             self.thalamus.poll(self.t)
             self.core.step(self.t)

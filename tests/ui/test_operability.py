@@ -29,7 +29,7 @@ def emulated_boards(tmp_path):
 @pytest.mark.slow
 def test_run_check_identifies_both_boards_and_prints_their_config(emulated_boards, tmp_path):
     cfg = tmp_path / "daemon.toml"
-    cfg.write_text("[boards.thalamus]\nmedian_window = 5\n[timeouts]\nsonar_loss_s = 0.4\n")
+    cfg.write_text("[boards.thalamus]\nmedian_window = 5\n[timeouts]\nsonar_loss_s = 0.25\n")
     jlog = tmp_path / "daemon.jsonl"
     proc = eeec("run", "--thalamus", emulated_boards.thalamus_path, "--motor", emulated_boards.motor_path,
                 "--config", str(cfg), "--check", "--log-file", str(jlog))
@@ -48,7 +48,7 @@ def test_run_check_identifies_both_boards_and_prints_their_config(emulated_board
     assert timeout.split()[1] == "250"
     # the operator log: connects and identify on stderr, the same as JSON lines in the file
     assert "INFO    eeec.daemon identified: thalamus" in err and "identified: motor" in err
-    assert "sonar_loss_s = 0.4 (default 0.3)" in err
+    assert "sonar_loss_s = 0.25 (default 0.3)" in err
     records = [json.loads(ln) for ln in jlog.read_text().splitlines()]
     events = {r.get("event") for r in records}
     assert {"config_loaded", "config_value", "connect", "identified"} <= events

@@ -61,13 +61,15 @@ class SpeedController:
         permille = max(1, round(level * self.cfg.brake_permille))
         return Actuation(mode, 0, permille, 0.0)
 
-    def drive(self, accel_mps2: float, measured_mps: float, t: float) -> Actuation:
+    def drive(self, accel_mps2: float, measured_mps: float, t: float, cap_mps: float | None = None) -> Actuation:
+        """`cap_mps`: a speed limit below max_speed_mps for this tick (the daemon's creep)."""
         cfg = self.cfg
+        top = cfg.max_speed_mps if cap_mps is None else min(cfg.max_speed_mps, cap_mps)
         if self._resume:
             self.reset(measured_mps)
         dt = 0.0 if self._last_t is None else _clamp(t - self._last_t, 0.0, 0.5)
         self._last_t = t
-        self.target_mps = _clamp(self.target_mps + accel_mps2 * dt, 0.0, cfg.max_speed_mps)
+        self.target_mps = _clamp(self.target_mps + accel_mps2 * dt, 0.0, top)
         # anti-windup: a target far ahead of a vehicle that cannot follow only stores error
         self.target_mps = _clamp(self.target_mps, 0.0, measured_mps + cfg.max_lead_mps)
         if accel_mps2 <= 0.0:
@@ -94,7 +96,7 @@ class SpeedController:
             self.integral = 0.0
         return Actuation(MODE_DRIVE, int(throttle), 0, self.target_mps)
 
-    def actuate(self, command: Command, measured_mps: float, t: float) -> Actuation:
+    def actuate(self, command: Command, measured_mps: float, t: float, cap_mps: float | None = None) -> Actuation:
         if command.brake > 0 or command.emergency:
             return self.brake(command, measured_mps)
-        return self.drive(command.accel_mps2, measured_mps, t)
+        return self.drive(command.accel_mps2, measured_mps, t, cap_mps)

@@ -16,44 +16,87 @@ from typing import Any
 from . import board_rules
 
 
+# the prototype's limits (sim_bench/vehicle.py, scenarios): a setting beyond them is refused
+PLATFORM_TOP_SPEED_MPS = 3.0
+PLATFORM_FULL_BRAKE_MPS2 = 7.85
+
+
 class ConfigError(ValueError):
     """An invalid daemon configuration; the message names the key and the value."""
 
 
 @dataclass(frozen=True)
 class Timeouts:
-    sonar_loss_s: float = 0.3        # no valid SonarReadings for this long -> brake
-    motor_status_loss_s: float = 0.5  # no MotorStatus for this long -> the motor link is stale
+    # no fresh front measurement (a front ping the sensor answered) for this long -> brake. At
+    # most 0.3 s: three front pings (the front is pinged every ~100 ms), 0.9 m at 3 m/s
+    sonar_loss_s: float = 0.3
+    motor_status_loss_s: float = 0.3  # no MotorStatus for this long -> the motor link is stale (6 reports)
     identify_s: float = 2.0          # time a board gets to answer Identify
     # a link that is up but has sent nothing for this long is dropped and reopened (the boards
-    # stream: sonar frames at ~30 Hz, MotorStatus at 20 Hz, a heartbeat every second)
+    # stream: sonar frames at ~30 Hz, MotorStatus at 20 Hz, a heartbeat every 100 ms)
     link_silence_s: float = 0.5
     # opening a Mega's USB port resets it (DTR) into the stk500v2 bootloader for ~1 s, and any
     # byte sent in that window keeps it there: nothing is written until this has passed (ports
     # that do not reset on open, such as the virtual bench's cables, skip the wait)
     boot_wait_s: float = 1.5
-    # a wheel encoder that gives no tick for this long while the motor is driven at
-    # encoder_min_permille or more has failed (a broken wire, a slipped disk): the speed loop
-    # would read standstill and drive harder, so the daemon stops until the board is reset.
-    # Long enough for a start from standstill (the prototype creeps at 0.03 m/s, 3 ticks in
-    # 0.5 s, at 120-260 permille); 0 permille turns the check off (a car without an encoder)
-    encoder_silence_s: float = 1.0
-    encoder_min_permille: int = 120
+    # the wheel encoder (daemon/encoder.py). No tick for encoder_silence_s while the motor is
+    # driven (any level), or while the vehicle rolled at creep speed or more unbraked, makes the
+    # speed unknown: it is taken as the worst plausible one. A vehicle that was moving at creep
+    # speed or more cannot stop ticking unbraked (a tick is ~16 mm: 53 ms at 0.3 m/s): that is
+    # a dead encoder, stopped at once (fault to brake <= encoder_silence_s + one MotorStatus).
+    # Starting from standstill, a throttle of encoder_min_permille or more with no tick for
+    # encoder_start_s is one too (the prototype starts in ~0.5 s at 120-260 permille).
+    encoder_silence_s: float = 0.2
+    encoder_start_s: float = 1.0
+    encoder_min_permille: int = 100
     heartbeat_period_s: float = 0.1  # host heartbeat to both boards
     command_period_s: float = 0.1    # re-send the current command at least this often
     # FearState to the motor board's fear indicator: on every level change and at least this
     # often (the firmware shows "stale" after 1 s without one); controllers without a fear
     # level send none
     fear_state_period_s: float = 0.2
-    fresh_frames_to_rearm: int = 3   # consecutive valid sonar frames before re-arming
+    # consecutive fresh front measurements (front pings the sensor answered; side frames do not
+    # count) before re-arming after a stop, a reconnect or a thalamus reset. 3 pings (~0.3 s):
+    # the thalamus's median window (3) then holds only readings taken after the event, and the
+    # percept's closing-speed fit has its 3 samples (min_samples)
+    front_pings_to_rearm: int = 3
     # commands the motor firmware must see after a trip before it accepts a rearm
     # (its Failsafe rearm_min_commands, default 3)
     rearm_min_commands: int = 3
     # what a stale link/lost data commands: emergency_stop (PWM off at once, full brake)
-    # or brake (the firmware's comfort ramp-down, then the brake)
+    # or brake (full brake level; the motor board never ramps a brake: issue 21)
     loss_brake_mode: str = "emergency_stop"
 
 
+@dataclass(frozen=True)
+class SafetyCfg:
+    """The daemon's own envelope: unknown means unknown (docs/daemon-safety.md).
+
+    Platform numbers (the prototype, sim_bench/vehicle.py): top speed 3 m/s, full brake
+    ~7.85 m/s^2. Stopping distance = speed x reaction_s + speed^2 / (2 brake_decel_mps2)
+    + margin_m: 1.7 m at 3 m/s with the defaults."""
+
+    # the deceleration counted on (below the platform's 7.85 m/s^2 full brake: wet roads, wear)
+    brake_decel_mps2: float = 6.0
+    # host reaction: a front ping's age (<= 100 ms) + a command's transit and the board's step
+    reaction_s: float = 0.2
+    margin_m: float = 0.2
+    # creep: the speed held while the front sensor hears nothing (no echo since power-on or for
+    # no_echo_creep_s), the range in force is short of the stopping distance, or the speed is
+    # unknown. 0.3 m/s: stopping distance 0.27 m (mostly margin), a walking-pace touch at worst
+    creep_mps: float = 0.3
+    # how long "nothing heard" may last at speed: the last heard echo showed the road to range_mm
+    # (5 m); at 3 m/s 1 s covers 3 m, leaving 2 m >= the 1.7 m stopping distance
+    no_echo_creep_s: float = 1.0
+    # a sonar whose value stays the same to the millimetre over this many fresh front pings
+    # while the odometer moves frozen_travel_m or more contradicts odometry: a fault
+    frozen_pings: int = 8
+    frozen_travel_m: float = 0.2
+
+    def stopping_distance_m(self, speed_mps: float) -> float:
+        """Reaction + braking distance + margin at `speed_mps`."""
+        v = max(0.0, speed_mps)
+        return v * self.reaction_s + v * v / (2.0 * self.brake_decel_mps2) + self.margin_m
 @dataclass(frozen=True)
 class Reconnect:
     backoff_initial_s: float = 0.1
@@ -129,6 +172,7 @@ class DaemonConfig:
     reconnect: Reconnect = field(default_factory=Reconnect)
     speed_loop: SpeedLoop = field(default_factory=SpeedLoop)
     percept: PerceptCfg = field(default_factory=PerceptCfg)
+    safety: SafetyCfg = field(default_factory=SafetyCfg)
     log: LogCfg = field(default_factory=LogCfg)
     boards: BoardSettings = field(default_factory=BoardSettings)
     v2v: V2VCfg = field(default_factory=V2VCfg)
@@ -141,17 +185,19 @@ _CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
 
 # (section, key) -> (minimum, maximum) inclusive; None = unbounded
 _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
-    ("timeouts", "sonar_loss_s"): (0.02, 10.0),
-    ("timeouts", "motor_status_loss_s"): (0.02, 10.0),
+    # safety timeouts: at most what the platform's stopping distance allows (issue 21 part 4)
+    ("timeouts", "sonar_loss_s"): (0.02, 0.3),
+    ("timeouts", "motor_status_loss_s"): (0.02, 0.3),
     ("timeouts", "identify_s"): (0.05, 60.0),
-    ("timeouts", "link_silence_s"): (0.05, 60.0),
+    ("timeouts", "link_silence_s"): (0.05, 0.5),
     ("timeouts", "boot_wait_s"): (0.0, 10.0),
-    ("timeouts", "encoder_silence_s"): (0.05, 10.0),
-    ("timeouts", "encoder_min_permille"): (0, 1000),
-    ("timeouts", "heartbeat_period_s"): (0.01, 5.0),
+    ("timeouts", "encoder_silence_s"): (0.05, 0.3),    # fault to brake <= 300 ms
+    ("timeouts", "encoder_start_s"): (0.2, 1.0),
+    ("timeouts", "encoder_min_permille"): (1, 1000),   # never off; at most the creep throttle (below)
+    ("timeouts", "heartbeat_period_s"): (0.01, 0.5),
     ("timeouts", "command_period_s"): (0.01, 0.24),  # below the firmware's 250 ms failsafe
     ("timeouts", "fear_state_period_s"): (0.02, 0.9),  # below the firmware's 1 s stale display
-    ("timeouts", "fresh_frames_to_rearm"): (1, 100),
+    ("timeouts", "front_pings_to_rearm"): (3, 100),
     ("timeouts", "rearm_min_commands"): (1, 100),
     ("reconnect", "backoff_initial_s"): (0.01, 10.0),
     ("reconnect", "backoff_max_s"): (0.01, 60.0),
@@ -160,7 +206,7 @@ _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     ("speed_loop", "kp_permille_per_mps"): (0.0, 1e5),
     ("speed_loop", "ki_permille_per_m"): (0.0, 1e5),
     ("speed_loop", "integrator_limit_permille"): (0.0, 1000.0),
-    ("speed_loop", "max_speed_mps"): (0.0, 50.0),
+    ("speed_loop", "max_speed_mps"): (0.0, PLATFORM_TOP_SPEED_MPS),
     ("speed_loop", "throttle_min_permille"): (-1000, 0),
     ("speed_loop", "throttle_max_permille"): (0, 1000),
     ("speed_loop", "max_lead_mps"): (0.0, 50.0),
@@ -171,14 +217,25 @@ _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     ("percept", "jump_m"): (0.01, 100.0),
     ("percept", "agreement_tolerance_m"): (0.001, 100.0),
     ("percept", "new_object_agreement"): (0.0, 1.0),
-    ("percept", "max_range_m"): (0.1, 100.0),
+    ("percept", "max_range_m"): (0.1, 100.0),   # and at least the stopping distance (below)
     ("percept", "ego_window_s"): (0.05, 5.0),
+    ("safety", "brake_decel_mps2"): (1.0, PLATFORM_FULL_BRAKE_MPS2),
+    ("safety", "reaction_s"): (0.1, 1.0),
+    ("safety", "margin_m"): (0.1, 2.0),
+    ("safety", "creep_mps"): (0.05, 0.5),
+    ("safety", "no_echo_creep_s"): (0.1, 1.0),
+    ("safety", "frozen_pings"): (3, 20),
+    ("safety", "frozen_travel_m"): (0.05, 1.0),
     ("log", "status_period_s"): (0.01, 60.0),
     ("v2v", "port"): (1, 65535),
     ("v2v", "ttl"): (0, 255),
     ("v2v", "vehicle_id"): (0, 0xFFFFFFFF),
     ("v2v", "rate_hz"): (0.1, 50.0),
 }
+
+# keys that were renamed: an old config file gets told the new name
+_RENAMED = {("timeouts", "fresh_frames_to_rearm"): "front_pings_to_rearm (it counts front pings now, "
+                                                   "not frames: one front ping is three frames)"}
 
 
 def _check_value(section: str, key: str, value: Any, default: Any) -> Any:
@@ -268,6 +325,41 @@ def _boards(table: Any) -> BoardSettings:
     return BoardSettings(**out)
 
 
+# the motor board settings the daemon will not send (issue 21 part 4): a slower ramp-down or a
+# longer command timeout lets a lost host drive on; the board's own ranges are messages.toml's
+MOTOR_RAMP_DOWN_MIN = 2000       # permille/s: full throttle to 0 in 0.5 s at most
+MOTOR_COMMAND_TIMEOUT_MAX = 250  # ms
+
+
+def _check_safety(cfg: DaemonConfig) -> None:
+    """Settings that pass every range but together leave the vehicle unsafe are refused."""
+    sl, sf, to = cfg.speed_loop, cfg.safety, cfg.timeouts
+    creep_throttle = sf.creep_mps / sl.motor_mps_per_permille + sl.deadband_permille
+    if to.encoder_min_permille > creep_throttle:
+        raise ConfigError(f"[timeouts] encoder_min_permille = {to.encoder_min_permille}: above the creep "
+                          f"throttle ({creep_throttle:.0f} permille for creep_mps {sf.creep_mps:g}): the encoder "
+                          f"check would be off above creep speed")
+    need_m = sf.stopping_distance_m(sl.max_speed_mps)
+    if cfg.percept.max_range_m < need_m:
+        raise ConfigError(f"[percept] max_range_m = {cfg.percept.max_range_m!r}: shorter than the stopping "
+                          f"distance at max_speed_mps {sl.max_speed_mps:g} ({need_m:.2f} m): an echo the "
+                          f"vehicle must brake for would read as nothing ahead")
+    from eeec.protocol import CONFIG_KEYS, ConfigKey
+
+    thalamus = dict(cfg.boards.thalamus)
+    rng = thalamus.get("sonar_max_range_mm", CONFIG_KEYS[ConfigKey.SONAR_MAX_RANGE_MM].default)
+    if rng < need_m * 1000.0:
+        raise ConfigError(f"[boards.thalamus] sonar_max_range_mm = {rng}: shorter than the stopping distance "
+                          f"at max_speed_mps {sl.max_speed_mps:g} ({need_m * 1000:.0f} mm)")
+    motor = dict(cfg.boards.motor)
+    if motor.get("ramp_down_permille_per_s", MOTOR_RAMP_DOWN_MIN) < MOTOR_RAMP_DOWN_MIN:
+        raise ConfigError(f"[boards.motor] ramp_down_permille_per_s = {motor['ramp_down_permille_per_s']}: "
+                          f"below {MOTOR_RAMP_DOWN_MIN} (a lost host's throttle must fall in 0.5 s)")
+    if motor.get("command_timeout_ms", 0) > MOTOR_COMMAND_TIMEOUT_MAX:
+        raise ConfigError(f"[boards.motor] command_timeout_ms = {motor['command_timeout_ms']}: above "
+                          f"{MOTOR_COMMAND_TIMEOUT_MAX} ms (the board must stop a vehicle nobody commands)")
+
+
 def config_from_dict(data: dict[str, Any]) -> DaemonConfig:
     """Builds a DaemonConfig from parsed TOML, validating every key."""
     base = DaemonConfig()
@@ -286,12 +378,15 @@ def config_from_dict(data: dict[str, Any]) -> DaemonConfig:
         changes = {}
         for key, value in table.items():
             if key not in known:
+                if (section, key) in _RENAMED:
+                    raise ConfigError(f"[{section}] {key} = {value!r}: renamed to {_RENAMED[section, key]}")
                 raise ConfigError(f"[{section}] {key} = {value!r}: unknown key "
                                   f"(known: {', '.join(known)})")
             changes[key] = _check_value(section, key, value, known[key])
         updates[section] = dataclasses.replace(current, **changes)
     cfg = dataclasses.replace(base, **updates)
     _check_v2v(cfg.v2v)
+    _check_safety(cfg)
     rc = cfg.reconnect
     if rc.backoff_max_s < rc.backoff_initial_s:
         raise ConfigError(f"[reconnect] backoff_max_s = {rc.backoff_max_s!r}: "

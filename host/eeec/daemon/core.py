@@ -8,11 +8,20 @@ Drive states (the motor board is only ever driven in RUNNING):
            sent; the state waits for a MotorStatus that postdates it and is armed
   RUNNING  every sonar frame produces a drive or brake command from the controller
 
-Anything that makes the data stale (no valid front echo for sonar_loss_s, a
-disconnect, motor status lost, a failsafe the host did not ask for) sends a
-brake at once, logs why and drops back to WAITING; the links reconnect with
-backoff on their own, and driving resumes only after fresh valid data and a
-successful re-arm.
+Anything that makes the data stale (no fresh front measurement for sonar_loss_s,
+a disconnect, motor status lost, a failsafe the host did not ask for, a dead wheel
+encoder, a front reading that contradicts odometry) sends a brake at once, logs why
+and drops back to WAITING; the links reconnect with backoff on their own, and driving
+resumes only after `front_pings_to_rearm` fresh front pings and a successful re-arm.
+Freshness is judged per front measurement (daemon/front.py): side frames never
+refresh the front.
+
+While RUNNING the daemon's own guards clip the controller (unknown means unknown):
+  creep       the speed is held to safety.creep_mps while the front has heard no echo
+              since the thalamus booted or for no_echo_creep_s, the range in force is short
+              of the stopping distance, or the speed is unknown (daemon/encoder.py)
+  permanence  an object that vanished while close is dead-reckoned with the odometer;
+              at the stopping distance the daemon brakes
 
 `DaemonCore` is the whole of that logic as a step function: `step(now, items)`
 takes the frames that arrived (as `Inbound` items) and the time, sends the
@@ -24,6 +33,7 @@ clock, and a loop that calls `step` whenever frames arrive or 10 ms pass.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import queue
@@ -38,16 +48,19 @@ from eeec.controller import log_columns
 from eeec.v2v.codec import FearMessage
 
 from . import board_rules, wire
-from .actuation import MODE_BRAKE, MODE_EMERGENCY, MODE_REARM, Actuation, SpeedController
+from .actuation import MODE_BRAKE, MODE_DRIVE, MODE_EMERGENCY, MODE_REARM, Actuation, SpeedController
 from .config import DaemonConfig
+from .encoder import EncoderWatch
+from .front import ALIVE, FrontWatch
 from .percept import EgoSpeed, PerceptBuilder, SonarFrame
 from .ports import Inbound, PortFactory
 from .status import StatusLine
 from .supervisor import UP, IdentityMismatch, LinkSupervisor, Note
 
 WAITING, ARMING, RUNNING = "waiting", "arming", "running"
-# out_of_range = nothing ahead, too_close = an object in the sonar's blind zone: both valid data
-VALID_FRONT = ("ok", "out_of_range", "too_close")
+# guards: what the daemon's own envelope did to this tick's command
+GUARD_NONE, GUARD_CREEP, GUARD_PERMANENCE = "", "creep", "permanence"
+LOCKED_RETRY_S = 0.25   # a setting the thalamus refused as locked is sent again this often
 
 
 def _echo_m(distance_m: float, status: str) -> float | None:
@@ -56,7 +69,7 @@ REARM_RETRY_S = 0.3
 _log = logging.getLogger("eeec.daemon")
 # events an operator must see (the rest are INFO: connects, identify, config, arming)
 _WARN_EVENTS = frozenset({"disconnect", "open_failed", "failsafe", "stop", "encoder_fault", "board_reset",
-                          "identity_mismatch"})
+                          "identity_mismatch", "front_fault", "creep", "permanence", "config_locked"})
 
 
 class DaemonCore:
@@ -89,8 +102,15 @@ class DaemonCore:
         self.sonar_clock = wire.Unwrapper(1 << 32, 1e-6)
         self.motor_clock = wire.Unwrapper(1 << 32, 1e-3)
         self.state = WAITING
-        self.fresh_frames = 0
-        self.last_valid_sonar = -math.inf
+        self.front = FrontWatch(cfg.safety)
+        self.encoder = EncoderWatch(cfg)
+        self.last_valid_sonar = -math.inf   # host time of the newest fresh front measurement
+        self.creep = ""                  # why the speed is held to creep ("" = it is not)
+        self.guard = GUARD_NONE          # what the daemon's guards did to the last command
+        self.permanence_gap: float | None = None   # dead-reckoned gap to a vanished object
+        self.front_fault = ""            # the front contradicts odometry (latched until it moves)
+        self.locked_settings: dict[str, int] = {}  # thalamus settings refused as locked: resent
+        self._locked_t = -math.inf
         self.motor_status: wire.MotorState | None = None
         self.motor_status_t = -math.inf
         self.command_seq = 0
@@ -102,8 +122,6 @@ class DaemonCore:
         self.running_since_seq = 0
         self.emergency_latched = False   # we asked for emergency_stop: failsafe expected
         self.encoder_fault = False       # latched until the motor board reconnects or reboots
-        self._odo_ref: float | None = None
-        self._odo_t = -math.inf
         self.fear_level = 0              # the level FearState carries (0 until a controller gives one)
         self.fear_intensity = 0.0
         self.fear_known = False          # the controller has a fear level (baselines have none: no FearState)
@@ -190,14 +208,17 @@ class DaemonCore:
             self.commands_since_trip = 0
         self._to_waiting(f"{role} link lost", sensors_stale=role == "thalamus")
 
-    def _to_waiting(self, why: str, sensors_stale: bool = False) -> None:
+    def _to_waiting(self, why: str, sensors_stale: bool = False, emergency: bool = False) -> None:
         if sensors_stale:
-            self.fresh_frames = 0     # driving resumes only after new consecutive valid frames
+            self.front.alive_pings = 0   # driving resumes only after new consecutive front pings
         if self.state != WAITING:
             self._event("stop", why)
             self.state = WAITING
             self.rearm_seq = None
-            self._send_motor(self._safety_brake(), self.now)
+            brake = self._safety_brake()
+            if emergency:
+                brake = Actuation(MODE_EMERGENCY, 0, 1000, 0.0)
+            self._send_motor(brake, self.now)
 
     # ------------------------------------------------------------------ inbound
     def _handle(self, item: Inbound) -> None:
@@ -230,8 +251,26 @@ class DaemonCore:
             self._on_motor_status(msg, item.t_rx)
         elif isinstance(msg, wire.ConfigAck):
             self._event("config", f"{item.role}: {msg.key} = {msg.value} ({msg.status})")
+            if item.role == "thalamus":
+                self._on_thalamus_config(msg)
         elif isinstance(msg, wire.BoardEvent):
             self._event("board_event", f"{item.role}: {msg.code} detail={msg.detail}")
+
+    def _on_thalamus_config(self, ack: "wire.ConfigAck") -> None:
+        """A setting the thalamus refused as locked (the motor board still says armed) is sent
+        again until it takes; the daemon does not arm on the board's defaults meanwhile."""
+        wanted = dict(self.cfg.boards.thalamus)
+        if ack.key not in wanted:
+            return
+        if ack.status == "locked":
+            if ack.key not in self.locked_settings:
+                self._event("config_locked", f"thalamus refused {ack.key} = {wanted[ack.key]} (locked while "
+                                             f"armed): the motor board is put in failsafe and it is sent again")
+            self.locked_settings[ack.key] = wanted[ack.key]
+            if self.motor_status is not None and not self.motor_status.failsafe and self.motor.writable:
+                self._to_waiting("thalamus settings locked", emergency=True)
+        elif ack.status == "ok":
+            self.locked_settings.pop(ack.key, None)
 
     def _board_fresh(self, role: str, rebooted: bool) -> None:
         """Forget the state built from a board's earlier life (its clock, its data)."""
@@ -242,7 +281,7 @@ class DaemonCore:
             self.motor_clock = wire.Unwrapper(1 << 32, 1e-3)
             self.motor_status = None
             self.encoder_fault = False
-            self._odo_ref = None
+            self.encoder.reset()
             if rebooted:
                 # the motor board rebooted under us: it is in failsafe again
                 self._to_waiting("motor board reset")
@@ -250,31 +289,24 @@ class DaemonCore:
             self.builder.reset()
             self.sonar_clock = wire.Unwrapper(1 << 32, 1e-6)
             self.controller.reset()
-            self.fresh_frames = 0
+            self.front.reset()
+            self.front_fault = ""
+            self.locked_settings.clear()
             if rebooted:
-                self._to_waiting("thalamus board reset", sensors_stale=True)
+                # its settings are lost and locked while the motor board says armed: emergency
+                # stop (failsafe), then the settings again (on the Identify), then N fresh pings
+                self._to_waiting("thalamus board reset", sensors_stale=True, emergency=True)
             self._event("state_reset", f"{role}: percept and controller state reset")
-
-    def _check_encoder(self, st: wire.MotorState, t_rx: float) -> None:
-        """The motor driven hard enough to turn the wheel, and not one encoder tick: a dead encoder."""
-        to = self.cfg.timeouts
-        if self.state != RUNNING or to.encoder_min_permille <= 0 or abs(st.applied_permille) < to.encoder_min_permille \
-                or st.brake_applied:
-            self._odo_ref = None
-            return
-        if self._odo_ref is None or st.odometer_m != self._odo_ref:
-            self._odo_ref, self._odo_t = st.odometer_m, t_rx
-        elif t_rx - self._odo_t > to.encoder_silence_s:
-            self.encoder_fault = True
-            self._odo_ref = None
-            self._event("encoder_fault", f"no wheel encoder tick for {(t_rx - self._odo_t) * 1000:.0f} ms at "
-                                         f"{st.applied_permille} permille: stopped until the motor board resets")
-            self._to_waiting("wheel encoder silent")
 
     def _on_motor_status(self, st: wire.MotorState, t_rx: float) -> None:
         self.motor_status, self.motor_status_t = st, t_rx
-        self._check_encoder(st, t_rx)
-        self.ego_speed = self.ego.update(self.motor_clock.unwrap(st.board_time_raw), st.odometer_m, st.speed_mps)
+        estimate = self.ego.update(self.motor_clock.unwrap(st.board_time_raw), st.odometer_m, st.speed_mps)
+        fault = self.encoder.update(st, t_rx, estimate)
+        self.ego_speed = self.encoder.speed_mps   # unknown speed: the worst plausible one
+        if fault and self.state == RUNNING and not self.encoder_fault:
+            self.encoder_fault = True
+            self._event("encoder_fault", f"{fault}: stopped until the motor board resets")
+            self._to_waiting("wheel encoder silent")
         seq_after = (lambda s: s is not None and wire.seq_newer_or_equal(st.last_command_seq, s))
         if self.state == ARMING and seq_after(self.rearm_seq):
             if not st.failsafe:
@@ -296,19 +328,28 @@ class DaemonCore:
 
     def _on_sonar(self, s: wire.Sonar, t_rx: float) -> None:
         self.tick += 1
-        valid = s.front_status in VALID_FRONT
         board_t = self.sonar_clock.unwrap(s.timestamp_raw)
         ego = self.ego_speed if self.motor_status is not None else 0.0
+        odometer = self.motor_status.odometer_m if self.motor_status is not None else None
+        fresh = self.front.frame(s, t_rx, odometer, ego)   # a new front measurement in this frame
+        valid = fresh and s.front_status in ALIVE
+        if valid:
+            self.last_valid_sonar = self.front.last_alive_t
         frame = SonarFrame(board_t, _echo_m(s.front_m, s.front_status), _echo_m(s.left_m, s.left_status),
                            _echo_m(s.right_m, s.right_status),
-                           front_fresh=s.front_fresh, front_clear=s.front_status == "out_of_range",
+                           front_fresh=fresh, front_clear=s.front_status == "out_of_range",
                            left_fresh=s.left_fresh, right_fresh=s.right_fresh)
         percept = self.builder.update(frame, ego)
-        if valid:
-            self.last_valid_sonar = t_rx
-            self.fresh_frames += 1
-        else:
-            self.fresh_frames = 0
+        self.permanence_gap = self.front.dead_reckoned_gap(odometer)
+        if self.permanence_gap is not None and (percept.front_m is None or percept.front_m > self.permanence_gap):
+            # a vanished object is where odometry puts it, closing at our speed: not a clear road
+            percept = dataclasses.replace(percept, front_m=self.permanence_gap, closing_speed_mps=max(ego, 0.0),
+                                          confidence=min(percept.confidence, 0.5))
+        if self.front.fault != self.front_fault:
+            self.front_fault = self.front.fault
+            if self.front_fault:
+                self._event("front_fault", f"the front sonar contradicts odometry: {self.front_fault}")
+                self._to_waiting("front sonar fault", sensors_stale=True)
         decision = self.controller.step(percept, t_rx)
         fear_changed = self._take_fear(decision)
         act = self._actuation(decision, ego, t_rx)
@@ -321,7 +362,9 @@ class DaemonCore:
 
     # ------------------------------------------------------------------ decisions
     def _actuation(self, decision: Decision, ego: float, t: float) -> Actuation:
+        self._update_creep(t)
         if self.state != RUNNING:
+            self.guard = GUARD_NONE
             return self._safety_brake() if self.state == WAITING else self._hold_brake()
         cmd: Command = decision.command
         if self.emergency_latched and not cmd.emergency:
@@ -330,14 +373,38 @@ class DaemonCore:
             self.state = WAITING
             self.emergency_latched = False
             return self._hold_brake()
-        act = self.speed.actuate(cmd, ego, t)
+        sf = self.cfg.safety
+        gap = self.permanence_gap
+        if gap is not None and gap <= sf.stopping_distance_m(ego) and not (cmd.brake > 0 or cmd.emergency):
+            # a vanished object, dead-reckoned to the stopping distance: brake whatever the controller says
+            if self.guard != GUARD_PERMANENCE:
+                self._event("permanence", f"a vanished object dead-reckoned {gap:.2f} m ahead at {ego:.2f} m/s: "
+                                          f"braking")
+            self.guard = GUARD_PERMANENCE
+            return self.speed.brake(Command(0.0, brake=1.0), ego)
+        cap = sf.creep_mps if self.creep else None
+        act = self.speed.actuate(cmd, ego, t, cap)
+        self.guard = GUARD_NONE
+        if cap is not None and act.mode == MODE_DRIVE:
+            self.guard = GUARD_CREEP
+            if ego > cap + self.cfg.speed_loop.hold_tolerance_mps:
+                act = self.speed.brake(Command(0.0, brake=1.0), ego)   # too fast for what is known
         if act.mode == MODE_EMERGENCY:
             self.emergency_latched = True
         return act
 
+    def _update_creep(self, now: float) -> None:
+        why = self.front.creep_reason(now, self.cfg.speed_loop.max_speed_mps)
+        if not why and self.encoder.unknown:
+            why = "the speed is unknown (wheel encoder silent)"
+        if bool(why) != bool(self.creep):
+            self._event("creep", f"speed held to {self.cfg.safety.creep_mps:g} m/s: {why}" if why else
+                        "creep limit lifted")
+        self.creep = why
+
     def _safety_brake(self) -> Actuation:
-        mode = self.cfg.timeouts.loss_brake_mode
-        return Actuation(mode, 0, self.cfg.speed_loop.brake_permille, 0.0)
+        # always the full brake: a safety brake is never weaker than the emergency stop's
+        return Actuation(self.cfg.timeouts.loss_brake_mode, 0, 1000, 0.0)
 
     def _hold_brake(self) -> Actuation:
         return Actuation(MODE_BRAKE, 0, self.cfg.speed_loop.brake_permille, 0.0)
@@ -348,8 +415,10 @@ class DaemonCore:
     def _maybe_arm(self, now: float) -> None:
         if self.state != WAITING or not self.motor.up or self.motor_status is None or self.encoder_fault:
             return
-        if self.fresh_frames < self.cfg.timeouts.fresh_frames_to_rearm:
+        if self.front.alive_pings < self.cfg.timeouts.front_pings_to_rearm or self.front_fault:
             return
+        if self.locked_settings:
+            return   # the thalamus still runs on settings other than ours
         if now - self.motor_status_t > self.cfg.timeouts.motor_status_loss_s:
             return
         if self.commands_since_trip < self.cfg.timeouts.rearm_min_commands:
@@ -384,10 +453,13 @@ class DaemonCore:
 
     def _periodic(self, now: float) -> None:
         to = self.cfg.timeouts
-        if self.state in (RUNNING, ARMING) and now - self.last_valid_sonar > to.sonar_loss_s:
-            self.fresh_frames = 0
-            age = now - self.last_valid_sonar
-            self._to_waiting(f"no valid sonar data for {age * 1000:.0f} ms", sensors_stale=True)
+        if self.state in (RUNNING, ARMING) and now - self.front.last_alive_t > to.sonar_loss_s:
+            age = now - self.front.last_alive_t
+            self._to_waiting(f"no fresh front measurement for {age * 1000:.0f} ms", sensors_stale=True)
+        if self.locked_settings and self.thalamus.up and now - self._locked_t >= LOCKED_RETRY_S:
+            self._locked_t = now
+            for key, value in board_rules.send_order("thalamus", tuple(self.locked_settings.items())):
+                self._notes(self.thalamus.send(wire.config_set(key, value), now))
         if self.state == RUNNING and now - self.motor_status_t > to.motor_status_loss_s:
             self._to_waiting(f"no MotorStatus for {(now - self.motor_status_t) * 1000:.0f} ms")
         if self.motor.writable and now - self.last_command_t >= to.command_period_s:
@@ -483,6 +555,11 @@ class DaemonCore:
             "motor_failsafe": (None if self.motor_status is None else
                                (self.motor_status.failsafe_reason if self.motor_status.failsafe else "armed")),
             "latency_ms": (t_sent - t_rx) * 1000.0,
+            "envelope_rule": None if self.motor_status is None else self.motor_status.envelope_rule,
+            "envelope_gap_mm": (None if self.motor_status is None or self.motor_status.envelope_gap_m is None
+                                else round(self.motor_status.envelope_gap_m * 1000)),
+            "guard": self.guard, "creep": self.creep, "speed_unknown": int(self.encoder.unknown),
+            "permanence_gap_m": self.permanence_gap,
         }
         details = decision.details
         for key in self._detail_columns:

@@ -58,6 +58,11 @@ class Sonar:
     front_fresh: bool
     left_fresh: bool = True
     right_fresh: bool = True
+    # time from each sensor's newest reading to this frame (0 = fresh; None = none since boot)
+    front_age_s: float | None = 0.0
+    left_age_s: float | None = 0.0
+    right_age_s: float | None = 0.0
+    range_m: float = 0.0     # sonar_max_range_mm in force: nothing is known beyond it (0: not said)
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,9 @@ class MotorState:
     command_age_ms: int
     last_command_seq: int
     odometer_m: float = 0.0
+    envelope_rule: str = "none"        # the board's safety-envelope rule clipping the request now
+    envelope_gap_m: float | None = None  # the front gap the envelope works with (None: unknown)
+    front_age_s: float | None = None   # age of the board's newest valid front reading (None: none)
 
 
 @dataclass(frozen=True)
@@ -93,6 +101,12 @@ class Beat:
 
 _FRONT, _LEFT, _RIGHT = int(proto.SonarMask.FRONT), int(proto.SonarMask.LEFT), int(proto.SonarMask.RIGHT)
 _BRAKE_APPLIED, _FAILSAFE = int(proto.BrakeState.APPLIED), int(proto.FailsafeState.FAILSAFE)
+NONE_SINCE_BOOT = 65535   # a u16 age or gap field's "none / unknown"
+
+
+def _age_s(ms: int) -> float | None:
+    ms = int(ms)
+    return None if ms >= NONE_SINCE_BOOT else ms / 1000.0
 
 
 def decode(msg: Any) -> Identity | Sonar | MotorState | BoardEvent | ConfigAck | Beat | None:
@@ -102,12 +116,17 @@ def decode(msg: Any) -> Identity | Sonar | MotorState | BoardEvent | ConfigAck |
         return Sonar(int(msg.timestamp_us), msg.front_mm / 1000.0, msg.left_mm / 1000.0,
                      msg.right_mm / 1000.0, _name(msg.front_status, proto.SonarStatus),
                      _name(msg.left_status, proto.SonarStatus), _name(msg.right_status, proto.SonarStatus),
-                     bool(fresh & _FRONT), bool(fresh & _LEFT), bool(fresh & _RIGHT))
+                     bool(fresh & _FRONT), bool(fresh & _LEFT), bool(fresh & _RIGHT),
+                     _age_s(msg.front_age_ms), _age_s(msg.left_age_ms), _age_s(msg.right_age_ms),
+                     msg.range_mm / 1000.0)
     if isinstance(msg, proto.MotorStatus):
         return MotorState(int(msg.board_time_ms), msg.wheel_speed_mm_s / 1000.0, int(msg.applied_permille),
                           int(msg.brake_state) == _BRAKE_APPLIED, int(msg.failsafe_state) == _FAILSAFE,
                           _name(msg.failsafe_reason, proto.FailsafeReason),
-                          int(msg.command_age_ms), int(msg.last_command_seq), msg.odometer_mm / 1000.0)
+                          int(msg.command_age_ms), int(msg.last_command_seq), msg.odometer_mm / 1000.0,
+                          _name(msg.envelope_rule, proto.EnvelopeRule),
+                          None if int(msg.envelope_gap_mm) >= NONE_SINCE_BOOT else msg.envelope_gap_mm / 1000.0,
+                          _age_s(msg.front_age_ms))
     if isinstance(msg, proto.Identify):
         return Identity(_name(msg.role, proto.BoardRole), f"{msg.fw_major}.{msg.fw_minor}.{msg.fw_patch}",
                         int(msg.build_id), int(msg.schema_hash), _name(msg.reset_cause, proto.ResetCause))

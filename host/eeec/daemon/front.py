@@ -1,0 +1,143 @@
+"""The front sonar's evidence, judged per front measurement: unknown means unknown (issue 21).
+
+Every SonarReadings frame repeats the front's last status; only a frame whose fresh_mask has
+the front bit (and whose front_age says a reading exists) carries a new front measurement.
+Side frames never refresh the front.
+
+What a fresh front status says:
+  ok, too_close      an echo: an object at that gap (too_close: a gap of 0)
+  out_of_range       an echo heard beyond range_mm: nothing within range_mm, and the sensor hears
+  no_target          nothing heard (the sensor answered its ~38 ms pulse): alive, but a clear
+                     road and a deaf or covered transducer look the same
+  no_echo, timeout   the sensor failed: no measurement at all
+
+`alive` (ok, too_close, out_of_range, no_target) runs the sonar-loss timer and counts toward
+re-arming; `heard` (ok, too_close, out_of_range) is the proof that the sensor hears: without
+one since the thalamus booted, or for `no_echo_creep_s`, the speed is held to creep.
+
+Object permanence: an object tracked by echoes that vanishes into no_echo / no_target /
+timeout while close is not a clear road. Its gap is dead-reckoned with the motor board's
+odometer (a stationary object: the worst case for one that was ahead) until an echo or an
+out_of_range says otherwise, and the daemon brakes when it reaches the stopping distance.
+"Close" is the distance the vehicle could cover before the no-echo creep bound holds it,
+plus its stopping distance: anything farther is covered by that bound.
+
+A reading that contradicts odometry is a fault: the same distance to the millimetre over
+`frozen_pings` fresh pings while the odometer moved `frozen_travel_m` (a frozen sensor or
+filter; real echoes carry millimetres of noise).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .config import SafetyCfg
+from .wire import Sonar
+
+ECHO = frozenset({"ok", "too_close"})
+HEARD = ECHO | {"out_of_range"}
+ALIVE = HEARD | {"no_target"}
+
+
+@dataclass(frozen=True)
+class Track:
+    gap_m: float          # at the last echo
+    odometer_m: float     # the odometer then
+    vanished: bool = False
+
+
+class FrontWatch:
+    def __init__(self, cfg: SafetyCfg) -> None:
+        self.cfg = cfg
+        self.reset()
+
+    def reset(self) -> None:
+        """The thalamus (re)connected or rebooted: nothing it said before counts."""
+        self.last_alive_t = -math.inf     # host time of the newest fresh alive front measurement
+        self.last_heard_t: float | None = None   # ... of the newest echo heard (None: none since boot)
+        self.alive_pings = 0              # consecutive fresh alive front measurements
+        self.range_m = 0.0
+        self.track: Track | None = None
+        self._same_mm: int | None = None
+        self._same_count = 0
+        self._same_odo = 0.0
+        self.fault = ""                   # why the front contradicts odometry ("" = it does not)
+
+    # ------------------------------------------------------------------ per frame
+    def frame(self, s: Sonar, t_rx: float, odometer_m: float | None, ego_mps: float) -> bool:
+        """Takes one frame; True if it carried a fresh front measurement."""
+        if not s.front_fresh or s.front_age_s is None:
+            return False              # a side frame: the front's status in it is old news
+        t = t_rx - s.front_age_s
+        self.range_m = s.range_m
+        status = s.front_status
+        if status not in ALIVE:
+            self.alive_pings = 0
+            self._vanish(ego_mps)
+            return True
+        self.alive_pings += 1
+        self.last_alive_t = max(self.last_alive_t, t)
+        if status in HEARD:
+            self.last_heard_t = t if self.last_heard_t is None else max(self.last_heard_t, t)
+        if status in ECHO:
+            gap = s.front_m if status == "ok" else 0.0
+            if odometer_m is not None:
+                self.track = Track(gap, odometer_m)
+                self._check_frozen(gap, odometer_m)
+        elif status == "out_of_range":
+            self.track = None         # an echo from beyond range: the object is gone
+            self._same_mm = None
+        else:
+            self._vanish(ego_mps)
+        return True
+
+    def _vanish(self, ego_mps: float) -> None:
+        tr = self.track
+        if tr is None or tr.vanished:
+            return
+        if tr.gap_m > self.close_m(ego_mps):
+            self.track = None         # far: the no-echo creep bound holds the vehicle before it gets there
+        else:
+            self.track = Track(tr.gap_m, tr.odometer_m, vanished=True)
+
+    def _check_frozen(self, gap_m: float, odometer_m: float) -> None:
+        mm = round(gap_m * 1000.0)
+        if mm != self._same_mm:
+            self._same_mm, self._same_count, self._same_odo = mm, 1, odometer_m
+            if self.fault:
+                self.fault = ""       # the reading moves again
+            return
+        self._same_count += 1
+        moved = odometer_m - self._same_odo
+        if self._same_count >= self.cfg.frozen_pings and moved >= self.cfg.frozen_travel_m and not self.fault:
+            self.fault = (f"front reads {mm} mm over {self._same_count} pings while the odometer moved "
+                          f"{moved:.2f} m")
+
+    # ------------------------------------------------------------------ what it means
+    def close_m(self, ego_mps: float) -> float:
+        """An object nearer than this that vanishes is dead-reckoned (see the module docstring)."""
+        v = max(0.0, ego_mps)
+        return v * self.cfg.no_echo_creep_s + self.cfg.stopping_distance_m(v)
+
+    def dead_reckoned_gap(self, odometer_m: float | None) -> float | None:
+        """The gap to a vanished object from odometry (None: no vanished object, or no odometer)."""
+        tr = self.track
+        if tr is None or not tr.vanished or odometer_m is None:
+            return None
+        return max(0.0, tr.gap_m - (odometer_m - tr.odometer_m))
+
+    def deaf_for(self, now: float) -> float:
+        """Seconds since the front last heard an echo (inf: none since the thalamus booted)."""
+        return math.inf if self.last_heard_t is None else now - self.last_heard_t
+
+    def creep_reason(self, now: float, top_speed_mps: float) -> str:
+        """Why the speed must be held to creep now ("" = it need not)."""
+        if self.last_heard_t is None:
+            return "no echo heard since the thalamus booted"
+        deaf = now - self.last_heard_t
+        if deaf > self.cfg.no_echo_creep_s:
+            return f"no echo heard for {deaf * 1000:.0f} ms"
+        need = self.cfg.stopping_distance_m(top_speed_mps)
+        if self.range_m < need:
+            return f"range_mm {self.range_m * 1000:.0f} is shorter than the stopping distance {need * 1000:.0f} mm"
+        return ""

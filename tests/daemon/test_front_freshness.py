@@ -1,0 +1,41 @@
+"""Freshness per front measurement: a side frame never refreshes the front (issue 21 part 3).
+
+The scripted rig's thalamus pings front, left, right in turn; every frame repeats the
+front's last status. Only a frame whose fresh_mask has the front bit carries a new front
+measurement, so the sonar-loss timer runs from the newest fresh valid front reading."""
+from __future__ import annotations
+
+from eeec.daemon.core import RUNNING, WAITING
+
+OPEN = ("out_of_range", 0.0)   # an echo heard beyond range: nothing within range_mm
+
+
+def test_a_front_that_stops_being_measured_brakes_within_sonar_loss_s(scripted):
+    rig = scripted(lambda t, odo: OPEN if t < 2.0 else None)   # the side sonars go on pinging
+    rig.run(2.0)
+    assert rig.core.state == RUNNING and rig.driving()
+    last_front = max(t for t in (rig.latest[0][2],) if t is not None)
+    rig.run(1.0)
+    loss = rig.cfg.timeouts.sonar_loss_s
+    t_brake = rig.first_brake_after(2.0)
+    # the timer runs from the last front ping (plus at most one frame's transit)
+    assert t_brake is not None and t_brake <= last_front + loss + 0.01
+    assert rig.core.state == WAITING
+    assert not rig.driving(since=t_brake)
+
+
+def test_dropouts_on_the_front_are_not_valid_front_data(scripted):
+    # mutant (a): no_echo / timeout / no_target taken as valid front data keeps it driving
+    for status in ("no_echo", "timeout", "no_target"):
+        rig = scripted(lambda t, odo, s=status: OPEN if t < 2.0 else (s, 0.0))
+        rig.run(2.0)
+        assert rig.core.state == RUNNING, status
+        rig.run(1.5)
+        if status == "no_target":
+            # the sensor is alive (it answered its nothing-heard pulse): no sonar loss, but
+            # nothing heard is never a clear road: the speed is held to creep
+            assert rig.core.creep, status
+        else:
+            assert rig.core.state == WAITING, status
+            t_brake = rig.first_brake_after(2.0)
+            assert t_brake is not None and t_brake <= 2.0 + rig.cfg.timeouts.sonar_loss_s + 0.01, status
