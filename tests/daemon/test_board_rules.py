@@ -13,8 +13,8 @@ def test_the_host_rule_is_the_firmware_rule_over_a_grid():
     C = fwlogic.C
     interval, rng = CONFIG_KEYS[ConfigKey.SONAR_INTERVAL_MS], CONFIG_KEYS[ConfigKey.SONAR_MAX_RANGE_MM]
     checked = 0
-    for mm in list(range(rng.min, rng.max + 1, 250)) + [rng.max, 5000, 9999]:
-        for ms in range(interval.min, 80):
+    for mm in list(range(rng.min, rng.max + 1, 250)) + [rng.max, rng.min + 1, rng.max - 1]:
+        for ms in range(interval.min, interval.max + 1):
             t = fwlogic.ThalamusLogic()
             try:
                 # from a state that accepts either key: the largest interval, then the range
@@ -26,15 +26,16 @@ def test_the_host_rule_is_the_firmware_rule_over_a_grid():
             host_ok = not board_rules.thalamus_conflict({"sonar_interval_ms": ms, "sonar_max_range_mm": mm})
             assert fw_ok == host_ok, (ms, mm)
             checked += 1
-    assert checked > 1000
+    assert checked > 250
 
 
 def test_a_combination_that_cannot_work_is_refused_at_load_naming_both_keys():
-    with pytest.raises(ConfigError, match=r"sonar_interval_ms = 33 with sonar_max_range_mm = 10000.*>= 60"):
-        config_from_dict({"boards": {"thalamus": {"sonar_max_range_mm": 10000}}})
-    cfg = config_from_dict({"boards": {"thalamus": {"sonar_max_range_mm": 10000, "sonar_interval_ms": 60}}})
-    # sent in an order a board at its defaults accepts one key at a time
-    assert board_rules.send_order("thalamus", cfg.boards.thalamus) == (("sonar_interval_ms", 60),
-                                                                       ("sonar_max_range_mm", 10000))
+    # 5 m (the default range) takes 29.2 ms there and back + 1 ms: 20 ms pings cannot hear it
+    with pytest.raises(ConfigError, match=r"sonar_interval_ms = 20 with sonar_max_range_mm = 5000.*>= 31"):
+        config_from_dict({"boards": {"thalamus": {"sonar_interval_ms": 20}}})
+    cfg = config_from_dict({"boards": {"thalamus": {"sonar_interval_ms": 20, "sonar_max_range_mm": 2000}}})
+    # sent in an order a board at its defaults accepts one key at a time: the range first
+    assert board_rules.send_order("thalamus", cfg.boards.thalamus) == (("sonar_max_range_mm", 2000),
+                                                                       ("sonar_interval_ms", 20))
     assert board_rules.send_order("thalamus", (("sonar_max_range_mm", 3000), ("sonar_interval_ms", 20))) == \
         (("sonar_max_range_mm", 3000), ("sonar_interval_ms", 20))

@@ -81,7 +81,7 @@ def test_a_silent_link_is_dropped_and_reopened(fakes, tmp_path):
 
 def test_settings_are_sent_again_after_every_reconnect_and_reboot(fakes, tmp_path):
     cfg = DaemonConfig(reconnect=FAST, boards=BoardSettings(
-        thalamus=(("sonar_max_range_mm", 10000), ("sonar_interval_ms", 60))))
+        thalamus=(("sonar_interval_ms", 20), ("sonar_max_range_mm", 2000))))
     thal, motor = fakes.thalamus(lambda t: 3.0), fakes.motor()
     d = make(fakes, thal, motor, tmp_path, cfg=cfg)
 
@@ -92,9 +92,9 @@ def test_settings_are_sent_again_after_every_reconnect_and_reboot(fakes, tmp_pat
     try:
         assert wait_for(lambda: d.state == RUNNING)
         first = sets()
-        # in an order the board accepts from its defaults: the interval first, then the range
-        assert [proto.ConfigKey(m.key) for m in first] == [proto.ConfigKey.SONAR_INTERVAL_MS,
-                                                           proto.ConfigKey.SONAR_MAX_RANGE_MM]
+        # in an order the board accepts from its defaults: the range first, then the interval
+        assert [proto.ConfigKey(m.key) for m in first] == [proto.ConfigKey.SONAR_MAX_RANGE_MM,
+                                                           proto.ConfigKey.SONAR_INTERVAL_MS]
         thal.unplug()
         assert wait_for(lambda: d.state == WAITING, 1.0)
         thal.replug()

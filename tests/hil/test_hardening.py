@@ -155,13 +155,17 @@ def test_every_key_is_range_checked_and_a_refusal_changes_nothing(role, motor, t
 def test_the_thalamus_refuses_a_ping_interval_shorter_than_the_echo_round_trip(thalamus):
     host = MotorHost(thalamus)
     host.step_to(50 * MS)
-    v = host.request(ConfigSet(key=ConfigKey.SONAR_MAX_RANGE_MM, value=10000), ConfigValue)
-    assert (v.status, v.value) == (ConfigStatus.CONFLICT, CONFIG_KEYS[ConfigKey.SONAR_MAX_RANGE_MM].default)
+    # 20 ms pings cannot hear the default 5 m range (29.2 ms there and back + 1 ms)
+    v = host.request(ConfigSet(key=ConfigKey.SONAR_INTERVAL_MS, value=20), ConfigValue)
+    assert (v.status, v.value) == (ConfigStatus.CONFLICT, CONFIG_KEYS[ConfigKey.SONAR_INTERVAL_MS].default)
     # in a workable order both settings are accepted
-    v = host.request(ConfigSet(key=ConfigKey.SONAR_INTERVAL_MS, value=60), ConfigValue)
-    assert (v.status, v.value) == (ConfigStatus.OK, 60)
-    v = host.request(ConfigSet(key=ConfigKey.SONAR_MAX_RANGE_MM, value=10000), ConfigValue)
-    assert (v.status, v.value) == (ConfigStatus.OK, 10000)
+    v = host.request(ConfigSet(key=ConfigKey.SONAR_MAX_RANGE_MM, value=2000), ConfigValue)
+    assert (v.status, v.value) == (ConfigStatus.OK, 2000)
+    v = host.request(ConfigSet(key=ConfigKey.SONAR_INTERVAL_MS, value=20), ConfigValue)
+    assert (v.status, v.value) == (ConfigStatus.OK, 20)
+    # and the 5 m range back is refused while the pings are that short
+    v = host.request(ConfigSet(key=ConfigKey.SONAR_MAX_RANGE_MM, value=5000), ConfigValue)
+    assert (v.status, v.value) == (ConfigStatus.CONFLICT, 2000)
 
 
 def test_an_object_in_the_blind_zone_is_too_close_never_a_clear_road(thalamus):

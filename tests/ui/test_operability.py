@@ -29,7 +29,7 @@ def emulated_boards(tmp_path):
 @pytest.mark.slow
 def test_run_check_identifies_both_boards_and_prints_their_config(emulated_boards, tmp_path):
     cfg = tmp_path / "daemon.toml"
-    cfg.write_text("[boards.thalamus]\nmedian_window = 5\n[timeouts]\nsonar_loss_s = 0.25\n")
+    cfg.write_text("[boards.thalamus]\nmedian_window = 1\n[timeouts]\nsonar_loss_s = 0.25\n")
     jlog = tmp_path / "daemon.jsonl"
     proc = eeec("run", "--thalamus", emulated_boards.thalamus_path, "--motor", emulated_boards.motor_path,
                 "--config", str(cfg), "--check", "--log-file", str(jlog))
@@ -41,7 +41,7 @@ def test_run_check_identifies_both_boards_and_prints_their_config(emulated_board
     assert "firmware        0.1.0, build" in out
     lines = out.splitlines()
     median = next(ln for ln in lines if ln.strip().startswith("median_window"))
-    assert median.split()[1] == "5" and "daemon config [boards.thalamus]" in median
+    assert median.split()[1] == "1" and "daemon config [boards.thalamus]" in median
     interval = next(ln for ln in lines if ln.strip().startswith("sonar_interval_ms"))
     assert interval.split()[1] == "33" and "board default" in interval
     timeout = next(ln for ln in lines if ln.strip().startswith("command_timeout_ms"))  # the motor board's
