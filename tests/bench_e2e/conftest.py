@@ -56,7 +56,7 @@ def bench_run(tmp_path_factory):
         key = (scenario, seed, duration, hil, realtime, faults, daemon_config, rep)
         if key not in cache:
             name = f"{scenario}-s{seed}-{'hil' if hil else 'emu'}{'-rt' if realtime else ''}-{len(cache)}"
-            out = tmp_path_factory.mktemp(name)
+            out = tmp_path_factory.mktemp(name.replace("/", "_"))   # comparison/ scenarios
             cfg_path = None
             if daemon_config:
                 cfg_path = out / "daemon.toml"
