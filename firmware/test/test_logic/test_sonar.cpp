@@ -120,6 +120,17 @@ TEST_CASE("classify: a rise at or after the timeout is no_echo, whenever it is p
     CHECK(r.status == SONAR_TIMEOUT);
 }
 
+TEST_CASE("classify: high at the timeout for exactly the farthest echo's width is timeout, one more us no_target") {
+    SonarParams p = default_sonar_params();
+    SonarReading r;
+    const uint32_t rise = p.echo_timeout_us - p.max_pulse_us;   // 845 us after the trigger
+    REQUIRE(classify_echo(p, 0, open(rise), p.echo_timeout_us, &r));
+    CHECK(r.echo_us == p.max_pulse_us);
+    CHECK(r.status == SONAR_TIMEOUT);          // not yet wider than an echo from max_mm
+    REQUIRE(classify_echo(p, 0, open(rise - 1), p.echo_timeout_us, &r));
+    CHECK(r.status == SONAR_NO_TARGET);
+}
+
 TEST_CASE("classify: a late rise that does not end by the timeout is timeout") {
     SonarParams p = default_sonar_params();
     SonarReading r;
