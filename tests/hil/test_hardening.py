@@ -134,8 +134,8 @@ def test_only_the_host_commands_the_motor_and_safety_keys_lock_while_armed(motor
     brakes = [e for e in motor.events("pin") if e.is_pin("brake", 1) and e.t_us > stopped]
     assert brakes and brakes[0].t_us - stopped <= (default_timeout + 60) * MS
     # in failsafe the host may configure it
-    v = host.request(ConfigSet(key=timeout_key, value=300), ConfigValue)
-    assert (v.status, v.value) == (ConfigStatus.OK, 300)
+    v = host.request(ConfigSet(key=timeout_key, value=200), ConfigValue)
+    assert (v.status, v.value) == (ConfigStatus.OK, 200)
 
 
 @pytest.mark.parametrize("role", ["motor", "thalamus"])
