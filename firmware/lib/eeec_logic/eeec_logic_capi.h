@@ -46,8 +46,10 @@ extern "C" {
 /* Bumped whenever a signature, struct or meaning below changes.
  * 2: protocol MotorMode commands, sparse protocol config keys, wire enum values.
  * 3: SONAR_TOO_CLOSE, the link policy (sender, locked keys), wire config status.
- * 4: the motor board's fear indicator (eeec_motor_fear_*, EEEC_FEAR_SHOW_*). */
-#define EEEC_CAPI_VERSION 4
+ * 4: the motor board's fear indicator (eeec_motor_fear_*, EEEC_FEAR_SHOW_*).
+ * 5: the safety envelope (eeec_motor_front/encoder/set_envelope, EEEC_ENV_*), command seq,
+ *    refused commands, EEEC_FS_ENCODER_STALL, EEEC_SONAR_NO_TARGET, envelope fields in the output. */
+#define EEEC_CAPI_VERSION 5
 EEEC_API int eeec_capi_version(void);
 
 /* ---- enums (wire values) ---- */
@@ -57,6 +59,7 @@ EEEC_API int eeec_capi_version(void);
 #define EEEC_FS_HOST_REQUEST 2    /* MotorCommand mode emergency_stop */
 #define EEEC_FS_BOOT 3            /* the board starts in failsafe and waits for rearm */
 #define EEEC_FS_WATCHDOG_RESET 4  /* the board restarted after a watchdog reset */
+#define EEEC_FS_ENCODER_STALL 5   /* throttle above EEEC_STALL_PERMILLE for EEEC_STALL_MS, no encoder edge */
 /* MotorMode */
 #define EEEC_MODE_DRIVE 0          /* throttle through the ramps; brake_level > 0 acts as brake */
 #define EEEC_MODE_BRAKE 1          /* ramp to 0, then brake (if brake_level > 0) */
@@ -68,12 +71,25 @@ EEEC_API int eeec_capi_version(void);
 #define EEEC_CMD_ARM_REFUSED 2      /* rearm refused: too few/stale commands since the trip */
 #define EEEC_CMD_FAILSAFE_ENTERED 3 /* emergency_stop while armed */
 #define EEEC_CMD_INVALID 4          /* unknown mode: ignored */
+#define EEEC_CMD_REFUSED_STALE 5    /* seq not newer than the last obeyed: ignored */
+#define EEEC_CMD_REFUSED_RATE 6     /* closer than EEEC_MIN_COMMAND_INTERVAL_MS to the last obeyed: ignored */
+/* EnvelopeRule: which safety-envelope rule clips the host now (envelope.h) */
+#define EEEC_ENV_NONE 0
+#define EEEC_ENV_FRONT_STALE 1
+#define EEEC_ENV_STOPPING_DISTANCE 2
+#define EEEC_ENV_OBJECT_VANISHED 3
+#define EEEC_ENV_SPEED_CAP 4
+#define EEEC_ENV_THROTTLE_CAP 5
+#define EEEC_ENV_CREEP 6
+#define EEEC_ENV_STALE_COMMAND 7
+#define EEEC_ENV_COMMAND_RATE 8
 /* SonarStatus */
 #define EEEC_SONAR_OK 0
 #define EEEC_SONAR_NO_ECHO 1
 #define EEEC_SONAR_OUT_OF_RANGE 2
 #define EEEC_SONAR_TIMEOUT 3
 #define EEEC_SONAR_TOO_CLOSE 4    /* an echo shorter than the blind zone: a near object */
+#define EEEC_SONAR_NO_TARGET 5    /* nothing heard (the HC-SR04's ~38 ms pulse): never a clear road */
 /* config result; the board maps it to the protocol's ConfigStatus with
  * eeec_config_status() */
 #define EEEC_CFG_OK 0
@@ -133,6 +149,11 @@ typedef struct eeec_motor_output {
     int16_t target_permille;  /* ramp target after caps (0 when braking/stopped) */
     uint16_t trips;           /* failsafe trips since boot (boot itself not counted) */
     uint32_t command_age_ms;  /* ms since the last valid command, 0xFFFFFFFF if none since the trip */
+    uint8_t envelope_rule;    /* EEEC_ENV_*: MotorStatus.envelope_rule */
+    uint16_t envelope_gap_mm; /* MotorStatus.envelope_gap_mm (65535: unknown or nothing in range) */
+    uint16_t front_age_ms;    /* MotorStatus.front_age_ms (65535: no valid front reading since boot) */
+    uint16_t last_command_seq;/* MotorStatus.last_command_seq: newest seq obeyed */
+    uint32_t envelope_speed_mm_s; /* the worst plausible speed the envelope works with */
 } eeec_motor_output;
 
 /* Default configuration, in failsafe(boot) at time 0. NULL when out of memory. */
@@ -144,11 +165,21 @@ EEEC_API void eeec_motor_boot(eeec_motor* m, uint32_t now_ms, uint8_t reason);
 EEEC_API int eeec_motor_config_set(eeec_motor* m, int key, int32_t value);
 /* Value of a motor config key (0 for an unknown key). */
 EEEC_API int32_t eeec_motor_config_get(const eeec_motor* m, int key);
-/* A valid MotorCommand arrived (mode EEEC_MODE_*, brake_level 0..255): EEEC_CMD_*. */
+/* A valid MotorCommand arrived (mode EEEC_MODE_*, brake_level 0..255, its command_seq): EEEC_CMD_*. */
 EEEC_API int eeec_motor_command(eeec_motor* m, uint32_t now_ms, int mode, int16_t throttle_permille,
-                       int brake_level);
-/* Advance to now_ms (checks the command timeout, moves the ramp) and fill *out. */
+                       int brake_level, uint16_t seq);
+/* A SonarReadings frame from the thalamus (status EEEC_SONAR_*, its front_mm, front_age_ms,
+ * range_mm; fresh != 0 when fresh_mask has the front bit). */
+EEEC_API void eeec_motor_front(eeec_motor* m, uint32_t now_ms, int status, uint16_t distance_mm,
+                       uint16_t age_ms, uint16_t range_mm, int fresh);
+/* The running signed wheel-encoder count (every loop pass, before eeec_motor_step). */
+EEEC_API void eeec_motor_encoder(eeec_motor* m, uint32_t now_ms, int32_t ticks);
+/* Bench only: 0 = the host alone (no envelope, no stall check), 1 = the board's envelope (default). */
+EEEC_API void eeec_motor_set_envelope(eeec_motor* m, int on);
+/* Advance to now_ms (checks the command timeout and the envelope, moves the ramp) and fill *out. */
 EEEC_API void eeec_motor_step(eeec_motor* m, uint32_t now_ms, eeec_motor_output* out);
+/* The envelope's stopping distance (reaction + braking + margin, mm) at a speed, build limits. */
+EEEC_API uint32_t eeec_envelope_stopping_distance_mm(uint32_t speed_mm_s);
 
 /* ---- motor board: fear indicator (fear_display.h; part of the motor handle) ---- */
 typedef struct eeec_fear_output {

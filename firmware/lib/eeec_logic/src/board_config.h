@@ -44,6 +44,76 @@
 #define EEEC_HEARTBEAT_MS 1000
 #endif
 
+// ---- the motor board's safety envelope (envelope.h) ----
+// Build-time on purpose: the untrusted host cannot loosen them (no ConfigKey).
+// Platform: the 1-3 m/s prototype of sim_bench/vehicle.py (5 kg, 20 N stall force,
+// tyre limit 0.8 g = 7.85 m/s^2 on a dry floor, brake lag 30 ms, dead time 5 ms).
+#ifndef EEEC_FRONT_STALE_MS
+// the front is pinged every 3 sonar intervals (99 ms at the default 33 ms): one lost
+// front reading brakes; 150 leaves the next ping 51 ms of jitter (issue 21: <= 150)
+#define EEEC_FRONT_STALE_MS 150
+#endif
+#ifndef EEEC_SPEED_CAP_MM_S
+#define EEEC_SPEED_CAP_MM_S 3000  // the platform's top operating speed (paper: 1-3 m/s)
+#endif
+#ifndef EEEC_THROTTLE_CAP_PERMILLE
+// 80 % holds 3 m/s, 90 % 3.4 m/s: room to reach the speed cap, not the 3.8 m/s of 100 %
+#define EEEC_THROTTLE_CAP_PERMILLE 900
+#endif
+#ifndef EEEC_CREEP_MM_S
+// creep: an impact at 0.3 m/s is a bump for a 5 kg car; its stopping distance is ~0.22 m
+#define EEEC_CREEP_MM_S 300
+#endif
+#ifndef EEEC_CREEP_PERMILLE
+#define EEEC_CREEP_PERMILLE 150  // steady 0.45 m/s: clear of the 3.7 % dead band; cut at EEEC_CREEP_MM_S
+#endif
+#ifndef EEEC_BRAKE_DECEL_MM_S2
+// the braking the envelope counts on: 75 % of the dry tyre limit (7.85 m/s^2) for a worn
+// brake or a dusty floor; a wet floor (0.5 g = 4.9 m/s^2) needs a build with less
+#define EEEC_BRAKE_DECEL_MM_S2 6000
+#endif
+#ifndef EEEC_DRIVE_ACCEL_MM_S2
+// the most the motor can accelerate the car: 20 N / 5 kg = 4 m/s^2 at full duty from
+// standstill, +25 %; a silent encoder's worst plausible speed grows at this x duty
+#define EEEC_DRIVE_ACCEL_MM_S2 5000
+#endif
+#ifndef EEEC_ENVELOPE_REACTION_MS
+// from the echo to the brake: echo flight + frame on the 115200 Bd link (<= 35 ms), the
+// median filter's one reading of lag (99 ms), loop, dead time and brake lag (<= 40 ms):
+// 174 ms, rounded up. At 3 m/s: 0.6 m + 0.75 m braking + margin = 1.5 m.
+#define EEEC_ENVELOPE_REACTION_MS 200
+#endif
+#ifndef EEEC_ENVELOPE_MARGIN_MM
+#define EEEC_ENVELOPE_MARGIN_MM 150  // sonar noise, beam geometry, encoder rounding
+#endif
+#ifndef EEEC_NO_ECHO_CREEP_MS
+// a front that hears nothing for this long limits to creep: at the 3 m/s cap the car
+// covers 3 m, which with the 1.5 m stopping distance fits the 5 m default range
+// (an object entering it while the sensor is deaf is still stopped for)
+#define EEEC_NO_ECHO_CREEP_MS 1000
+#endif
+#ifndef EEEC_ENVELOPE_RELEASE_MS
+#define EEEC_ENVELOPE_RELEASE_MS 100  // a brake rule holds this long after it clears (no chatter)
+#endif
+#ifndef EEEC_ENVELOPE_REPORT_MS
+#define EEEC_ENVELOPE_REPORT_MS 200  // a clip stays reported this long (bounds Event(envelope_clip))
+#endif
+#ifndef EEEC_STALL_PERMILLE
+// from standstill a step to 200 permille gives the first tick after 240 ms on the platform
+// (150: 283 ms, too close to EEEC_STALL_MS); below it a silent encoder is handled as the
+// worst plausible speed instead
+#define EEEC_STALL_PERMILLE 200
+#endif
+#ifndef EEEC_STALL_MS
+#define EEEC_STALL_MS 300
+#endif
+#ifndef EEEC_MIN_COMMAND_INTERVAL_MS
+// a DRIVE this soon after the last obeyed command is refused: the daemon sends one per
+// sonar frame (>= 20 ms apart at the shortest sonar_interval_ms) and its extra commands
+// (periodic resend, rearm, loss brake) are brakes, rearms or >= 10 ms apart
+#define EEEC_MIN_COMMAND_INTERVAL_MS 10
+#endif
+
 // Margin of a ping over its farthest echo's round trip: the HC-SR04 sends its burst
 // (~0.45 ms) before the echo line rises. sonar_interval_ms must leave that much room.
 #ifndef EEEC_SONAR_ECHO_MARGIN_US

@@ -4,6 +4,7 @@
 //   FAILSAFE ──arm() with a fresh command stream──> ARMED
 //   ARMED ──no valid command for command_timeout_ms──> FAILSAFE(command_timeout)
 //   ARMED ──host request (emergency_stop)──> FAILSAFE(host_request)
+//   ARMED ──the board's own check (fault())──> FAILSAFE(encoder_stall)
 //
 // While in FAILSAFE the motor is braked; nothing but an explicit arm() leaves
 // it, and arm() is accepted only when at least `rearm_min_commands` valid
@@ -25,7 +26,8 @@ enum FailsafeReason {
     FS_COMMAND_TIMEOUT = 1,  // no valid command within the command timeout
     FS_HOST_REQUEST = 2,     // the host asked for it (MotorCommand mode emergency_stop)
     FS_BOOT = 3,             // power-on / external / brown-out reset: never armed yet
-    FS_WATCHDOG_RESET = 4    // the hardware watchdog reset the board
+    FS_WATCHDOG_RESET = 4,   // the hardware watchdog reset the board
+    FS_ENCODER_STALL = 5     // throttle with no encoder edge for EEEC_STALL_MS (the board's own check)
 };
 
 enum ArmResult {
@@ -50,6 +52,8 @@ public:
     void on_command(uint32_t now_ms);
     // The host asks for failsafe (no-op when already in failsafe).
     void request(uint32_t now_ms);
+    // The board's own check found a fault (e.g. FS_ENCODER_STALL); no-op when in failsafe.
+    void fault(uint32_t now_ms, uint8_t reason);
     // Explicit re-arm request.
     uint8_t arm(uint32_t now_ms);
     // Checks the command timeout. Returns true when it tripped in this call.

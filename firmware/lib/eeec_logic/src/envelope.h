@@ -1,0 +1,170 @@
+// The motor board's own safety envelope (issue 21): host commands are requests
+// that the board clips, whatever the host says.
+//
+// Inputs, all from the board itself or the thalamus (never from the host):
+//   front()    every SonarReadings frame the thalamus sends on Serial1: the front
+//              sensor's status, distance, age, the range in force, and whether this
+//              frame carries a new front measurement (fresh_mask bit 0).
+//   encoder()  the running (signed) wheel-encoder count, every loop pass.
+// Output: clip(request, applied, now) says, for the throttle the host asks for,
+// whether to brake at once or how far |throttle| may go, and which rule decided.
+//
+// Rules (EnvelopeRule wire values; the most severe one in force is reported):
+//   front_stale        no valid front reading for more than front_stale_ms while
+//                      moving or asked to move -> brake
+//   stopping_distance  front gap (dead-reckoned with odometry since the reading)
+//                      <= stopping_distance_mm(worst plausible speed) -> brake
+//   object_vanished    as stopping_distance, for an object tracked within range that
+//                      vanished into no_echo / no_target / timeout: not a clear road
+//   creep              no echo heard since power-on or for more than no_echo_creep_ms,
+//                      or range_mm shorter than the stopping distance at the speed cap,
+//                      or reverse (no sensor behind): |throttle| <= creep, cut at creep speed
+//   speed_cap          worst plausible speed >= speed cap: throttle cut to 0
+//   throttle_cap       |throttle| clipped to the hard throttle cap
+// Valid front reading: ok, too_close (a gap of 0) or out_of_range (an echo heard beyond
+// range_mm: nothing within it). no_echo, timeout and no_target are not: they are the
+// sensor saying it heard nothing, which a clear road and a deaf transducer both give.
+// An out_of_range reading says the road is clear up to range_mm (its gap is range_mm).
+//
+// Speed: the worst plausible speed, never 0 for a silent encoder under drive. At each
+// encoder edge the board measures an upper bound of the mean speed over the last
+// window of edges (edge times are known to a loop pass); between edges, while driven,
+// it grows at the platform's largest drive acceleration up to the speed cap; while not
+// driven it decays with the time since the last edge (a live encoder would have ticked).
+//
+// Time is a parameter (ms, free-running u32: every comparison goes through elapsed()).
+// Plain C++, no Arduino.h; the sketch and the bench (C API) run the same code.
+#ifndef EEEC_ENVELOPE_H
+#define EEEC_ENVELOPE_H
+
+#include <stdint.h>
+
+namespace eeec {
+
+// The protocol's EnvelopeRule (wire values; checked by static_asserts in the C API).
+enum EnvelopeRule {
+    ENV_NONE = 0,
+    ENV_FRONT_STALE = 1,
+    ENV_STOPPING_DISTANCE = 2,
+    ENV_OBJECT_VANISHED = 3,
+    ENV_SPEED_CAP = 4,
+    ENV_THROTTLE_CAP = 5,
+    ENV_CREEP = 6,
+    ENV_STALE_COMMAND = 7,
+    ENV_COMMAND_RATE = 8
+};
+
+// What a SonarReadings frame says about the front sensor.
+struct FrontReading {
+    uint8_t status;        // protocol SonarStatus (front_status)
+    uint16_t distance_mm;  // front_mm: meaningful only when status is ok
+    uint16_t age_ms;       // front_age_ms: reading age at the frame's timestamp (65535 = none since boot)
+    uint16_t range_mm;     // sonar_max_range_mm in force
+    bool fresh;            // fresh_mask has the front bit: a new front measurement
+};
+
+// Build-time limits (board_config.h EEEC_* constants; the untrusted host cannot change them).
+struct EnvelopeLimits {
+    uint16_t front_stale_ms;         // EEEC_FRONT_STALE_MS (<= 150)
+    uint16_t speed_cap_mm_s;         // EEEC_SPEED_CAP_MM_S
+    uint16_t throttle_cap_permille;  // EEEC_THROTTLE_CAP_PERMILLE
+    uint16_t creep_mm_s;             // EEEC_CREEP_MM_S
+    uint16_t creep_permille;         // EEEC_CREEP_PERMILLE
+    uint16_t brake_mm_s2;            // EEEC_BRAKE_DECEL_MM_S2: braking the envelope counts on
+    uint16_t drive_accel_mm_s2;      // EEEC_DRIVE_ACCEL_MM_S2: the most the motor can accelerate
+    uint16_t reaction_ms;            // EEEC_ENVELOPE_REACTION_MS
+    uint16_t margin_mm;              // EEEC_ENVELOPE_MARGIN_MM
+    uint32_t no_echo_creep_ms;       // EEEC_NO_ECHO_CREEP_MS
+    uint16_t release_ms;             // EEEC_ENVELOPE_RELEASE_MS: a brake rule holds this long after it clears
+    uint32_t um_per_tick;            // EEEC_WHEEL_UM_PER_TICK
+    uint16_t stall_permille;         // EEEC_STALL_PERMILLE
+    uint16_t stall_ms;               // EEEC_STALL_MS
+};
+// From board_config.h (defined in board_config.cpp).
+EnvelopeLimits default_envelope_limits();
+
+struct EnvelopeVerdict {
+    uint8_t rule;            // EnvelopeRule that decided (ENV_NONE: the request passes)
+    bool brake;              // brake at once (PWM 0, full brake), whatever the ramp
+    uint16_t limit_permille; // otherwise |throttle| may not exceed this (1000: no limit)
+};
+
+class Envelope {
+public:
+    static const uint16_t NONE = 0xFFFFu;   // gap / age "unknown or none"
+
+    explicit Envelope(const EnvelopeLimits& l = default_envelope_limits());
+
+    void set_limits(const EnvelopeLimits& l) { lim_ = l; }
+    const EnvelopeLimits& limits() const { return lim_; }
+
+    // Power-on: nothing heard, no front reading, speed from the next edges.
+    void boot(uint32_t now_ms);
+    // A SonarReadings frame from the thalamus, received at now_ms.
+    void front(const FrontReading& r, uint32_t now_ms);
+    // The running signed encoder count (every loop pass).
+    void encoder(int32_t ticks, uint32_t now_ms);
+
+    // The verdict for a request (signed permille the host asks for, 0 for brake/stop)
+    // given the duty applied now. Updates the rule reported by rule().
+    EnvelopeVerdict clip(int16_t request, int16_t applied, uint32_t now_ms);
+    // Throttle above stall_permille for stall_ms with no encoder edge (checked every step).
+    bool stalled(int16_t applied, uint32_t now_ms);
+
+    // Reaction + braking distance + margin at a speed (mm, mm/s).
+    uint32_t stopping_distance_mm(uint32_t speed_mm_s) const;
+    // The worst plausible speed now (mm/s, >= 0; the speed cap when unknown).
+    uint32_t speed_mm_s(uint32_t now_ms) const;
+    // The front gap the envelope works with now (dead-reckoned), NONE if unknown/nothing in range.
+    uint16_t gap_mm(uint32_t now_ms) const;
+    // Age of the newest valid front reading (saturating), NONE if none since boot.
+    uint16_t front_age_ms(uint32_t now_ms) const;
+    // The rule of the last clip().
+    uint8_t rule() const { return rule_; }
+    // Whether any encoder edge arrived since boot, and when the last one did.
+    bool ticked() const { return edges_ > 0; }
+
+private:
+    enum Track { TRACK_NONE = 0, TRACK_OBJECT = 1, TRACK_VANISHED = 2 };
+    static const uint8_t RING = 16;        // encoder edge events kept for the speed window
+
+    uint32_t travelled_mm() const;         // since the tracked reading, rounded up a tick
+    uint32_t measured_mm_s(uint32_t now_ms) const;
+    uint8_t brake_rule(int16_t request, int16_t applied, uint32_t now_ms);
+
+    EnvelopeLimits lim_;
+    // front sensor
+    bool have_answer_;       // a reading from a working front sensor since boot
+    uint32_t answer_ms_;     // newest of them (ok, too_close, out_of_range, no_target)
+    bool heard_;             // an echo heard since boot (ok, too_close, out_of_range)
+    uint32_t heard_ms_;
+    bool have_range_;
+    uint16_t range_mm_;
+    uint8_t track_;          // Track
+    uint16_t track_gap_mm_;  // gap of the tracked object at its reading
+    int32_t track_ticks_;    // encoder count at that reading
+    // encoder
+    bool have_ticks_;
+    int32_t ticks_;
+    uint32_t edges_;         // edge events since boot (saturating)
+    uint32_t edge_ms_[RING];
+    int32_t edge_ticks_[RING];
+    uint8_t edge_head_;
+    uint32_t last_edge_ms_;  // boot time until the first edge
+    uint32_t meas_mm_s_;     // upper bound of the speed at the last edge
+    uint32_t growth_um_s_;   // worst-case speed gain since the last edge while driven (um/s)
+    uint16_t peak_applied_;  // largest |duty| since the last edge
+    // stall
+    bool above_;
+    uint32_t above_ms_;
+    // verdicts
+    bool stepped_;
+    uint32_t last_clip_ms_;
+    uint8_t rule_;
+    uint8_t held_rule_;      // brake rule held through release_ms
+    uint32_t held_ms_;       // when it last applied
+};
+
+}  // namespace eeec
+
+#endif
