@@ -7,6 +7,7 @@
 TEST_CASE("capi: motor failsafe trips after the command timeout and stays braked") {
     eeec_motor* m = eeec_motor_create();
     REQUIRE(m != 0);
+    eeec_motor_set_envelope(m, 0);  // the failsafe alone (the envelope: test_envelope.cpp)
     const int timeout = eeec_motor_config_get(m, eeec_config_key_lookup(EEEC_BOARD_MOTOR, "command_timeout_ms"));
     REQUIRE(timeout > 0);
     eeec_motor_output o;
@@ -14,12 +15,13 @@ TEST_CASE("capi: motor failsafe trips after the command timeout and stays braked
     CHECK(o.armed == 0);
     CHECK(o.failsafe_reason == EEEC_FS_BOOT);
     CHECK(o.brake == 1);
-    CHECK(eeec_motor_command(m, 0, EEEC_MODE_BRAKE, 0, 0) == EEEC_CMD_APPLIED);
-    CHECK(eeec_motor_command(m, 20, EEEC_MODE_BRAKE, 0, 0) == EEEC_CMD_APPLIED);
-    CHECK(eeec_motor_command(m, 40, EEEC_MODE_REARM, 0, 0) == EEEC_CMD_ARMED);
+    CHECK(eeec_motor_command(m, 0, EEEC_MODE_BRAKE, 0, 0, 1) == EEEC_CMD_APPLIED);
+    CHECK(eeec_motor_command(m, 20, EEEC_MODE_BRAKE, 0, 0, 2) == EEEC_CMD_APPLIED);
+    CHECK(eeec_motor_command(m, 40, EEEC_MODE_REARM, 0, 0, 3) == EEEC_CMD_ARMED);
     uint32_t t = 60;
+    uint16_t seq = 3;
     for (; t <= 3060; t += 20) {
-        eeec_motor_command(m, t, EEEC_MODE_DRIVE, 500, 0);
+        eeec_motor_command(m, t, EEEC_MODE_DRIVE, 500, 0, ++seq);
         eeec_motor_step(m, t, &o);
     }
     const uint32_t last = t - 20;

@@ -4,8 +4,10 @@
 using namespace eeec;
 
 namespace {
+// each command a new seq, as a host sends them
+uint16_t next_seq = 0;
 MotorCommandIn cmd(uint8_t mode, int16_t throttle = 0, uint8_t brake_level = 0) {
-    MotorCommandIn c = {mode, throttle, brake_level};
+    MotorCommandIn c = {mode, throttle, brake_level, ++next_seq};
     return c;
 }
 MotorCommandIn drive(int16_t throttle) { return cmd(MODE_DRIVE, throttle); }
@@ -18,14 +20,25 @@ MotorParams params() {
     p.ramp_up_permille_per_s = 500;
     p.ramp_down_permille_per_s = 2000;
     p.max_throttle_permille = 1000;
+    p.min_command_interval_ms = 10;
+    p.report_hold_ms = 200;
     return p;
 }
 
+// These tests are about the failsafe and the comfort ramp: the host alone (the
+// envelope's own rules are test_envelope.cpp's).
+struct HostOnly : MotorLogic {
+    explicit HostOnly(const MotorParams& p) : MotorLogic(p) { set_envelope(false); }
+};
+
 // Sends `c` every `period` ms and steps every ms from *t until `until`.
-void run(MotorLogic& m, uint32_t* t, uint32_t until, const MotorCommandIn& c, uint32_t period = 20) {
+void run(MotorLogic& m, uint32_t* t, uint32_t until, MotorCommandIn c, uint32_t period = 20) {
     const uint32_t start = *t;
     for (; *t < until; ++*t) {
-        if (*t == start || (*t - start) % period == 0) { m.command(c, *t); }
+        if (*t == start || (*t - start) % period == 0) {
+            c.seq = ++next_seq;
+            m.command(c, *t);
+        }
         m.step(*t);
     }
 }
@@ -43,7 +56,7 @@ void arm(MotorLogic& m, uint32_t* t) {
 }  // namespace
 
 TEST_CASE("after boot the motor is braked and ignores throttle") {
-    MotorLogic m(params());
+    HostOnly m(params());
     m.boot(0);
     uint32_t t = 0;
     run(m, &t, 500, drive(800));
@@ -54,7 +67,7 @@ TEST_CASE("after boot the motor is braked and ignores throttle") {
 }
 
 TEST_CASE("rearm needs a fresh stream; the rearm counts as one of its commands") {
-    MotorLogic m(params());
+    HostOnly m(params());
     m.boot(0);
     CHECK(m.command(cmd(MODE_REARM), 10) == CMD_ARM_REFUSED);
     CHECK(m.command(cmd(MODE_REARM), 30) == CMD_ARM_REFUSED);
@@ -64,7 +77,7 @@ TEST_CASE("rearm needs a fresh stream; the rearm counts as one of its commands")
 }
 
 TEST_CASE("after rearm the motor stays stopped until a drive command, then ramps from 0") {
-    MotorLogic m(params());
+    HostOnly m(params());
     m.boot(0);
     uint32_t t = 0;
     arm(m, &t);
@@ -81,7 +94,7 @@ TEST_CASE("after rearm the motor stays stopped until a drive command, then ramps
 }
 
 TEST_CASE("emergency stop: PWM 0 and brake at once, failsafe(host_request) until rearm") {
-    MotorLogic m(params());
+    HostOnly m(params());
     m.boot(0);
     uint32_t t = 0;
     arm(m, &t);
@@ -101,17 +114,22 @@ TEST_CASE("emergency stop: PWM 0 and brake at once, failsafe(host_request) until
 }
 
 TEST_CASE("brake mode ramps down at the comfort rate, then holds the brake") {
-    MotorLogic m(params());
+    HostOnly m(params());
     m.boot(0);
     uint32_t t = 0;
     arm(m, &t);
     run(m, &t, t + 2000, drive(600));
     REQUIRE(m.output().pwm_permille == 600);
+    // the command acts before any step()
+    CHECK(m.command(cmd(MODE_BRAKE, 0, 200), t) == CMD_APPLIED);
+    CHECK(m.output().pwm_permille == 0);
+    CHECK(m.output().brake);
+    CHECK(m.output().brake_level == 200);
+    m.step(t);
+    CHECK(m.output().pwm_permille == 0);
+    CHECK(m.output().brake);
+    ++t;
     const uint32_t t0 = t;
-    run(m, &t, t0 + 100, cmd(MODE_BRAKE, 0, 200));
-    CHECK(m.output().pwm_permille >= 390);  // 2000 permille/s down
-    CHECK(m.output().pwm_permille <= 410);
-    CHECK_FALSE(m.output().brake);
     run(m, &t, t0 + 400, cmd(MODE_BRAKE, 0, 200));
     CHECK(m.output().pwm_permille == 0);
     CHECK(m.output().brake);
@@ -120,7 +138,7 @@ TEST_CASE("brake mode ramps down at the comfort rate, then holds the brake") {
 }
 
 TEST_CASE("drive with a brake level behaves as brake") {
-    MotorLogic m(params());
+    HostOnly m(params());
     m.boot(0);
     uint32_t t = 0;
     arm(m, &t);
@@ -132,16 +150,16 @@ TEST_CASE("drive with a brake level behaves as brake") {
 }
 
 TEST_CASE("no command for the timeout: brake, reason command_timeout, stays braked") {
-    MotorLogic m(params());  // 300 ms timeout
+    HostOnly m(params());  // 300 ms timeout
     m.boot(0);
     uint32_t t = 0;
     arm(m, &t);
     run(m, &t, 990, drive(400), 20);
-    m.command(drive(400), 990);  // the last command
-    MotorOutput o = m.step(990 + 299);
+    REQUIRE(m.command(drive(400), 995) == CMD_APPLIED);  // the last command
+    MotorOutput o = m.step(995 + 299);
     CHECK_FALSE(o.brake);
     CHECK(o.pwm_permille > 0);
-    o = m.step(990 + 300);
+    o = m.step(995 + 300);
     CHECK(o.brake);
     CHECK(o.pwm_permille == 0);
     CHECK(m.failsafe().reason() == FS_COMMAND_TIMEOUT);
@@ -158,7 +176,7 @@ TEST_CASE("no command for the timeout: brake, reason command_timeout, stays brak
 }
 
 TEST_CASE("reverse throttle sets the direction pin; direction held at standstill") {
-    MotorLogic m(params());
+    HostOnly m(params());
     m.boot(0);
     uint32_t t = 0;
     arm(m, &t);
@@ -172,7 +190,7 @@ TEST_CASE("reverse throttle sets the direction pin; direction held at standstill
 }
 
 TEST_CASE("max throttle caps the target") {
-    MotorLogic m(params());
+    HostOnly m(params());
     MotorParams p = default_motor_params();
     p.max_throttle_permille = 300;
     m.configure(p);
@@ -185,14 +203,14 @@ TEST_CASE("max throttle caps the target") {
 }
 
 TEST_CASE("an unknown mode is ignored and does not feed the timeout") {
-    MotorLogic m(params());
+    HostOnly m(params());
     m.boot(0);
     CHECK(m.command(cmd(7), 0) == CMD_INVALID);
     CHECK(m.failsafe().command_age(10) == 0xFFFFFFFFu);
 }
 
 TEST_CASE("watchdog reset boots into failsafe(watchdog_reset)") {
-    MotorLogic m(params());
+    HostOnly m(params());
     m.boot(0, FS_WATCHDOG_RESET);
     CHECK(m.step(1).brake);
     CHECK(m.failsafe().reason() == FS_WATCHDOG_RESET);

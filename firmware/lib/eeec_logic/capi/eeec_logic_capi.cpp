@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "board_config.h"
+#include "envelope.h"
 #include "eeec_protocol.h"
 #include "fear_display.h"
 #include "link_policy.h"
@@ -26,8 +27,24 @@ static_assert(SAME(EEEC_FS_NONE, P::FailsafeReason::none) && SAME(EEEC_FS_NONE, 
               SAME(EEEC_FS_HOST_REQUEST, FS_HOST_REQUEST) &&
               SAME(EEEC_FS_BOOT, P::FailsafeReason::boot) && SAME(EEEC_FS_BOOT, FS_BOOT) &&
               SAME(EEEC_FS_WATCHDOG_RESET, P::FailsafeReason::watchdog_reset) &&
-              SAME(EEEC_FS_WATCHDOG_RESET, FS_WATCHDOG_RESET),
+              SAME(EEEC_FS_WATCHDOG_RESET, FS_WATCHDOG_RESET) &&
+              SAME(EEEC_FS_ENCODER_STALL, P::FailsafeReason::encoder_stall) &&
+              SAME(EEEC_FS_ENCODER_STALL, FS_ENCODER_STALL),
               "FailsafeReason");
+static_assert(SAME(EEEC_ENV_NONE, P::EnvelopeRule::none) && SAME(EEEC_ENV_NONE, ENV_NONE) &&
+              SAME(EEEC_ENV_FRONT_STALE, P::EnvelopeRule::front_stale) && SAME(EEEC_ENV_FRONT_STALE, ENV_FRONT_STALE) &&
+              SAME(EEEC_ENV_STOPPING_DISTANCE, P::EnvelopeRule::stopping_distance) &&
+              SAME(EEEC_ENV_STOPPING_DISTANCE, ENV_STOPPING_DISTANCE) &&
+              SAME(EEEC_ENV_OBJECT_VANISHED, P::EnvelopeRule::object_vanished) &&
+              SAME(EEEC_ENV_OBJECT_VANISHED, ENV_OBJECT_VANISHED) &&
+              SAME(EEEC_ENV_SPEED_CAP, P::EnvelopeRule::speed_cap) && SAME(EEEC_ENV_SPEED_CAP, ENV_SPEED_CAP) &&
+              SAME(EEEC_ENV_THROTTLE_CAP, P::EnvelopeRule::throttle_cap) &&
+              SAME(EEEC_ENV_THROTTLE_CAP, ENV_THROTTLE_CAP) &&
+              SAME(EEEC_ENV_CREEP, P::EnvelopeRule::creep) && SAME(EEEC_ENV_CREEP, ENV_CREEP) &&
+              SAME(EEEC_ENV_STALE_COMMAND, P::EnvelopeRule::stale_command) &&
+              SAME(EEEC_ENV_STALE_COMMAND, ENV_STALE_COMMAND) &&
+              SAME(EEEC_ENV_COMMAND_RATE, P::EnvelopeRule::command_rate) && SAME(EEEC_ENV_COMMAND_RATE, ENV_COMMAND_RATE),
+              "EnvelopeRule");
 static_assert(SAME(EEEC_MODE_DRIVE, P::MotorMode::drive) && SAME(EEEC_MODE_DRIVE, MODE_DRIVE) &&
               SAME(EEEC_MODE_BRAKE, P::MotorMode::brake) && SAME(EEEC_MODE_BRAKE, MODE_BRAKE) &&
               SAME(EEEC_MODE_EMERGENCY_STOP, P::MotorMode::emergency_stop) &&
@@ -39,11 +56,13 @@ static_assert(SAME(EEEC_SONAR_OK, P::SonarStatus::ok) && SAME(EEEC_SONAR_OK, SON
               SAME(EEEC_SONAR_OUT_OF_RANGE, P::SonarStatus::out_of_range) &&
               SAME(EEEC_SONAR_OUT_OF_RANGE, SONAR_OUT_OF_RANGE) &&
               SAME(EEEC_SONAR_TIMEOUT, P::SonarStatus::timeout) && SAME(EEEC_SONAR_TIMEOUT, SONAR_TIMEOUT) &&
-              SAME(EEEC_SONAR_TOO_CLOSE, P::SonarStatus::too_close) && SAME(EEEC_SONAR_TOO_CLOSE, SONAR_TOO_CLOSE),
+              SAME(EEEC_SONAR_TOO_CLOSE, P::SonarStatus::too_close) && SAME(EEEC_SONAR_TOO_CLOSE, SONAR_TOO_CLOSE) &&
+              SAME(EEEC_SONAR_NO_TARGET, P::SonarStatus::no_target),
               "SonarStatus");
 static_assert(SAME(EEEC_CMD_APPLIED, CMD_APPLIED) && SAME(EEEC_CMD_ARMED, CMD_ARMED) &&
               SAME(EEEC_CMD_ARM_REFUSED, CMD_ARM_REFUSED) &&
-              SAME(EEEC_CMD_FAILSAFE_ENTERED, CMD_FAILSAFE_ENTERED) && SAME(EEEC_CMD_INVALID, CMD_INVALID),
+              SAME(EEEC_CMD_FAILSAFE_ENTERED, CMD_FAILSAFE_ENTERED) && SAME(EEEC_CMD_INVALID, CMD_INVALID) &&
+              SAME(EEEC_CMD_REFUSED_STALE, CMD_REFUSED_STALE) && SAME(EEEC_CMD_REFUSED_RATE, CMD_REFUSED_RATE),
               "CommandEffect");
 static_assert(SAME(EEEC_CFG_OK, CFG_OK) && SAME(EEEC_CFG_UNKNOWN_KEY, CFG_UNKNOWN_KEY) &&
               SAME(EEEC_CFG_OUT_OF_RANGE, CFG_OUT_OF_RANGE) && SAME(EEEC_CFG_NOT_ALLOWED, CFG_NOT_ALLOWED) &&
@@ -211,13 +230,34 @@ int32_t eeec_motor_config_get(const eeec_motor* m, int key) {
 }
 
 int eeec_motor_command(eeec_motor* m, uint32_t now_ms, int mode, int16_t throttle_permille,
-                       int brake_level) {
+                       int brake_level, uint16_t seq) {
     if (mode < 0 || mode > 255) { return CMD_INVALID; }
     MotorCommandIn c;
     c.mode = static_cast<uint8_t>(mode);
     c.throttle_permille = throttle_permille;
     c.brake_level = static_cast<uint8_t>(brake_level < 0 ? 0 : (brake_level > 255 ? 255 : brake_level));
+    c.seq = seq;
     return m->logic.command(c, now_ms);
+}
+
+void eeec_motor_front(eeec_motor* m, uint32_t now_ms, int status, uint16_t distance_mm, uint16_t age_ms,
+                      uint16_t range_mm, int fresh) {
+    FrontReading r;
+    r.status = static_cast<uint8_t>(status < 0 || status > 255 ? 255 : status);
+    r.distance_mm = distance_mm;
+    r.age_ms = age_ms;
+    r.range_mm = range_mm;
+    r.fresh = fresh != 0;
+    m->logic.front(r, now_ms);
+}
+
+void eeec_motor_encoder(eeec_motor* m, uint32_t now_ms, int32_t ticks) { m->logic.encoder(ticks, now_ms); }
+
+void eeec_motor_set_envelope(eeec_motor* m, int on) { m->logic.set_envelope(on != 0); }
+
+uint32_t eeec_envelope_stopping_distance_mm(uint32_t speed_mm_s) {
+    const Envelope e(default_envelope_limits());
+    return e.stopping_distance_mm(speed_mm_s);
 }
 
 void eeec_motor_step(eeec_motor* m, uint32_t now_ms, eeec_motor_output* out) {
@@ -236,6 +276,11 @@ void eeec_motor_step(eeec_motor* m, uint32_t now_ms, eeec_motor_output* out) {
     out->target_permille = m->logic.target();
     out->trips = fs.trips();
     out->command_age_ms = fs.command_age(now_ms);
+    out->envelope_rule = m->logic.envelope_rule();
+    out->envelope_gap_mm = m->logic.envelope_gap_mm();
+    out->front_age_ms = m->logic.front_age_ms(now_ms);
+    out->last_command_seq = m->logic.last_command_seq();
+    out->envelope_speed_mm_s = m->logic.envelope().speed_mm_s(now_ms);
 }
 
 int32_t eeec_wheel_speed_mm_s(int32_t ticks, uint32_t dt_us, uint32_t um_per_tick) {

@@ -113,7 +113,35 @@ MotorParams motor_params(const ConfigStore& c) {
     p.ramp_up_permille_per_s = static_cast<uint16_t>(c.get(k(K::ramp_up_permille_per_s)));
     p.ramp_down_permille_per_s = static_cast<uint16_t>(c.get(k(K::ramp_down_permille_per_s)));
     p.max_throttle_permille = EEEC_MAX_THROTTLE_PERMILLE;
+    p.min_command_interval_ms = EEEC_MIN_COMMAND_INTERVAL_MS;
+    p.report_hold_ms = EEEC_ENVELOPE_REPORT_MS;
     return p;
+}
+
+// issue 21: the front must be fresher than 150 ms; the stall check is the issue's 300 ms
+static_assert(EEEC_FRONT_STALE_MS <= 150, "EEEC_FRONT_STALE_MS must be <= 150 (issue 21)");
+static_assert(EEEC_STALL_MS <= 300, "EEEC_STALL_MS must be <= 300 (issue 21)");
+static_assert(EEEC_CREEP_PERMILLE <= EEEC_THROTTLE_CAP_PERMILLE && EEEC_CREEP_MM_S <= EEEC_SPEED_CAP_MM_S,
+              "creep must be below the caps");
+static_assert(EEEC_SPEED_CAP_MM_S <= 0xFFFF && EEEC_BRAKE_DECEL_MM_S2 > 0, "envelope limits out of range");
+
+EnvelopeLimits default_envelope_limits() {
+    EnvelopeLimits l;
+    l.front_stale_ms = EEEC_FRONT_STALE_MS;
+    l.speed_cap_mm_s = EEEC_SPEED_CAP_MM_S;
+    l.throttle_cap_permille = EEEC_THROTTLE_CAP_PERMILLE;
+    l.creep_mm_s = EEEC_CREEP_MM_S;
+    l.creep_permille = EEEC_CREEP_PERMILLE;
+    l.brake_mm_s2 = EEEC_BRAKE_DECEL_MM_S2;
+    l.drive_accel_mm_s2 = EEEC_DRIVE_ACCEL_MM_S2;
+    l.reaction_ms = EEEC_ENVELOPE_REACTION_MS;
+    l.margin_mm = EEEC_ENVELOPE_MARGIN_MM;
+    l.no_echo_creep_ms = EEEC_NO_ECHO_CREEP_MS;
+    l.release_ms = EEEC_ENVELOPE_RELEASE_MS;
+    l.um_per_tick = EEEC_WHEEL_UM_PER_TICK;
+    l.stall_permille = EEEC_STALL_PERMILLE;
+    l.stall_ms = EEEC_STALL_MS;
+    return l;
 }
 
 MotorParams default_motor_params() {

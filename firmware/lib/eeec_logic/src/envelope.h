@@ -108,7 +108,7 @@ public:
     // The verdict for a request (signed permille the host asks for, 0 for brake/stop)
     // given the duty applied now. Updates the rule reported by rule().
     EnvelopeVerdict clip(int16_t request, int16_t applied, uint32_t now_ms);
-    // Throttle above stall_permille for stall_ms with no encoder edge (checked every step).
+    // Throttle above stall_permille for stall_ms (summed) with no encoder edge; call every step.
     bool stalled(int16_t applied, uint32_t now_ms);
 
     // Reaction + braking distance + margin at a speed (mm, mm/s).
@@ -154,9 +154,12 @@ private:
     uint32_t meas_mm_s_;     // upper bound of the speed at the last edge
     uint32_t growth_um_s_;   // worst-case speed gain since the last edge while driven (um/s)
     uint16_t peak_applied_;  // largest |duty| since the last edge
+    bool driven_;            // the duty was not 0 at the last clip()
+    uint32_t drive_end_ms_;  // when it last went to 0
     // stall
-    bool above_;
+    bool above_;             // stalled() was called before (above_ms_ is its time)
     uint32_t above_ms_;
+    uint32_t stall_sum_ms_;  // time above stall_permille since the last edge
     // verdicts
     bool stepped_;
     uint32_t last_clip_ms_;

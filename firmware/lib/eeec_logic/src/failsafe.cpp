@@ -48,6 +48,10 @@ void Failsafe::request(uint32_t now_ms) {
     if (armed()) { trip(now_ms, FS_HOST_REQUEST); }
 }
 
+void Failsafe::fault(uint32_t now_ms, uint8_t reason) {
+    if (armed()) { trip(now_ms, reason == FS_NONE ? static_cast<uint8_t>(FS_BOOT) : reason); }
+}
+
 uint8_t Failsafe::arm(uint32_t now_ms) {
     if (armed()) { return ARM_ALREADY_ARMED; }
     if (!have_command_ || streak_ < min_commands_ ||

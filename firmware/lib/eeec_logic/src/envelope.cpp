@@ -1,0 +1,289 @@
+#include "envelope.h"
+
+#include "eeec_time.h"
+#include "sonar.h"
+
+namespace eeec {
+
+const uint16_t Envelope::NONE;
+const uint8_t Envelope::RING;
+
+namespace {
+// SonarStatus no_target (protocol value; sonar.h gains its name with the classifier change)
+const uint8_t STATUS_NO_TARGET = 5;
+// the speed window: edges within it give the mean speed at an edge
+const uint32_t SPEED_WINDOW_MS = 100;
+
+// The sensor heard an echo: a distance, a near object, or an echo beyond the range.
+bool heard(uint8_t status) {
+    return status == SONAR_OK || status == SONAR_TOO_CLOSE || status == SONAR_OUT_OF_RANGE;
+}
+// A working sensor answered (an echo, or "nothing heard"); no_echo (the line never
+// rose) and timeout (stuck high) are the sensor or its wiring failing.
+bool answered(uint8_t status) { return heard(status) || status == STATUS_NO_TARGET; }
+
+uint16_t abs16(int16_t v) { return static_cast<uint16_t>(v < 0 ? -static_cast<int32_t>(v) : v); }
+uint16_t sat16(uint32_t v) { return v >= Envelope::NONE ? static_cast<uint16_t>(Envelope::NONE - 1u) : static_cast<uint16_t>(v); }
+}  // namespace
+
+Envelope::Envelope(const EnvelopeLimits& l) : lim_(l) { boot(0); }
+
+void Envelope::boot(uint32_t now_ms) {
+    have_answer_ = false;
+    answer_ms_ = now_ms;
+    heard_ = false;
+    heard_ms_ = now_ms;
+    have_range_ = false;
+    range_mm_ = 0;
+    track_ = TRACK_NONE;
+    track_gap_mm_ = 0;
+    track_ticks_ = 0;
+    have_ticks_ = false;
+    ticks_ = 0;
+    edges_ = 0;
+    for (uint8_t i = 0; i < RING; ++i) {
+        edge_ms_[i] = now_ms;
+        edge_ticks_[i] = 0;
+    }
+    edge_head_ = 0;
+    last_edge_ms_ = now_ms;
+    // unknown at power-on (a watchdog reset may come while moving): the cap, decaying
+    // with the time without an edge as for any silent encoder that is not driven
+    meas_mm_s_ = lim_.speed_cap_mm_s;
+    growth_um_s_ = 0;
+    peak_applied_ = 0;
+    driven_ = false;
+    drive_end_ms_ = now_ms;
+    above_ = false;
+    above_ms_ = now_ms;
+    stall_sum_ms_ = 0;
+    stepped_ = false;
+    last_clip_ms_ = now_ms;
+    rule_ = ENV_NONE;
+    held_rule_ = ENV_NONE;
+    held_ms_ = now_ms;
+}
+
+void Envelope::front(const FrontReading& r, uint32_t now_ms) {
+    range_mm_ = r.range_mm;
+    have_range_ = true;
+    if (!r.fresh) { return; }  // the frame repeats an older front status: not news
+    if (answered(r.status)) {
+        have_answer_ = true;
+        answer_ms_ = now_ms;
+    }
+    if (heard(r.status)) {
+        heard_ = true;
+        heard_ms_ = now_ms;
+    }
+    if (r.status == SONAR_OK || r.status == SONAR_TOO_CLOSE) {
+        track_ = TRACK_OBJECT;
+        track_gap_mm_ = r.status == SONAR_OK ? r.distance_mm : 0;
+        track_ticks_ = ticks_;
+    } else if (r.status == SONAR_OUT_OF_RANGE) {
+        track_ = TRACK_NONE;  // heard beyond the range: nothing within it
+    } else if (track_ != TRACK_NONE) {
+        // no_echo, no_target, timeout: an object inside the braking envelope that
+        // vanishes is still there, dead-reckoned; one beyond it is forgotten
+        if (gap_mm(now_ms) <= stopping_distance_mm(lim_.speed_cap_mm_s)) {
+            track_ = TRACK_VANISHED;
+        } else {
+            track_ = TRACK_NONE;
+        }
+    }
+}
+
+void Envelope::encoder(int32_t ticks, uint32_t now_ms) {
+    if (!have_ticks_) {
+        have_ticks_ = true;
+        ticks_ = ticks;
+        track_ticks_ = ticks;
+        edge_ticks_[edge_head_] = ticks;
+        edge_ms_[edge_head_] = now_ms;
+        return;
+    }
+    if (ticks == ticks_) { return; }
+    ticks_ = ticks;
+    // the mean speed since the oldest edge within the window (or the previous edge),
+    // an upper bound: edges are seen at loop passes, so the true time between them is
+    // at least the seen time less one pass (1 ms)
+    uint8_t ref = edge_head_;
+    if (edges_ > 0) {
+        for (uint8_t n = 1; n < RING && n <= edges_; ++n) {
+            const uint8_t i = static_cast<uint8_t>((edge_head_ + RING - n) % RING);
+            if (elapsed(now_ms, edge_ms_[i]) > SPEED_WINDOW_MS) { break; }
+            ref = i;
+        }
+    }
+    const uint32_t dt = elapsed(now_ms, edge_ms_[ref]);
+    const int32_t dn = ticks - edge_ticks_[ref];
+    const uint32_t n = static_cast<uint32_t>(dn < 0 ? -dn : dn);
+    const uint32_t span = dt > 1u ? dt - 1u : 1u;
+    // um / ms = mm/s; the mean lags the speed now by at most half the window of acceleration
+    uint32_t v = n > 0xFFFFu ? 0xFFFFFFFFu / 2u : n * lim_.um_per_tick / span;
+    if (peak_applied_ > 0) {
+        v += static_cast<uint32_t>(lim_.drive_accel_mm_s2) * peak_applied_ / 1000u * dt / 2000u;
+    }
+    meas_mm_s_ = v;
+    stall_sum_ms_ = 0;  // the wheel turns: the stall time starts again from this edge
+    above_ms_ = now_ms;
+    growth_um_s_ = 0;
+    peak_applied_ = 0;
+    last_edge_ms_ = now_ms;
+    edge_head_ = static_cast<uint8_t>((edge_head_ + 1u) % RING);
+    edge_ms_[edge_head_] = now_ms;
+    edge_ticks_[edge_head_] = ticks;
+    if (edges_ != 0xFFFFFFFFu) { ++edges_; }
+}
+
+uint32_t Envelope::measured_mm_s(uint32_t now_ms) const {
+    uint32_t v = meas_mm_s_;
+    if (!driven_) {
+        // not driven since `since`: the speed can only have fallen, and a live encoder
+        // would have ticked by now at more than one tick in that time
+        const uint32_t a = elapsed(now_ms, last_edge_ms_);
+        const uint32_t b = elapsed(now_ms, drive_end_ms_);
+        const uint32_t since = a < b ? a : b;
+        if (since > 0) {
+            const uint32_t bound = lim_.um_per_tick / since;
+            if (bound < v) { v = bound; }
+        }
+    }
+    return v;
+}
+
+uint32_t Envelope::speed_mm_s(uint32_t now_ms) const {
+    const uint32_t base = measured_mm_s(now_ms);
+    const uint32_t worst = base + growth_um_s_ / 1000u;
+    // a silent encoder under drive: the speed may have grown up to the cap (the cap rule
+    // keeps it there), never beyond what was measured
+    if (growth_um_s_ > 0 && worst > lim_.speed_cap_mm_s) {
+        return base > lim_.speed_cap_mm_s ? base : lim_.speed_cap_mm_s;
+    }
+    return worst;
+}
+
+uint32_t Envelope::stopping_distance_mm(uint32_t v) const {
+    if (v > 0xFFFFu) { v = 0xFFFFu; }
+    const uint32_t reaction = v * lim_.reaction_ms / 1000u;
+    const uint32_t a2 = 2u * (lim_.brake_mm_s2 ? lim_.brake_mm_s2 : 1u);
+    const uint32_t braking = (v * v + a2 - 1u) / a2;  // rounded up
+    return reaction + braking + lim_.margin_mm;
+}
+
+uint32_t Envelope::travelled_mm() const {
+    const int32_t dn = ticks_ - track_ticks_;
+    const uint32_t n = static_cast<uint32_t>(dn < 0 ? -dn : dn);  // any travel counts as toward it
+    // one tick more: the wheel may be just short of the next edge
+    return ((n + 1u) * lim_.um_per_tick + 999u) / 1000u;
+}
+
+uint16_t Envelope::gap_mm(uint32_t now_ms) const {
+    (void)now_ms;
+    if (track_ == TRACK_NONE) { return NONE; }
+    const uint32_t t = travelled_mm();
+    return t >= track_gap_mm_ ? 0 : sat16(track_gap_mm_ - t);
+}
+
+uint16_t Envelope::front_age_ms(uint32_t now_ms) const {
+    return have_answer_ ? sat16(elapsed(now_ms, answer_ms_)) : NONE;
+}
+
+bool Envelope::stalled(int16_t applied, uint32_t now_ms) {
+    // the time above the level since the last edge, summed: a throttle that the speed
+    // cap or the host pulses on and off is no excuse for a wheel that never turns
+    const uint32_t dt = above_ ? elapsed(now_ms, above_ms_) : 0;
+    above_ms_ = now_ms;
+    above_ = true;
+    if (abs16(applied) > lim_.stall_permille) {
+        const uint32_t sum = stall_sum_ms_ + (dt > lim_.stall_ms ? lim_.stall_ms : dt);
+        stall_sum_ms_ = sum > lim_.stall_ms ? lim_.stall_ms : sum;
+        return stall_sum_ms_ >= lim_.stall_ms;
+    }
+    return false;
+}
+
+uint8_t Envelope::brake_rule(int16_t request, int16_t applied, uint32_t now_ms) {
+    const uint32_t v = speed_mm_s(now_ms);
+    const bool asked = request != 0;
+    // standstill: less than one tick in a quarter second
+    const bool moving = v > lim_.um_per_tick * 4u / 1000u || applied != 0;
+    if ((asked || moving) &&
+        (!have_answer_ || elapsed(now_ms, answer_ms_) > lim_.front_stale_ms)) {
+        return ENV_FRONT_STALE;
+    }
+    // the gap rules guard forward motion: a reverse request at standstill backs away
+    const bool forward = request > 0 || applied > 0 || v > lim_.creep_mm_s;
+    if (forward && track_ != TRACK_NONE && gap_mm(now_ms) <= stopping_distance_mm(v)) {
+        return track_ == TRACK_VANISHED ? ENV_OBJECT_VANISHED : ENV_STOPPING_DISTANCE;
+    }
+    return ENV_NONE;
+}
+
+EnvelopeVerdict Envelope::clip(int16_t request, int16_t applied, uint32_t now_ms) {
+    // the worst-case speed gain of a silent encoder under drive
+    const uint32_t dt = stepped_ ? elapsed(now_ms, last_clip_ms_) : 0;
+    stepped_ = true;
+    last_clip_ms_ = now_ms;
+    const uint16_t a = abs16(applied);
+    if (a > 0 && !driven_) {
+        meas_mm_s_ = measured_mm_s(now_ms);  // driving starts from the speed bound of now
+        driven_ = true;
+    } else if (a == 0 && driven_) {
+        meas_mm_s_ = speed_mm_s(now_ms);  // what the drive may have gained, from now on falling
+        growth_um_s_ = 0;
+        driven_ = false;
+        drive_end_ms_ = now_ms;
+    }
+    if (a > 0) {
+        if (a > peak_applied_) { peak_applied_ = a; }
+        const uint32_t step = dt > 1000u ? 1000u : dt;
+        // mm/s^2 * permille * ms / 1000 = um/s
+        const uint32_t g = static_cast<uint32_t>(lim_.drive_accel_mm_s2) * a / 1000u * step;
+        const uint32_t cap_um = static_cast<uint32_t>(lim_.speed_cap_mm_s) * 1000u;
+        growth_um_s_ = growth_um_s_ + g > cap_um ? cap_um : growth_um_s_ + g;
+    }
+
+    EnvelopeVerdict out;
+    out.brake = false;
+    out.limit_permille = 1000;
+    out.rule = brake_rule(request, applied, now_ms);
+    if (out.rule != ENV_NONE) {
+        held_rule_ = out.rule;
+        held_ms_ = now_ms;
+    } else if (held_rule_ != ENV_NONE) {
+        if (elapsed(now_ms, held_ms_) < lim_.release_ms) {
+            out.rule = held_rule_;  // hold the brake a moment after the rule clears
+        } else {
+            held_rule_ = ENV_NONE;
+        }
+    }
+    if (out.rule != ENV_NONE) {
+        out.brake = true;
+        out.limit_permille = 0;
+        rule_ = out.rule;
+        return out;
+    }
+
+    const uint32_t v = speed_mm_s(now_ms);
+    const uint16_t want = abs16(request);
+    const bool creep = !heard_ || elapsed(now_ms, heard_ms_) > lim_.no_echo_creep_ms ||
+                       !have_range_ || range_mm_ < stopping_distance_mm(lim_.speed_cap_mm_s) || request < 0;
+    if (creep) {
+        out.limit_permille = v >= lim_.creep_mm_s ? 0 : lim_.creep_permille;
+        if (want > out.limit_permille) { out.rule = ENV_CREEP; }
+    }
+    if (out.rule == ENV_NONE && v >= lim_.speed_cap_mm_s) {
+        out.limit_permille = 0;
+        if (want > 0) { out.rule = ENV_SPEED_CAP; }
+    }
+    if (out.rule == ENV_NONE && want > lim_.throttle_cap_permille) {
+        out.limit_permille = lim_.throttle_cap_permille;
+        out.rule = ENV_THROTTLE_CAP;
+    }
+    if (out.limit_permille > lim_.throttle_cap_permille) { out.limit_permille = lim_.throttle_cap_permille; }
+    rule_ = out.rule;
+    return out;
+}
+
+}  // namespace eeec

@@ -1,0 +1,728 @@
+// The motor board's safety envelope (envelope.h) and its place in MotorLogic:
+// every rule, its boundary (each test fails when its comparison is off by one)
+// and its behaviour across the wrap of the u32 millisecond clock and the u16 seq.
+#include <initializer_list>
+
+#include "board_config.h"
+#include "doctest_include.h"
+#include "envelope.h"
+#include "motor_logic.h"
+
+using namespace eeec;
+
+namespace {
+
+const uint8_t OK = SONAR_OK;
+const uint8_t NO_ECHO = SONAR_NO_ECHO;
+const uint8_t OUT_OF_RANGE = SONAR_OUT_OF_RANGE;
+const uint8_t TIMEOUT = SONAR_TIMEOUT;
+const uint8_t TOO_CLOSE = SONAR_TOO_CLOSE;
+const uint8_t NO_TARGET = 5;
+const uint32_t WRAP = 0xFFFFFF00u;  // 256 ms before the u32 millisecond clock wraps
+
+const EnvelopeLimits L = default_envelope_limits();
+
+FrontReading reading(uint8_t status, uint16_t mm = 0, bool fresh = true, uint16_t range = 5000) {
+    FrontReading r = {status, mm, 0, range, fresh};
+    return r;
+}
+
+// travelled_mm() counts one tick more than seen: the wheel may be just short of its next edge
+uint32_t one_tick_mm() { return (L.um_per_tick + 999u) / 1000u; }
+
+// An Envelope at standstill long enough that the speed bound is 0, front heard at `t`.
+struct Still {
+    Envelope e;
+    uint32_t t;
+    explicit Still(uint32_t t0 = 0) : e(L), t(t0) {
+        e.boot(t);
+        e.encoder(0, t);
+        t += 20000;  // no edge for 20 s: less than one tick in that time
+        e.clip(0, 0, t);
+    }
+};
+
+// Drives an Envelope at a constant true speed (mm/s), one ms per step, with `applied` duty.
+struct Cruise {
+    Envelope e;
+    uint32_t t;
+    uint64_t um;
+    explicit Cruise(uint32_t t0 = 0) : e(L), t(t0), um(0) {
+        e.boot(t);
+        e.encoder(0, t);
+    }
+    void run(uint32_t ms, uint32_t mm_s, int16_t applied, int16_t request) {
+        for (uint32_t i = 0; i < ms; ++i) {
+            ++t;
+            um += mm_s;  // mm/s * 1 ms = um
+            e.encoder(static_cast<int32_t>(um / L.um_per_tick), t);
+            if (i % 99 == 0) { e.front(reading(OUT_OF_RANGE), t); }
+            e.clip(request, applied, t);
+        }
+    }
+};
+
+MotorParams params() {
+    MotorParams p = default_motor_params();
+    p.command_timeout_ms = 300;
+    p.rearm_min_commands = 3;
+    p.ramp_up_permille_per_s = 10000;
+    p.ramp_down_permille_per_s = 2000;
+    p.max_throttle_permille = 1000;
+    p.min_command_interval_ms = 10;
+    p.report_hold_ms = 200;
+    return p;
+}
+
+// A motor board with its plant reduced to an encoder count the test moves.
+struct Board {
+    MotorLogic m;
+    uint32_t t;
+    uint16_t seq;
+    int32_t ticks;
+    explicit Board(uint32_t t0 = 0) : m(params(), L), t(t0), seq(100), ticks(0) { m.boot(t); }
+    uint8_t cmd(uint8_t mode, int16_t throttle = 0, uint8_t brake = 0) {
+        MotorCommandIn c = {mode, throttle, brake, ++seq};
+        return m.command(c, t);
+    }
+    uint8_t cmd_seq(uint16_t s, uint8_t mode, int16_t throttle = 0) {
+        MotorCommandIn c = {mode, throttle, 0, s};
+        return m.command(c, t);
+    }
+    void step(uint32_t ms = 1) {
+        for (uint32_t i = 0; i < ms; ++i) {
+            m.encoder(ticks, t);
+            m.step(t);
+            ++t;
+        }
+    }
+    void arm() {
+        for (int i = 0; i < 2; ++i) {
+            cmd(MODE_BRAKE);
+            step(20);
+        }
+        REQUIRE(cmd(MODE_REARM) == CMD_ARMED);
+        step(20);
+    }
+    // front heard clear, then driving forward at `throttle` with an encoder that ticks
+    // every `tick_ms` ms (0: silent), commands every 20 ms, front every 99 ms
+    void drive(uint32_t ms, int16_t throttle, uint32_t tick_ms = 5, uint8_t status = OUT_OF_RANGE,
+               uint16_t mm = 0) {
+        for (uint32_t i = 0; i < ms; ++i) {
+            if (i % 20 == 0) { cmd(MODE_DRIVE, throttle); }
+            if (i % 99 == 0) { m.front(reading(status, mm), t); }
+            if (tick_ms && i % tick_ms == 0) { ++ticks; }
+            step();
+        }
+    }
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------- stopping distance
+
+TEST_CASE("envelope: stopping distance is reaction + v^2/2a + margin, rounded up") {
+    Envelope e(L);
+    CHECK(e.stopping_distance_mm(0) == L.margin_mm);
+    const uint32_t v = 3000;
+    const uint32_t expect = v * L.reaction_ms / 1000 + (v * v + 2 * L.brake_mm_s2 - 1) / (2 * L.brake_mm_s2) +
+                            L.margin_mm;
+    CHECK(e.stopping_distance_mm(v) == expect);
+    CHECK(e.stopping_distance_mm(3000) == 1500);  // the default build: 600 + 750 + 150
+    // 1 mm/s: 0 reaction, 1/12000 braking rounds up to 1 mm
+    CHECK(e.stopping_distance_mm(1) == L.margin_mm + 1);
+    // no overflow at the largest speeds
+    CHECK(e.stopping_distance_mm(0xFFFFFFFFu) == e.stopping_distance_mm(0xFFFFu));
+    CHECK(e.stopping_distance_mm(0xFFFFu) > e.stopping_distance_mm(0xFFFEu));
+}
+
+TEST_CASE("envelope: brake when the gap is at or below the stopping distance, not one mm above") {
+    for (uint32_t t0 : {0u, WRAP}) {
+        Still s(t0);
+        REQUIRE(s.e.speed_mm_s(s.t) == 0);
+        const uint32_t stop = s.e.stopping_distance_mm(0);
+        // the gap is the reading less one tick of possible travel
+        s.e.front(reading(OK, static_cast<uint16_t>(stop + one_tick_mm() + 1)), s.t);
+        CHECK(s.e.gap_mm(s.t) == stop + 1);
+        EnvelopeVerdict v = s.e.clip(500, 0, s.t);
+        CHECK_FALSE(v.brake);
+        CHECK(v.rule == ENV_NONE);
+        s.e.front(reading(OK, static_cast<uint16_t>(stop + one_tick_mm())), s.t);
+        CHECK(s.e.gap_mm(s.t) == stop);
+        v = s.e.clip(500, 0, s.t);
+        CHECK(v.brake);
+        CHECK(v.limit_permille == 0);
+        CHECK(v.rule == ENV_STOPPING_DISTANCE);
+        CHECK(s.e.rule() == ENV_STOPPING_DISTANCE);
+    }
+}
+
+TEST_CASE("envelope: too_close is a gap of 0; out_of_range is nothing within range") {
+    Still s;
+    s.e.front(reading(TOO_CLOSE), s.t);
+    CHECK(s.e.gap_mm(s.t) == 0);
+    CHECK(s.e.clip(300, 0, s.t).rule == ENV_STOPPING_DISTANCE);
+    s.t += L.release_ms;
+    s.e.front(reading(OUT_OF_RANGE), s.t);
+    CHECK(s.e.gap_mm(s.t) == Envelope::NONE);
+    CHECK(s.e.clip(300, 0, s.t).rule == ENV_NONE);
+}
+
+TEST_CASE("envelope: the gap is dead-reckoned with odometry between readings") {
+    Still s;
+    s.e.front(reading(OK, 1000), s.t);
+    const uint16_t g0 = s.e.gap_mm(s.t);
+    s.e.encoder(10, s.t + 1);  // 10 ticks = 102.1 mm
+    CHECK(s.e.gap_mm(s.t + 1) == g0 - 103 + 1 - 0);  // (11 ticks rounded up) - (1 tick rounded up)
+    // backwards travel counts as travel toward it too (single-channel direction is a guess)
+    s.e.encoder(-10, s.t + 2);
+    CHECK(s.e.gap_mm(s.t + 2) == g0 - 103 + 1);
+    s.e.encoder(10000, s.t + 3);  // far past it: 0, never a wrapped huge gap
+    CHECK(s.e.gap_mm(s.t + 3) == 0);
+}
+
+TEST_CASE("envelope: at speed, it brakes before the true stopping distance and not far before") {
+    Cruise c;
+    c.run(500, 2000, 500, 500);  // 2 m/s measured
+    const uint32_t v = c.e.speed_mm_s(c.t);
+    CHECK(v >= 2000);
+    CHECK(v <= 2200);
+    const uint32_t stop_true = c.e.stopping_distance_mm(2000);
+    const uint32_t stop_high = c.e.stopping_distance_mm(2200);
+    // an object ahead further than the stopping distance at 2.2 m/s: no brake
+    c.e.front(reading(OK, static_cast<uint16_t>(stop_high + 40)), c.t);
+    CHECK_FALSE(c.e.clip(500, 500, c.t).brake);
+    // the car closes in at 2 m/s: the brake comes while the gap is still >= the true distance
+    uint32_t braked_gap = 0;
+    for (int i = 0; i < 200 && braked_gap == 0; ++i) {
+        ++c.t;
+        c.um += 2000;
+        c.e.encoder(static_cast<int32_t>(c.um / L.um_per_tick), c.t);
+        if (c.e.clip(500, 500, c.t).brake) { braked_gap = c.e.gap_mm(c.t); }
+    }
+    REQUIRE(braked_gap > 0);
+    CHECK(braked_gap >= stop_true - one_tick_mm());
+    CHECK(braked_gap <= stop_high);
+}
+
+// ---------------------------------------------------------------- speed
+
+TEST_CASE("envelope: a silent encoder under drive is never 0 and grows to the speed cap") {
+    for (uint32_t t0 : {0u, WRAP}) {
+        Still s(t0);
+        REQUIRE(s.e.speed_mm_s(s.t) == 0);
+        s.e.front(reading(OUT_OF_RANGE), s.t);
+        uint32_t prev = 0;
+        for (int i = 1; i <= 1000; ++i) {
+            ++s.t;
+            if (i % 99 == 0) { s.e.front(reading(OUT_OF_RANGE), s.t); }
+            s.e.clip(1000, 1000, s.t);
+            const uint32_t v = s.e.speed_mm_s(s.t);
+            CHECK(v > 0);
+            CHECK(v >= prev);
+            prev = v;
+        }
+        // full duty for 1 s at EEEC_DRIVE_ACCEL_MM_S2: capped
+        CHECK(s.e.speed_mm_s(s.t) == L.speed_cap_mm_s);
+        // the cap it reaches is the speed cap rule's: the throttle is cut
+        const EnvelopeVerdict v = s.e.clip(1000, 1000, s.t);
+        CHECK(v.rule == ENV_SPEED_CAP);
+        CHECK(v.limit_permille == 0);
+    }
+}
+
+TEST_CASE("envelope: the worst speed grows with the duty: a silent encoder at low duty") {
+    Still s;
+    for (int i = 0; i < 100; ++i) {
+        ++s.t;
+        s.e.clip(100, 100, s.t);
+    }
+    // 100 ms at 10 % of the drive acceleration
+    const uint32_t expect = static_cast<uint32_t>(L.drive_accel_mm_s2) * 100 / 1000 * 100 / 1000;
+    CHECK(s.e.speed_mm_s(s.t) >= expect);
+    CHECK(s.e.speed_mm_s(s.t) <= expect + 2);
+}
+
+TEST_CASE("envelope: the speed the drive may have gained stays after the drive ends, then decays") {
+    Still s;
+    for (int i = 0; i < 200; ++i) {
+        ++s.t;
+        s.e.clip(1000, 1000, s.t);
+    }
+    const uint32_t gained = s.e.speed_mm_s(s.t);
+    REQUIRE(gained >= 900);
+    ++s.t;
+    s.e.clip(0, 0, s.t);  // the drive ends: from now the speed can only fall
+    CHECK(s.e.speed_mm_s(s.t) >= gained);
+    // a live encoder would tick within um_per_tick / v: 30 ms without an edge -> v < 341 mm/s
+    s.t += 30;
+    s.e.clip(0, 0, s.t);
+    CHECK(s.e.speed_mm_s(s.t) == L.um_per_tick / 30);
+}
+
+TEST_CASE("envelope: measured speed is an upper bound of the true speed") {
+    for (uint32_t mm_s : {300u, 1000u, 2000u, 2900u}) {
+        Cruise c;
+        c.run(1000, mm_s, 500, 500);
+        CHECK(c.e.speed_mm_s(c.t) >= mm_s);
+        // + the acceleration the duty could give over half the 100 ms window
+        CHECK(c.e.speed_mm_s(c.t) <= mm_s + mm_s / 10 + L.drive_accel_mm_s2 / 2 / 20 + 1);
+    }
+}
+
+TEST_CASE("envelope: the speed cap cuts the throttle at the cap, not below it") {
+    Cruise c;
+    c.run(1000, 3200, 800, 800);
+    CHECK(c.e.speed_mm_s(c.t) >= L.speed_cap_mm_s);
+    EnvelopeVerdict v = c.e.clip(800, 800, c.t);
+    CHECK(v.rule == ENV_SPEED_CAP);
+    CHECK(v.limit_permille == 0);
+    CHECK_FALSE(v.brake);
+    Cruise d;
+    d.run(1000, 2600, 800, 800);
+    CHECK(d.e.speed_mm_s(d.t) < L.speed_cap_mm_s);
+    CHECK(d.e.clip(800, 800, d.t).rule == ENV_NONE);
+}
+
+// ---------------------------------------------------------------- throttle cap
+
+TEST_CASE("envelope: throttle cap clips above the cap, passes the cap itself") {
+    Still s;
+    s.e.front(reading(OUT_OF_RANGE), s.t);
+    EnvelopeVerdict v = s.e.clip(static_cast<int16_t>(L.throttle_cap_permille), 0, s.t);
+    CHECK(v.rule == ENV_NONE);
+    CHECK(v.limit_permille == L.throttle_cap_permille);
+    v = s.e.clip(static_cast<int16_t>(L.throttle_cap_permille + 1), 0, s.t);
+    CHECK(v.rule == ENV_THROTTLE_CAP);
+    CHECK(v.limit_permille == L.throttle_cap_permille);
+    CHECK_FALSE(v.brake);
+}
+
+// ---------------------------------------------------------------- front stale
+
+TEST_CASE("envelope: front stale brakes after EEEC_FRONT_STALE_MS while asked to move, not at it") {
+    for (uint32_t t0 : {0u, WRAP, WRAP + 200u}) {
+        Still s(t0);
+        s.e.front(reading(OUT_OF_RANGE), s.t);
+        const uint32_t heard = s.t;
+        CHECK(s.e.clip(500, 0, heard + L.front_stale_ms).rule == ENV_NONE);
+        const EnvelopeVerdict v = s.e.clip(500, 0, heard + L.front_stale_ms + 1);
+        CHECK(v.brake);
+        CHECK(v.rule == ENV_FRONT_STALE);
+        CHECK(s.e.front_age_ms(heard + L.front_stale_ms + 1) == L.front_stale_ms + 1);
+    }
+}
+
+TEST_CASE("envelope: front stale does not brake a car at rest that is asked for nothing") {
+    Still s;
+    s.e.front(reading(OUT_OF_RANGE), s.t);
+    CHECK(s.e.clip(0, 0, s.t + 1000).rule == ENV_NONE);
+    CHECK(s.e.clip(1, 0, s.t + 1000).rule == ENV_FRONT_STALE);  // asked to move
+}
+
+TEST_CASE("envelope: front stale brakes a moving car that is asked for nothing") {
+    Cruise c;
+    c.run(300, 1000, 300, 300);
+    const uint32_t t = c.t;
+    CHECK(c.e.clip(0, 0, t + 1).rule == ENV_NONE);
+    // no front reading for > 150 ms: still rolling (the bound is above standstill), brakes
+    c.e.encoder(static_cast<int32_t>((c.um + 1000u * 160u) / L.um_per_tick), t + 160);
+    CHECK(c.e.clip(0, 0, t + 160).rule == ENV_FRONT_STALE);
+}
+
+TEST_CASE("envelope: no_echo and timeout do not refresh the front, no_target does, stale frames do not") {
+    Still s;
+    s.e.front(reading(OUT_OF_RANGE), s.t);
+    const uint32_t heard = s.t;
+    s.e.front(reading(NO_ECHO), heard + 100);
+    s.e.front(reading(TIMEOUT), heard + 120);
+    s.e.front(reading(OK, 4000, false), heard + 140);  // a side frame repeating the front
+    CHECK(s.e.clip(500, 0, heard + L.front_stale_ms + 1).rule == ENV_FRONT_STALE);
+    s.t = heard + L.front_stale_ms + 1 + L.release_ms;
+    s.e.front(reading(NO_TARGET), s.t);
+    CHECK(s.e.front_age_ms(s.t) == 0);
+    CHECK(s.e.clip(500, 0, s.t).brake == false);
+}
+
+TEST_CASE("envelope: no front reading since boot: stale, age 65535") {
+    Still s;
+    CHECK(s.e.front_age_ms(s.t) == Envelope::NONE);
+    CHECK(s.e.clip(500, 0, s.t).rule == ENV_FRONT_STALE);
+}
+
+TEST_CASE("envelope: a brake rule holds EEEC_ENVELOPE_RELEASE_MS after it clears") {
+    Still s;
+    s.e.front(reading(TOO_CLOSE), s.t);
+    REQUIRE(s.e.clip(500, 0, s.t).rule == ENV_STOPPING_DISTANCE);
+    const uint32_t t = s.t;
+    s.e.front(reading(OUT_OF_RANGE), t + 1);
+    CHECK(s.e.clip(500, 0, t + L.release_ms - 1).brake);
+    CHECK_FALSE(s.e.clip(500, 0, t + L.release_ms).brake);
+}
+
+// ---------------------------------------------------------------- creep
+
+TEST_CASE("envelope: creep until the front has heard an echo since power-on") {
+    Still s;
+    for (uint8_t st : {NO_TARGET, NO_ECHO, TIMEOUT}) {
+        s.e.front(reading(st), s.t);
+        const EnvelopeVerdict v = s.e.clip(800, 0, s.t);
+        CHECK(v.rule == ENV_CREEP);
+        CHECK(v.limit_permille == L.creep_permille);
+        CHECK_FALSE(v.brake);
+    }
+    // a request within creep passes unclipped
+    CHECK(s.e.clip(static_cast<int16_t>(L.creep_permille), 0, s.t).rule == ENV_NONE);
+    CHECK(s.e.clip(static_cast<int16_t>(L.creep_permille + 1), 0, s.t).rule == ENV_CREEP);
+    s.e.front(reading(OUT_OF_RANGE), s.t);  // an echo beyond the range: the sensor hears
+    CHECK(s.e.clip(800, 0, s.t).rule == ENV_NONE);
+}
+
+TEST_CASE("envelope: creep after EEEC_NO_ECHO_CREEP_MS without an echo, not at it") {
+    for (uint32_t t0 : {0u, WRAP - 500u}) {
+        Still s(t0);
+        s.e.front(reading(OK, 4000), s.t);
+        const uint32_t heard = s.t;
+        // nothing heard since, every ping no_target (keeps the front fresh)
+        uint32_t t = heard;
+        for (; t < heard + L.no_echo_creep_ms; t += 99) { s.e.front(reading(NO_TARGET), t); }
+        s.e.front(reading(NO_TARGET), heard + L.no_echo_creep_ms);
+        CHECK(s.e.clip(800, 0, heard + L.no_echo_creep_ms).rule == ENV_NONE);
+        CHECK(s.e.clip(800, 0, heard + L.no_echo_creep_ms + 1).rule == ENV_CREEP);
+    }
+}
+
+TEST_CASE("envelope: creep when the range is shorter than the stopping distance at the cap") {
+    Still s;
+    const uint16_t need = static_cast<uint16_t>(s.e.stopping_distance_mm(L.speed_cap_mm_s));
+    s.e.front(reading(OUT_OF_RANGE, 0, true, need), s.t);
+    CHECK(s.e.clip(800, 0, s.t).rule == ENV_NONE);
+    s.e.front(reading(OUT_OF_RANGE, 0, true, static_cast<uint16_t>(need - 1)), s.t);
+    CHECK(s.e.clip(800, 0, s.t).rule == ENV_CREEP);
+    // a side frame carries the range in force too
+    s.e.front(reading(OK, 300, false, need), s.t);
+    CHECK(s.e.clip(800, 0, s.t).rule == ENV_NONE);
+}
+
+TEST_CASE("envelope: creep cuts the throttle at creep speed; reverse is creep (no sensor behind)") {
+    Cruise c;
+    c.run(300, L.creep_mm_s + 50, 100, 100);
+    c.e.front(reading(NO_TARGET), c.t);
+    c.t += L.no_echo_creep_ms + 1;
+    c.e.front(reading(NO_TARGET), c.t);
+    c.e.encoder(static_cast<int32_t>(c.um / L.um_per_tick) + 1, c.t);  // still rolling
+    EnvelopeVerdict v = c.e.clip(100, 100, c.t);
+    CHECK(v.rule == ENV_CREEP);
+    CHECK(v.limit_permille == 0);
+    Still s;
+    s.e.front(reading(OUT_OF_RANGE), s.t);
+    v = s.e.clip(-500, 0, s.t);
+    CHECK(v.rule == ENV_CREEP);
+    CHECK(v.limit_permille == L.creep_permille);
+}
+
+// ---------------------------------------------------------------- object permanence
+
+TEST_CASE("envelope: an object inside the envelope that vanishes is dead-reckoned, not a clear road") {
+    for (uint8_t gone : {NO_TARGET, NO_ECHO, TIMEOUT}) {
+        Still s;
+        s.e.front(reading(OK, 1000), s.t);
+        s.e.front(reading(gone), s.t + 50);
+        s.t += 50;
+        const uint16_t g = s.e.gap_mm(s.t);
+        CHECK(g == 1000 - one_tick_mm());
+        CHECK_FALSE(s.e.clip(300, 0, s.t).brake);
+        // the car creeps toward it: the gap shrinks with odometry, the brake comes at the distance
+        int32_t ticks = 0;
+        uint8_t rule = ENV_NONE;
+        while (rule == ENV_NONE && ticks < 200) {
+            s.e.encoder(++ticks, ++s.t);
+            s.e.front(reading(NO_TARGET), s.t);  // keeps the front fresh, hears nothing
+            rule = s.e.clip(100, 100, s.t).rule;
+        }
+        CHECK(rule == ENV_OBJECT_VANISHED);
+        CHECK(s.e.gap_mm(s.t) <= s.e.stopping_distance_mm(s.e.speed_mm_s(s.t)));
+        CHECK(s.e.gap_mm(s.t) > 0);
+    }
+}
+
+TEST_CASE("envelope: the braking envelope's edge: vanishing at the stopping distance at the cap is kept, 1 mm beyond is not") {
+    const uint32_t edge = Envelope(L).stopping_distance_mm(L.speed_cap_mm_s);
+    Still a;
+    a.e.front(reading(OK, static_cast<uint16_t>(edge + one_tick_mm())), a.t);
+    a.e.front(reading(NO_TARGET), a.t);
+    CHECK(a.e.gap_mm(a.t) == edge);
+    Still b;
+    b.e.front(reading(OK, static_cast<uint16_t>(edge + one_tick_mm() + 1)), b.t);
+    b.e.front(reading(NO_TARGET), b.t);
+    CHECK(b.e.gap_mm(b.t) == Envelope::NONE);
+}
+
+TEST_CASE("envelope: a vanished object is cleared by an echo: a new distance or one beyond range") {
+    Still s;
+    s.e.front(reading(OK, 400), s.t);
+    s.e.front(reading(NO_TARGET), s.t);
+    REQUIRE(s.e.clip(300, 0, s.t).rule == ENV_NONE);  // 389 mm > 150 mm at standstill
+    s.e.encoder(24, ++s.t);
+    CHECK(s.e.clip(100, 100, s.t).rule == ENV_OBJECT_VANISHED);
+    s.e.front(reading(OUT_OF_RANGE), s.t + L.release_ms);
+    CHECK(s.e.gap_mm(s.t) == Envelope::NONE);
+    CHECK(s.e.clip(100, 100, s.t + L.release_ms).rule == ENV_NONE);
+}
+
+// ---------------------------------------------------------------- encoder stall
+
+TEST_CASE("envelope: stall = above EEEC_STALL_PERMILLE for EEEC_STALL_MS with no edge") {
+    for (uint32_t t0 : {0u, WRAP}) {
+        Envelope e(L);
+        e.boot(t0);
+        e.encoder(0, t0);
+        const int16_t above = static_cast<int16_t>(L.stall_permille + 1);
+        const uint32_t t1 = t0 + 1000;  // the last edge long ago: the timer starts with the duty
+        CHECK_FALSE(e.stalled(above, t1));
+        CHECK_FALSE(e.stalled(above, t1 + L.stall_ms - 1));
+        CHECK(e.stalled(above, t1 + L.stall_ms));
+        // reverse duty counts the same
+        Envelope r(L);
+        r.boot(t0);
+        CHECK_FALSE(r.stalled(static_cast<int16_t>(-above), t1));
+        CHECK(r.stalled(static_cast<int16_t>(-above), t1 + L.stall_ms));
+        // at the level itself: never
+        Envelope f(L);
+        f.boot(t0);
+        CHECK_FALSE(f.stalled(static_cast<int16_t>(L.stall_permille), t1));
+        CHECK_FALSE(f.stalled(static_cast<int16_t>(L.stall_permille), t1 + 10 * L.stall_ms));
+    }
+}
+
+TEST_CASE("envelope: an encoder edge restarts the stall time; a pause in the duty does not") {
+    Envelope e(L);
+    e.boot(0);
+    e.encoder(0, 0);
+    const int16_t above = static_cast<int16_t>(L.stall_permille + 1);
+    CHECK_FALSE(e.stalled(above, 1000));
+    CHECK_FALSE(e.stalled(above, 1200));  // 200 ms above
+    e.encoder(1, 1200);                   // an edge: from 0 again
+    CHECK_FALSE(e.stalled(above, 1200 + L.stall_ms - 1));
+    CHECK(e.stalled(above, 1200 + L.stall_ms));
+    // the time above is summed: pulsing the throttle does not hide a wheel that never turns
+    Envelope f(L);
+    f.boot(0);
+    CHECK_FALSE(f.stalled(above, 1000));
+    CHECK_FALSE(f.stalled(above, 1100));  // 100 ms above
+    CHECK_FALSE(f.stalled(0, 1200));      // 100 ms at 0: not counted
+    CHECK_FALSE(f.stalled(0, 5000));
+    CHECK_FALSE(f.stalled(above, 5000 + L.stall_ms - 101));
+    CHECK(f.stalled(above, 5000 + L.stall_ms - 100));
+}
+
+// ---------------------------------------------------------------- MotorLogic
+
+TEST_CASE("motor: stall trips failsafe(encoder_stall) on the board's own, at the step it is due") {
+    for (uint32_t t0 : {0u, WRAP}) {
+        Board b(t0);
+        b.arm();
+        b.drive(500, 600, 10);  // healthy: ticks every 10 ms (1 m/s)
+        REQUIRE(b.m.failsafe().armed());
+        REQUIRE(b.m.applied() == 600);
+        // the encoder dies
+        uint32_t tripped = 0;
+        const uint32_t dead = b.t;
+        for (uint32_t i = 0; i < 400 && !tripped; ++i) {
+            if (i % 20 == 0) { b.cmd(MODE_DRIVE, 600); }
+            if (i % 99 == 0) { b.m.front(reading(OUT_OF_RANGE), b.t); }
+            b.step();
+            if (!b.m.failsafe().armed()) { tripped = b.t - 1; }
+        }
+        REQUIRE(tripped != 0);
+        CHECK(b.m.failsafe().reason() == FS_ENCODER_STALL);
+        // the last edge was at dead - 10 or later: 300 ms after it, not later
+        CHECK(tripped - dead <= L.stall_ms);
+        CHECK(tripped - dead >= L.stall_ms - 10);
+        CHECK(b.m.output().brake);
+        CHECK(b.m.output().pwm_permille == 0);
+    }
+}
+
+TEST_CASE("motor: host-only (set_envelope(false)) drives without a front and without a stall check") {
+    Board b;
+    b.m.set_envelope(false);
+    b.arm();
+    for (uint32_t i = 0; i < 1000; ++i) {
+        if (i % 20 == 0) { b.cmd(MODE_DRIVE, 1000); }
+        b.step();
+    }
+    CHECK(b.m.failsafe().armed());
+    CHECK(b.m.output().pwm_permille == 1000);
+    CHECK(b.m.envelope_rule() == ENV_NONE);
+    // and with the envelope: no front since boot = stale, braked
+    Board c;
+    c.arm();
+    c.cmd(MODE_DRIVE, 1000);
+    c.step();
+    CHECK(c.m.output().brake);
+    CHECK(c.m.output().pwm_permille == 0);
+    CHECK(c.m.envelope_rule() == ENV_FRONT_STALE);
+}
+
+TEST_CASE("motor: the envelope brakes at once and in full, not through the comfort ramp") {
+    Board b;
+    b.arm();
+    b.drive(500, 700, 5);
+    REQUIRE(b.m.output().pwm_permille == 700);
+    b.m.front(reading(TOO_CLOSE), b.t);
+    b.step();
+    CHECK(b.m.output().pwm_permille == 0);
+    CHECK(b.m.output().brake);
+    CHECK(b.m.output().brake_level == MotorLogic::FULL_BRAKE);
+    CHECK(b.m.envelope_rule() == ENV_STOPPING_DISTANCE);
+    CHECK(b.m.envelope_gap_mm() == 0);
+    CHECK(b.m.failsafe().armed());  // a clip, not a failsafe
+}
+
+TEST_CASE("motor: the host's brake passes unclipped; a softer one becomes full when the envelope brakes") {
+    Board b;
+    b.arm();
+    b.drive(300, 500, 5);
+    b.m.front(reading(TOO_CLOSE), b.t);
+    b.cmd(MODE_BRAKE, 0, MotorLogic::FULL_BRAKE);
+    b.step();
+    CHECK(b.m.output().brake_level == MotorLogic::FULL_BRAKE);
+    CHECK(b.m.envelope_rule() == ENV_NONE);
+    b.step(20);
+    b.cmd(MODE_BRAKE, 0, 100);
+    b.step();
+    CHECK(b.m.output().brake_level == MotorLogic::FULL_BRAKE);
+    CHECK(b.m.envelope_rule() == ENV_STOPPING_DISTANCE);
+}
+
+TEST_CASE("motor: the throttle cap and creep limit apply at once, whatever the ramp") {
+    Board b;
+    b.arm();
+    b.drive(400, 1000, 5);
+    CHECK(b.m.output().pwm_permille == L.throttle_cap_permille);
+    CHECK(b.m.envelope_rule() == ENV_THROTTLE_CAP);
+    // the front stops hearing echoes: creep after EEEC_NO_ECHO_CREEP_MS, at once
+    b.drive(L.no_echo_creep_ms, 1000, 5, NO_TARGET);
+    b.drive(120, 1000, 5, NO_TARGET);
+    CHECK(b.m.envelope_rule() == ENV_CREEP);
+    CHECK(b.m.output().pwm_permille <= L.creep_permille);
+}
+
+TEST_CASE("motor: the reported rule stays EEEC_ENVELOPE_REPORT_MS after the clip ends") {
+    Board b;
+    b.arm();
+    b.drive(200, static_cast<int16_t>(L.throttle_cap_permille + 50), 5);
+    REQUIRE(b.m.envelope_rule() == ENV_THROTTLE_CAP);
+    const uint32_t last = b.t - 1;
+    b.cmd(MODE_DRIVE, 300);
+    while (b.t < last + params().report_hold_ms) {
+        b.m.front(reading(OUT_OF_RANGE), b.t);
+        b.step();
+    }
+    CHECK(b.m.envelope_rule() == ENV_THROTTLE_CAP);  // at last + 199
+    b.m.front(reading(OUT_OF_RANGE), b.t);
+    b.step();
+    CHECK(b.m.envelope_rule() == ENV_NONE);
+}
+
+TEST_CASE("motor: a command whose seq is not newer is refused; u16 wrap-around") {
+    Board b;
+    b.arm();
+    b.drive(100, 300, 5);
+    const uint16_t s = b.seq;
+    b.t += 20;
+    CHECK(b.cmd_seq(s, MODE_DRIVE, 500) == CMD_REFUSED_STALE);
+    CHECK(b.m.last_command_seq() == s);
+    CHECK(b.cmd_seq(static_cast<uint16_t>(s - 1), MODE_DRIVE, 500) == CMD_REFUSED_STALE);
+    CHECK(b.cmd_seq(static_cast<uint16_t>(s + 0x8000u), MODE_DRIVE, 500) == CMD_REFUSED_STALE);
+    b.step();
+    CHECK(b.m.envelope_rule() == ENV_STALE_COMMAND);
+    CHECK(b.cmd_seq(static_cast<uint16_t>(s + 0x7FFFu), MODE_DRIVE, 500) == CMD_APPLIED);
+    CHECK(b.m.last_command_seq() == static_cast<uint16_t>(s + 0x7FFFu));
+    // across the wrap: 65535 -> 0 is newer
+    Board w;
+    w.seq = 0xFFFCu;
+    w.arm();
+    w.drive(100, 300, 5);
+    REQUIRE(w.seq < 0x0100u);  // wrapped while driving
+    w.t += 20;
+    CHECK(w.cmd_seq(0xFFFFu, MODE_DRIVE, 300) == CMD_REFUSED_STALE);
+    CHECK(w.cmd_seq(static_cast<uint16_t>(w.seq + 1u), MODE_DRIVE, 300) == CMD_APPLIED);
+}
+
+TEST_CASE("motor: a refused drive does not feed the command timeout") {
+    Board b;
+    b.arm();
+    b.drive(100, 300, 5);
+    const uint16_t s = b.seq;
+    for (int i = 0; i < 20; ++i) {
+        b.cmd_seq(s, MODE_DRIVE, 300);
+        b.m.front(reading(OUT_OF_RANGE), b.t);
+        b.step(20);
+    }
+    CHECK_FALSE(b.m.failsafe().armed());
+    CHECK(b.m.failsafe().reason() == FS_COMMAND_TIMEOUT);
+}
+
+TEST_CASE("motor: brake and emergency_stop are obeyed whatever their seq; in failsafe any seq is taken") {
+    Board b;
+    b.arm();
+    b.drive(100, 300, 5);
+    const uint16_t s = b.seq;
+    b.t += 20;
+    CHECK(b.cmd_seq(static_cast<uint16_t>(s - 5), MODE_BRAKE) == CMD_APPLIED);
+    CHECK(b.m.last_command_seq() == s);  // the newest obeyed stays the reference
+    CHECK(b.m.output().pwm_permille == 0);
+    CHECK(b.cmd_seq(static_cast<uint16_t>(s - 4), MODE_EMERGENCY_STOP) == CMD_FAILSAFE_ENTERED);
+    // a restarted host counts from 1: in failsafe its commands are taken and rearm it
+    b.t += 20;
+    CHECK(b.cmd_seq(1, MODE_BRAKE) == CMD_APPLIED);
+    CHECK(b.m.last_command_seq() == 1);
+    b.t += 20;
+    CHECK(b.cmd_seq(2, MODE_BRAKE) == CMD_APPLIED);
+    b.t += 20;
+    CHECK(b.cmd_seq(3, MODE_REARM) == CMD_ARMED);
+    b.t += 20;
+    CHECK(b.cmd_seq(3, MODE_DRIVE, 100) == CMD_REFUSED_STALE);
+    CHECK(b.cmd_seq(4, MODE_DRIVE, 100) == CMD_APPLIED);
+}
+
+TEST_CASE("motor: after boot the first command is taken whatever its seq") {
+    Board b;
+    CHECK(b.cmd_seq(40000, MODE_BRAKE) == CMD_APPLIED);
+    CHECK(b.m.last_command_seq() == 40000);
+}
+
+TEST_CASE("motor: a drive closer than EEEC_MIN_COMMAND_INTERVAL_MS is refused; at it, taken; wrap-safe") {
+    for (uint32_t t0 : {0u, WRAP}) {
+        Board b(t0);
+        b.arm();
+        b.drive(100, 300, 5);
+        b.t += 20;
+        REQUIRE(b.cmd(MODE_DRIVE, 300) == CMD_APPLIED);
+        const uint32_t at = b.t;
+        b.t = at + params().min_command_interval_ms - 1;
+        CHECK(b.cmd(MODE_DRIVE, 400) == CMD_REFUSED_RATE);
+        b.step();
+        CHECK(b.m.envelope_rule() == ENV_COMMAND_RATE);
+        b.t = at + params().min_command_interval_ms;
+        CHECK(b.cmd(MODE_DRIVE, 400) == CMD_APPLIED);
+        // a brake never waits
+        b.t += 1;
+        CHECK(b.cmd(MODE_BRAKE, 0, 255) == CMD_APPLIED);
+        CHECK(b.m.output().brake);
+    }
+}
+
+TEST_CASE("motor: front_age_ms and the gap go to MotorStatus; none since boot is 65535") {
+    Board b;
+    CHECK(b.m.front_age_ms(b.t) == Envelope::NONE);
+    b.step();
+    CHECK(b.m.envelope_gap_mm() == Envelope::NONE);
+    b.m.front(reading(OK, 2000), b.t);
+    b.step(40);
+    CHECK(b.m.front_age_ms(b.t) == 40);
+    CHECK(b.m.envelope_gap_mm() == 2000 - one_tick_mm());
+    CHECK(b.m.front_age_ms(b.t + 70000) == Envelope::NONE - 1);  // saturates below "none"
+}
