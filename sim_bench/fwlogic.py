@@ -24,7 +24,7 @@ from typing import Any
 REPO = pathlib.Path(__file__).resolve().parents[1]
 HEADER = REPO / "firmware" / "lib" / "eeec_logic" / "eeec_logic_capi.h"
 DEFAULT_LIB = REPO / "firmware" / "build" / "native" / "libeeec_fw_logic.so"
-CAPI_VERSION_EXPECTED = 4
+CAPI_VERSION_EXPECTED = 5
 
 
 class FwLogicError(RuntimeError):
@@ -56,6 +56,7 @@ C = _header_constants()   # e.g. C["FS_COMMAND_TIMEOUT"], C["SONAR_OK"], C["BOAR
 FS_NAMES = {v: k[3:].lower() for k, v in C.items() if k.startswith("FS_")}       # 1 -> "command_timeout"
 MODE_NAMES = {v: k[5:].lower() for k, v in C.items() if k.startswith("MODE_")}    # 2 -> "emergency_stop"
 SONAR_NAMES = {v: k[6:].lower() for k, v in C.items() if k.startswith("SONAR_") and not k.startswith("SONAR_ACT")}
+ENV_NAMES = {v: k[4:].lower() for k, v in C.items() if k.startswith("ENV_")}           # 2 -> "stopping_distance"
 BOARD_THALAMUS, BOARD_MOTOR = C["BOARD_THALAMUS"], C["BOARD_MOTOR"]
 
 
@@ -64,7 +65,9 @@ class _MotorOutput(ctypes.Structure):
                 ("reverse", ctypes.c_uint8), ("brake", ctypes.c_uint8), ("brake_level", ctypes.c_uint8),
                 ("armed", ctypes.c_uint8), ("failsafe_reason", ctypes.c_uint8), ("last_reason", ctypes.c_uint8),
                 ("mode", ctypes.c_uint8), ("target_permille", ctypes.c_int16), ("trips", ctypes.c_uint16),
-                ("command_age_ms", ctypes.c_uint32)]
+                ("command_age_ms", ctypes.c_uint32), ("envelope_rule", ctypes.c_uint8),
+                ("envelope_gap_mm", ctypes.c_uint16), ("front_age_ms", ctypes.c_uint16),
+                ("last_command_seq", ctypes.c_uint16), ("envelope_speed_mm_s", ctypes.c_uint32)]
 
 
 class _FearOutput(ctypes.Structure):
@@ -135,8 +138,12 @@ def _declare(lib: ctypes.CDLL) -> None:
         "eeec_motor_boot": (None, [vp, u32, u8]),
         "eeec_motor_config_set": (i, [vp, i, i32]),
         "eeec_motor_config_get": (i32, [vp, i]),
-        "eeec_motor_command": (i, [vp, u32, i, i16, i]),
+        "eeec_motor_command": (i, [vp, u32, i, i16, i, u16]),
+        "eeec_motor_front": (None, [vp, u32, i, u16, u16, u16, i]),
+        "eeec_motor_encoder": (None, [vp, u32, i32]),
+        "eeec_motor_set_envelope": (None, [vp, i]),
         "eeec_motor_step": (None, [vp, u32, P(_MotorOutput)]),
+        "eeec_envelope_stopping_distance_mm": (u32, [u32]),
         "eeec_motor_fear_state": (i, [vp, u32, i, i]),
         "eeec_motor_fear_show": (None, [vp, u32, P(_FearOutput)]),
         "eeec_fear_level_duty": (i, [i]),
@@ -224,6 +231,11 @@ class MotorOutput:   # one per board step: slots, not frozen
     target_permille: int
     trips: int
     command_age_ms: int      # 0xFFFFFFFF: no command since the trip
+    envelope_rule: int = 0   # protocol EnvelopeRule (C["ENV_*"]) clipping the host now
+    envelope_gap_mm: int = 0xFFFF   # the envelope's front gap (65535: unknown or nothing in range)
+    front_age_ms: int = 0xFFFF      # age of the newest valid front reading (65535: none since boot)
+    last_command_seq: int = 0       # newest command seq obeyed
+    envelope_speed_mm_s: int = 0    # the worst plausible speed the envelope works with
 
 
 class _Handle:
@@ -271,21 +283,44 @@ class MotorLogic(_Handle):
         self._out = _MotorOutput()
         self._out_ref = ctypes.byref(self._out)     # made once: step() runs at every bench step
         self._fear_out = _FearOutput()
+        self._next_seq = 0
 
     def boot(self, now_ms: int, reason: int = C["FS_BOOT"]) -> None:
         self._lib.eeec_motor_boot(self._h, _u32(now_ms), reason)
 
-    def command(self, now_ms: int, mode: int, throttle_permille: int = 0, brake_level: int = 0) -> int:
-        """A valid MotorCommand (protocol MotorMode, throttle, brake level 0..255): C["CMD_*"]."""
+    def command(self, now_ms: int, mode: int, throttle_permille: int = 0, brake_level: int = 0,
+                seq: int | None = None) -> int:
+        """A valid MotorCommand (protocol MotorMode, throttle, brake level 0..255, its command_seq):
+        C["CMD_*"]. seq None: the next of this handle's own count (for callers that are not a host)."""
+        if seq is None:
+            self._next_seq = (self._next_seq + 1) & 0xFFFF
+            seq = self._next_seq
+        else:
+            self._next_seq = int(seq) & 0xFFFF
         return self._lib.eeec_motor_command(self._h, _u32(now_ms), int(mode), int(throttle_permille),
-                                            int(brake_level))
+                                            int(brake_level), int(seq) & 0xFFFF)
+
+    def front(self, now_ms: int, status: int, distance_mm: int, age_ms: int, range_mm: int, fresh: bool) -> None:
+        """A SonarReadings frame from the thalamus: the front's status, front_mm, front_age_ms,
+        range_mm and whether fresh_mask has the front bit."""
+        self._lib.eeec_motor_front(self._h, _u32(now_ms), int(status), int(distance_mm) & 0xFFFF,
+                                   int(age_ms) & 0xFFFF, int(range_mm) & 0xFFFF, 1 if fresh else 0)
+
+    def encoder(self, now_ms: int, ticks: int) -> None:
+        """The running signed encoder count (before step())."""
+        self._lib.eeec_motor_encoder(self._h, _u32(now_ms), int(ticks))
+
+    def set_envelope(self, on: bool) -> None:
+        """False: the host alone (no envelope, no stall check), for the bench's comparison."""
+        self._lib.eeec_motor_set_envelope(self._h, 1 if on else 0)
 
     def step(self, now_ms: int) -> MotorOutput:
         o = self._out
         self._lib.eeec_motor_step(self._h, int(now_ms) & 0xFFFFFFFF, self._out_ref)
         return MotorOutput(o.applied_permille, o.pwm_permille, bool(o.reverse), bool(o.brake), o.brake_level,
                            bool(o.armed), o.failsafe_reason, o.last_reason, o.mode, o.target_permille, o.trips,
-                           o.command_age_ms)
+                           o.command_age_ms, o.envelope_rule, o.envelope_gap_mm, o.front_age_ms,
+                           o.last_command_seq, o.envelope_speed_mm_s)
 
 
     def fear_state(self, now_ms: int, level: int, intensity_permille: int) -> bool:
@@ -309,6 +344,11 @@ class FearShown:
 def fear_level_duty(level: int) -> int:
     """The firmware's brightness map, permille per fear level."""
     return int(load().eeec_fear_level_duty(int(level)))
+
+
+def stopping_distance_mm(speed_mm_s: int) -> int:
+    """The motor board's envelope: reaction + braking distance + margin at a speed (build limits)."""
+    return int(load().eeec_envelope_stopping_distance_mm(_u32(max(0, int(speed_mm_s)))))
 
 
 def wheel_speed_mm_s(ticks: int, dt_us: int, um_per_tick: int) -> int:

@@ -137,6 +137,7 @@ EnvelopeLimits default_envelope_limits() {
     l.reaction_ms = EEEC_ENVELOPE_REACTION_MS;
     l.margin_mm = EEEC_ENVELOPE_MARGIN_MM;
     l.no_echo_creep_ms = EEEC_NO_ECHO_CREEP_MS;
+    l.boot_grace_ms = EEEC_NO_ECHO_BOOT_GRACE_MS;
     l.release_ms = EEEC_ENVELOPE_RELEASE_MS;
     l.um_per_tick = EEEC_WHEEL_UM_PER_TICK;
     l.stall_permille = EEEC_STALL_PERMILLE;

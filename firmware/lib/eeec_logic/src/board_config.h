@@ -92,6 +92,11 @@
 // (an object entering it while the sensor is deaf is still stopped for)
 #define EEEC_NO_ECHO_CREEP_MS 1000
 #endif
+#ifndef EEEC_NO_ECHO_BOOT_GRACE_MS
+// the arming check: after power-on the front must hear an echo before the car may go faster
+// than creep; 0 = from power-on (set by measurement, see below)
+#define EEEC_NO_ECHO_BOOT_GRACE_MS 0
+#endif
 #ifndef EEEC_ENVELOPE_RELEASE_MS
 #define EEEC_ENVELOPE_RELEASE_MS 100  // a brake rule holds this long after it clears (no chatter)
 #endif

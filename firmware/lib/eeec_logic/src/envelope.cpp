@@ -33,6 +33,7 @@ void Envelope::boot(uint32_t now_ms) {
     answer_ms_ = now_ms;
     heard_ = false;
     heard_ms_ = now_ms;
+    boot_ms_ = now_ms;
     have_range_ = false;
     range_mm_ = 0;
     track_ = TRACK_NONE;
@@ -267,7 +268,8 @@ EnvelopeVerdict Envelope::clip(int16_t request, int16_t applied, uint32_t now_ms
 
     const uint32_t v = speed_mm_s(now_ms);
     const uint16_t want = abs16(request);
-    const bool creep = !heard_ || elapsed(now_ms, heard_ms_) > lim_.no_echo_creep_ms ||
+    const bool deaf_since_boot = !heard_ && elapsed(now_ms, boot_ms_) >= lim_.boot_grace_ms;
+    const bool creep = deaf_since_boot || (heard_ && elapsed(now_ms, heard_ms_) > lim_.no_echo_creep_ms) ||
                        !have_range_ || range_mm_ < stopping_distance_mm(lim_.speed_cap_mm_s) || request < 0;
     if (creep) {
         out.limit_permille = v >= lim_.creep_mm_s ? 0 : lim_.creep_permille;

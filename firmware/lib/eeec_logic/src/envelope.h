@@ -16,7 +16,8 @@
 //                      <= stopping_distance_mm(worst plausible speed) -> brake
 //   object_vanished    as stopping_distance, for an object tracked within range that
 //                      vanished into no_echo / no_target / timeout: not a clear road
-//   creep              no echo heard since power-on or for more than no_echo_creep_ms,
+//   creep              no echo heard since power-on (after boot_grace_ms; 0: at once) or
+//                      for more than no_echo_creep_ms,
 //                      or range_mm shorter than the stopping distance at the speed cap,
 //                      or reverse (no sensor behind): |throttle| <= creep, cut at creep speed
 //   speed_cap          worst plausible speed >= speed cap: throttle cut to 0
@@ -75,6 +76,7 @@ struct EnvelopeLimits {
     uint16_t reaction_ms;            // EEEC_ENVELOPE_REACTION_MS
     uint16_t margin_mm;              // EEEC_ENVELOPE_MARGIN_MM
     uint32_t no_echo_creep_ms;       // EEEC_NO_ECHO_CREEP_MS
+    uint32_t boot_grace_ms;          // EEEC_NO_ECHO_BOOT_GRACE_MS: 0 = creep from power-on until an echo
     uint16_t release_ms;             // EEEC_ENVELOPE_RELEASE_MS: a brake rule holds this long after it clears
     uint32_t um_per_tick;            // EEEC_WHEEL_UM_PER_TICK
     uint16_t stall_permille;         // EEEC_STALL_PERMILLE
@@ -138,6 +140,7 @@ private:
     uint32_t answer_ms_;     // newest of them (ok, too_close, out_of_range, no_target)
     bool heard_;             // an echo heard since boot (ok, too_close, out_of_range)
     uint32_t heard_ms_;
+    uint32_t boot_ms_;
     bool have_range_;
     uint16_t range_mm_;
     uint8_t track_;          // Track
