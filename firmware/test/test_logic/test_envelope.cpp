@@ -17,7 +17,7 @@ const uint8_t NO_ECHO = SONAR_NO_ECHO;
 const uint8_t OUT_OF_RANGE = SONAR_OUT_OF_RANGE;
 const uint8_t TIMEOUT = SONAR_TIMEOUT;
 const uint8_t TOO_CLOSE = SONAR_TOO_CLOSE;
-const uint8_t NO_TARGET = 5;
+const uint8_t NO_TARGET = SONAR_NO_TARGET;
 const uint32_t WRAP = 0xFFFFFF00u;  // 256 ms before the u32 millisecond clock wraps
 
 const EnvelopeLimits L = default_envelope_limits();

@@ -9,8 +9,6 @@ const uint16_t Envelope::NONE;
 const uint8_t Envelope::RING;
 
 namespace {
-// SonarStatus no_target (protocol value; sonar.h gains its name with the classifier change)
-const uint8_t STATUS_NO_TARGET = 5;
 // the speed window: edges within it give the mean speed at an edge
 const uint32_t SPEED_WINDOW_MS = 100;
 
@@ -20,7 +18,7 @@ bool heard(uint8_t status) {
 }
 // A working sensor answered (an echo, or "nothing heard"); no_echo (the line never
 // rose) and timeout (stuck high) are the sensor or its wiring failing.
-bool answered(uint8_t status) { return heard(status) || status == STATUS_NO_TARGET; }
+bool answered(uint8_t status) { return heard(status) || status == SONAR_NO_TARGET; }
 
 uint16_t abs16(int16_t v) { return static_cast<uint16_t>(v < 0 ? -static_cast<int32_t>(v) : v); }
 uint16_t sat16(uint32_t v) { return v >= Envelope::NONE ? static_cast<uint16_t>(Envelope::NONE - 1u) : static_cast<uint16_t>(v); }
