@@ -150,6 +150,9 @@ class BenchOptions:
     # time has whatever the process start gave (tests/bench_e2e/test_virtual_time.py samples it)
     daemon_start_s: float = 0.0
     motor_start_s: float = 0.0                       # emulated boards: the motor board boots this much later
+    # the motor board's safety envelope (issue 21): False = the host alone decides (a bench-only
+    # switch, MotorLogic::set_envelope), for the campaign's "envelope off" rows
+    envelope: bool = True
     stop_on_collision_s: float | None = 1.0          # end a run this long after a collision
 
 
@@ -350,7 +353,7 @@ class EmulatedRig:
 
     def __init__(self, world: World, link_dir: pathlib.Path | None = None, seed: int = 0,
                  clock: Callable[[], float] = time.monotonic, cables: Any = None,
-                 motor_start_s: float = 0.0) -> None:
+                 motor_start_s: float = 0.0, envelope: bool = True) -> None:
         import numpy as np
 
         from sim_bench.boards import MotorBoard, ThalamusBoard
@@ -370,10 +373,16 @@ class EmulatedRig:
             assert link_dir is not None
             link_dir.mkdir(parents=True, exist_ok=True)
             ports = {role: {"link": link_dir / role} for role in ("motor", "thalamus")}
-        self.motor = MotorBoard(clock=clock, rng=rngs[0], **ports["motor"])
+        self.motor = MotorBoard(clock=clock, rng=rngs[0], envelope=envelope, **ports["motor"])
         self.thalamus = ThalamusBoard(world.ping, clock=clock, rng=rngs[1],
                                       no_target_pulse_us=int(round(world.sonars.params.no_target_pulse_ms * 1000)),
                                       **ports["thalamus"])
+        # the inter-board cable, both ways: SonarReadings to the motor board, MotorStatus back
+        from sim_bench.vlink import BoardLink
+
+        self.board_link = BoardLink()
+        self.motor.link1 = self.board_link.end("motor")
+        self.thalamus.link1 = self.board_link.end("thalamus")
         self.thalamus_path = self.thalamus.path
         self.motor_path = self.motor.path
         self._lock = threading.Lock()     # fault calls come from the orchestrator thread
@@ -475,7 +484,9 @@ class EmulatedRig:
             rx = b.rx_counters
             out[name] = {"tx_frames": b.counters.tx_frames, "tx_bytes_corrupted": b.counters.tx_bytes_corrupted,
                          "rx_bytes_corrupted": b.counters.rx_bytes_corrupted, "rx_ok": rx.frames_ok,
-                         "rx_crc_errors": rx.crc_errors}
+                         "rx_crc_errors": rx.crc_errors, "link1_refused": b.link1_refused}
+        out["motor"]["envelope_clips"] = dict(sorted(self.motor.envelope_clips.items()))
+        out["motor"]["fronts_heard"] = self.motor.fronts_heard
         return out
 
     def close(self) -> None:
@@ -636,7 +647,8 @@ def make_rig(opts: BenchOptions, world: World, out: pathlib.Path, seed: int, cab
         from sim_bench.hil import HilRig
 
         return HilRig(world, elves=opts.elves, harness=opts.harness, seed=seed)
-    return EmulatedRig(world, out / "dev", seed=seed, clock=clock, cables=cables, motor_start_s=opts.motor_start_s)
+    return EmulatedRig(world, out / "dev", seed=seed, clock=clock, cables=cables, motor_start_s=opts.motor_start_s,
+                       envelope=opts.envelope)
 
 
 class _SafetyWatch:

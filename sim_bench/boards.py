@@ -216,12 +216,17 @@ class EmulatedBoard:
         self._next_heartbeat: float | None = None
         self._wake: float | None = None      # bench time of the next poll that can change anything
         self._last_dropped_id = 0
+        # Serial1, the inter-board cable (sim_bench.vlink.BoardLinkEnd); None: not wired
+        self.link1: "object | None" = None
+        self.link1_refused = 0               # valid frames on Serial1 that are not the peer's one message
         self._fresh_link_state()
 
     def _fresh_link_state(self) -> None:
         # what a reset board starts again from: its decoder and counters, its sequence number
         self._decoder = P.Decoder()
         self._seq = 0
+        self._decoder1 = P.Decoder()         # Serial1 has its own decoder and sequence number
+        self._seq1 = 0
         self._reported_mismatches = 0
         self._dropped_at_boot = self._reported_dropped = self.counters.tx_dropped
         self.counters.refused = 0
@@ -291,6 +296,10 @@ class EmulatedBoard:
                 self.received.append(frame)
                 del self.received[:-200]
                 self._handle(frame, now)
+            link1 = self.link1
+            if link1 is not None and link1.has_input():
+                for frame in self._decoder1.feed(link1.read()):
+                    self._handle_link1(frame, now)
             self._tick(now)
             if self._next_heartbeat is None or now >= self._next_heartbeat:
                 if self._next_heartbeat is not None:
@@ -305,7 +314,7 @@ class EmulatedBoard:
         """Whether `poll(now)` can do anything: bytes came in, a reboot, or the board's next action
         (its logic's next deadline, a status, a heartbeat) is due."""
         return (not self.skip_idle_polls or self._wake is None or now >= self._wake or self._boot_pending
-                or self.port.has_input())
+                or self.port.has_input() or (self.link1 is not None and self.link1.has_input()))
 
     def _tick_wake(self, now: float) -> float | None:
         """When `_tick` can next act (bench time), None: at every step. Subclasses know."""
@@ -314,7 +323,14 @@ class EmulatedBoard:
     def event(self, now: float, code: P.EventCode, detail: int = 0) -> bool:
         return self.send(P.Event(board_time_ms=self.board_ms(now), code=code, detail=detail & 0xFFFFFFFF))
 
+    # what a board also sends on Serial1 to its peer (the sketches: every SonarReadings /
+    # every MotorStatus on both ports)
+    LINK1_SENDS: tuple[type, ...] = ()
+
     def send(self, msg: P.Message) -> bool:
+        if self.link1 is not None and not self.silent and isinstance(msg, self.LINK1_SENDS):
+            self.link1.write(P.encode(msg, seq=self._seq1, sender=self.role))
+            self._seq1 = (self._seq1 + 1) & 0xFF
         if self.silent or not self.port.is_open:
             self.counters.tx_dropped += 1
             self._last_dropped_id = msg.ID
@@ -483,6 +499,10 @@ class EmulatedBoard:
     def _handle_own(self, msg: P.Message, now: float) -> None:
         pass
 
+    def _handle_link1(self, frame: P.Frame, now: float) -> None:
+        """A valid frame on Serial1 (the peer board's); a subclass obeys its one message."""
+        self.link1_refused += 1
+
     def _close_logic(self) -> None:
         pass
 
@@ -493,6 +513,7 @@ class ThalamusBoard(EmulatedBoard):
     """The sonar board. `sense(sensor)` pings the world's sonar model at the trigger."""
 
     role = P.BoardRole.THALAMUS
+    LINK1_SENDS = (P.SonarReadings,)
     ECHO_RISE_US = 450          # HC-SR04: the echo line rises after the 8-cycle burst has gone out
     NO_TARGET_PULSE_US = 38000  # HC-SR04: nothing heard -> a ~38 ms pulse
     FAULT_STREAK = 5            # consecutive no_echo/timeout readings -> Event(sensor_fault), as the sketch
@@ -539,6 +560,14 @@ class ThalamusBoard(EmulatedBoard):
         locks this board's settings while the vehicle is armed (link_policy.h)."""
         with self.lock:
             self.logic.motor_status(armed, self.board_ms(now))
+
+    def _handle_link1(self, frame: P.Frame, now: float) -> None:
+        # as the sketch: on Serial1 only the motor board's MotorStatus is obeyed
+        msg = frame.message
+        if int(frame.sender) == int(P.BoardRole.MOTOR) and isinstance(msg, P.MotorStatus):
+            self.motor_status_heard(msg.failsafe_state == P.FailsafeState.ARMED, now)
+        else:
+            self.link1_refused += 1
 
     def vehicle_armed(self, now: float) -> bool:
         """Whether this board takes the vehicle as armed now (its settings locked)."""
@@ -689,11 +718,19 @@ class MotorBoard(EmulatedBoard):
     """The motor board: pins out as `actuation`, encoder in via `feed_encoder`."""
 
     role = P.BoardRole.MOTOR
+    LINK1_SENDS = (P.MotorStatus,)
+    _FRONT = int(P.SonarMask.FRONT)
 
-    def __init__(self, **kw) -> None:
+    def __init__(self, *, envelope: bool = True, **kw) -> None:
         self.logic = fwlogic.MotorLogic()
+        # the safety envelope (issue 21); False: the host alone (the bench's comparison runs)
+        self.envelope = bool(envelope)
+        self.logic.set_envelope(self.envelope)
         # the firmware's build-time wheel calibration (no ConfigKey for it)
         self.um_per_tick = fwlogic.build_constant("EEEC_WHEEL_UM_PER_TICK")
+        # Event(envelope_clip) counts by rule name, kept across reboots (tests, the bench's summary)
+        self.envelope_clips: dict[str, int] = {}
+        self.fronts_heard = 0                   # SonarReadings obeyed on Serial1
         super().__init__(**kw)
         self._reset_state()
 
@@ -712,6 +749,7 @@ class MotorBoard(EmulatedBoard):
         self._wheel_speed = 0
         self._status_period: float | None = None
         self._timeout_ms: int | None = None
+        self._rule = C["ENV_NONE"]              # the envelope rule last reported
 
     def _on_reboot(self) -> None:
         self._reset_state()
@@ -737,6 +775,8 @@ class MotorBoard(EmulatedBoard):
             if self._ticks_in is not None and ticks > self._ticks_in:
                 reverse = self.output.reverse if self.output is not None else False
                 self._ticks += -(ticks - self._ticks_in) if reverse else (ticks - self._ticks_in)
+                # an edge is news for the envelope (odometry, speed, stall): poll at this step
+                self._wake = None
             self._ticks_in = ticks
 
     # -- protocol ---------------------------------------------------------------------
@@ -750,12 +790,22 @@ class MotorBoard(EmulatedBoard):
             return
         if not isinstance(msg, P.MotorCommand):
             return
-        effect = self.logic.command(self.board_ms(now), int(msg.mode), msg.throttle_permille, msg.brake_level)
+        effect = self.logic.command(self.board_ms(now), int(msg.mode), msg.throttle_permille, msg.brake_level,
+                                    seq=msg.command_seq)
         self.command_effects.append(effect)
         del self.command_effects[:-100]
-        if effect == C["CMD_INVALID"]:
+        # the newest seq obeyed (a refused or stale one leaves it)
+        self.last_command_seq = self.logic.last_command_seq()
+
+    def _handle_link1(self, frame: P.Frame, now: float) -> None:
+        # as the sketch: on Serial1 only the thalamus's SonarReadings are obeyed
+        msg = frame.message
+        if int(frame.sender) != int(P.BoardRole.THALAMUS) or not isinstance(msg, P.SonarReadings):
+            self.link1_refused += 1
             return
-        self.last_command_seq = msg.command_seq
+        self.fronts_heard += 1
+        self.logic.front(self.board_ms(now), int(msg.front_status), msg.front_mm, msg.front_age_ms, msg.range_mm,
+                         bool(int(msg.fresh_mask) & self._FRONT))
 
     def _reply_to_request(self, message_id: int, now: float) -> P.Message | None:
         if message_id == P.MotorStatus.ID:
@@ -764,8 +814,15 @@ class MotorBoard(EmulatedBoard):
 
     def _tick(self, now: float) -> None:
         ms = self.board_ms(now)
+        self.logic.encoder(ms, self._ticks)     # as the sketch: the count, then the step
         out = self.logic.step(ms)
         self.output = out
+        if out.envelope_rule != self._rule:
+            self._rule = out.envelope_rule
+            if out.envelope_rule != C["ENV_NONE"]:
+                name = fwlogic.ENV_NAMES.get(out.envelope_rule, str(out.envelope_rule))
+                self.envelope_clips[name] = self.envelope_clips.get(name, 0) + 1
+            self.event(now, P.EventCode.ENVELOPE_CLIP, int(out.envelope_rule))
         # brake pin high at level 0 would be a digital brake: full
         brake = (out.brake_level / 255.0 if out.brake_level else 1.0) if out.brake else 0.0
         pins = (out.pwm_permille, out.reverse, brake)
@@ -804,12 +861,22 @@ class MotorBoard(EmulatedBoard):
         without this the first step after a skip would move it by the whole skipped time."""
         with self.lock:
             if self.output is not None and not self._boot_pending:
-                self.output = self.logic.step(self.board_ms(now))
+                ms = self.board_ms(now)
+                self.logic.encoder(ms, self._ticks)
+                self.output = self.logic.step(ms)
 
     def _tick_wake(self, now: float) -> float | None:
         out = self.output
         if out is None or out.applied_permille != out.target_permille:
             return None                        # the comfort ramp is moving: every step
+        if self.envelope and out.envelope_rule != C["ENV_NONE"]:
+            return None                        # a clip is reported: its end is an event, every step
+        if self.envelope and out.armed and not (out.brake and out.brake_level == 255 and out.applied_permille == 0
+                                                and out.mode != C["MODE_DRIVE"]):
+            # the envelope decides at every step while the wheels may be driven or coast: its
+            # deadlines (front stale, creep, stall, release) and its speed bound move with the
+            # time. Braked in full by the host's own brake, nothing it decides changes the pins.
+            return None
         wake = self._next_status
         if out.armed:
             # the command timeout trips the failsafe at a known moment; from a millisecond
@@ -856,4 +923,5 @@ class MotorBoard(EmulatedBoard):
             failsafe_reason=P.FailsafeReason(out.failsafe_reason),
             command_age_ms=min(age, 0xFFFF), last_command_seq=self.last_command_seq,
             fear_level=fear.level, fear_display=P.FearDisplay(fear.show),
-            envelope_rule=P.EnvelopeRule.NONE, envelope_gap_mm=0xFFFF, front_age_ms=0xFFFF)
+            envelope_rule=P.EnvelopeRule(out.envelope_rule), envelope_gap_mm=out.envelope_gap_mm,
+            front_age_ms=out.front_age_ms)

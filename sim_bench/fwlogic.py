@@ -144,6 +144,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "eeec_motor_front": (None, [vp, u32, i, u16, u16, u16, i]),
         "eeec_motor_encoder": (None, [vp, u32, i32]),
         "eeec_motor_set_envelope": (None, [vp, i]),
+        "eeec_motor_last_command_seq": (u16, [vp]),
         "eeec_motor_step": (None, [vp, u32, P(_MotorOutput)]),
         "eeec_envelope_stopping_distance_mm": (u32, [u32]),
         "eeec_motor_fear_state": (i, [vp, u32, i, i]),
@@ -319,6 +320,10 @@ class MotorLogic(_Handle):
     def encoder(self, now_ms: int, ticks: int) -> None:
         """The running signed encoder count (before step())."""
         self._lib.eeec_motor_encoder(self._h, _u32(now_ms), int(ticks))
+
+    def last_command_seq(self) -> int:
+        """MotorStatus.last_command_seq: the newest seq obeyed, as of now."""
+        return int(self._lib.eeec_motor_last_command_seq(self._h))
 
     def set_envelope(self, on: bool) -> None:
         """False: the host alone (no envelope, no stall check), for the bench's comparison."""

@@ -327,3 +327,47 @@ class Cables:
 
     def factory(self, role: str):
         return lambda: HostPort(self, role)
+
+
+class BoardLink:
+    """The inter-board cable (issue 21): thalamus Serial1 TX -> motor Serial1 RX and motor
+    Serial1 TX -> thalamus Serial1 RX, ground shared. Two byte queues, no host, no clock:
+    what one board writes the other reads at its next poll, so a run stays a function of the
+    scenario and the seed. `cut` drops every byte both ways (a pulled wire)."""
+
+    def __init__(self) -> None:
+        self.to = {"motor": bytearray(), "thalamus": bytearray()}
+        self.cut = False
+        self.bytes = {"motor": 0, "thalamus": 0}     # delivered to each board
+
+    def end(self, role: str) -> "BoardLinkEnd":
+        if role not in self.to:
+            raise ValueError(f"role {role!r}: the inter-board link joins 'motor' and 'thalamus'")
+        return BoardLinkEnd(self, role)
+
+
+class BoardLinkEnd:
+    """One board's Serial1 on the inter-board cable: `write` sends to the peer, `read` takes
+    what the peer sent (shaped like the PtyPort calls a board makes)."""
+
+    def __init__(self, link: BoardLink, role: str) -> None:
+        self.link, self.role = link, role
+        self.peer = "thalamus" if role == "motor" else "motor"
+
+    def has_input(self) -> bool:
+        return bool(self.link.to[self.role])
+
+    def read(self) -> bytes:
+        buf = self.link.to[self.role]
+        if not buf:
+            return b""
+        data = bytes(buf)
+        buf.clear()
+        return data
+
+    def write(self, data: bytes) -> bool:
+        if self.link.cut:
+            return True          # a UART sends whether or not a wire is there
+        self.link.to[self.peer] += data
+        self.link.bytes[self.peer] += len(data)
+        return True

@@ -2,6 +2,8 @@
 
 Most tests drive the boards with a hand-moved clock (exact, repeatable board timing);
 one runs the bench's real-time loop (`sim_bench.bench.Physics` on an `EmulatedRig`).
+A lone motor board here is the host's path alone (envelope=False): with its envelope on and
+no thalamus on Serial1 it brakes, which test_envelope_board.py tests.
 """
 from __future__ import annotations
 
@@ -172,7 +174,7 @@ def rearm(link, board, clock) -> None:
 
 
 def test_motor_brakes_from_boot_until_rearmed(clock, open_link, drain):
-    board = MotorBoard(clock=clock)
+    board = MotorBoard(clock=clock, envelope=False)
     link = open_link(board.path)
     run(board, clock, 0.5)
     assert board.actuation.brake == 1.0 and board.actuation.duty_permille == 0
@@ -186,7 +188,7 @@ def test_motor_brakes_from_boot_until_rearmed(clock, open_link, drain):
 
 
 def test_motor_follows_the_throttle_through_the_ramp_after_rearm(clock, open_link, drain):
-    board = MotorBoard(clock=clock)
+    board = MotorBoard(clock=clock, envelope=False)
     link = open_link(board.path)
     run(board, clock, 0.1)
     rearm(link, board, clock)
@@ -211,7 +213,7 @@ def test_motor_follows_the_throttle_through_the_ramp_after_rearm(clock, open_lin
 
 def driving_motor(clock, open_link, throttle=400):
     """A motor board re-armed and driving steadily at `throttle`, with its host link."""
-    board = MotorBoard(clock=clock)
+    board = MotorBoard(clock=clock, envelope=False)
     link = open_link(board.path)
     run(board, clock, 0.05)
     rearm(link, board, clock)
@@ -240,7 +242,7 @@ def test_motor_fails_safe_after_the_command_timeout_and_says_why(clock, open_lin
 
 
 def test_configured_command_timeout_is_obeyed(clock, open_link, drain):
-    board = MotorBoard(clock=clock)
+    board = MotorBoard(clock=clock, envelope=False)
     link = open_link(board.path)
     run(board, clock, 0.05)
     link.send(P.ConfigSet(key=P.ConfigKey.COMMAND_TIMEOUT_MS, value=250))
@@ -277,7 +279,7 @@ def test_emergency_stop_cuts_the_motor_at_once(clock, open_link, drain):
 
 
 def test_motor_status_reports_the_encoder(clock, open_link, drain):
-    board = MotorBoard(clock=clock)
+    board = MotorBoard(clock=clock, envelope=False)
     link = open_link(board.path)
     um = board.um_per_tick
     assert VehicleParams().tick_length_m == pytest.approx(um * 1e-6, rel=1e-3)   # plant and firmware agree
@@ -318,7 +320,7 @@ def test_corrupted_bytes_are_rejected_and_counted_by_the_host(clock, open_link, 
 
 
 def test_corrupted_commands_are_rejected_and_counted_by_the_board(clock, open_link, drain):
-    board = MotorBoard(clock=clock, rng=np.random.default_rng(2))
+    board = MotorBoard(clock=clock, rng=np.random.default_rng(2), envelope=False)
     link = open_link(board.path)
     run(board, clock, 0.01)
     board.corrupt_rx = 0.01
@@ -338,7 +340,7 @@ def test_corrupted_commands_are_rejected_and_counted_by_the_board(clock, open_li
 
 
 def test_a_foreign_schema_is_reported_once(clock, open_link, drain):
-    board = MotorBoard(clock=clock)
+    board = MotorBoard(clock=clock, envelope=False)
     link = open_link(board.path)
     run(board, clock, 0.01)
     for seq in range(3):
@@ -352,7 +354,7 @@ def test_a_foreign_schema_is_reported_once(clock, open_link, drain):
 
 
 def test_link_loss_and_replug_through_a_stable_path(clock, open_link, drain, tmp_path):
-    board = MotorBoard(clock=clock, link=tmp_path / "motor")
+    board = MotorBoard(clock=clock, link=tmp_path / "motor", envelope=False)
     link = open_link(str(tmp_path / "motor"))
     run(board, clock, 0.2)
     settle()

@@ -51,6 +51,7 @@ def test_model_echo_widths_convert_back_to_the_range():
 
 def test_motor_logic_boots_braked_ramps_and_times_out():
     m = fwlogic.MotorLogic()
+    m.set_envelope(False)    # the failsafe and the ramp alone (the envelope: test_envelope_board.py)
     out = m.step(0)
     assert not out.armed and out.brake and out.failsafe_reason == C["FS_BOOT"]
     assert m.command(10, C["MODE_REARM"]) == C["CMD_ARM_REFUSED"]       # no command stream yet

@@ -179,6 +179,8 @@ EEEC_API void eeec_motor_front(eeec_motor* m, uint32_t now_ms, int status, uint1
                        uint16_t age_ms, uint16_t range_mm, int fresh);
 /* The running signed wheel-encoder count (every loop pass, before eeec_motor_step). */
 EEEC_API void eeec_motor_encoder(eeec_motor* m, uint32_t now_ms, int32_t ticks);
+/* The newest command seq obeyed (MotorStatus.last_command_seq), now (no step needed). */
+EEEC_API uint16_t eeec_motor_last_command_seq(const eeec_motor* m);
 /* Bench only: 0 = the host alone (no envelope, no stall check), 1 = the board's envelope (default). */
 EEEC_API void eeec_motor_set_envelope(eeec_motor* m, int on);
 /* Advance to now_ms (checks the command timeout and the envelope, moves the ramp) and fill *out. */

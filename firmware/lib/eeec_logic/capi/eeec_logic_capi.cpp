@@ -258,6 +258,8 @@ void eeec_motor_front(eeec_motor* m, uint32_t now_ms, int status, uint16_t dista
 
 void eeec_motor_encoder(eeec_motor* m, uint32_t now_ms, int32_t ticks) { m->logic.encoder(ticks, now_ms); }
 
+uint16_t eeec_motor_last_command_seq(const eeec_motor* m) { return m->logic.last_command_seq(); }
+
 void eeec_motor_set_envelope(eeec_motor* m, int on) { m->logic.set_envelope(on != 0); }
 
 uint32_t eeec_envelope_stopping_distance_mm(uint32_t speed_mm_s) {
