@@ -330,18 +330,29 @@ TEST_CASE("envelope: front stale brakes a moving car that is asked for nothing")
     CHECK(c.e.clip(0, 0, t + 160).rule == ENV_FRONT_STALE);
 }
 
-TEST_CASE("envelope: no_echo and timeout do not refresh the front, no_target does, stale frames do not") {
+TEST_CASE("envelope: one lost echo answers for the sensor, a second in a row does not; stale frames never") {
+    for (uint8_t lost : {NO_ECHO, TIMEOUT}) {
+        Still s;
+        s.e.front(reading(OUT_OF_RANGE), s.t);
+        s.e.front(reading(lost), s.t + 99);   // one dropout: the front stays fresh
+        CHECK(s.e.front_age_ms(s.t + 99) == 0);
+        const uint32_t last = s.t + 99;
+        s.e.front(reading(lost), s.t + 198);  // the second in a row: not an answer
+        s.e.front(reading(OK, 4000, false), s.t + 230);  // a side frame repeating the front: not news
+        CHECK(s.e.clip(500, 0, last + L.front_stale_ms).rule == ENV_NONE);
+        CHECK(s.e.clip(500, 0, last + L.front_stale_ms + 1).rule == ENV_FRONT_STALE);
+        // a dead sensor after boot: its first no_echo is no answer (none came before)
+        Still d;
+        d.e.front(reading(lost), d.t);
+        CHECK(d.e.front_age_ms(d.t) == Envelope::NONE);
+    }
     Still s;
     s.e.front(reading(OUT_OF_RANGE), s.t);
-    const uint32_t heard = s.t;
-    s.e.front(reading(NO_ECHO), heard + 100);
-    s.e.front(reading(TIMEOUT), heard + 120);
-    s.e.front(reading(OK, 4000, false), heard + 140);  // a side frame repeating the front
-    CHECK(s.e.clip(500, 0, heard + L.front_stale_ms + 1).rule == ENV_FRONT_STALE);
-    s.t = heard + L.front_stale_ms + 1 + L.release_ms;
-    s.e.front(reading(NO_TARGET), s.t);
-    CHECK(s.e.front_age_ms(s.t) == 0);
-    CHECK(s.e.clip(500, 0, s.t).brake == false);
+    s.e.front(reading(NO_ECHO), s.t + 99);
+    s.e.front(reading(NO_TARGET), s.t + 198);  // nothing heard: a working sensor, fresh
+    s.e.front(reading(NO_ECHO), s.t + 297);    // a lost echo again, after an answer: one
+    CHECK(s.e.front_age_ms(s.t + 297) == 0);
+    CHECK_FALSE(s.e.clip(500, 0, s.t + 297).brake);
 }
 
 TEST_CASE("envelope: no front reading since boot: stale, age 65535") {

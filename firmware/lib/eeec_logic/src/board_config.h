@@ -110,10 +110,12 @@
 #define EEEC_STALL_MS 300
 #endif
 #ifndef EEEC_MIN_COMMAND_INTERVAL_MS
-// a DRIVE this soon after the last obeyed command is refused: the daemon sends one per
-// sonar frame (>= 20 ms apart at the shortest sonar_interval_ms) and its extra commands
-// (periodic resend, rearm, loss brake) are brakes, rearms or >= 10 ms apart
-#define EEEC_MIN_COMMAND_INTERVAL_MS 10
+// a DRIVE this soon after the last obeyed command is refused (brake, emergency_stop and
+// rearm never are). The daemon sends one DRIVE per SonarReadings frame, and a frame comes
+// when its echo ends: a short echo right after a ping that ran to the echo timeout arrives
+// 33 - 30.2 ms = ~3 ms after the one before (5 ms seen in the neighbours scenario). 2 ms
+// passes that and bounds a host to 500 commands/s.
+#define EEEC_MIN_COMMAND_INTERVAL_MS 2
 #endif
 
 // Margin of a ping over its farthest echo's round trip: the HC-SR04 sends its burst

@@ -29,6 +29,7 @@ Envelope::Envelope(const EnvelopeLimits& l) : lim_(l) { boot(0); }
 void Envelope::boot(uint32_t now_ms) {
     have_answer_ = false;
     answer_ms_ = now_ms;
+    lost_streak_ = 0;
     heard_ = false;
     heard_ms_ = now_ms;
     boot_ms_ = now_ms;
@@ -67,7 +68,11 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
     range_mm_ = r.range_mm;
     have_range_ = true;
     if (!r.fresh) { return; }  // the frame repeats an older front status: not news
-    if (answered(r.status)) {
+    // one lost echo is what an HC-SR04 does now and then (a soft target, a bad angle): it
+    // answers for the sensor like "nothing heard"; a second in a row is a sensor that does not
+    const bool lost = !answered(r.status);
+    lost_streak_ = lost ? (lost_streak_ < 0xFFu ? static_cast<uint8_t>(lost_streak_ + 1u) : lost_streak_) : 0;
+    if (!lost || (lost_streak_ == 1 && have_answer_)) {
         have_answer_ = true;
         answer_ms_ = now_ms;
     }

@@ -22,10 +22,11 @@
 //                      or reverse (no sensor behind): |throttle| <= creep, cut at creep speed
 //   speed_cap          worst plausible speed >= speed cap: throttle cut to 0
 //   throttle_cap       |throttle| clipped to the hard throttle cap
-// Valid front reading: ok, too_close (a gap of 0) or out_of_range (an echo heard beyond
-// range_mm: nothing within it). no_echo, timeout and no_target are not: they are the
-// sensor saying it heard nothing, which a clear road and a deaf transducer both give.
-// An out_of_range reading says the road is clear up to range_mm (its gap is range_mm).
+// Front fresh (front_stale): a working sensor answered: ok, too_close, out_of_range, no_target
+// (nothing heard), or a single no_echo / timeout after an answer (one lost echo); a second
+// no_echo / timeout in a row is a sensor that does not answer. Heard (creep): ok, too_close,
+// out_of_range (an echo beyond range_mm: nothing within it). no_target never proves a clear
+// road: a clear road and a deaf transducer both give it.
 //
 // Speed: the worst plausible speed, never 0 for a silent encoder under drive. At each
 // encoder edge the board measures an upper bound of the mean speed over the last
@@ -137,7 +138,8 @@ private:
     EnvelopeLimits lim_;
     // front sensor
     bool have_answer_;       // a reading from a working front sensor since boot
-    uint32_t answer_ms_;     // newest of them (ok, too_close, out_of_range, no_target)
+    uint32_t answer_ms_;     // newest of them (ok, too_close, out_of_range, no_target, one lost echo)
+    uint8_t lost_streak_;    // no_echo / timeout readings in a row
     bool heard_;             // an echo heard since boot (ok, too_close, out_of_range)
     uint32_t heard_ms_;
     uint32_t boot_ms_;
