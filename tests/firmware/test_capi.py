@@ -14,7 +14,9 @@ class MotorOutput(ctypes.Structure):
                 ("reverse", ctypes.c_uint8), ("brake", ctypes.c_uint8), ("brake_level", ctypes.c_uint8),
                 ("armed", ctypes.c_uint8), ("failsafe_reason", ctypes.c_uint8), ("last_reason", ctypes.c_uint8),
                 ("mode", ctypes.c_uint8), ("target_permille", ctypes.c_int16), ("trips", ctypes.c_uint16),
-                ("command_age_ms", ctypes.c_uint32)]
+                ("command_age_ms", ctypes.c_uint32), ("envelope_rule", ctypes.c_uint8),
+                ("envelope_gap_mm", ctypes.c_uint16), ("front_age_ms", ctypes.c_uint16),
+                ("last_command_seq", ctypes.c_uint16), ("envelope_speed_mm_s", ctypes.c_uint32)]
 
 
 @pytest.fixture()
@@ -23,7 +25,12 @@ def lib(native_lib, capi):
     assert L.eeec_capi_version() == capi["CAPI_VERSION"]
     L.eeec_motor_create.restype = ctypes.c_void_p
     L.eeec_motor_destroy.argtypes = [ctypes.c_void_p]
-    L.eeec_motor_command.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int, ctypes.c_int16, ctypes.c_int]
+    L.eeec_motor_command.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int, ctypes.c_int16, ctypes.c_int,
+                                     ctypes.c_uint16]
+    L.eeec_motor_front.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int, ctypes.c_uint16, ctypes.c_uint16,
+                                   ctypes.c_uint16, ctypes.c_int]
+    L.eeec_motor_encoder.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int32]
+    L.eeec_motor_set_envelope.argtypes = [ctypes.c_void_p, ctypes.c_int]
     L.eeec_motor_step.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.POINTER(MotorOutput)]
     L.eeec_motor_config_set.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int32]
     L.eeec_motor_config_get.argtypes = [ctypes.c_void_p, ctypes.c_int]
@@ -37,10 +44,21 @@ def lib(native_lib, capi):
 
 @pytest.fixture()
 def motor(lib):
+    """The failsafe and the ramp alone: the envelope off (its own test below)."""
     m = lib.eeec_motor_create()
     assert m
+    lib.eeec_motor_set_envelope(m, 0)
     yield m
     lib.eeec_motor_destroy(m)
+
+
+_seq = [0]
+
+
+def _command(lib, m, t: int, mode: int, throttle: int, brake: int) -> int:
+    """A MotorCommand with the next seq, as a host sends them."""
+    _seq[0] = (_seq[0] + 1) & 0xFFFF
+    return lib.eeec_motor_command(m, t, mode, throttle, brake, _seq[0])
 
 
 def _step(lib, m, t: int) -> MotorOutput:
@@ -51,8 +69,8 @@ def _step(lib, m, t: int) -> MotorOutput:
 
 def _arm(lib, m, capi, t0: int = 0) -> int:
     for i in range(2):
-        assert lib.eeec_motor_command(m, t0 + 20 * i, capi["MODE_BRAKE"], 0, 0) == capi["CMD_APPLIED"]
-    assert lib.eeec_motor_command(m, t0 + 40, capi["MODE_REARM"], 0, 0) == capi["CMD_ARMED"]
+        assert _command(lib, m, t0 + 20 * i, capi["MODE_BRAKE"], 0, 0) == capi["CMD_APPLIED"]
+    assert _command(lib, m, t0 + 40, capi["MODE_REARM"], 0, 0) == capi["CMD_ARMED"]
     return t0 + 40
 
 
@@ -63,7 +81,7 @@ def test_failsafe_trips_after_the_command_timeout_and_stays_braked(lib, motor, c
     assert _step(lib, motor, 0).brake == 1  # boots braked
     t = _arm(lib, motor, capi)
     for t in range(t + 20, t + 3000, 20):
-        lib.eeec_motor_command(motor, t, capi["MODE_DRIVE"], 400, 0)
+        _command(lib, motor, t, capi["MODE_DRIVE"], 400, 0)
         out = _step(lib, motor, t)
     assert out.armed == 1 and out.pwm_permille == 400 and out.brake == 0
     last = t
@@ -73,14 +91,14 @@ def test_failsafe_trips_after_the_command_timeout_and_stays_braked(lib, motor, c
     assert out.failsafe_reason == capi["FS_COMMAND_TIMEOUT"] == FailsafeReason.COMMAND_TIMEOUT
     # commands resume: still braked until an explicit rearm
     for t in range(last + 400, last + 1000, 20):
-        lib.eeec_motor_command(motor, t, capi["MODE_DRIVE"], 400, 0)
+        _command(lib, motor, t, capi["MODE_DRIVE"], 400, 0)
         out = _step(lib, motor, t)
     assert out.brake == 1 and out.pwm_permille == 0
-    assert lib.eeec_motor_command(motor, t + 20, capi["MODE_REARM"], 0, 0) == capi["CMD_ARMED"]
+    assert _command(lib, motor, t + 20, capi["MODE_REARM"], 0, 0) == capi["CMD_ARMED"]
 
 
 def test_rearm_without_a_command_stream_is_refused(lib, motor, capi):
-    assert lib.eeec_motor_command(motor, 1000, capi["MODE_REARM"], 0, 0) == capi["CMD_ARM_REFUSED"]
+    assert _command(lib, motor, 1000, capi["MODE_REARM"], 0, 0) == capi["CMD_ARM_REFUSED"]
     out = _step(lib, motor, 1001)
     assert out.armed == 0 and out.failsafe_reason == capi["FS_BOOT"]
 
@@ -88,9 +106,9 @@ def test_rearm_without_a_command_stream_is_refused(lib, motor, capi):
 def test_emergency_stop_brakes_at_once_and_latches(lib, motor, capi):
     t = _arm(lib, motor, capi)
     for t in range(t + 20, t + 4000, 20):
-        lib.eeec_motor_command(motor, t, capi["MODE_DRIVE"], 900, 0)
+        _command(lib, motor, t, capi["MODE_DRIVE"], 900, 0)
         _step(lib, motor, t)
-    assert lib.eeec_motor_command(motor, t + 1, capi["MODE_EMERGENCY_STOP"], 0, 0) == capi["CMD_FAILSAFE_ENTERED"]
+    assert _command(lib, motor, t + 1, capi["MODE_EMERGENCY_STOP"], 0, 0) == capi["CMD_FAILSAFE_ENTERED"]
     out = _step(lib, motor, t + 1)  # same millisecond: no ramp time at all
     assert out.pwm_permille == 0 and out.brake == 1 and out.brake_level == 255
     assert out.failsafe_reason == capi["FS_HOST_REQUEST"]
@@ -103,18 +121,51 @@ def test_throttle_is_ramped_at_the_configured_rate(lib, motor, capi):
     t = _arm(lib, motor, capi)
     start = t + 20
     for t in range(start, start + 2001, 10):
-        lib.eeec_motor_command(motor, t, capi["MODE_DRIVE"], 1000, 0)
+        _command(lib, motor, t, capi["MODE_DRIVE"], 1000, 0)
         out = _step(lib, motor, t)
     assert 490 <= out.pwm_permille <= 510  # 250 permille/s for 2 s
 
 
+def test_the_envelope_brakes_without_a_front_and_lets_a_fresh_one_drive(lib, capi):
+    m = lib.eeec_motor_create()
+    try:
+        t = _arm(lib, m, capi)
+        for t in range(t + 20, t + 400, 20):
+            _command(lib, m, t, capi["MODE_DRIVE"], 400, 0)
+            out = _step(lib, m, t)
+        # no SonarReadings from the thalamus since boot: stale, braked, and it says so
+        assert out.armed == 1 and out.brake == 1 and out.pwm_permille == 0
+        assert out.envelope_rule == capi["ENV_FRONT_STALE"] and out.front_age_ms == 0xFFFF
+        ticks = 0
+        for t in range(t + 1, t + 1500):
+            if t % 33 == 0:   # an echo 3 m ahead, fresh, range 5 m
+                lib.eeec_motor_front(m, t, capi["SONAR_OK"], 3000, 0, 5000, 1)
+            if t % 20 == 0:
+                _command(lib, m, t, capi["MODE_DRIVE"], 400, 0)
+            if t % 10 == 0:
+                ticks += 1
+            lib.eeec_motor_encoder(m, t, ticks)
+            out = _step(lib, m, t)
+        assert out.brake == 0 and out.pwm_permille == 400
+        assert out.envelope_rule == capi["ENV_NONE"] and out.front_age_ms < 40
+        assert 2900 <= out.envelope_gap_mm <= 3000
+        assert out.last_command_seq == _seq[0]
+        # a command whose seq is not newer is refused, and says so
+        assert lib.eeec_motor_command(m, t + 5, capi["MODE_DRIVE"], 900, 0, _seq[0]) == capi["CMD_REFUSED_STALE"]
+    finally:
+        lib.eeec_motor_destroy(m)
+
+
 def test_wire_values_match_the_protocol(capi):
-    for name in ("NONE", "COMMAND_TIMEOUT", "HOST_REQUEST", "BOOT", "WATCHDOG_RESET"):
+    for name in ("NONE", "COMMAND_TIMEOUT", "HOST_REQUEST", "BOOT", "WATCHDOG_RESET", "ENCODER_STALL"):
         assert capi[f"FS_{name}"] == FailsafeReason[name]
     for name in ("DRIVE", "BRAKE", "EMERGENCY_STOP", "REARM"):
         assert capi[f"MODE_{name}"] == MotorMode[name]
     for name in ("OK", "NO_ECHO", "OUT_OF_RANGE", "TIMEOUT"):
         assert capi[f"SONAR_{name}"] == SonarStatus[name]
+    from eeec.protocol import EnvelopeRule
+    for rule in EnvelopeRule:
+        assert capi[f"ENV_{rule.name}"] == rule
 
 
 def test_config_keys_are_the_protocol_keys_and_the_readme_lists_them(lib, capi):
