@@ -11,6 +11,11 @@
 // Fear indicator: Timer 5 in mode 14 at 1 kHz on OC5A (D46); what it shows
 // (level, stale, failsafe) is lib/eeec_logic's FearDisplay.
 // Watchdog: 250 ms; a watchdog reset comes back as failsafe(watchdog_reset).
+// Serial1 is the link to the thalamus (peer_link.h): its SonarReadings come in
+// there (the envelope's own front data, whatever the host says), and every
+// MotorStatus goes out there too (the thalamus locks its settings while armed).
+// Each loop pass does bounded work on both ports, so the logic steps at least
+// every pass (well under a millisecond) even under a sustained byte burst.
 #include <Arduino.h>
 #include <avr/io.h>
 #include <avr/wdt.h>
@@ -22,6 +27,7 @@
 #include "fear_display.h"
 #include "link_policy.h"
 #include "motor_logic.h"
+#include "peer_link.h"
 #include "pins.h"
 #include "wheel_speed.h"
 
@@ -39,6 +45,7 @@ namespace {
 
 eeec::ConfigStore config(eeec::MOTOR_SCHEMA);
 eeec::BoardCore core(P::BoardRole::motor, config);
+eeec::PeerLink peer(Serial1, P::BoardRole::motor, P::BoardRole::thalamus, P::SonarReadings::ID);
 eeec::MotorLogic logic;
 eeec::WheelSpeed wheel(EEEC_WHEEL_UM_PER_TICK);
 eeec::Periodic status_timer(50);
@@ -210,6 +217,7 @@ void send_status(bool droppable) {
     m.envelope_gap_mm = 0xFFFFu;
     m.front_age_ms = 0xFFFFu;
     core.send(m, droppable);
+    peer.send(m);
 }
 
 void update_speed() {
@@ -270,6 +278,7 @@ void setup() {
     fear.boot(now);
     update_fear(now);
     core.begin(MOTOR_SERIAL_BAUD);
+    peer.begin(MOTOR_PEER_BAUD);
     core.event(P::EventCode::failsafe_entered, logic.failsafe().reason());
     was_armed = false;
     wheel.update(ticks_now(), micros());

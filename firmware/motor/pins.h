@@ -74,4 +74,16 @@
 #define MOTOR_SERIAL_UART 0
 #define MOTOR_SERIAL_BAUD 115200
 
+/* link to the thalamus: UART1 (Serial1), 8N1, crossed over and grounds
+ * joined. The thalamus's SonarReadings come in here (the envelope's own
+ * front data, whatever the host says); every MotorStatus goes out here too. */
+#define MOTOR_PEER_UART 1
+#define MOTOR_PEER_BAUD 115200
+#define MOTOR_PEER_TX_PIN 18 /* TXD1 -> thalamus D19 (RXD1) */
+#define MOTOR_PEER_TX_PORT 'D'
+#define MOTOR_PEER_TX_BIT 3
+#define MOTOR_PEER_RX_PIN 19 /* RXD1 <- thalamus D18 (TXD1) */
+#define MOTOR_PEER_RX_PORT 'D'
+#define MOTOR_PEER_RX_BIT 2
+
 #endif

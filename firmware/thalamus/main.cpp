@@ -5,6 +5,11 @@
 // config handling in lib/eeec_board. Echo edges are timed by external
 // interrupts (attachInterrupt CHANGE + micros()): no pulseIn(), no delay(),
 // the loop never blocks on a sensor.
+//
+// Serial1 is the link to the motor board (peer_link.h): every SonarReadings
+// goes out there too (the motor board's envelope works from them, whatever
+// the host does), and the motor board's MotorStatus comes in: while it says
+// the vehicle is armed the sonar settings are locked.
 #include <Arduino.h>
 #include <avr/wdt.h>
 
@@ -12,7 +17,9 @@
 #include "board_core.h"
 #include "eeec_time.h"
 #include "eeec_protocol.h"
+#include "link_policy.h"
 #include "median.h"
+#include "peer_link.h"
 #include "pins.h"
 #include "sonar.h"
 
@@ -56,6 +63,7 @@ void (*const ISRS[N])() = {isr_front, isr_left, isr_right};
 
 eeec::ConfigStore config(eeec::THALAMUS_SCHEMA);
 eeec::BoardCore core(P::BoardRole::thalamus, config);
+eeec::PeerLink peer(Serial1, P::BoardRole::thalamus, P::BoardRole::motor, P::MotorStatus::ID);
 SonarScheduler sched(N);
 eeec::MedianFilter filters[N];
 SonarReading latest[N];
@@ -87,6 +95,42 @@ void apply_config() {
     applied_generation = config.generation();
 }
 
+// ---- the vehicle's armed state, as the motor board's MotorStatus on Serial1 says it
+// A MotorStatus comes every status_interval_ms (50 ms by default). Heard once and then
+// silent for this long: the wire is cut or the board hangs, so the state is unknown and
+// counts as armed (locked). Never heard since boot: a lone thalamus (the motor board
+// cannot drive without its frames), unlocked.
+const uint32_t MOTOR_STATUS_STALE_MS = 500;
+bool motor_heard = false;
+bool motor_armed = false;
+uint32_t motor_heard_ms = 0;
+
+void motor_status_heard(const P::MotorStatus& m, uint32_t now_ms) {
+    motor_heard = true;
+    motor_armed = m.failsafe_state == P::FailsafeState::armed;
+    motor_heard_ms = now_ms;
+}
+
+bool vehicle_armed(uint32_t now_ms) {
+    if (!motor_heard) { return false; }
+    if (eeec::elapsed(now_ms, motor_heard_ms) > MOTOR_STATUS_STALE_MS) { return true; }
+    return motor_armed;
+}
+
+// Which sonar settings lock while the vehicle is armed is link_policy's to say; this
+// board's policy locks none yet, so every key stays settable.
+uint8_t thalamus_policy(uint8_t key, bool armed) {
+    (void)key;
+    (void)armed;
+    return eeec::POLICY_OK;
+}
+
+uint8_t config_policy(uint8_t key) {
+    return thalamus_policy(key, vehicle_armed(millis())) == eeec::POLICY_OK
+               ? static_cast<uint8_t>(eeec::CFG_OK)
+               : static_cast<uint8_t>(eeec::CFG_LOCKED);
+}
+
 P::SonarStatus wire_status(uint8_t s) { return static_cast<P::SonarStatus>(s); }
 
 // per-sensor age for SonarReadings: 65535 = none since boot, else saturating at 65534
@@ -111,6 +155,7 @@ void send_readings(uint32_t timestamp_us, uint8_t fresh_mask, bool droppable) {
     m.right_age_ms = age_ms(2, timestamp_us);
     m.range_mm = sched.params().max_mm;
     core.send(m, droppable);
+    peer.send(m);
 }
 
 void publish(const SonarReading& raw) {
@@ -153,7 +198,9 @@ void setup() {
         attachInterrupt(digitalPinToInterrupt(ECHO[i]), ISRS[i], CHANGE);
     }
     apply_config();
+    core.set_config_policy(config_policy);
     core.begin(THALAMUS_SERIAL_BAUD);
+    peer.begin(THALAMUS_PEER_BAUD);
     wdt_enable(WDTO_250MS);
 }
 
@@ -166,6 +213,11 @@ void loop() {
         if (core.frame().get(req) && req.message_id == P::SonarReadings::ID) {
             send_readings(micros(), 0, false);
         }
+    }
+    // the motor board's status: one frame per pass at most (it sends one every 50 ms)
+    if (peer.next_frame(eeec::BoardCore::RX_BYTES_PER_PASS)) {
+        P::MotorStatus m;
+        if (peer.frame().get(m)) { motor_status_heard(m, millis()); }
     }
     if (config.generation() != applied_generation) { apply_config(); }
 

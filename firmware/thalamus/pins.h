@@ -32,10 +32,10 @@
 #define SONAR_RIGHT_TRIG_PIN 26
 #define SONAR_RIGHT_TRIG_PORT 'A'
 #define SONAR_RIGHT_TRIG_BIT 4
-#define SONAR_RIGHT_ECHO_PIN 18
+#define SONAR_RIGHT_ECHO_PIN 20 /* not D18: that is TX1, the link to the motor board */
 #define SONAR_RIGHT_ECHO_PORT 'D'
-#define SONAR_RIGHT_ECHO_BIT 3
-#define SONAR_RIGHT_ECHO_INT 3
+#define SONAR_RIGHT_ECHO_BIT 1
+#define SONAR_RIGHT_ECHO_INT 1
 
 /* on-board LED: toggles with every heartbeat (1 Hz blink = alive) */
 #define THALAMUS_LED_PIN 13
@@ -45,5 +45,17 @@
 /* host link: UART0 (USB on the Mega), 8N1 */
 #define THALAMUS_SERIAL_UART 0
 #define THALAMUS_SERIAL_BAUD 115200
+
+/* link to the motor board: UART1 (Serial1), 8N1, crossed over and grounds
+ * joined. Every SonarReadings goes out here too; MotorStatus frames from the
+ * motor board come in (its armed state locks the sonar settings). */
+#define THALAMUS_PEER_UART 1
+#define THALAMUS_PEER_BAUD 115200
+#define THALAMUS_PEER_TX_PIN 18 /* TXD1 -> motor D19 (RXD1) */
+#define THALAMUS_PEER_TX_PORT 'D'
+#define THALAMUS_PEER_TX_BIT 3
+#define THALAMUS_PEER_RX_PIN 19 /* RXD1 <- motor D18 (TXD1) */
+#define THALAMUS_PEER_RX_PORT 'D'
+#define THALAMUS_PEER_RX_BIT 2
 
 #endif

@@ -38,7 +38,9 @@ BoardCore::BoardCore(P::BoardRole role, ConfigStore& config)
       config_policy_(0),
       refused_(0),
       reported_refused_(0),
-      last_refused_(0) {}
+      last_refused_(0),
+      rx_budget_(RX_BYTES_PER_PASS),
+      frame_budget_(FRAMES_PER_PASS) {}
 
 void BoardCore::begin(uint32_t baud) {
     Serial.begin(baud);
@@ -117,6 +119,8 @@ void BoardCore::send_link_counters() {
 void BoardCore::tick(uint32_t now_ms) {
     wdt_reset();
     now_ms_ = now_ms;
+    rx_budget_ = RX_BYTES_PER_PASS;
+    frame_budget_ = FRAMES_PER_PASS;
     const uint32_t now_us = micros();
     const uint32_t loop_us = elapsed(now_us, last_loop_us_);
     last_loop_us_ = now_us;
@@ -149,13 +153,15 @@ void BoardCore::tick(uint32_t now_ms) {
 }
 
 bool BoardCore::next_frame() {
-    for (;;) {
+    while (rx_budget_ > 0 && frame_budget_ > 0) {
         const int avail = Serial.available();
         if (avail <= 0) { return false; }
+        --rx_budget_;
         // HardwareSerial drops bytes silently once its ring is full: a full
         // ring is the only sign that some may have been lost
         if (avail >= SERIAL_RX_BUFFER_SIZE - 1) { ++rx_overruns_; }
         if (!dec_.feed(static_cast<uint8_t>(Serial.read()))) { continue; }
+        --frame_budget_;
         if (frame_policy(dec_.sender(), dec_.msg_id()) != POLICY_OK) {
             refuse();
             if (dec_.msg_id() == P::ConfigSet::ID) {
@@ -166,6 +172,7 @@ bool BoardCore::next_frame() {
         }
         if (!handle_common()) { return true; }
     }
+    return false;
 }
 
 void BoardCore::reply_config(uint8_t key, uint8_t result) {

@@ -25,6 +25,14 @@ namespace eeec {
 
 class BoardCore {
 public:
+    // Work per loop pass on the host port, so that a sustained byte burst
+    // cannot hold the loop inside the decoder (the board's logic steps every
+    // pass): 64 bytes is the UART ring, 5.6 ms of bytes at 115200 baud, far
+    // more than arrive during one pass; a few frames is more than the host
+    // sends per pass.
+    static const uint8_t RX_BYTES_PER_PASS = 64;
+    static const uint8_t FRAMES_PER_PASS = 4;
+
     // May a setting change now? CFG_OK, or the CFG_* refusal (e.g. CFG_LOCKED).
     typedef uint8_t (*ConfigPolicy)(uint8_t key);
 
@@ -37,6 +45,9 @@ public:
     void tick(uint32_t now_ms);
     // Reads the UART; true when a frame the board must handle is ready
     // (see frame()). Common messages are handled inside and not returned.
+    // Within one pass (from tick() to tick()) it reads at most
+    // RX_BYTES_PER_PASS bytes and decodes at most FRAMES_PER_PASS frames;
+    // the rest waits in the UART ring for the next pass.
     bool next_frame();
     const proto::FrameDecoder& frame() const { return dec_; }
 
@@ -82,6 +93,8 @@ private:
     uint32_t refused_;
     uint32_t reported_refused_;
     uint16_t last_refused_;   // sender << 8 | msg_id
+    uint8_t rx_budget_;       // bytes and frames left in this loop pass
+    uint8_t frame_budget_;
 };
 
 }  // namespace eeec
