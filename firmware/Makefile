@@ -6,6 +6,9 @@
 #                                 (prints avr-size; fails over the budgets)
 #   make -C firmware test         native doctest suite of lib/eeec_logic (g++ -Werror)
 #   make -C firmware native-lib   build/native/libeeec_fw_logic.so (C API for ctypes)
+#   make -C firmware fuses PROGRAMMER=usbasp [PORT=/dev/ttyACM0] [ISP_BAUD=19200] [PRINT=1]
+#                                 brown-out detection at 4.3 V (extended fuse), through
+#                                 an ISP programmer; PRINT=1 only prints the avrdude line
 #   make -C firmware clean
 #
 # Incremental (-MMD dependencies) and parallel-safe (every rule creates its
@@ -75,7 +78,7 @@ sketch_obj = $(patsubst $(HERE)/%.cpp,$(BUILD)/avr/%.o,$(wildcard $(HERE)/$(1)/*
 ELVES := $(foreach b,$(BOARDS),$(BUILD)/$(b).elf)
 HEXES := $(ELVES:.elf=.hex)
 
-.PHONY: all size test native-lib clean
+.PHONY: all size test native-lib clean fuses
 .DEFAULT_GOAL := all
 
 all: $(ELVES) $(HEXES)
@@ -173,5 +176,31 @@ native-lib: $(NATIVE)/libeeec_fw_logic.so
 
 clean:
 	rm -rf $(BUILD)
+
+# ---- brown-out detection at 4.3 V (both boards; firmware/README.md, "Brown-out")
+# ATmega2560 extended fuse: bits 7..3 unused (1), BODLEVEL2..0 in bits 2..0:
+# 111 off, 110 1.8 V, 101 2.7 V (the Mega's stock 0xFD), 100 4.3 V (typ.; datasheet
+# table "BODLEVEL Fuse Coding"). 16 MHz needs 4.5-5.5 V (the speed grades), so below
+# 4.3 V the chip is held in reset instead of running out of spec. The low and high
+# fuses stay as the Mega ships them. Fuses are written only through ISP (or high-voltage)
+# programming: the stk500v2 boot loader cannot, so PROGRAMMER names an ISP programmer
+# (usbasp, avrispmkII, stk500v1 = an Arduino as ISP with PORT and ISP_BAUD=19200, ...).
+EFUSE_BOD_4V3 := 0xFC
+PORT ?=
+ISP_BAUD ?=
+AVRDUDE ?= avrdude
+FUSES_CMD = $(AVRDUDE) -c $(PROGRAMMER) -p atmega2560$(if $(PORT), -P $(PORT))$(if $(ISP_BAUD), -b $(ISP_BAUD)) -U efuse:w:$(EFUSE_BOD_4V3):m
+
+fuses:
+ifeq ($(strip $(PROGRAMMER)),)
+	@echo "make fuses: PROGRAMMER is not set: name your ISP programmer (e.g. PROGRAMMER=usbasp;" \
+	      "the boot loader cannot write fuses). The line it would run:" >&2
+	@echo "$(AVRDUDE) -c <programmer> -p atmega2560 -U efuse:w:$(EFUSE_BOD_4V3):m" >&2
+	@exit 2
+else ifeq ($(PRINT),1)
+	@echo "$(FUSES_CMD)"
+else
+	$(FUSES_CMD)
+endif
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

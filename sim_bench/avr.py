@@ -200,6 +200,7 @@ class AvrBoard:
         self._run_events: list[Event] | None = None
         self._run_done: list[Event] | None = None
         self._uart_out: list[UartBurst] = []
+        self._uart1_out: list[UartBurst] = []  # UART1, the link between the boards
         self.now_us = 0                  # lockstep: board time at the end of the last run
         if lockstep:
             args = [str(exe), "--board", board, "--lockstep", *boot_args, *extra_args, str(elf)]
@@ -279,12 +280,18 @@ class AvrBoard:
         return True
 
     def _line(self, raw: bytes) -> None:
-        # the frequent lines first, parsed by hand: tx (UART output) and at
+        # the frequent lines first, parsed by hand: tx / tx1 (UART0 / UART1 output) and at
         if raw.startswith(b"tx "):
             end = raw.index(b" ", 3)
             f = dict(w.split(b"=", 1) for w in raw[end + 1:].split())
             self._uart_out.append(UartBurst(int(f[b"t_us"]), int(f.get(b"end_us", f[b"t_us"])),
                                             binascii.unhexlify(raw[3:end])))
+            return
+        if raw.startswith(b"tx1 "):
+            end = raw.index(b" ", 4)
+            f = dict(w.split(b"=", 1) for w in raw[end + 1:].split())
+            self._uart1_out.append(UartBurst(int(f[b"t_us"]), int(f.get(b"end_us", f[b"t_us"])),
+                                             binascii.unhexlify(raw[4:end])))
             return
         if raw.startswith(b"at t_us="):
             self.now_us = int(raw[8:].split(None, 1)[0])
@@ -457,16 +464,20 @@ class AvrBoard:
         if not self.lockstep:
             raise HarnessError(f"{what} needs AvrBoard(..., lockstep=True)")
 
-    def write_uart(self, data: bytes) -> None:
-        """Queues bytes for the board's UART0 (lockstep). They enter the UART
-        during the next run, at the baud rate the firmware set, with simavr's
-        flow control (nothing is lost however many are queued). No wait."""
+    def write_uart(self, data: bytes, uart: int = 0) -> None:
+        """Queues bytes for the board's UART0 (lockstep; uart=1: UART1, the
+        link between the boards). They enter the UART during the next run, at
+        the baud rate the firmware set, with simavr's flow control (nothing is
+        lost however many are queued). No wait."""
         self._need_lockstep("write_uart")
+        if uart not in (0, 1):
+            raise ValueError(f"uart must be 0 (host link) or 1 (inter-board link), got {uart!r}")
         if not data:
             return
         data = bytes(data)
+        word = b"rx " if uart == 0 else b"rx1 "
         step = 1000                       # 2000 hex digits: well within the harness's 4 KiB lines
-        self._send_raw(b"".join(b"rx " + binascii.hexlify(data[i:i + step]) + b"\n"
+        self._send_raw(b"".join(word + binascii.hexlify(data[i:i + step]) + b"\n"
                                 for i in range(0, len(data), step)))
 
     def run_start(self, t_us: int) -> None:
@@ -511,6 +522,11 @@ class AvrBoard:
     def read_uart(self) -> bytes:
         """The bytes the board's UART0 sent so far (lockstep), then forgotten."""
         out, self._uart_out = self._uart_out, []
+        return b"".join(b.data for b in out)
+
+    def read_uart1(self) -> bytes:
+        """The bytes the board's UART1 (the link to the other board) sent so far (lockstep), then forgotten."""
+        out, self._uart1_out = self._uart1_out, []
         return b"".join(b.data for b in out)
 
     def read_uart_bursts(self) -> list[UartBurst]:

@@ -4,7 +4,9 @@
 daemon opens. `LockstepHilRig` (virtual time): each harness unpaced and stepped to
 the bench time (`eeec-avr --lockstep`: board cycles = bench time), its UART bytes
 carried to and from the daemon's core over `sim_bench.vlink` cables; both ELFs run
-in parallel, one process each.
+in parallel, one process each, their UART1s joined (the wire between the boards:
+what one board's UART1 sent during a step enters the other's at the next step, at
+the baud rate).
 
 The motor ELF's PWM duty, direction and brake pins (read back by the harness)
 drive the World; the World's sonar model sets the echo distance each thalamus
@@ -217,6 +219,7 @@ class LockstepHilRig(_HilBoards):
         self.motor_path = cables.path("motor")
         self.thalamus_path = cables.path("thalamus")
         self._brake_edges: list[float] = []
+        self.join_boards = True           # False: the wire between the boards is cut
 
     def _start_thalamus(self, now: float) -> None:
         self.thalamus = AvrBoard(self.elves["thalamus"], "thalamus", self.harness, lockstep=True,
@@ -244,7 +247,19 @@ class LockstepHilRig(_HilBoards):
                 if board is self.motor and ev.is_pin("brake", 1) and ev.t_us is not None:
                     self._brake_edges.append(ev.t_us / 1e6)
             wire.board_write(board.read_uart())
+        self._join_uart1()
         return self._motor_pins()
+
+    def _join_uart1(self) -> None:
+        """The wire between the boards: each one's UART1 output into the other's UART1.
+        A board held in reset or closed sends nothing, and what is sent to it is lost."""
+        from_motor = self.motor.read_uart1()
+        if self.thalamus is None:
+            return
+        from_thalamus = self.thalamus.read_uart1()
+        if self.join_boards:
+            self.motor.write_uart(from_thalamus, uart=1)
+            self.thalamus.write_uart(from_motor, uart=1)
 
     # -- faults -------------------------------------------------------------------------
     def close_thalamus(self) -> None:

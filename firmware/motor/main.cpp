@@ -250,6 +250,13 @@ void handle(const P::FrameDecoder& f) {
     }
 }
 
+// A SonarReadings from the thalamus on Serial1: the envelope's own front data.
+void front_heard(const P::FrameDecoder& f) {
+    P::SonarReadings r;
+    if (!f.get(r)) { return; }
+    (void)r;
+}
+
 }  // namespace
 
 void setup() {
@@ -289,7 +296,11 @@ void setup() {
 void loop() {
     uint32_t now_ms = millis();
     core.tick(now_ms);
+    // bounded (BoardCore: bytes, frames and reply room per pass): the logic below steps
+    // every pass, about every millisecond, whatever the host port carries
     while (core.next_frame()) { handle(core.frame()); }
+    // the thalamus's readings: one frame per pass at most (it sends one per ping)
+    if (peer.next_frame(eeec::BoardCore::RX_BYTES_PER_PASS)) { front_heard(peer.frame()); }
     if (config.generation() != applied_generation) { apply_config(); }
 
     now_ms = millis();

@@ -264,6 +264,9 @@ static avr_cycle_count_t pace_timer(avr_t *a, avr_cycle_count_t when, void *para
 static void lockstep_stats(char *buf, int size);
 static void bridge_stats(char *buf, int size);
 static void cmd_rx(int argc, char **argv);
+static void cmd_hang(void);
+static void cmd_ddr(int argc, char **argv);
+static void cmd_rx1(int argc, char **argv);
 static void cmd_run(int argc, char **argv);
 
 static void emit_stats(void)
@@ -323,18 +326,24 @@ static void handle_line(char *line)
         } else {
             ext_reset_pending = ext_reset_ack = 1;
         }
+    } else if (!strcmp(argv[0], "hang")) {
+        cmd_hang();
+    } else if (!strcmp(argv[0], "ddr")) {
+        cmd_ddr(argc, argv);
     } else if (!strcmp(argv[0], "stats")) {
         emit_stats();
     } else if (!strcmp(argv[0], "time")) {
         emit("time t_us=%llu", (unsigned long long)cycle_us(avr, avr->cycle));
     } else if (lockstep && !strcmp(argv[0], "rx")) {
         cmd_rx(argc, argv);
+    } else if (lockstep && !strcmp(argv[0], "rx1")) {
+        cmd_rx1(argc, argv);
     } else if (lockstep && !strcmp(argv[0], "run")) {
         cmd_run(argc, argv);
     } else if (!board->command(avr, argc, argv)) {
         emit("err unknown command '%s' for board %s (try: %s%s)", argv[0], board->name,
-             board == &board_thalamus ? "dist, reset, stats, time, quit" : "enc, reset, stats, time, quit",
-             lockstep ? ", rx, run" : "");
+             board == &board_thalamus ? "dist, hang, reset, stats, time, quit" : "enc, hang, reset, stats, time, quit",
+             lockstep ? ", rx, rx1, run" : "");
     }
 }
 
@@ -416,20 +425,28 @@ static void uart_byte(avr_irq_t *irq, uint32_t value, void *param)
 #define TX_LINE_MAX 1024        /* bytes per `tx` line: 2 KiB of hex */
 #define RX_LINE_MAX 2000        /* bytes per `rx` line (stdin lines < 4 KiB) */
 
-static struct {
+typedef struct rx_queue {
     uint8_t *buf;
     size_t len, head, cap;      /* queued bytes are buf[head..len) */
     int xon;
     avr_irq_t *input;           /* the UART's UART_IRQ_INPUT */
     unsigned long long queued, pushed;
-} lrx;
+} rx_queue_t;
 
-static struct {
+typedef struct tx_line {
+    const char *name;           /* the line's first word: tx (UART0) or tx1 (UART1) */
+    avr_uart_t *uart;
     uint8_t buf[TX_LINE_MAX];
     size_t n;
     avr_cycle_count_t first, last;
     unsigned long long bytes, lines;
-} ltx;
+} tx_line_t;
+
+/* UART0 (the host link: rx/tx lines) and, in lockstep, UART1 (the link
+ * between the boards: rx1/tx1 lines; the client carries one board's tx1 to
+ * the other's rx1) */
+static rx_queue_t lrx, lrx1;
+static tx_line_t ltx = {.name = "tx"}, ltx1 = {.name = "tx1"};
 
 /* simavr may run this many cycles of instructions in one go while no cycle
  * timer is due and no interrupt pending (its default, 1, processes the timers
@@ -441,65 +458,79 @@ static unsigned long long runs;
 static int in_run;
 static avr_cycle_count_t run_target;
 
-static void rx_push(void)
+static void rx_push_queue(rx_queue_t *q)
 {
     /* a push can raise XOFF (FIFO full) re-entrantly: that ends the loop */
-    while (lrx.xon && lrx.head < lrx.len) {
-        lrx.pushed++;
-        avr_raise_irq(lrx.input, lrx.buf[lrx.head++]);
+    while (q->xon && q->head < q->len) {
+        q->pushed++;
+        avr_raise_irq(q->input, q->buf[q->head++]);
     }
-    if (lrx.head == lrx.len)
-        lrx.head = lrx.len = 0;
+    if (q->head == q->len)
+        q->head = q->len = 0;
 }
+
+static void rx_push(void) { rx_push_queue(&lrx); }
 
 static void rx_xon(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
     (void)value;
-    (void)param;
-    lrx.xon = 1;
-    rx_push();
+    rx_queue_t *q = param;
+    q->xon = 1;
+    rx_push_queue(q);
 }
 
 static void rx_xoff(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
-    (void)param;
+    rx_queue_t *q = param;
     if (value)
-        lrx.xon = 0;
+        q->xon = 0;
+}
+
+static void tx_flush_line(tx_line_t *t)
+{
+    if (!t->n)
+        return;
+    static const char hex[] = "0123456789abcdef";
+    char line[2 * TX_LINE_MAX + 1];
+    for (size_t i = 0; i < t->n; i++) {
+        line[2 * i] = hex[t->buf[i] >> 4];
+        line[2 * i + 1] = hex[t->buf[i] & 15];
+    }
+    line[2 * t->n] = 0;
+    t->n = 0;
+    t->lines++;
+    fprintf(proto, "%s %s t_us=%llu end_us=%llu\n", t->name, line,
+            (unsigned long long)cycle_us(avr, t->first), (unsigned long long)cycle_us(avr, t->last));
 }
 
 static void tx_flush(void)
 {
-    if (!ltx.n)
-        return;
-    static const char hex[] = "0123456789abcdef";
-    char line[2 * TX_LINE_MAX + 1];
-    for (size_t i = 0; i < ltx.n; i++) {
-        line[2 * i] = hex[ltx.buf[i] >> 4];
-        line[2 * i + 1] = hex[ltx.buf[i] & 15];
+    /* the burst that started first goes out first */
+    tx_line_t *a = &ltx, *b = &ltx1;
+    if (a->n && b->n && b->first < a->first) {
+        a = &ltx1;
+        b = &ltx;
     }
-    line[2 * ltx.n] = 0;
-    ltx.n = 0;
-    ltx.lines++;
-    fprintf(proto, "tx %s t_us=%llu end_us=%llu\n", line,
-            (unsigned long long)cycle_us(avr, ltx.first), (unsigned long long)cycle_us(avr, ltx.last));
+    tx_flush_line(a);
+    tx_flush_line(b);
 }
 
 static void tx_byte(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
-    (void)param;
+    tx_line_t *t = param;
     /* one line per burst: the UART idle for more than a byte time (no byte
      * for two byte times) starts a new line */
-    avr_cycle_count_t gap = 2 * (uart0 && uart0->cycles_per_byte ? uart0->cycles_per_byte : 1600);
-    if (ltx.n && (ltx.n == TX_LINE_MAX || avr->cycle - ltx.last > gap))
-        tx_flush();
-    if (!ltx.n)
-        ltx.first = avr->cycle;
-    ltx.last = avr->cycle;
-    ltx.buf[ltx.n++] = (uint8_t)value;
-    ltx.bytes++;
+    avr_cycle_count_t gap = 2 * (t->uart && t->uart->cycles_per_byte ? t->uart->cycles_per_byte : 1600);
+    if (t->n && (t->n == TX_LINE_MAX || avr->cycle - t->last > gap))
+        tx_flush_line(t);
+    if (!t->n)
+        t->first = avr->cycle;
+    t->last = avr->cycle;
+    t->buf[t->n++] = (uint8_t)value;
+    t->bytes++;
 }
 
 static int hexval(int c)
@@ -513,53 +544,57 @@ static int hexval(int c)
     return -1;
 }
 
-static void cmd_rx(int argc, char **argv)
+static void cmd_rx_queue(rx_queue_t *q, const char *word, int argc, char **argv)
 {
     size_t n = 0;
     for (int i = 1; i < argc; i++) {
         size_t l = strlen(argv[i]);
         for (size_t j = 0; j < l; j++)
             if (hexval((unsigned char)argv[i][j]) < 0) {
-                emit("err rx: '%s' is not hex (rx <hex bytes>)", argv[i]);
+                emit("err %s: '%s' is not hex (%s <hex bytes>)", word, argv[i], word);
                 return;
             }
         if (l % 2) {
-            emit("err rx: '%s' has an odd number of hex digits", argv[i]);
+            emit("err %s: '%s' has an odd number of hex digits", word, argv[i]);
             return;
         }
         n += l / 2;
     }
     if (n == 0) {
-        emit("err rx needs hex bytes: rx <hex>");
+        emit("err %s needs hex bytes: %s <hex>", word, word);
         return;
     }
-    if (lrx.len + n > lrx.cap) {
-        if (lrx.head) { /* reclaim what was pushed already */
-            memmove(lrx.buf, lrx.buf + lrx.head, lrx.len - lrx.head);
-            lrx.len -= lrx.head;
-            lrx.head = 0;
+    if (q->len + n > q->cap) {
+        if (q->head) { /* reclaim what was pushed already */
+            memmove(q->buf, q->buf + q->head, q->len - q->head);
+            q->len -= q->head;
+            q->head = 0;
         }
-        if (lrx.len + n > lrx.cap) {
-            size_t cap = lrx.cap ? lrx.cap : 4096;
-            while (cap < lrx.len + n)
+        if (q->len + n > q->cap) {
+            size_t cap = q->cap ? q->cap : 4096;
+            while (cap < q->len + n)
                 cap *= 2;
-            uint8_t *b = realloc(lrx.buf, cap);
+            uint8_t *b = realloc(q->buf, cap);
             if (!b) {
-                emit("err rx: out of memory");
+                emit("err %s: out of memory", word);
                 return;
             }
-            lrx.buf = b;
-            lrx.cap = cap;
+            q->buf = b;
+            q->cap = cap;
         }
     }
     for (int i = 1; i < argc; i++)
         for (const char *h = argv[i]; h[0]; h += 2)
-            lrx.buf[lrx.len++] = (uint8_t)(hexval((unsigned char)h[0]) << 4 | hexval((unsigned char)h[1]));
-    lrx.queued += n;
+            q->buf[q->len++] = (uint8_t)(hexval((unsigned char)h[0]) << 4 | hexval((unsigned char)h[1]));
+    q->queued += n;
     /* silent on success (a byte on a wire has no ack); into the UART now if
      * it has room, i.e. at the start of the next run */
-    rx_push();
+    rx_push_queue(q);
 }
+
+static void cmd_rx(int argc, char **argv) { cmd_rx_queue(&lrx, "rx", argc, argv); }
+static void cmd_rx1(int argc, char **argv) { cmd_rx_queue(&lrx1, "rx1", argc, argv); }
+
 
 static avr_cycle_count_t run_guard(avr_t *a, avr_cycle_count_t when, void *param)
 {
@@ -630,31 +665,47 @@ static void lockstep_stats(char *buf, int size)
 {
     snprintf(buf, (size_t)size,
              " lockstep=1 runs=%llu uart_rx_queued=%llu uart_rx_in=%llu uart_rx_waiting=%llu"
-             " uart_tx=%llu uart_tx_lines=%llu",
+             " uart_tx=%llu uart_tx_lines=%llu uart1_rx_queued=%llu uart1_rx_in=%llu"
+             " uart1_rx_waiting=%llu uart1_tx=%llu",
              runs, lrx.queued, lrx.pushed, (unsigned long long)(lrx.len - lrx.head), ltx.bytes,
-             ltx.lines);
+             ltx.lines, lrx1.queued, lrx1.pushed, (unsigned long long)(lrx1.len - lrx1.head),
+             ltx1.bytes);
 }
 
-/* UART0's IRQs: bytes out to `on_tx`, the receiver's flow control to rx_xon /
- * rx_xoff, bytes in through lrx.input (lockstep and the reset-on-open bridge). */
-static int uart_hook(void (*on_tx)(struct avr_irq_t *, uint32_t, void *))
+/* A UART's IRQs: bytes out to `on_tx(param)`, the receiver's flow control to
+ * rx_xon / rx_xoff, bytes in through q->input (UART0: lockstep and the
+ * reset-on-open bridge; UART1: lockstep). */
+static int uart_hook_queue(char name, rx_queue_t *q, void (*on_tx)(struct avr_irq_t *, uint32_t, void *),
+                           void *param)
 {
-    uint32_t irq = AVR_IOCTL_UART_GETIRQ('0');
-    lrx.input = avr_io_getirq(avr, irq, UART_IRQ_INPUT);
+    uint32_t irq = AVR_IOCTL_UART_GETIRQ(name);
+    q->input = avr_io_getirq(avr, irq, UART_IRQ_INPUT);
     avr_irq_t *out = avr_io_getirq(avr, irq, UART_IRQ_OUTPUT);
     avr_irq_t *xon = avr_io_getirq(avr, irq, UART_IRQ_OUT_XON);
     avr_irq_t *xoff = avr_io_getirq(avr, irq, UART_IRQ_OUT_XOFF);
-    if (!lrx.input || !out || !xon || !xoff) {
-        fprintf(stderr, "eeec-avr: the MCU has no UART0\n");
+    if (!q->input || !out || !xon || !xoff) {
+        fprintf(stderr, "eeec-avr: the MCU has no UART%c\n", name);
         return -1;
     }
-    avr_irq_register_notify(out, on_tx, NULL);
-    avr_irq_register_notify(xon, rx_xon, NULL);
-    avr_irq_register_notify(xoff, rx_xoff, NULL);
+    avr_irq_register_notify(out, on_tx, param);
+    avr_irq_register_notify(xon, rx_xon, q);
+    avr_irq_register_notify(xoff, rx_xoff, q);
     return 0;
 }
 
-static int lockstep_uart_init(void) { return uart_hook(tx_byte); }
+static int uart_hook(void (*on_tx)(struct avr_irq_t *, uint32_t, void *))
+{
+    return uart_hook_queue('0', &lrx, on_tx, &ltx);
+}
+
+static int lockstep_uart_init(void)
+{
+    if (uart_hook(tx_byte) != 0 || uart_hook_queue('1', &lrx1, tx_byte, &ltx1) != 0)
+        return -1;
+    ltx.uart = find_uart(avr, '0');
+    ltx1.uart = find_uart(avr, '1');
+    return 0;
+}
 
 /* Lockstep main loop: commands only; the MCU runs inside `run`. */
 static void lockstep_loop(void)
@@ -1002,8 +1053,74 @@ static avr_cycle_count_t no_level_polling_timer(avr_t *a, avr_cycle_count_t when
     return 0;
 }
 
+/* ---- `hang`: the main loop stuck, as a bug or a corrupted stack would leave it --
+ * The CPU is sent to a one-instruction loop (`rjmp .-2`) written into an
+ * erased word of the flash; the stack, the I/O registers and the interrupt
+ * flag stay as they are, so the timers (the PWM among them) and the ISRs go on
+ * while the sketch's loop() and its wdt_reset() never run again. Only the
+ * watchdog gets the board out of it; the reset puts the flash word back. */
+static avr_flashaddr_t hang_addr;   /* byte address of the loop word; 0 = none */
+
+static void hang_undo(avr_t *a)
+{
+    if (!hang_addr)
+        return;
+    a->flash[hang_addr] = a->flash[hang_addr + 1] = 0xff;
+    hang_addr = 0;
+}
+
+static void cmd_hang(void)
+{
+    avr_flashaddr_t top = boot_start ? boot_start : avr->flashend + 1;
+    avr_flashaddr_t at = 0;
+    for (avr_flashaddr_t x = top - 2; x >= 2 && !at; x -= 2)
+        if (avr->flash[x] == 0xff && avr->flash[x + 1] == 0xff)
+            at = x;
+    if (!at) {
+        emit("err hang: no erased flash word for the loop");
+        return;
+    }
+    avr_flashaddr_t was = avr->pc;
+    hang_undo(avr);
+    hang_addr = at;
+    avr->flash[at] = 0xff;      /* rjmp .-2 = 0xcfff, little-endian */
+    avr->flash[at + 1] = 0xcf;
+    avr->pc = at;
+    emit("ok hang t_us=%llu pc=0x%05x was=0x%05x", (unsigned long long)cycle_us(avr, avr->cycle),
+         (unsigned)at, (unsigned)was);
+}
+
+/* `ddr <pin>...`: whether each Arduino pin is an output now (its DDR bit) and
+ * the PORT bit (the level it drives, or the pull-up if an input). Lets a test
+ * see that the outputs float through reset and the boot loader. */
+static void cmd_ddr(int argc, char **argv)
+{
+    if (argc < 2) {
+        emit("err ddr needs pin numbers: ddr <pin>...");
+        return;
+    }
+    char out[512];
+    size_t n = 0;
+    for (int i = 1; i < argc; i++) {
+        char *end = NULL;
+        long pin = strtol(argv[i], &end, 10);
+        uint16_t port = 0, ddr = 0;
+        const mega_pin_t *mp = end != argv[i] && !*end ? mega_pin((int)pin) : NULL;
+        if (!mp || mega_port_regs(avr, (int)pin, &port, &ddr, NULL) != 0) {
+            emit("err ddr: '%s' is not an Arduino Mega pin (0..%d)", argv[i], MEGA_NUM_PINS - 1);
+            return;
+        }
+        n += (size_t)snprintf(out + n, sizeof out - n, " %ld=%d%d", pin, (avr->data[ddr] >> mp->bit) & 1,
+                              (avr->data[port] >> mp->bit) & 1);
+        if (n >= sizeof out)
+            break;
+    }
+    emit("ok ddr%s t_us=%llu", out, (unsigned long long)cycle_us(avr, avr->cycle));
+}
+
 static void board_reset(avr_t *a)
 {
+    hang_undo(a);
     /* a watchdog reset clears every cycle timer: put ours back */
     if (core_reset)
         core_reset(a);
@@ -1014,6 +1131,7 @@ static void board_reset(avr_t *a)
      * bytes until the firmware enables it again (XON) */
     if (lockstep || bridge)
         lrx.xon = 0;
+    lrx1.xon = 0;
     if (lockstep) {
         if (in_run && a->cycle < run_target)
             avr_cycle_timer_register(a, run_target - a->cycle, run_guard, NULL);

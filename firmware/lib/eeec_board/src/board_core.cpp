@@ -53,6 +53,10 @@ void BoardCore::begin(uint32_t baud) {
     heartbeat_.restart(millis(), EEEC_HEARTBEAT_MS);
 }
 
+bool BoardCore::tx_room() const {
+    return Serial.availableForWrite() >= static_cast<int>(P::MAX_ENCODED);
+}
+
 bool BoardCore::write(const uint8_t* buf, size_t n, bool droppable, uint8_t msg_id) {
     if (droppable && static_cast<size_t>(Serial.availableForWrite()) < n) {
         ++tx_dropped_;
@@ -129,22 +133,25 @@ void BoardCore::tick(uint32_t now_ms) {
     if (heartbeat_.due(now_ms)) {
         send_heartbeat();
         // errors are reported once per heartbeat at most, so a flood of bad
-        // frames cannot turn into a flood of events
+        // frames cannot turn into a flood of events; and only while the TX
+        // ring has room for them (events wait for room, the loop must not):
+        // otherwise at a later heartbeat, the counts still add up
         const P::DecoderCounters& k = dec_.counters();
+        if (!tx_room()) { return; }
         if (k.schema_mismatches != reported_mismatches_) {
             reported_mismatches_ = k.schema_mismatches;
             event(P::EventCode::schema_mismatch,
                   (static_cast<uint32_t>(dec_.last_foreign_schema()) << 16) | P::SCHEMA_HASH16);
         }
-        if (rx_overruns_ != reported_overruns_) {
+        if (rx_overruns_ != reported_overruns_ && tx_room()) {
             event(P::EventCode::rx_overrun, rx_overruns_ - reported_overruns_);
             reported_overruns_ = rx_overruns_;
         }
-        if (tx_dropped_ != reported_dropped_) {
+        if (tx_dropped_ != reported_dropped_ && tx_room()) {
             reported_dropped_ = tx_dropped_;
             event(P::EventCode::tx_dropped, last_dropped_id_);
         }
-        if (refused_ != reported_refused_) {
+        if (refused_ != reported_refused_ && tx_room()) {
             const uint32_t n = refused_ - reported_refused_;
             reported_refused_ = refused_;
             event(P::EventCode::frame_refused, ((n > 0xFFFFu ? 0xFFFFu : n) << 16) | last_refused_);
@@ -154,6 +161,10 @@ void BoardCore::tick(uint32_t now_ms) {
 
 bool BoardCore::next_frame() {
     while (rx_budget_ > 0 && frame_budget_ > 0) {
+        // the next frame may want a reply, and replies wait for TX room: read on only while
+        // the longest one fits, so that none waits. A host that asks faster than the line
+        // carries the answers fills the RX ring instead (lost bytes: rx_overruns).
+        if (!tx_room()) { return false; }
         const int avail = Serial.available();
         if (avail <= 0) { return false; }
         --rx_budget_;

@@ -46,8 +46,9 @@ public:
     // Reads the UART; true when a frame the board must handle is ready
     // (see frame()). Common messages are handled inside and not returned.
     // Within one pass (from tick() to tick()) it reads at most
-    // RX_BYTES_PER_PASS bytes and decodes at most FRAMES_PER_PASS frames;
-    // the rest waits in the UART ring for the next pass.
+    // RX_BYTES_PER_PASS bytes and decodes at most FRAMES_PER_PASS frames,
+    // and reads nothing while the TX ring lacks room for a reply (replies
+    // wait for room: they must not); the rest waits in the UART ring.
     bool next_frame();
     const proto::FrameDecoder& frame() const { return dec_; }
 
@@ -70,6 +71,8 @@ public:
 
 private:
     bool write(const uint8_t* buf, size_t n, bool droppable, uint8_t msg_id);
+    // the TX ring has room for the longest frame: sending one now does not wait
+    bool tx_room() const;
     bool handle_common();
     void reply_config(uint8_t key, uint8_t result);
     void refuse();

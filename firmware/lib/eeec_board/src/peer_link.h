@@ -36,6 +36,10 @@ public:
 
     template <class M>
     bool send(const M& m) {
+        if (!tx_room()) {  // checked before encoding: a full ring costs nothing
+            ++tx_dropped_;
+            return false;
+        }
         const size_t n = proto::encode(m, seq_, tx_, sizeof tx_, static_cast<uint8_t>(self_));
         return n && write(tx_, n);
     }
@@ -47,6 +51,7 @@ public:
     const proto::DecoderCounters& counters() const { return dec_.counters(); }
 
 private:
+    bool tx_room() const { return port_.availableForWrite() >= static_cast<int>(proto::MAX_ENCODED); }
     bool write(const uint8_t* buf, size_t n);
 
     HardwareSerial& port_;
