@@ -251,15 +251,10 @@ class LockstepHilRig(_HilBoards):
         return self._motor_pins()
 
     def _join_uart1(self) -> None:
-        """The wire between the boards: each one's UART1 output into the other's UART1.
-        A board held in reset or closed sends nothing, and what is sent to it is lost."""
-        from_motor = self.motor.read_uart1()
         if self.thalamus is None:
+            self.motor.read_uart1()               # into a cut wire
             return
-        from_thalamus = self.thalamus.read_uart1()
-        if self.join_boards:
-            self.motor.write_uart(from_thalamus, uart=1)
-            self.thalamus.write_uart(from_motor, uart=1)
+        join_uart1(self.motor, self.thalamus, connected=self.join_boards)
 
     # -- faults -------------------------------------------------------------------------
     def close_thalamus(self) -> None:
@@ -294,6 +289,16 @@ class LockstepHilRig(_HilBoards):
 
     def close(self) -> None:
         self._close_boards()
+
+
+def join_uart1(a: AvrBoard, b: AvrBoard, connected: bool = True) -> None:
+    """The wire between two lockstep boards, after a run of both: what each one's UART1 sent
+    enters the other's UART1 at its next run (at the baud rate). connected=False: a cut wire,
+    the bytes are lost."""
+    from_a, from_b = a.read_uart1(), b.read_uart1()
+    if connected:
+        b.write_uart(from_a, uart=1)
+        a.write_uart(from_b, uart=1)
 
 
 def _echo_mm(world: World, sensor: int) -> int | None:

@@ -95,38 +95,13 @@ void apply_config() {
     applied_generation = config.generation();
 }
 
-// ---- the vehicle's armed state, as the motor board's MotorStatus on Serial1 says it
-// A MotorStatus comes every status_interval_ms (50 ms by default). Heard once and then
-// silent for this long: the wire is cut or the board hangs, so the state is unknown and
-// counts as armed (locked). Never heard since boot: a lone thalamus (the motor board
-// cannot drive without its frames), unlocked.
-const uint32_t MOTOR_STATUS_STALE_MS = 500;
-bool motor_heard = false;
-bool motor_armed = false;
-uint32_t motor_heard_ms = 0;
-
-void motor_status_heard(const P::MotorStatus& m, uint32_t now_ms) {
-    motor_heard = true;
-    motor_armed = m.failsafe_state == P::FailsafeState::armed;
-    motor_heard_ms = now_ms;
-}
-
-bool vehicle_armed(uint32_t now_ms) {
-    if (!motor_heard) { return false; }
-    if (eeec::elapsed(now_ms, motor_heard_ms) > MOTOR_STATUS_STALE_MS) { return true; }
-    return motor_armed;
-}
-
-// Which sonar settings lock while the vehicle is armed is link_policy's to say; this
-// board's policy locks none yet, so every key stays settable.
-uint8_t thalamus_policy(uint8_t key, bool armed) {
-    (void)key;
-    (void)armed;
-    return eeec::POLICY_OK;
-}
+// The vehicle's armed state, from the motor board's MotorStatus on Serial1 (link_policy.h:
+// never heard since boot = a lone thalamus, unlocked; silent for EEEC_MOTOR_STATUS_SILENCE_MS
+// after it was heard = unknown, locked). The sonar keys lock while it is armed.
+eeec::MotorLinkWatch motor_link;
 
 uint8_t config_policy(uint8_t key) {
-    return thalamus_policy(key, vehicle_armed(millis())) == eeec::POLICY_OK
+    return eeec::thalamus_config_policy(key, motor_link.vehicle_armed(millis())) == eeec::POLICY_OK
                ? static_cast<uint8_t>(eeec::CFG_OK)
                : static_cast<uint8_t>(eeec::CFG_LOCKED);
 }
@@ -217,8 +192,9 @@ void loop() {
     // the motor board's status: one frame per pass at most (it sends one every 50 ms)
     if (peer.next_frame(eeec::BoardCore::RX_BYTES_PER_PASS)) {
         P::MotorStatus m;
-        if (peer.frame().get(m)) { motor_status_heard(m, millis()); }
+        if (peer.frame().get(m)) { motor_link.heard(m.failsafe_state == P::FailsafeState::armed, millis()); }
     }
+    motor_link.vehicle_armed(millis());  // every pass: the silence latches (link_policy.h)
     if (config.generation() != applied_generation) { apply_config(); }
 
     SonarReading r;

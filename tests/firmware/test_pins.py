@@ -77,3 +77,22 @@ def test_both_pin_maps_compile_together_in_c(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert subprocess.run([str(tmp_path / "a")]).returncode == 0
+
+
+@pytest.mark.parametrize("board", BOARDS)
+def test_uart1_is_the_link_between_the_boards_and_nothing_else(board):
+    # D18/D19 are TXD1/RXD1: an echo or encoder input there would fight the other board's TX
+    macros = _pins(board)
+    prefix = board.upper()
+    assert (macros[f"{prefix}_PEER_TX_PIN"], macros[f"{prefix}_PEER_RX_PIN"]) == (18, 19)
+    assert macros[f"{prefix}_PEER_UART"] == 1
+    others = {k: v for k, v in macros.items() if k.endswith("_PIN") and "_PEER_" not in k}
+    assert not {18, 19} & set(others.values()), others
+
+
+def test_the_boards_cross_their_uart1_wires():
+    thal, mot = _pins("thalamus"), _pins("motor")
+    assert thal["THALAMUS_PEER_BAUD"] == mot["MOTOR_PEER_BAUD"]
+    rows = {r["macro"].strip("`"): r["connects to"] for r in readme_table("pins: thalamus")}
+    assert f"D{mot['MOTOR_PEER_RX_PIN']}" in rows["THALAMUS_PEER_TX"]
+    assert f"D{mot['MOTOR_PEER_TX_PIN']}" in rows["THALAMUS_PEER_RX"]
