@@ -134,8 +134,8 @@ def test_only_the_host_commands_the_motor_and_safety_keys_lock_while_armed(motor
     brakes = [e for e in motor.events("pin") if e.is_pin("brake", 1) and e.t_us > stopped]
     assert brakes and brakes[0].t_us - stopped <= (default_timeout + 60) * MS
     # in failsafe the host may configure it
-    v = host.request(ConfigSet(key=timeout_key, value=300), ConfigValue)
-    assert (v.status, v.value) == (ConfigStatus.OK, 300)
+    v = host.request(ConfigSet(key=timeout_key, value=200), ConfigValue)
+    assert (v.status, v.value) == (ConfigStatus.OK, 200)
 
 
 @pytest.mark.parametrize("role", ["motor", "thalamus"])
@@ -155,13 +155,18 @@ def test_every_key_is_range_checked_and_a_refusal_changes_nothing(role, motor, t
 def test_the_thalamus_refuses_a_ping_interval_shorter_than_the_echo_round_trip(thalamus):
     host = MotorHost(thalamus)
     host.step_to(50 * MS)
-    v = host.request(ConfigSet(key=ConfigKey.SONAR_MAX_RANGE_MM, value=10000), ConfigValue)
-    assert (v.status, v.value) == (ConfigStatus.CONFLICT, CONFIG_KEYS[ConfigKey.SONAR_MAX_RANGE_MM].default)
+    # both within their ranges, but at the longest range (5 m: a 30 ms echo timeout) the
+    # shortest interval (20 ms) would ping again while the echo may still be on its way
+    interval = CONFIG_KEYS[ConfigKey.SONAR_INTERVAL_MS]
+    max_range = CONFIG_KEYS[ConfigKey.SONAR_MAX_RANGE_MM]
+    assert max_range.default == max_range.max
+    v = host.request(ConfigSet(key=ConfigKey.SONAR_INTERVAL_MS, value=interval.min), ConfigValue)
+    assert (v.status, v.value) == (ConfigStatus.CONFLICT, interval.default)
     # in a workable order both settings are accepted
-    v = host.request(ConfigSet(key=ConfigKey.SONAR_INTERVAL_MS, value=60), ConfigValue)
-    assert (v.status, v.value) == (ConfigStatus.OK, 60)
-    v = host.request(ConfigSet(key=ConfigKey.SONAR_MAX_RANGE_MM, value=10000), ConfigValue)
-    assert (v.status, v.value) == (ConfigStatus.OK, 10000)
+    v = host.request(ConfigSet(key=ConfigKey.SONAR_MAX_RANGE_MM, value=max_range.min), ConfigValue)
+    assert (v.status, v.value) == (ConfigStatus.OK, max_range.min)
+    v = host.request(ConfigSet(key=ConfigKey.SONAR_INTERVAL_MS, value=interval.min), ConfigValue)
+    assert (v.status, v.value) == (ConfigStatus.OK, interval.min)
 
 
 def test_an_object_in_the_blind_zone_is_too_close_never_a_clear_road(thalamus):
