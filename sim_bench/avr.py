@@ -228,6 +228,8 @@ class AvrBoard:
             raise
         pty = ready.fields["pty"]
         self.pty_path: str | None = None if pty == "none" else pty
+        # paced: UART1 (the link to the other board) on a pty of its own; lockstep: write_uart(uart=1)
+        self.pty1_path: str | None = ready.fields.get("pty1")
         self.ready = ready
 
     # ---- reader threads -------------------------------------------------

@@ -52,7 +52,11 @@ eeec::Periodic status_timer(50);
 eeec::Periodic led_blink(250);
 uint16_t applied_generation = 0xFFFF;
 bool was_armed = false;
-uint16_t last_command_seq = 0;
+uint8_t reported_rule = eeec::ENV_NONE;  // the envelope rule last reported (Event envelope_clip)
+// the MotorStatus just sent to the host goes to the thalamus in the next loop pass: encoding
+// and writing a frame costs about a millisecond, two in one pass would hold the logic's step
+P::MotorStatus peer_status;
+bool peer_status_pending = false;
 eeec::FearDisplay fear;
 eeec::FearDisplayOut fear_out = {0, eeec::FEAR_SHOW_STALE, 0};
 uint16_t fear_duty_now = 0xFFFF;  // forces the first write
@@ -210,14 +214,15 @@ void send_status(bool droppable) {
     m.failsafe_state = fs.armed() ? P::FailsafeState::armed : P::FailsafeState::failsafe;
     m.failsafe_reason = static_cast<P::FailsafeReason>(fs.reason());
     m.command_age_ms = age > 0xFFFFu ? 0xFFFFu : static_cast<uint16_t>(age);
-    m.last_command_seq = last_command_seq;
+    m.last_command_seq = logic.last_command_seq();
     m.fear_level = fear_out.level;
     m.fear_display = static_cast<P::FearDisplay>(fear_out.show);
-    m.envelope_rule = P::EnvelopeRule::none;  // the envelope is not wired in yet
-    m.envelope_gap_mm = 0xFFFFu;
-    m.front_age_ms = 0xFFFFu;
+    m.envelope_rule = static_cast<P::EnvelopeRule>(logic.envelope_rule());
+    m.envelope_gap_mm = logic.envelope_gap_mm();
+    m.front_age_ms = logic.front_age_ms(now);
     core.send(m, droppable);
-    peer.send(m);
+    peer_status = m;
+    peer_status_pending = true;
 }
 
 void update_speed() {
@@ -237,8 +242,8 @@ void handle(const P::FrameDecoder& f) {
         in.mode = static_cast<uint8_t>(c.mode);
         in.throttle_permille = c.throttle_permille;
         in.brake_level = c.brake_level;
+        in.seq = c.command_seq;
         if (logic.command(in, millis()) == eeec::CMD_INVALID) { return; }
-        last_command_seq = c.command_seq;
         apply_outputs(logic.output());  // emergency_stop acts now, not at the next step
         track_failsafe();
     } else if (f.msg_id() == P::FearState::ID) {
@@ -254,7 +259,21 @@ void handle(const P::FrameDecoder& f) {
 void front_heard(const P::FrameDecoder& f) {
     P::SonarReadings r;
     if (!f.get(r)) { return; }
-    (void)r;
+    eeec::FrontReading front;
+    front.status = static_cast<uint8_t>(r.front_status);
+    front.distance_mm = r.front_mm;
+    front.age_ms = r.front_age_ms;
+    front.range_mm = r.range_mm;
+    front.fresh = (r.fresh_mask & P::SonarMask::front) != 0;
+    logic.front(front, millis());
+}
+
+// Which envelope rule clips the host now: reported on every change (none included).
+void track_envelope() {
+    const uint8_t rule = logic.envelope_rule();
+    if (rule == reported_rule) { return; }
+    reported_rule = rule;
+    core.event(P::EventCode::envelope_clip, rule);
 }
 
 }  // namespace
@@ -304,11 +323,16 @@ void loop() {
     if (config.generation() != applied_generation) { apply_config(); }
 
     now_ms = millis();
+    logic.encoder(ticks_now(), now_ms);   // the count, then the step (every pass: the stall check)
     apply_outputs(logic.step(now_ms));
     track_failsafe();
+    track_envelope();
     update_fear(now_ms);
 
-    if (status_timer.due(now_ms)) {
+    if (peer_status_pending) {
+        peer_status_pending = false;
+        peer.send(peer_status);
+    } else if (status_timer.due(now_ms)) {
         update_speed();
         send_status(true);
     }

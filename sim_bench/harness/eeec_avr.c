@@ -58,6 +58,7 @@ static const char *quit_reason;
 static const board_t *board;
 static avr_t *avr;
 static uart_pty_t pty;
+static uart_pty_t pty1;            /* paced: UART1, the link between the boards */
 static void (*core_reset)(avr_t *);
 static int held;                  /* --hold: the MCU waits for `start` */
 static int lockstep;              /* --lockstep: virtual time, UART over stdio */
@@ -1361,6 +1362,22 @@ int main(int argc, char **argv)
         uart_pty_connect(&pty, '0');
         fflush(stdout);
     }
+    if (!lockstep) {
+        /* UART1 (the link to the other board) on a pty of its own, held open as UART0's */
+        uart_pty_init(avr, &pty1);
+        uart_pty_connect(&pty1, '1');
+        fflush(stdout);
+        int fd1 = pty1.pty.slavename[0] ? open(pty1.pty.slavename, O_RDWR | O_NOCTTY | O_NONBLOCK) : -1;
+        if (fd1 < 0) {
+            fprintf(stderr, "eeec-avr: could not create the UART1 pty\n");
+            return 71;
+        }
+        struct termios tio1;
+        if (tcgetattr(fd1, &tio1) == 0) {
+            cfmakeraw(&tio1);
+            tcsetattr(fd1, TCSANOW, &tio1);
+        }
+    }
     for (char u = '0'; u <= '3'; u++) {
         /* POLL_SLEEP usleep()s whenever the firmware polls a UART status
          * register: that would stall the emulation behind the pacing's back */
@@ -1424,9 +1441,9 @@ int main(int argc, char **argv)
     pace.period = avr_usec_to_cycles(avr, pace_us);
     avr_cycle_timer_register(avr, pace.period, pace_timer, NULL);
 
-    emit("ready pty=%s board=%s f_cpu=%u speed=%g held=%d reset_on_open=%d bootloader=%s",
+    emit("ready pty=%s board=%s f_cpu=%u speed=%g held=%d reset_on_open=%d bootloader=%s pty1=%s",
          bridge ? br.slavename : pty.pty.slavename, board->name, avr->frequency, pace.speed, hold,
-         bridge, boot_desc);
+         bridge, boot_desc, pty1.pty.slavename);
     board->report_initial(avr);
     /* --hold: commands (dist, enc...) are taken, but the MCU stays in reset
      * until `start`, so a client can open the pty and miss nothing */

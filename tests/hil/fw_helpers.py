@@ -6,9 +6,10 @@ import contextlib
 import threading
 from typing import Iterator
 
+import serial
 from eeec.link import Link
-from eeec.protocol import (ConfigGet, ConfigKey, ConfigSet, ConfigStatus, ConfigValue, FearState, MotorCommand,
-                           MotorMode)
+from eeec.protocol import (CONFIG_KEYS, BoardRole, ConfigGet, ConfigKey, ConfigSet, ConfigStatus, ConfigValue,
+                           FearState, MotorCommand, MotorMode, SonarReadings, SonarStatus, encode)
 
 from sim_bench.avr import AvrBoard, PwmState
 
@@ -89,3 +90,44 @@ class CommandStream:
 def signed(p: PwmState) -> int:
     """Duty with the direction as its sign (direction pin high = reverse, motor/pins.h)."""
     return -p.permille if p.direction else p.permille
+
+
+CLEAR_FRONT_MM = 3500      # well beyond the stopping distance at the speed cap
+# an encoder rate (pulses/s) of a car rolling at about 1 m/s: well below the speed cap, so the
+# envelope lets the throttle through, and above the stall check's silence
+ROLLING_TICKS_PER_S = 100
+
+
+def clear_front(t_us: int, mm: int = CLEAR_FRONT_MM) -> SonarReadings:
+    """A fresh, valid front reading as the thalamus sends it on the inter-board link."""
+    return SonarReadings(timestamp_us=t_us & 0xFFFFFFFF, front_mm=mm, left_mm=0, right_mm=0,
+                         front_status=SonarStatus.OK, left_status=SonarStatus.NO_ECHO,
+                         right_status=SonarStatus.NO_ECHO, fresh_mask=1, front_age_ms=0, left_age_ms=0xFFFF,
+                         right_age_ms=0xFFFF, range_mm=CONFIG_KEYS[ConfigKey.SONAR_MAX_RANGE_MM].default)
+
+
+class FrontStream:
+    """The thalamus's side of the inter-board wire for a paced motor board (its UART1 pty): a
+    clear front every 20 ms from a thread, so the board's envelope lets the host's commands
+    through (it brakes when its own front data goes stale)."""
+
+    def __init__(self, board: AvrBoard, period_s: float = 0.02, mm: int = CLEAR_FRONT_MM) -> None:
+        assert board.pty1_path, "the board has no UART1 pty"
+        self.port = serial.Serial(board.pty1_path, 115200, timeout=0)
+        self.period_s, self.mm = period_s, mm
+        self.seq = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="front-readings", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        t_us = 0
+        while not self._stop.wait(self.period_s):
+            t_us += int(self.period_s * 1e6)
+            self.port.write(encode(clear_front(t_us, self.mm), self.seq & 0xFF, BoardRole.THALAMUS))
+            self.seq += 1
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+        self.port.close()

@@ -62,6 +62,7 @@ def test_commands_survive_garbage_between_frames_at_30_percent_of_the_line(motor
     command that followed noise, and the board tripped into failsafe. With a delimiter before every
     frame, noise ends at it and the frame survives."""
     host = MotorHost(motor)
+    host.feed_front()
     host.step_to(50 * MS)
     host.arm()
     rng = np.random.default_rng(7)
@@ -97,6 +98,7 @@ def test_commands_survive_garbage_between_frames_at_30_percent_of_the_line(motor
 
 def test_only_the_host_commands_the_motor_and_safety_keys_lock_while_armed(motor):
     host = MotorHost(motor)
+    host.feed_front()
     host.step_to(50 * MS)
     timeout_key = ConfigKey.COMMAND_TIMEOUT_MS
     default_timeout = CONFIG_KEYS[timeout_key].default

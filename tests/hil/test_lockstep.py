@@ -14,6 +14,8 @@ from eeec.protocol import (BoardRole, ConfigGet, ConfigKey, ConfigValue, Decoder
 
 from sim_bench.avr import AvrBoard, Event, HarnessError, run_all
 
+from .fw_helpers import CLEAR_FRONT_MM, ROLLING_TICKS_PER_S, clear_front
+
 MS = 1000
 
 
@@ -29,6 +31,15 @@ class Host:
         self.frames: list = []
         self.events: list[Event] = []
         self.uart = bytearray()
+        self.front_mm: int | None = None    # set: a clear front on the motor board's UART1 every 20 ms
+        self._front_seq = 0
+        self._front_next = 0
+
+    def feed_front(self, mm: int = CLEAR_FRONT_MM, ticks_per_s: float = ROLLING_TICKS_PER_S) -> None:
+        """What the motor board's envelope needs to let the host drive: its own front data
+        (the thalamus's readings on UART1) and a turning wheel (the encoder)."""
+        self.front_mm = mm
+        self.board.set_encoder_rate(ticks_per_s)
 
     def send(self, msg) -> None:
         self.board.write_uart(encode(msg, self.seq))
@@ -36,6 +47,11 @@ class Host:
 
     def step_to(self, t_us: int, quantum_us: int = MS) -> None:
         while self.t_us < t_us:
+            if self.front_mm is not None and self.t_us >= self._front_next:
+                frame = encode(clear_front(self.t_us, self.front_mm), self._front_seq, BoardRole.THALAMUS)
+                self.board.write_uart(frame, uart=1)
+                self._front_seq = (self._front_seq + 1) & 0xFF
+                self._front_next = self.t_us + 20 * MS
             self.t_us = min(self.t_us + quantum_us, t_us)
             self.events += self.board.run_until(self.t_us)
             data = self.board.read_uart()
@@ -63,7 +79,7 @@ def _motor_session(elf, harness, quantum_us: int = MS) -> tuple[list[str], bytes
     stream every 50 ms with a re-arm, an encoder, a LinkCounters request."""
     with AvrBoard(elf, "motor", harness, lockstep=True) as board:
         host = Host(board)
-        board.set_encoder_rate(150)
+        host.feed_front(ticks_per_s=150)
         host.send(Request(message_id=Identify.ID))
         cmd = 0
         for t in range(50 * MS, 2000 * MS + 1, 50 * MS):
@@ -124,6 +140,7 @@ def test_motor_failsafe_brakes_a_command_timeout_after_the_last_command(firmware
     with AvrBoard(firmware_elves["motor"], "motor", avr_harness, lockstep=True,
                   extra_args=["--trace-uart"]) as motor:
         host = Host(motor)
+        host.feed_front()
         host.step_to(100 * MS)
         assert motor.brake == 1                      # braked from boot on
         timeout_us = _config(host, ConfigKey.COMMAND_TIMEOUT_MS) * 1000

@@ -13,20 +13,31 @@ import pytest
 from eeec.protocol import ConfigKey, FailsafeReason, FailsafeState, MotorMode, MotorStatus
 
 from sim_bench.avr import AvrBoard
+from sim_bench.fwlogic import build_constant
 
-from .fw_helpers import CommandStream, config_get, link_to, signed
+from .fw_helpers import CommandStream, FrontStream, config_get, link_to, signed
 
 MARGIN_US = 50_000    # the brief's allowance on top of the command timeout
 PWM_TOL = 3           # permille: the 800-step PWM and the harness's rounding
 # the firmware ramps on millis(), which advances in 1.024 ms ticks and now
 # and then by 2 at once: one step may carry up to one extra tick of ramp
 CLOCK_JITTER_S = 0.0011
+# the envelope lets reverse (no sensor behind) go up to creep, below creep speed
+CREEP_PERMILLE = build_constant("EEEC_CREEP_PERMILLE")
+SLOW_ROLL_TICKS_PER_S = 20      # ~0.2 m/s: below creep speed, and a tick well within the stall check
 
 
 @pytest.fixture
 def motor(firmware_elves, avr_harness):
+    # the board's own front data (the thalamus's readings on UART1) and a turning wheel: what
+    # its envelope needs to let the host drive
     with AvrBoard(firmware_elves["motor"], "motor", avr_harness, extra_args=["--trace-uart"]) as board:
-        yield board
+        board.set_encoder_rate(SLOW_ROLL_TICKS_PER_S)
+        front = FrontStream(board)
+        try:
+            yield board
+        finally:
+            front.stop()
 
 
 def _status(link, timeout=2.0, predicate=None) -> MotorStatus:
@@ -105,7 +116,7 @@ def test_pwm_follows_throttle_steps_within_the_ramp_limits(motor):
         try:
             _arm(motor, link, stream)
             start = motor.mark()
-            for target in (400, 700, 200, -300):
+            for target in (400, 700, CREEP_PERMILLE // 2, -CREEP_PERMILLE):   # the clip to creep in reverse is no ramp
                 stream.set(target)
                 prev = signed(motor.pwm) if motor.pwm else 0
                 hold = (abs(target - prev) if prev * target >= 0 else abs(prev) + abs(target)) / min(up, down) + 0.4
@@ -119,7 +130,7 @@ def test_pwm_follows_throttle_steps_within_the_ramp_limits(motor):
             stream.stop()
     assert len(history) > 20, "the PWM moved in a few big jumps, not a ramp"
     _check_ramp(history, up, down)
-    assert abs(signed(history[-1]) - -300) <= PWM_TOL
+    assert abs(signed(history[-1]) - -CREEP_PERMILLE) <= PWM_TOL
 
 
 def test_emergency_stop_cuts_pwm_and_brakes_at_once(motor):

@@ -15,8 +15,8 @@ import re
 
 import numpy as np
 import pytest
-from eeec.protocol import (BoardRole, ConfigGet, ConfigKey, ConfigValue, FailsafeReason, FailsafeState, Heartbeat,
-                           LinkCounters, MotorMode, MotorStatus, Request, SonarReadings, SonarStatus, encode)
+from eeec.protocol import (ConfigGet, ConfigKey, ConfigValue, FailsafeReason, FailsafeState, Heartbeat, LinkCounters,
+                           MotorMode, MotorStatus, Request, encode)
 
 from sim_bench.avr import STOCK_BOOTLOADER, AvrBoard
 
@@ -40,47 +40,24 @@ def _pins() -> dict[str, int]:
     return {k: int(v) for k, v in re.findall(r"#define (MOTOR_\w+)_PIN (\d+)", text)}
 
 
-class FrontFeed:
-    """The thalamus's side of the inter-board wire: a clear, fresh front reading every 20 ms
-    on the motor board's UART1, so its own front data never stands in the way here."""
-
-    def __init__(self, host: MotorHost) -> None:
-        self.host = host
-        self.seq = 0
-        self.next_us = 0
-
-    def step_to(self, t_us: int) -> None:
-        while self.host.t_us < t_us:
-            if self.host.t_us >= self.next_us:
-                m = SonarReadings(timestamp_us=self.host.t_us & 0xFFFFFFFF, front_mm=3500, left_mm=0, right_mm=0,
-                                  front_status=SonarStatus.OK, left_status=SonarStatus.NO_ECHO,
-                                  right_status=SonarStatus.NO_ECHO, fresh_mask=1, front_age_ms=0,
-                                  left_age_ms=0xFFFF, right_age_ms=0xFFFF, range_mm=4000)
-                self.host.board.write_uart(encode(m, self.seq, BoardRole.THALAMUS), uart=1)
-                self.seq = (self.seq + 1) & 0xFF
-                self.next_us = self.host.t_us + 20 * MS
-            self.host.step_to(min(t_us, self.host.t_us + 10 * MS))
-
-
-def _drive(host: MotorHost, feed: FrontFeed, throttle: int, until_us: int) -> None:
+def _drive(host: MotorHost, throttle: int, until_us: int) -> None:
     while host.t_us < until_us:
         host.command(MotorMode.DRIVE, throttle)
-        feed.step_to(host.t_us + 33 * MS)
+        host.step_to(host.t_us + 33 * MS)
 
 
 def test_a_hung_main_loop_is_reset_by_the_watchdog_and_the_wheels_brake(motor):
     period_us = _watchdog_period_ms() * MS
     host = MotorHost(motor)
-    feed = FrontFeed(host)
-    motor.set_encoder_rate(300)            # the wheel turns: no encoder-stall failsafe
-    feed.step_to(50 * MS)
+    host.feed_front()                      # the thalamus's front data, a turning wheel
+    host.step_to(50 * MS)
     host.arm()
-    _drive(host, feed, 400, host.t_us + 500 * MS)
+    _drive(host, 400, host.t_us + 500 * MS)
     assert motor.brake == 0 and motor.pwm_permille > 0, "the board does not drive"
     ok = motor.command("hang")
     hung_at = ok.t_us
     # the host goes on commanding DRIVE: only the watchdog can end this
-    _drive(host, feed, 400, hung_at + period_us + 300 * MS)
+    _drive(host, 400, hung_at + period_us + 300 * MS)
     resets = [e for e in motor.events("reset") if e.t_us >= hung_at]
     assert resets, "no reset after the main loop hung: is the watchdog armed (wdt_enable)?"
     reset = resets[0]
@@ -100,11 +77,11 @@ def test_a_hung_main_loop_is_reset_by_the_watchdog_and_the_wheels_brake(motor):
                                                                FailsafeReason.WATCHDOG_RESET)
 
 
-def _flood(motor, host: MotorHost, feed: FrontFeed, data: bytes) -> list[Heartbeat]:
+def _flood(motor, host: MotorHost, data: bytes) -> list[Heartbeat]:
     start = host.t_us
     motor.write_uart(data)
     before = len(host.frames)
-    feed.step_to(start + int(len(data) * 10 / BAUD * 1e6) + 900 * MS)
+    host.step_to(start + int(len(data) * 10 / BAUD * 1e6) + 900 * MS)
     assert motor.stats()["uart_rx_waiting"] == 0, "the burst did not all enter the UART"
     assert not motor.events("reset"), "the watchdog reset the board during the burst"
     return [f.message for f in host.frames[before:] if isinstance(f.message, Heartbeat)]
@@ -114,10 +91,10 @@ def test_noise_at_the_full_line_rate_does_not_hold_the_loop(motor):
     """1.5 s of noise at the full line rate on the host port: each pass decodes a bounded number
     of bytes, and the longest pass (Heartbeat.loop_max_us) stays within 2 ms."""
     host = MotorHost(motor)
-    feed = FrontFeed(host)
-    feed.step_to(1200 * MS)                 # past the first heartbeat after boot (its own long pass)
+    host.feed_front()
+    host.step_to(1200 * MS)                 # past the first heartbeat after boot (its own long pass)
     data = np.random.default_rng(3).integers(1, 256, int(1.5 * BAUD / 10), dtype=np.uint8).tobytes()
-    beats = _flood(motor, host, feed, data)
+    beats = _flood(motor, host, data)
     assert len(beats) >= 2, "the board stopped sending heartbeats during the burst"
     assert max(b.loop_max_us for b in beats) <= 2000, [b.loop_max_us for b in beats]
 
@@ -130,18 +107,17 @@ def test_a_flood_of_requests_does_not_delay_the_command_timeout_brake(motor, ask
     millisecond between frames, reads only while a reply fits, and brakes at the command
     timeout as it does on a quiet line."""
     host = MotorHost(motor)
-    feed = FrontFeed(host)
-    motor.set_encoder_rate(300)
-    feed.step_to(50 * MS)
+    host.feed_front()
+    host.step_to(50 * MS)
     timeout_us = host.request(ConfigGet(key=ConfigKey.COMMAND_TIMEOUT_MS), ConfigValue).value * MS
     host.arm()
-    _drive(host, feed, 300, host.t_us + 300 * MS)
+    _drive(host, 300, host.t_us + 300 * MS)
     assert motor.brake == 0
     host.command(MotorMode.DRIVE, 300)      # the last command
     last_at = host.t_us
     n = int(1.5 * BAUD / 10)
     data = b"".join(encode(Request(message_id=asked), i & 0xFF) for i in range(n // 12 + 1))[:n]
-    _flood(motor, host, feed, data)
+    _flood(motor, host, data)
     brakes = [e for e in motor.events("pin") if e.is_pin("brake", 1) and e.t_us > last_at]
     assert brakes, "no brake after the commands stopped"
     # the command's 10 bytes take ~1 ms to arrive; then the timeout, then one step
