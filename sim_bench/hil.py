@@ -23,8 +23,10 @@ from __future__ import annotations
 
 import os
 import pathlib
+import select
 import tempfile
 import threading
+import tty
 from typing import Any
 
 from eeec import protocol as P
@@ -126,6 +128,43 @@ class _HilBoards:
         return P.CONFIG_KEYS[P.ConfigKey.COMMAND_TIMEOUT_MS].default / 1000.0
 
 
+class Uart1Bridge:
+    """Real time: the wire between two paced boards, their UART1 ptys (AvrBoard.pty1_path)
+    joined by a thread that copies what each one sends to the other, until close()."""
+
+    def __init__(self, a: AvrBoard, b: AvrBoard) -> None:
+        if not a.pty1_path or not b.pty1_path:
+            raise ValueError("both boards need a UART1 pty (paced harness)")
+        self._fds = [os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK) for path in (a.pty1_path, b.pty1_path)]
+        for fd in self._fds:
+            tty.setraw(fd)
+        self._stop = os.pipe()
+        self.bytes = [0, 0]
+        self._thread = threading.Thread(target=self._run, name="uart1-bridge", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        fds = self._fds
+        while True:
+            ready, _, _ = select.select([*fds, self._stop[0]], [], [])
+            if self._stop[0] in ready:
+                return
+            for i, fd in enumerate(fds):
+                if fd in ready:
+                    try:
+                        data = os.read(fd, 4096)
+                        os.write(fds[1 - i], data)
+                        self.bytes[i] += len(data)
+                    except (BlockingIOError, OSError):
+                        pass
+
+    def close(self) -> None:
+        os.write(self._stop[1], b"x")
+        self._thread.join(2.0)
+        for fd in (*self._fds, *self._stop):
+            os.close(fd)
+
+
 class HilRig(_HilBoards):
     """Real time: each ELF paced to the wall clock, its UART on a pty the daemon opens."""
 
@@ -138,6 +177,7 @@ class HilRig(_HilBoards):
         self._lock = threading.Lock()
         self.motor = AvrBoard(self.elves["motor"], "motor", harness)
         self.thalamus: AvrBoard | None = None
+        self._bridge: Uart1Bridge | None = None
         self._start_thalamus()
         self.motor_path = str(self.link_dir / "motor")
         _link(pathlib.Path(self.motor_path), self.motor.pty_path)
@@ -147,6 +187,7 @@ class HilRig(_HilBoards):
         self.thalamus = AvrBoard(self.elves["thalamus"], "thalamus", self.harness)
         self._sent_dist = {}
         _link(self.link_dir / "thalamus", self.thalamus.pty_path)
+        self._bridge = Uart1Bridge(self.thalamus, self.motor)    # the wire between the boards
 
     # -- physics side ---------------------------------------------------------------
     def poll(self, now: float, world: World) -> Any:
@@ -159,6 +200,9 @@ class HilRig(_HilBoards):
     # -- faults -------------------------------------------------------------------------
     def close_thalamus(self) -> None:
         with self._lock:
+            if self._bridge is not None:
+                self._bridge.close()
+                self._bridge = None
             if self.thalamus is not None:
                 self.thalamus.close()        # simavr exits: the pty goes away
                 self.thalamus = None
@@ -193,6 +237,9 @@ class HilRig(_HilBoards):
 
     def close(self) -> None:
         with self._lock:
+            if self._bridge is not None:
+                self._bridge.close()
+                self._bridge = None
             self._close_boards()
             for name in ("thalamus", "motor"):
                 (self.link_dir / name).unlink(missing_ok=True)

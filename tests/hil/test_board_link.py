@@ -136,3 +136,29 @@ def test_the_thalamus_settings_lock_while_the_motor_board_says_armed(firmware_el
         pair.connected = True                                      # back, and in failsafe: unlocked
         pair.step_to(pair.t_us + 200 * MS)
         assert pair.set_range(3300).status == ConfigStatus.OK
+
+
+def test_the_real_time_rig_joins_the_uart1_ptys(firmware_elves, avr_harness):
+    """Paced boards (HilRig): UART1 on a pty of each harness, joined by Uart1Bridge. The motor
+    board's MotorStatus.front_age_ms (65535: no front reading since boot) shows the thalamus's
+    readings arrive, and stop arriving when the bridge is closed."""
+    from sim_bench.hil import Uart1Bridge
+
+    from .fw_helpers import link_to
+
+    with AvrBoard(firmware_elves["thalamus"], "thalamus", avr_harness) as th, \
+            AvrBoard(firmware_elves["motor"], "motor", avr_harness) as mo:
+        th.set_distance("front", 2.0)
+        bridge = Uart1Bridge(th, mo)
+        try:
+            with link_to(mo) as link:
+                fresh = link.wait_for(MotorStatus, 10.0, lambda s: s.front_age_ms < 1000)
+                assert fresh is not None, "no front reading reached the motor board over the bridge"
+                assert bridge.bytes[0] > 0 and bridge.bytes[1] > 0     # both ways
+                bridge.close()
+                bridge = None
+                stale = link.wait_for(MotorStatus, 10.0, lambda s: 1000 < s.front_age_ms < 0xFFFF)
+                assert stale is not None, "the front age did not grow once the wire was cut"
+        finally:
+            if bridge is not None:
+                bridge.close()
