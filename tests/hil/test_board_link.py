@@ -76,6 +76,25 @@ def test_nothing_on_uart1_commands_the_motor_board(motor):
     host.arm()                                     # the same stream on UART0 does arm it
 
 
+def test_the_motor_board_takes_front_readings_only_from_the_thalamus_role(motor):
+    """The same SonarReadings on UART1: from the host's role (a host on the wrong port) they are
+    refused, the board still has no front reading; from the thalamus's they are its front data."""
+    from .fw_helpers import clear_front
+
+    host = Host(motor)
+    for role, expect_none in ((BoardRole.HOST, True), (BoardRole.THALAMUS, False)):
+        start = len(host.frames)
+        for i in range(15):
+            motor.write_uart(encode(clear_front(host.t_us), i, role), uart=1)
+            host.step_to(host.t_us + 20 * MS)
+        ages = [f.message.front_age_ms for f in host.frames[start:] if isinstance(f.message, MotorStatus)]
+        assert ages
+        if expect_none:
+            assert set(ages) == {0xFFFF}, f"front readings taken from {role.name}: {ages}"
+        else:
+            assert ages[-1] < 100, ages
+
+
 class Pair:
     """Both ELFs in parallel, their UART1s joined after every step (as LockstepHilRig does)."""
 
