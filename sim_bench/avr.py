@@ -569,6 +569,13 @@ class AvrBoard:
         assert ev is not None
         return ev
 
+    def hang(self) -> Event:
+        """The main loop hangs (the harness's `hang`: the CPU stuck in a one-instruction loop,
+        timers, PWM and ISRs running on): only the watchdog gets the board out. Answered when done."""
+        ev = self.command("hang")
+        assert ev is not None
+        return ev
+
     def wait_app(self, since: int = 0, timeout: float = 5.0) -> Event:
         """The boot loader's next hand-over to the application from event index
         `since` (``app t_us=.. boot_us=..``: boot_us is the board time it spent

@@ -120,8 +120,14 @@ class _HilBoards:
                 raise BenchError(f"fault {kind}: the thalamus ELF is not running")
             board.reset()
             return f"{kind[len('reset_'):]} ELF reset (reset pin)"
-        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults and board resets only "
-                         f"(sensor, encoder and watchdog faults act on the emulated boards)")
+        if kind in ("hang_thalamus", "hang_motor"):
+            board = self.motor if kind == "hang_motor" else self.thalamus
+            if board is None:
+                raise BenchError(f"fault {kind}: the thalamus ELF is not running")
+            ev = board.hang()
+            return f"{kind[len('hang_'):]} ELF main loop hung at t_us={ev.t_us} (only its watchdog ends it)"
+        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults, board resets and main-loop "
+                         f"hangs only (sensor, encoder and watchdog faults act on the emulated boards)")
 
     def command_timeout_s(self) -> float:
         # the ELF's setting is not visible from the pins; the protocol's documented default

@@ -1061,6 +1061,7 @@ static avr_cycle_count_t no_level_polling_timer(avr_t *a, avr_cycle_count_t when
  * while the sketch's loop() and its wdt_reset() never run again. Only the
  * watchdog gets the board out of it; the reset puts the flash word back. */
 static avr_flashaddr_t hang_addr;   /* byte address of the loop word; 0 = none */
+static int hang_pending;            /* paced: `hang` asked for, done between two instructions */
 
 static void hang_undo(avr_t *a)
 {
@@ -1070,8 +1071,9 @@ static void hang_undo(avr_t *a)
     hang_addr = 0;
 }
 
-static void cmd_hang(void)
+static void do_hang(void)
 {
+    hang_pending = 0;
     avr_flashaddr_t top = boot_start ? boot_start : avr->flashend + 1;
     avr_flashaddr_t at = 0;
     for (avr_flashaddr_t x = top - 2; x >= 2 && !at; x -= 2)
@@ -1089,6 +1091,16 @@ static void cmd_hang(void)
     avr->pc = at;
     emit("ok hang t_us=%llu pc=0x%05x was=0x%05x", (unsigned long long)cycle_us(avr, avr->cycle),
          (unsigned)at, (unsigned)was);
+}
+
+static void cmd_hang(void)
+{
+    /* lockstep: at once, between runs; paced: commands are read inside a cycle timer, after
+     * which simavr writes the PC of the next instruction: do it between two instructions */
+    if (lockstep)
+        do_hang();
+    else
+        hang_pending = 1;
 }
 
 /* `ddr <pin>...`: whether each Arduino pin is an output now (its DDR bit) and
@@ -1460,6 +1472,8 @@ int main(int argc, char **argv)
             app_entered();
         if (ext_reset_pending)
             external_reset();
+        if (hang_pending)
+            do_hang();
         if (state == cpu_Done || state == cpu_Crashed)
             break;
     }

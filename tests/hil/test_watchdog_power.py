@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import pathlib
 import re
+import time
 
 import numpy as np
 import pytest
@@ -54,7 +55,7 @@ def test_a_hung_main_loop_is_reset_by_the_watchdog_and_the_wheels_brake(motor):
     host.arm()
     _drive(host, 400, host.t_us + 500 * MS)
     assert motor.brake == 0 and motor.pwm_permille > 0, "the board does not drive"
-    ok = motor.command("hang")
+    ok = motor.hang()
     hung_at = ok.t_us
     # the host goes on commanding DRIVE: only the watchdog can end this
     _drive(host, 400, hung_at + period_us + 300 * MS)
@@ -160,3 +161,33 @@ def test_outputs_float_through_reset_and_the_boot_loader_window(firmware_elves, 
             assert set(levels.values()) == {"00"}, f"t={t} us, in the boot loader: {levels} (DDR, PORT)"
         elif t > second + 50 * MS or first + 50 * MS < t < 1300 * MS:
             assert all(v[0] == "1" for v in levels.values()), f"t={t} us, sketch running: {levels}"
+
+
+def test_a_hang_in_real_time_is_reset_by_the_watchdog_too(firmware_elves, avr_harness):
+    """The same on a paced board (the real-time HIL rig's, fault hang_motor): the harness hangs
+    the CPU between two instructions, and the watchdog resets it one period later."""
+    from .fw_helpers import ROLLING_TICKS_PER_S, CommandStream, FrontStream, link_to
+
+    period_us = _watchdog_period_ms() * MS
+    with AvrBoard(firmware_elves["motor"], "motor", avr_harness) as motor:
+        motor.set_encoder_rate(ROLLING_TICKS_PER_S)
+        front = FrontStream(motor)
+        try:
+            with link_to(motor) as link:
+                stream = CommandStream(link)
+                try:
+                    stream.set(0)
+                    time.sleep(0.4)               # a live command stream first (wall time: enough on any host)
+                    stream.send_once(MotorMode.REARM)
+                    stream.set(300)
+                    motor.wait_for(lambda e: e.kind == "pwm" and e.int("duty") > 0, timeout=10)
+                    hung = motor.hang()
+                    reset = motor.wait_for(lambda e: e.kind == "reset", timeout=10, since=0)
+                    brake = motor.wait_for(lambda e: e.is_pin("brake", 1) and e.t_us >= reset.t_us, timeout=10)
+                finally:
+                    stream.stop()
+        finally:
+            front.stop()
+    assert reset.fields["cause"] == "watchdog"
+    assert period_us - 5 * MS <= reset.t_us - hung.t_us <= period_us + 20 * MS
+    assert brake.t_us - reset.t_us <= 20 * MS
