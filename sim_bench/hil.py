@@ -4,7 +4,9 @@
 daemon opens. `LockstepHilRig` (virtual time): each harness unpaced and stepped to
 the bench time (`eeec-avr --lockstep`: board cycles = bench time), its UART bytes
 carried to and from the daemon's core over `sim_bench.vlink` cables; both ELFs run
-in parallel, one process each.
+in parallel, one process each, their UART1s joined (the wire between the boards:
+what one board's UART1 sent during a step enters the other's at the next step, at
+the baud rate).
 
 The motor ELF's PWM duty, direction and brake pins (read back by the harness)
 drive the World; the World's sonar model sets the echo distance each thalamus
@@ -21,8 +23,10 @@ from __future__ import annotations
 
 import os
 import pathlib
+import select
 import tempfile
 import threading
+import tty
 from typing import Any
 
 from eeec import protocol as P
@@ -116,12 +120,55 @@ class _HilBoards:
                 raise BenchError(f"fault {kind}: the thalamus ELF is not running")
             board.reset()
             return f"{kind[len('reset_'):]} ELF reset (reset pin)"
-        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults and board resets only "
-                         f"(sensor, encoder and watchdog faults act on the emulated boards)")
+        if kind in ("hang_thalamus", "hang_motor"):
+            board = self.motor if kind == "hang_motor" else self.thalamus
+            if board is None:
+                raise BenchError(f"fault {kind}: the thalamus ELF is not running")
+            ev = board.hang()
+            return f"{kind[len('hang_'):]} ELF main loop hung at t_us={ev.t_us} (only its watchdog ends it)"
+        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults, board resets and main-loop "
+                         f"hangs only (sensor, encoder and watchdog faults act on the emulated boards)")
 
     def command_timeout_s(self) -> float:
         # the ELF's setting is not visible from the pins; the protocol's documented default
         return P.CONFIG_KEYS[P.ConfigKey.COMMAND_TIMEOUT_MS].default / 1000.0
+
+
+class Uart1Bridge:
+    """Real time: the wire between two paced boards, their UART1 ptys (AvrBoard.pty1_path)
+    joined by a thread that copies what each one sends to the other, until close()."""
+
+    def __init__(self, a: AvrBoard, b: AvrBoard) -> None:
+        if not a.pty1_path or not b.pty1_path:
+            raise ValueError("both boards need a UART1 pty (paced harness)")
+        self._fds = [os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK) for path in (a.pty1_path, b.pty1_path)]
+        for fd in self._fds:
+            tty.setraw(fd)
+        self._stop = os.pipe()
+        self.bytes = [0, 0]
+        self._thread = threading.Thread(target=self._run, name="uart1-bridge", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        fds = self._fds
+        while True:
+            ready, _, _ = select.select([*fds, self._stop[0]], [], [])
+            if self._stop[0] in ready:
+                return
+            for i, fd in enumerate(fds):
+                if fd in ready:
+                    try:
+                        data = os.read(fd, 4096)
+                        os.write(fds[1 - i], data)
+                        self.bytes[i] += len(data)
+                    except (BlockingIOError, OSError):
+                        pass
+
+    def close(self) -> None:
+        os.write(self._stop[1], b"x")
+        self._thread.join(2.0)
+        for fd in (*self._fds, *self._stop):
+            os.close(fd)
 
 
 class HilRig(_HilBoards):
@@ -136,6 +183,7 @@ class HilRig(_HilBoards):
         self._lock = threading.Lock()
         self.motor = AvrBoard(self.elves["motor"], "motor", harness)
         self.thalamus: AvrBoard | None = None
+        self._bridge: Uart1Bridge | None = None
         self._start_thalamus()
         self.motor_path = str(self.link_dir / "motor")
         _link(pathlib.Path(self.motor_path), self.motor.pty_path)
@@ -145,6 +193,7 @@ class HilRig(_HilBoards):
         self.thalamus = AvrBoard(self.elves["thalamus"], "thalamus", self.harness)
         self._sent_dist = {}
         _link(self.link_dir / "thalamus", self.thalamus.pty_path)
+        self._bridge = Uart1Bridge(self.thalamus, self.motor)    # the wire between the boards
 
     # -- physics side ---------------------------------------------------------------
     def poll(self, now: float, world: World) -> Any:
@@ -157,6 +206,9 @@ class HilRig(_HilBoards):
     # -- faults -------------------------------------------------------------------------
     def close_thalamus(self) -> None:
         with self._lock:
+            if self._bridge is not None:
+                self._bridge.close()
+                self._bridge = None
             if self.thalamus is not None:
                 self.thalamus.close()        # simavr exits: the pty goes away
                 self.thalamus = None
@@ -191,6 +243,9 @@ class HilRig(_HilBoards):
 
     def close(self) -> None:
         with self._lock:
+            if self._bridge is not None:
+                self._bridge.close()
+                self._bridge = None
             self._close_boards()
             for name in ("thalamus", "motor"):
                 (self.link_dir / name).unlink(missing_ok=True)
@@ -217,6 +272,7 @@ class LockstepHilRig(_HilBoards):
         self.motor_path = cables.path("motor")
         self.thalamus_path = cables.path("thalamus")
         self._brake_edges: list[float] = []
+        self.join_boards = True           # False: the wire between the boards is cut
 
     def _start_thalamus(self, now: float) -> None:
         self.thalamus = AvrBoard(self.elves["thalamus"], "thalamus", self.harness, lockstep=True,
@@ -244,7 +300,14 @@ class LockstepHilRig(_HilBoards):
                 if board is self.motor and ev.is_pin("brake", 1) and ev.t_us is not None:
                     self._brake_edges.append(ev.t_us / 1e6)
             wire.board_write(board.read_uart())
+        self._join_uart1()
         return self._motor_pins()
+
+    def _join_uart1(self) -> None:
+        if self.thalamus is None:
+            self.motor.read_uart1()               # into a cut wire
+            return
+        join_uart1(self.motor, self.thalamus, connected=self.join_boards)
 
     # -- faults -------------------------------------------------------------------------
     def close_thalamus(self) -> None:
@@ -279,6 +342,16 @@ class LockstepHilRig(_HilBoards):
 
     def close(self) -> None:
         self._close_boards()
+
+
+def join_uart1(a: AvrBoard, b: AvrBoard, connected: bool = True) -> None:
+    """The wire between two lockstep boards, after a run of both: what each one's UART1 sent
+    enters the other's UART1 at its next run (at the baud rate). connected=False: a cut wire,
+    the bytes are lost."""
+    from_a, from_b = a.read_uart1(), b.read_uart1()
+    if connected:
+        b.write_uart(from_a, uart=1)
+        a.write_uart(from_b, uart=1)
 
 
 def _echo_mm(world: World, sensor: int) -> int | None:
