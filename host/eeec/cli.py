@@ -10,6 +10,7 @@ COMMANDS = {
     "fis": "eeec.fuzzy.cli",
     "approach": "eeec.agent_cli",
     "run": "eeec.daemon.cli",
+    "boards": "eeec.daemon.boards_cli",
     "plot": "eeec.plot",
     "bench": "sim_bench.cli",
     "experiment": "eeec.experiments.cli",

@@ -4,6 +4,12 @@
              [--agent-config FILE] [--config FILE] [--log FILE] [--controller eeec]
              [--ui [HOST:PORT] [--ui-allow-remote]] [--log-file FILE] [--log-level LEVEL]
     eeec run --thalamus ... --motor ... --check     # identify both boards, print them, exit
+    eeec run [--check] ...                          # the boards found on the USB ports (eeec boards)
+
+A port is a path (/dev/serial/by-id/..., /dev/ttyACM0), a Windows COM name (COM3,
+\\.\COM12) or a pyserial URL; one that does not exist is refused at once. Without
+--thalamus or --motor, the serial ports that look like a Mega are asked who they are
+(each resets into its boot loader when opened: boot_wait_s each, in parallel).
 
 --ui serves the live view (docs/ui.md) on 127.0.0.1:8765 or HOST:PORT; another
 address than the loopback needs --ui-allow-remote and then a token (printed at
@@ -103,6 +109,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"eeec run: {exc}", file=sys.stderr)
         return EXIT_REFUSED
     _log_config(cfg, args.config)
+    from .discovery import DiscoveryError, resolve_ports
+
+    try:
+        found, _probes = resolve_ports({"thalamus": args.thalamus, "motor": args.motor}, cfg)
+    except DiscoveryError as exc:
+        print(f"eeec run: {exc}", file=sys.stderr)
+        return EXIT_REFUSED
+    for role in ("thalamus", "motor"):
+        if getattr(args, role) is None:
+            _log.info(f"{role} board found on {found[role]}", extra={"fields": {"event": "board_found"}})
+        setattr(args, role, found[role])
     if args.check:
         from .check import check_boards
 
@@ -139,7 +156,9 @@ def run(args: argparse.Namespace) -> int:
     def stop(signum: int, _frame: Any) -> None:
         daemon.request_stop()
 
-    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    # SIGBREAK: Ctrl-Break in a Windows console (SIGTERM there comes from no one)
+    stops = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGBREAK] if hasattr(signal, "SIGBREAK") else [])
+    old = {s: signal.signal(s, stop) for s in stops}
     try:
         return daemon.run()
     except Exception as exc:  # noqa: BLE001 - the daemon has braked and flushed in its finally
@@ -158,8 +177,9 @@ def run(args: argparse.Namespace) -> int:
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("run", help="run the EEEC daemon on the thalamus and motor boards",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--thalamus", required=True, metavar="PORT", help="serial device of the sensor board")
-    p.add_argument("--motor", required=True, metavar="PORT", help="serial device of the motor board")
+    p.add_argument("--thalamus", metavar="PORT",
+                   help="serial port of the sensor board (default: the one found, see eeec boards)")
+    p.add_argument("--motor", metavar="PORT", help="serial port of the motor board (default: the one found)")
     p.add_argument("--controller", default="eeec", type=controller_arg, metavar="NAME[:FILE]",
                    help=CONTROLLER_HELP)
     p.add_argument("--model", metavar="FILE", help="fuzzy model TOML (default: the shipped model)")
