@@ -7,7 +7,7 @@
     eeec run [--check] ...                          # the boards found on the USB ports (eeec boards)
 
 A port is a path (/dev/serial/by-id/..., /dev/ttyACM0), a Windows COM name (COM3,
-\\.\COM12) or a pyserial URL; one that does not exist is refused at once. Without
+\\\\.\\COM12) or a pyserial URL; one that does not exist is refused at once. Without
 --thalamus or --motor, the serial ports that look like a Mega are asked who they are
 (each resets into its boot loader when opened: boot_wait_s each, in parallel).
 
