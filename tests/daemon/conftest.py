@@ -340,3 +340,46 @@ def pty_boards():
     yield make
     for b in made:
         b.close()
+
+
+@pytest.fixture
+def emulated():
+    """The bench's emulated boards on ptys (the firmware's C++ through fwlogic), polled by a thread
+    as the real-time bench polls them: `emulated("thalamus")`, `emulated("motor")`."""
+    import numpy as np
+
+    from sim_bench.boards import MotorBoard, ThalamusBoard
+    from sim_bench.sonar import SonarArray, SonarParams
+    from sim_bench.road_users import StationaryHazard
+    from sim_bench.vehicle import Vehicle, VehicleParams
+    from sim_bench.world import World
+
+    boards: list = []
+    stop = threading.Event()
+
+    def pump():
+        while not stop.wait(0.002):
+            for b in list(boards):
+                try:
+                    b.poll()
+                except OSError:
+                    pass
+
+    thread = threading.Thread(target=pump, daemon=True)
+    thread.start()
+
+    def make(role: str):
+        if role == "thalamus":
+            world = World(Vehicle(VehicleParams()), [StationaryHazard(2.5)], SonarArray(SonarParams()),
+                          sonar_rng=np.random.default_rng(3), auto_sonar=False)
+            b = ThalamusBoard(world.ping)
+        else:
+            b = MotorBoard()
+        boards.append(b)
+        return b
+
+    yield make
+    stop.set()
+    thread.join(2)
+    for b in boards:
+        b.close()

@@ -9,11 +9,9 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import threading
 import time
 from types import SimpleNamespace
 
-import numpy as np
 import pytest
 
 from eeec import protocol as proto
@@ -51,46 +49,6 @@ def ports(monkeypatch, tmp_path):
 
     set_ports.by_id = by_id
     return set_ports
-
-
-@pytest.fixture
-def emulated():
-    """The bench's emulated boards on ptys, polled by a thread as the bench polls them."""
-    from sim_bench.boards import MotorBoard, ThalamusBoard
-    from sim_bench.sonar import SonarArray, SonarParams
-    from sim_bench.road_users import StationaryHazard
-    from sim_bench.vehicle import Vehicle, VehicleParams
-    from sim_bench.world import World
-
-    boards: list = []
-    stop = threading.Event()
-
-    def pump():
-        while not stop.wait(0.002):
-            for b in list(boards):
-                try:
-                    b.poll()
-                except OSError:
-                    pass
-
-    thread = threading.Thread(target=pump, daemon=True)
-    thread.start()
-
-    def make(role: str):
-        if role == "thalamus":
-            world = World(Vehicle(VehicleParams()), [StationaryHazard(2.5)], SonarArray(SonarParams()),
-                          sonar_rng=np.random.default_rng(3), auto_sonar=False)
-            b = ThalamusBoard(world.ping)
-        else:
-            b = MotorBoard()
-        boards.append(b)
-        return b
-
-    yield make
-    stop.set()
-    thread.join(2)
-    for b in boards:
-        b.close()
 
 
 # ------------------------------------------------------------------ the port list
