@@ -51,7 +51,9 @@ import threading
 import time
 from typing import Callable, Iterable, NamedTuple, Sequence
 
-HARNESS = pathlib.Path(__file__).resolve().parent / "harness" / "build" / "eeec-avr"
+from eeec import paths
+
+HARNESS = paths.harness_exe()     # built by make -C sim_bench/harness (eeec.paths.make)
 # the Mega 2560's stock boot loader as Debian's arduino-core-avr ships it (source next to it)
 STOCK_BOOTLOADER = pathlib.Path("/usr/share/arduino/hardware/arduino/avr/bootloaders/stk500v2/"
                                 "stk500boot_v2_mega2560.hex")

@@ -40,6 +40,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar, Protocol
 
+from eeec import paths
 from eeec.daemon.supervisor import IdentityMismatch
 from sim_bench.defaults import DEFAULT_SCENARIO, FAULT_KINDS
 from sim_bench.scenario import Scenario, load_scenario
@@ -623,7 +624,7 @@ class LockstepDaemon:
 def _default_out(opts: BenchOptions, sc: Scenario, seed: int) -> pathlib.Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     kind = ("hil" if opts.hil else "emu") + ("-rt" if opts.realtime else "")
-    return REPO / "runs" / f"bench-{sc.name}-s{seed}-{kind}-{stamp}"
+    return paths.runs_dir() / f"bench-{sc.name}-s{seed}-{kind}-{stamp}"
 
 
 def make_rig(opts: BenchOptions, world: World, out: pathlib.Path, seed: int, cables: Any = None,

@@ -48,7 +48,7 @@ from sim_bench.fwlogic import C, EchoCapture
 from sim_bench.sonar import SonarReading, SonarStatus
 from sim_bench.vehicle import BRAKE, Actuation
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
+from eeec import paths
 
 
 
@@ -56,7 +56,7 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 def firmware_version() -> tuple[int, int, int]:
     """The firmware's version as its build defines it (EEEC_FW_MAJOR/MINOR/PATCH), else 0.1.0."""
     found: dict[str, int] = {}
-    for path in sorted((REPO / "firmware" / "lib").glob("**/*.[ch]*")):
+    for path in sorted((paths.source_root() / "firmware" / "lib").glob("**/*.[ch]*")):
         try:
             text = path.read_text(errors="replace")
         except OSError:
@@ -72,7 +72,7 @@ def firmware_version() -> tuple[int, int, int]:
 def build_id() -> int:
     """First 8 hex digits of the checked-out commit, 0 if unknown (as firmware/Makefile sets it)."""
     try:
-        out = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short=8", "HEAD"], capture_output=True,
+        out = subprocess.run(["git", "-C", str(paths.source_root()), "rev-parse", "--short=8", "HEAD"], capture_output=True,
                              text=True, timeout=5)
         rev = out.stdout.strip()
         return int(rev, 16) if out.returncode == 0 and re.fullmatch(r"[0-9a-f]{8}", rev) else 0

@@ -99,12 +99,12 @@ def _conflicts(args: argparse.Namespace) -> str | None:
 
 
 def default_sweep_csv(scenario: str, seeds_text: str, hil: bool, duration: float | None) -> str:
-    from sim_bench.bench import REPO
+    from eeec.paths import runs_dir
 
     name = os.path.splitext(os.path.basename(scenario))[0]
     tag = "".join(c if c.isalnum() or c in "-_" else "_" for c in seeds_text)
     extra = ("-hil" if hil else "") + (f"-d{duration:g}" if duration is not None else "")
-    return str(REPO / "runs" / f"sweep-{name}-{tag}{extra}.csv")
+    return str(runs_dir() / f"sweep-{name}-{tag}{extra}.csv")
 
 
 def main(args: argparse.Namespace) -> int:

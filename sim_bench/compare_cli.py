@@ -53,10 +53,10 @@ def main(args: argparse.Namespace) -> int:
     except CompareError as exc:
         print(f"eeec compare: --also: {exc}", file=sys.stderr)
         return 2
-    from sim_bench.bench import REPO
+    from eeec.paths import runs_dir
     from eeec.experiments.jobs import default_jobs
 
-    out = args.out or str(REPO / "runs" / f"compare-{suite.name}")
+    out = args.out or str(runs_dir() / f"compare-{suite.name}")
     jobs = args.jobs or default_jobs()
     total = len(suite.controllers) * len(suite.scenarios) * len(suite.sonar) * len(suite.seeds)
     print(f"compare       {suite.name}: {len(suite.controllers)} controllers x {len(suite.scenarios)} scenarios x "

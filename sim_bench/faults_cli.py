@@ -64,11 +64,10 @@ def main(args: argparse.Namespace) -> int:
         touched = [s for s in specs if s.group == "sensor" or s.expect == "tolerate"]
         tasks += F.tasks_for(seeds, scenarios, touched, variant="quick_sensor_loss")
     if args.hil_seeds:
-        import subprocess
+        from eeec import paths
 
         for folder in ("firmware", "sim_bench/harness"):     # the ELFs and the simavr harness (incremental)
-            subprocess.run(["make", "-s", "-C", str(pathlib.Path(F.__file__).resolve().parents[1] / folder)],
-                           check=True)
+            paths.make(folder)
         hil_specs = [s for s in specs if s.kind in F.HIL_SPECS and s.value in (0.0, 0.01, 0.3, 1.0)]
         tasks += F.tasks_for(range(1, args.hil_seeds + 1), [sc for sc in F.HIL_SCENARIOS if sc in scenarios],
                              hil_specs, variant="hil")

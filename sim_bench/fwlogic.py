@@ -16,14 +16,15 @@ import functools
 import os
 import pathlib
 import re
-import subprocess
 import threading
 from dataclasses import dataclass
 from typing import Any
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-HEADER = REPO / "firmware" / "lib" / "eeec_logic" / "eeec_logic_capi.h"
-DEFAULT_LIB = REPO / "firmware" / "build" / "native" / "libeeec_fw_logic.so"
+from eeec import paths
+
+# the sources: a checkout or the copy an installed eeec ships; the build: in place or in the user's cache
+HEADER = paths.source_root() / "firmware" / "lib" / "eeec_logic" / "eeec_logic_capi.h"
+DEFAULT_LIB = paths.firmware_build_dir() / "native" / "libeeec_fw_logic.so"
 CAPI_VERSION_EXPECTED = 4
 
 
@@ -45,7 +46,7 @@ def build_constant(name: str) -> int:
     """A build-time setting of the firmware (#ifndef NAME / #define NAME value in board_config.h),
     for the settings the protocol has no ConfigKey for (heartbeat period, wheel um per tick...).
     Read once per name: the boards ask at every heartbeat."""
-    path = REPO / "firmware" / "lib" / "eeec_logic" / "src" / "board_config.h"
+    path = paths.source_root() / "firmware" / "lib" / "eeec_logic" / "src" / "board_config.h"
     m = re.search(rf"^#define\s+{re.escape(name)}\s+(0x[0-9A-Fa-f]+|\d+)\b", path.read_text(), re.M)
     if m is None:
         raise FwLogicError(f"{path} has no #define {name}")
@@ -86,11 +87,12 @@ def library_path() -> pathlib.Path:
 
 
 def build() -> pathlib.Path:
-    """Runs `make -C firmware native-lib` (incremental) and returns the library's path."""
-    proc = subprocess.run(["make", "-s", "-C", str(REPO / "firmware"), "native-lib"],
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise FwLogicError(f"make -C firmware native-lib failed ({proc.returncode}):\n{proc.stdout}{proc.stderr}")
+    """Runs `make -C firmware native-lib` (incremental) in the build tree (eeec.paths: the checkout,
+    or a copy of the shipped sources in the user's cache, made on first use); returns the library's path."""
+    try:
+        paths.make("firmware", "native-lib")
+    except paths.SourcesError as exc:
+        raise FwLogicError(str(exc)) from None
     return library_path()
 
 

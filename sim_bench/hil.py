@@ -31,8 +31,9 @@ from sim_bench.sonar import SonarStatus
 from sim_bench.vehicle import Actuation
 from sim_bench.world import World
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-DEFAULT_ELVES = {b: REPO / "firmware" / "build" / f"{b}.elf" for b in ("thalamus", "motor")}
+from eeec import paths
+
+DEFAULT_ELVES = {b: paths.firmware_build_dir() / f"{b}.elf" for b in ("thalamus", "motor")}
 NOTHING_AHEAD_M = 20.0     # an echo from beyond any sonar's range: the firmware says out_of_range
 FEED_PERIOD_S = 0.005      # how often distances and the encoder rate are updated
 

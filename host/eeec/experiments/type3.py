@@ -17,7 +17,6 @@ import functools
 import math
 import pathlib
 import shutil
-import subprocess
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -36,7 +35,6 @@ from .runner import RunSpec, derive_seed, run_specs
 from .scenarios import variant
 from .tidy import write_csv
 
-REPO = pathlib.Path(__file__).resolve().parents[3]
 LEVELS = ("Very Low", "Low", "Medium", "High", "Very High")
 STOPPED_MPS = 0.02
 
@@ -289,8 +287,10 @@ ANALYSE = {"type3a": analyse_3a, "type3b": analyse_3b, "type3c": analyse_3c}
 
 def _prepare_hil() -> None:
     """--hil needs the firmware ELFs and the simavr harness (incremental make)."""
+    from eeec import paths
+
     for folder in ("firmware", "sim_bench/harness"):
-        subprocess.run(["make", "-s", "-C", str(REPO / folder)], check=True)
+        paths.make(folder)
 
 
 def bench_jobs(jobs: int, realtime: bool = False) -> int:
