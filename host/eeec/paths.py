@@ -28,6 +28,7 @@ MANIFEST = "SOURCES.sha256"                    # in SHIPPED: the digest of what 
 # what is needed to build the firmware, its native logic library and the simavr harness
 # (paths relative to the source root; setup.py ships exactly these)
 SOURCE_DIRS = ("firmware/lib", "firmware/thalamus", "firmware/motor", "firmware/tools", "protocol/generated",
+               "protocol/cpp",
                "sim_bench/harness")
 SOURCE_FILES = ("firmware/Makefile",)
 SKIP_DIRS = {"build", "__pycache__", ".pio"}
