@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import time
 from types import SimpleNamespace
 
 import pytest
@@ -82,16 +81,19 @@ def test_windows_com_names_are_ports(ports):
     assert D.port_present("loop://", seen)       # a pyserial URL is not looked up
 
 
-def test_a_missing_path_gets_no_such_port_at_once_naming_the_ports_seen(ports, capsys):
+def test_a_missing_path_gets_no_such_port_at_once_naming_the_ports_seen(ports, capsys, monkeypatch):
+    import serial
+
+    opened = []
+    monkeypatch.setattr(serial, "serial_for_url", lambda url, *a, **kw: opened.append(url))
     ports(info("/dev/ttyS0"), info("COM5", *MEGA))
-    t0 = time.monotonic()
-    rc = eeec_main(["run", "--check", "--thalamus", "/dev/ttyACM0", "--motor", "/dev/ttyACM1"])
-    took = time.monotonic() - t0
-    err = capsys.readouterr().err
-    assert rc == 2
-    assert "--thalamus /dev/ttyACM0: no such port (ports seen: /dev/ttyS0, COM5 [2341:0042" in err
-    assert "no Identify answer" not in err
-    assert took < DaemonConfig().timeouts.identify_s   # no identify wait (generous: the machine is shared)
+    for args in (["run", "--check"], ["run"]):
+        rc = eeec_main(args + ["--thalamus", "/dev/ttyACM0", "--motor", "/dev/ttyACM1"])
+        err = capsys.readouterr().err
+        assert rc == 2
+        assert "--thalamus /dev/ttyACM0: no such port (ports seen: /dev/ttyS0, COM5 [2341:0042" in err
+        assert "no Identify answer" not in err
+    assert opened == []          # at once: no port was opened, so no identify wait
 
 
 def test_no_mega_at_all_is_reported_by_eeec_run(ports, capsys):

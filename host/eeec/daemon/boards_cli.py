@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print(seen, probes, roles, verdict, out) -> None:
-    from .check import BoardReport, _print as print_board
+    from .check import BoardReport, print_reports
 
     mega = sum(1 for p in seen if D.looks_like_mega(p))
     print(f"serial ports seen: {len(seen)} ({mega} look like a Mega): {D.describe_seen(seen)}", file=out)
@@ -60,7 +60,7 @@ def _print(seen, probes, roles, verdict, out) -> None:
             print(f"  no board answered: {pr.error}", file=out)
             continue
         buf = io.StringIO()
-        print_board({"x": BoardReport(pr.role, pr.device, pr.identity, values=pr.values, asked=pr.asked)},
+        print_reports({"x": BoardReport(pr.role, pr.device, pr.identity, values=pr.values, asked=pr.asked)},
                     None, buf)
         for line in buf.getvalue().splitlines()[1:]:
             print(line, file=out)

@@ -91,7 +91,7 @@ def check_boards(cfg: DaemonConfig, ports: Mapping[str, tuple[str, PortFactory]]
     finally:
         for sup in sups.values():
             sup.close()
-    _print(reports, cfg, out)
+    print_reports(reports, cfg, out)
     missing = [r for r in reports.values() if not r.complete]
     for r in missing:
         what = "no Identify answer" if r.identity is None else \
@@ -112,7 +112,7 @@ def _configure(sup: LinkSupervisor, rep: BoardReport, cfg: DaemonConfig, now: fl
         sup.send(proto.ConfigGet(key=key), now)
 
 
-def _print(reports: Mapping[str, BoardReport], cfg: DaemonConfig, out: TextIO) -> None:
+def print_reports(reports: Mapping[str, BoardReport], cfg: DaemonConfig | None, out: TextIO) -> None:
     for rep in reports.values():
         print(f"{rep.role} board on {rep.device}", file=out)
         ident = rep.identity
