@@ -49,7 +49,6 @@ from sim_bench.summary import TruthSample, TruthStream, summarise
 from sim_bench.vehicle import BRAKE as BRAKE_PINS, Actuation
 from sim_bench.world import World
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
 START_TIMEOUT_S = 20.0                   # daemon start + identify + arm + ramp
 LOCKSTEP_START_S = 10.0                  # the same in virtual time (no process start-up to wait for)
 
@@ -510,7 +509,7 @@ class DaemonProcess:
         env = dict(os.environ)
         env.setdefault("PYTHONUNBUFFERED", "1")
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=self._err, env=env, cwd=str(REPO))
+                                     stderr=self._err, env=env)   # our cwd: relative paths mean the same
 
     @property
     def alive(self) -> bool:

@@ -41,7 +41,6 @@ def ports(monkeypatch, tmp_path):
     by_id.mkdir()
     monkeypatch.setattr(list_ports, "comports", lambda *a, **kw: list(listed))
     monkeypatch.setattr(D, "BY_ID_DIR", str(by_id))
-    monkeypatch.setattr(D.seen_ports, "__defaults__", (None, str(by_id)))
 
     def set_ports(*items):
         listed[:] = items

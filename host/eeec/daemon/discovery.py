@@ -112,13 +112,13 @@ def _by_id_links(by_id_dir: str) -> dict[str, str]:
     return links
 
 
-def seen_ports(comports: Callable[[], Iterable[Any]] | None = None, by_id_dir: str = BY_ID_DIR) -> list[SeenPort]:
+def seen_ports(comports: Callable[[], Iterable[Any]] | None = None, by_id_dir: str | None = None) -> list[SeenPort]:
     """Every serial port the system lists (pyserial's list_ports), with its by-id link."""
     if comports is None:
         from serial.tools import list_ports
 
         comports = list_ports.comports
-    links = _by_id_links(by_id_dir)
+    links = _by_id_links(by_id_dir or BY_ID_DIR)
     out = []
     for p in comports():
         device = com_name(p.device) or p.device
