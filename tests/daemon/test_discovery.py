@@ -193,6 +193,20 @@ def test_a_board_of_another_schema_is_named(pty_boards, ports, capsys, tmp_path)
     assert "DIFFERS" in out
 
 
+def test_a_board_whose_frames_carry_another_schema_is_named(pty_boards, ports, capsys, tmp_path):
+    # older firmware: every frame's header says another schema, so even its Identify cannot be read
+    t, m = pty_boards(proto.BoardRole.THALAMUS), pty_boards(proto.BoardRole.MOTOR)
+    old = pty_boards(proto.BoardRole.MOTOR)
+    old.send = lambda msg: os.write(old.master, proto.encode_raw(msg.ID, msg.pack(), 0, proto.BoardRole.MOTOR,
+                                                                      schema_hash16=0xBEEF))
+    ports(info(t.path, *MEGA), info(m.path, *MEGA), info(old.path, *MEGA))
+    cfg = tmp_path / "d.toml"
+    cfg.write_text(FAST)
+    assert eeec_main(["run", "--config", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert f"{old.path}: unidentified board on {old.path} speaks another protocol schema (its hash16 0xbeef" in err
+
+
 def test_a_silent_port_and_a_missing_role(pty_boards, ports, capsys, tmp_path):
     t = pty_boards(proto.BoardRole.THALAMUS)
     master, slave = os.openpty()        # a port nobody answers on

@@ -166,6 +166,7 @@ class Probe:
     asked: set[str] = field(default_factory=set)
     error: str = ""             # why it has no identity (or was refused)
     closed: bool = False        # the port went away after it answered: what it said is all there is
+    foreign_frames: bool = False   # its frames carry another schema: no Identify can be read at all
 
     @property
     def role(self) -> str:
@@ -249,8 +250,8 @@ def probe(devices: Sequence[str], cfg: DaemonConfig, factory: Callable[[str], Po
 def _step(pr: Probe, sup: LinkSupervisor, now: float) -> None:
     try:
         notes = sup.maintain(now)
-    except IdentityMismatch as exc:
-        pr.error = str(exc)
+    except IdentityMismatch as exc:      # frames of another schema and none of ours
+        pr.error, pr.foreign_frames = str(exc), True
         return
     for n in notes:
         if n.name == "open_failed":
@@ -300,11 +301,12 @@ def assign_roles(probes: Sequence[Probe], wanted: Sequence[str] = ROLES,
     A board of another schema is an error even when its role is not wanted (it is
     the user's board and needs flashing); `given` are ports the user named (not probed)."""
     given = dict(given or {})
-    foreign = [p for p in probes if p.identity is not None and not p.schema_ok]
+    foreign = [f"{p.device}: the {p.role} board speaks protocol schema 0x{p.identity.schema_hash:08x}, "
+               f"the host 0x{wire.SCHEMA_HASH:08x}: flash matching firmware"
+               for p in probes if p.identity is not None and not p.schema_ok]
+    foreign += [f"{p.device}: {p.error}" for p in probes if p.foreign_frames]
     if foreign:
-        raise DiscoveryError("; ".join(
-            f"{p.device}: the {p.role} board speaks protocol schema 0x{p.identity.schema_hash:08x}, "
-            f"the host 0x{wire.SCHEMA_HASH:08x}: flash matching firmware" for p in foreign))
+        raise DiscoveryError("; ".join(foreign))
     out: dict[str, str] = {}
     problems = []
     for role in wanted:
