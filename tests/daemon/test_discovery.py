@@ -198,7 +198,7 @@ def test_a_board_whose_frames_carry_another_schema_is_named(pty_boards, ports, c
     t, m = pty_boards(proto.BoardRole.THALAMUS), pty_boards(proto.BoardRole.MOTOR)
     old = pty_boards(proto.BoardRole.MOTOR)
     old.send = lambda msg: os.write(old.master, proto.encode_raw(msg.ID, msg.pack(), 0, proto.BoardRole.MOTOR,
-                                                                      schema_hash16=0xBEEF))
+                                                                 schema_hash16=0xBEEF))
     ports(info(t.path, *MEGA), info(m.path, *MEGA), info(old.path, *MEGA))
     cfg = tmp_path / "d.toml"
     cfg.write_text(FAST)
