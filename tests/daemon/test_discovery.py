@@ -92,6 +92,8 @@ def test_a_missing_path_gets_no_such_port_at_once_naming_the_ports_seen(ports, c
         assert rc == 2
         assert "--thalamus /dev/ttyACM0: no such port (ports seen: /dev/ttyS0, COM5 [2341:0042" in err
         assert "no Identify answer" not in err
+    assert eeec_main(["boards", "--port", "/dev/ttyACM9"]) == 2
+    assert "--port /dev/ttyACM9: no such port (ports seen: /dev/ttyS0, COM5" in capsys.readouterr().err
     assert opened == []          # at once: no port was opened, so no identify wait
 
 

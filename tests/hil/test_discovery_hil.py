@@ -4,7 +4,9 @@ Each ELF runs in simavr behind the Mega's stock stk500v2 boot loader, with the
 USB-serial chip's DTR reset on open: opening the port to ask who it is resets
 the board into its boot loader, and a byte sent in that window would keep it
 there. The port list is faked (pyserial's list_ports: the ptys with a Mega R3's
-USB id); everything else is real: the daemon's defaults (boot_wait_s 1.5 s).
+USB id); everything else is real. The boot wait is the daemon's own, lengthened: the
+emulated boot loader's 0.83 s window is board time, and on a loaded machine simavr runs
+slower than the wall clock (a byte that lands in the window would keep the board there).
 """
 from __future__ import annotations
 
@@ -29,6 +31,9 @@ def megas(firmware_elves, avr_harness):
             b.close()
 
 
+SLOW_BOARDS = "[timeouts]\nboot_wait_s = 4.0\nidentify_s = 4.0\n"
+
+
 def _list(monkeypatch, *paths):
     from serial.tools import list_ports
 
@@ -37,11 +42,13 @@ def _list(monkeypatch, *paths):
                                           for p in paths])
 
 
-def test_boards_finds_both_elves_through_their_boot_loaders(megas, monkeypatch, capsys):
+def test_boards_finds_both_elves_through_their_boot_loaders(megas, monkeypatch, capsys, tmp_path):
     thal, motor = megas["thalamus"], megas["motor"]
     _list(monkeypatch, motor.pty_path, thal.pty_path)
     marks = {b: megas[b].mark() for b in megas}
-    rc = eeec_main(["boards"])
+    cfg = tmp_path / "d.toml"
+    cfg.write_text(SLOW_BOARDS)
+    rc = eeec_main(["boards", "--config", str(cfg)])
     out = capsys.readouterr().out
     assert rc == 0, out
     assert f"--thalamus {thal.pty_path} --motor {motor.pty_path}" in out
@@ -52,10 +59,12 @@ def test_boards_finds_both_elves_through_their_boot_loaders(megas, monkeypatch, 
         assert board.events("reset", since=marks[name]) and board.events("app", since=marks[name]), name
 
 
-def test_run_check_without_ports_on_the_elves(megas, monkeypatch, capsys):
+def test_run_check_without_ports_on_the_elves(megas, monkeypatch, capsys, tmp_path):
     thal, motor = megas["thalamus"], megas["motor"]
     _list(monkeypatch, thal.pty_path, motor.pty_path)
-    rc = eeec_main(["run", "--check"])
+    cfg = tmp_path / "d.toml"
+    cfg.write_text(SLOW_BOARDS)
+    rc = eeec_main(["run", "--check", "--config", str(cfg)])
     cap = capsys.readouterr()
     assert rc == 0, cap.out + cap.err
     assert f"thalamus board on {thal.pty_path}" in cap.out and f"motor board on {motor.pty_path}" in cap.out

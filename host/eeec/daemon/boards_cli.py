@@ -4,7 +4,8 @@
 
 Each port is opened (a Mega resets into its boot loader: it gets the daemon's
 boot_wait_s first), asked Identify and then every setting; nothing is set and no
-motor command is sent. `eeec run` without --thalamus/--motor uses the same search.
+motor command is sent. Any Arduino on such a port resets when it is opened, ours or
+not. `eeec run` without --thalamus/--motor uses the same search.
 
 Exit codes: 0 one thalamus and one motor board found; 1 not that (none, one, two of
 a role, another schema: the last line says which port); 2 a bad option or config.

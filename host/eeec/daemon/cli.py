@@ -19,7 +19,8 @@ stderr and, with --log-file, to a file as JSON lines; the run log (--log) is the
 per-tick CSV.
 
 Exit codes: 0 after SIGINT/SIGTERM (the motor board is told to brake first),
-2 for a refused board (wrong role or protocol schema) or a bad option/config
+2 for a refused board (wrong role or protocol schema), a port that does not exist,
+boards not found as needed (none or two of a role) or a bad option/config
 (a --ui port in use included: nothing is started then), 1 for an unexpected
 error (--check: a board that did not answer).
 """
