@@ -40,6 +40,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar, Protocol
 
+from eeec import paths
 from eeec.daemon.supervisor import IdentityMismatch
 from sim_bench.defaults import DEFAULT_SCENARIO, FAULT_KINDS
 from sim_bench.scenario import Scenario, load_scenario
@@ -48,7 +49,6 @@ from sim_bench.summary import TruthSample, TruthStream, summarise
 from sim_bench.vehicle import BRAKE as BRAKE_PINS, Actuation
 from sim_bench.world import World
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
 START_TIMEOUT_S = 20.0                   # daemon start + identify + arm + ramp
 LOCKSTEP_START_S = 10.0                  # the same in virtual time (no process start-up to wait for)
 
@@ -509,7 +509,7 @@ class DaemonProcess:
         env = dict(os.environ)
         env.setdefault("PYTHONUNBUFFERED", "1")
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=self._err, env=env, cwd=str(REPO))
+                                     stderr=self._err, env=env)   # our cwd: relative paths mean the same
 
     @property
     def alive(self) -> bool:
@@ -623,7 +623,7 @@ class LockstepDaemon:
 def _default_out(opts: BenchOptions, sc: Scenario, seed: int) -> pathlib.Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     kind = ("hil" if opts.hil else "emu") + ("-rt" if opts.realtime else "")
-    return REPO / "runs" / f"bench-{sc.name}-s{seed}-{kind}-{stamp}"
+    return paths.runs_dir() / f"bench-{sc.name}-s{seed}-{kind}-{stamp}"
 
 
 def make_rig(opts: BenchOptions, world: World, out: pathlib.Path, seed: int, cables: Any = None,
