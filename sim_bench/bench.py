@@ -151,6 +151,7 @@ class BenchOptions:
     daemon_start_s: float = 0.0
     motor_start_s: float = 0.0                       # emulated boards: the motor board boots this much later
     stop_on_collision_s: float | None = 1.0          # end a run this long after a collision
+    mcap: bool = False                               # also run.mcap (Foxglove): as the run goes, then with truth
 
 
 @dataclass
@@ -565,7 +566,8 @@ class LockstepDaemon:
             controller.world = world   # an oracle: the ground truth only the lockstep bench has
         paths = {role: cables.path(role) for role in ("thalamus", "motor")}
         log = open_run_log(log_path, cfg, controller, model=str(opts.model) if opts.model else None,
-                           thalamus=paths["thalamus"], motor=paths["motor"], origin_s=0.0, virtual=True)
+                           thalamus=paths["thalamus"], motor=paths["motor"], origin_s=0.0, virtual=True,
+                           mcap=log_path.with_suffix(".mcap") if opts.mcap else None)
         self.err = io.StringIO()
         self.core = DaemonCore(controller, cfg, {r: (paths[r], cables.factory(r)) for r in paths}, log=log,
                                clock=clock, err=self.err, started=0.0)
@@ -877,7 +879,9 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     try:
         physics.start()
         daemon = DaemonProcess(daemon_command(rig.thalamus_path, rig.motor_path, log_path, opts.daemon_config,
-                                              opts.daemon_args, opts.agent_config, opts.model, opts.controller),
+                                              opts.daemon_args + (["--mcap", str(log_path.with_suffix(".mcap"))]
+                                                                  if opts.mcap else []),
+                                              opts.agent_config, opts.model, opts.controller),
                                out)
         deadline = time.monotonic() + START_TIMEOUT_S
         while physics.started_wall is None:
@@ -953,6 +957,12 @@ def _finish(opts: BenchOptions, sc: Scenario, seed: int, out: pathlib.Path, log_
     summary["daemon_returncode"] = rc
     summary["physics_overruns"] = overruns
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if opts.mcap and log is not None:
+        from eeec.mcap_log import export
+
+        # the daemon wrote it as the run went; now with the truth, as `eeec export` would
+        export(log_path, log_path.with_suffix(".mcap"), truth_path if truth_path.exists() else None,
+               truth_offset_s=offset)
     plots: list[pathlib.Path] = []
     if opts.plots and log is not None and log.ticks:
         from eeec.plot import plot_log

@@ -151,7 +151,19 @@ def main(args: argparse.Namespace) -> int:
     opts = BenchOptions(scenario=scenario, seed=args.seed, duration_s=args.duration, hil=args.hil,
                         realtime=args.realtime, out_dir=None if args.seeds else args.out,
                         faults=args.fault or [], daemon_config=args.daemon_config, plots=not args.no_plots,
-                        controller=args.controller, daemon_args=daemon_args)
+                        controller=args.controller, daemon_args=daemon_args, mcap=args.mcap)
+    if args.mcap and seeds is not None:
+        print("eeec bench: --mcap is for one run, not a sweep (eeec export RUN.csv --mcap OUT for any run)",
+              file=sys.stderr)
+        return 2
+    if args.mcap:
+        from eeec.mcap_log import McapUnavailable, check_available
+
+        try:
+            check_available()
+        except McapUnavailable as exc:
+            print(f"eeec bench: {exc}", file=sys.stderr)
+            return 3
     if seeds is not None:
         return _sweep(args, opts, sc.name, seeds)
     bar = _RunProgress(f"{sc.name} seed {opts.seed if opts.seed is not None else sc.seed}",
@@ -308,6 +320,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="inject a fault at scenario time S (repeatable); append +driving to wait until the "
                         "motor board is driving. Kinds: " + "; ".join(f"{k}: {v}" for k, v in FAULTS.items()))
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--mcap", action="store_true",
+                   help="also write run.mcap for Foxglove (as the run goes, then with the truth)")
     p.add_argument("--list", action="store_true", help="list the shipped scenarios with their descriptions and exit")
     p.add_argument("--ui", nargs="?", const="", default=None, metavar="HOST:PORT",
                    help="with --realtime: the daemon serves the live view (default 127.0.0.1:8765)")

@@ -18,6 +18,7 @@ COMMANDS = {
     "sumo": "sim_bench.traffic.cli",
     "v2v": "eeec.v2v.cli",
     "view": "eeec.ui.cli",
+    "export": "eeec.export_cli",
     "config": "eeec.config_cli",
 }
 

@@ -85,8 +85,11 @@ class RunLogWriter:
     """Writes the run log; `tick()` and `event()` each write and flush one row."""
 
     def __init__(self, path: str | os.PathLike[str], meta: Mapping[str, Any] | None = None,
-                 fsync: bool = False, controller_columns: Iterable[str] | None = None) -> None:
+                 fsync: bool = False, controller_columns: Iterable[str] | None = None,
+                 mirror: Any = None) -> None:
         self.columns = columns_for(controller_columns)
+        # a second sink for every row, e.g. eeec.mcap_log.McapRunLog (`--mcap`); closed with the log
+        self._mirror = mirror
         self._column_set = frozenset(self.columns)
         self.path = pathlib.Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -113,6 +116,8 @@ class RunLogWriter:
         self._csv.writerow([_fmt(v) for v in map(values.get, self.columns)])
         self._flush()
         self.rows += 1
+        if self._mirror is not None:
+            self._mirror.row(values)
 
     def tick(self, values: Mapping[str, Any]) -> None:
         """One sensor tick; `values` maps column names to values (missing = empty)."""
@@ -132,6 +137,8 @@ class RunLogWriter:
         if not self._fh.closed:
             self._flush()
             self._fh.close()
+        if self._mirror is not None:
+            self._mirror.close()
 
     def __enter__(self) -> "RunLogWriter":
         return self

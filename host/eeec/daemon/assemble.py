@@ -140,9 +140,11 @@ def controller_meta(controller: Any) -> dict[str, str]:
 
 
 def open_run_log(path: str | os.PathLike, cfg: DaemonConfig, controller: Controller, *, model: str | None,
-                 thalamus: str, motor: str, origin_s: float, virtual: bool = False):
+                 thalamus: str, motor: str, origin_s: float, virtual: bool = False,
+                 mcap: str | os.PathLike | None = None):
     """The run log with its metadata. `virtual`: the lockstep bench's clock, so nothing
-    of the host (date, pid) goes in and the same run gives the same bytes."""
+    of the host (date, pid) goes in and the same run gives the same bytes. `mcap`: the same
+    rows also go to this MCAP file as they are written (eeec.mcap_log)."""
     from eeec import __version__
     from eeec.runlog import RunLogWriter
 
@@ -158,7 +160,14 @@ def open_run_log(path: str | os.PathLike, cfg: DaemonConfig, controller: Control
         meta["clock"] = "monotonic"
         meta["pid"] = os.getpid()
     meta["monotonic_origin_s"] = f"{origin_s:.6f}"
-    return RunLogWriter(path, fsync=cfg.log.fsync, meta=meta, controller_columns=log_columns(controller))
+    mirror = None
+    if mcap is not None:
+        from eeec.mcap_log import McapRunLog   # optional dependency (eeec[foxglove])
+        from eeec.runlog import columns_for
+
+        mirror = McapRunLog(mcap, columns_for(log_columns(controller)), meta=meta)
+    return RunLogWriter(path, fsync=cfg.log.fsync, meta=meta, controller_columns=log_columns(controller),
+                        mirror=mirror)
 
 
 def controller_arg(text: str) -> str:

@@ -27,6 +27,8 @@ import sys
 import time
 from typing import Any
 
+from eeec.mcap_log import McapUnavailable
+
 from .assemble import CONTROLLER_HELP, controller_arg, make_controller, open_run_log
 from .config import ConfigError, DaemonConfig, load_config
 from .core import Daemon
@@ -125,9 +127,17 @@ def run(args: argparse.Namespace) -> int:
     started = time.monotonic()   # host_time_s = 0 in the log (its meta says so, for alignment)
     log_path = args.log or cfg.log.path or None
     log = None
+    if args.mcap and not log_path:
+        print("eeec run: --mcap needs a run log (--log FILE or [log] path): the CSV stays the record",
+              file=sys.stderr)
+        return EXIT_REFUSED
     if log_path:
-        log = open_run_log(log_path, cfg, controller, model=args.model, thalamus=args.thalamus, motor=args.motor,
-                           origin_s=started)
+        try:
+            log = open_run_log(log_path, cfg, controller, model=args.model, thalamus=args.thalamus,
+                               motor=args.motor, origin_s=started, mcap=args.mcap)
+        except McapUnavailable as exc:
+            print(f"eeec run: {exc}", file=sys.stderr)
+            return EXIT_REFUSED
     ports = {"thalamus": (args.thalamus, serial_factory(args.thalamus, "thalamus")),
              "motor": (args.motor, serial_factory(args.motor, "motor"))}
     status = StatusLine(sys.stdout, cfg.log.status_period_s)
@@ -166,6 +176,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--agent-config", metavar="FILE", help="amygdala config TOML (default: shipped)")
     p.add_argument("--config", metavar="FILE", help="daemon config TOML (timeouts, speed loop, log)")
     p.add_argument("--log", metavar="FILE", help="run-log CSV (see docs/runlog.md)")
+    p.add_argument("--mcap", metavar="FILE", help="the run log also as MCAP for Foxglove, written as it goes")
     p.add_argument("--log-file", metavar="FILE",
                    help="operator log as JSON lines (connects, identify, failsafes, config); also on stderr")
     p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"),
