@@ -121,3 +121,48 @@ def test_a_file_that_is_not_a_run_log_is_refused_clearly(tmp_path):
     proc = eeec("view", str(tmp_path / "missing.csv"))
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "no such file" in err
+
+
+def _canvas_pixels(page) -> tuple[int, str]:
+    """(pixels drawn on the situation canvas, a fingerprint of them)."""
+    return tuple(page.evaluate("""() => {
+        const c = document.getElementById('situation');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let n = 0, h = 0;
+        for (let i = 0; i < d.length; i += 4) {
+            if (d[i + 3] > 0) { n++; h = (h * 31 + d[i] * 7 + d[i + 1] * 3 + d[i + 2]) % 1000000007; }
+        }
+        return [n, String(h)];
+    }"""))
+
+
+def test_the_situation_picture_is_drawn_and_moves_with_the_slider(page, bench_run, tmp_path):
+    """The top-down picture (ego, sonar cones, object, stopping distance) fills its panel in the
+    replay and follows the slider: another time, another picture, with the front gap of the log."""
+    from eeec.runlog import read_log
+
+    log = read_log(bench_run / "run.csv")
+    proc, url = _serve(bench_run / "run.csv")
+    try:
+        page.goto(url)
+        page.wait_for_function("document.body.dataset.ready === 'replay'")
+        shots, pixels = {}, {}
+        for frac in (0.25, 1.0):
+            _slide_to(page, frac)
+            t = float(page.text_content("#slider-time").split("/")[0])
+            expected = [r for r in log.ticks if r["host_time_s"] <= t + 1e-9][-1]
+            drawn = page.eval_on_selector("#situation", "c => c.dataset.front")
+            assert drawn == ("" if expected["front_m"] is None else f"{expected['front_m']:.3f}"), (frac, drawn)
+            shots[frac] = page.locator("#situation").screenshot(path=str(tmp_path / f"situation-{frac}.png"))
+            pixels[frac] = _canvas_pixels(page)
+            assert "stopping distance" in page.text_content("#situation-text")
+        canvas_area = page.evaluate("() => { const c = document.getElementById('situation'); return c.width * c.height; }")
+        assert all(n > canvas_area * 0.05 for n, _ in pixels.values()), pixels     # something is drawn
+        assert pixels[0.25] != pixels[1.0] and shots[0.25] != shots[1.0]           # and it moved
+        # the panel sits in the first row, beside the failsafe panel (the empty top-right before)
+        box = page.locator(".situation-panel").bounding_box()
+        fail = page.locator(".failsafe-panel").bounding_box()
+        assert abs(box["y"] - fail["y"]) < 2 and box["x"] > fail["x"]
+        screenshot(page, "situation")
+    finally:
+        stop(proc)

@@ -136,6 +136,12 @@ def controller_meta(controller: Any) -> dict[str, str]:
     for key in ("window_s", "switch_threshold", "hold_s"):
         if hasattr(learning, key):
             out[f"learning_{key}"] = f"{getattr(learning, key):g}"
+    # the appraisal's stopping sight distance (eq. 2): the live view draws it
+    appraisal = getattr(cfg, "appraisal", None)
+    for key, name in (("reaction_time_s", "ssd_reaction_s"), ("decel_mps2", "ssd_decel_mps2"),
+                      ("margin_m", "ssd_margin_m")):
+        if hasattr(appraisal, key):
+            out[name] = f"{getattr(appraisal, key):g}"
     return out
 
 

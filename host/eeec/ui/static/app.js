@@ -102,6 +102,7 @@ function render(f) {
     setText("truth-collided", tn ? (tn.collided ? "COLLISION" : "no") : "–");
   }
   drawTrace(f);
+  drawSituation(f, runMeta);
 }
 
 let lastEventsKey = "";
@@ -324,6 +325,7 @@ async function startReplay() {
     return;
   }
   rep.data = d;
+  runMeta = d.meta || {};
   rep.times = d.ticks.host_time_s || [];
   if (d.truth) { const off = d.truth.offset_s || 0; rep.truthTimes = d.truth.t_s.map((x) => x - off); }
   const evTimes = d.events.map((e) => e.t);
@@ -363,6 +365,7 @@ function playLoop(ts) {
 }
 
 // ------------------------------------------------------------------ start
+let runMeta = {};        // the run's metadata (the run log's header, or the daemon's): situation.js
 async function main() {
   buildFisRows();
   let info = {mode: "live"};
@@ -373,6 +376,7 @@ async function main() {
   if (info.mode === "replay") return startReplay();
   setText("mode-label", "live view");
   const m = info.meta || {};
+  runMeta = m;
   setText("controller", m.controller ? `controller ${m.controller}` : "");
   document.body.dataset.ready = "live";
   connectLive();
