@@ -639,21 +639,13 @@ class AvrBoard:
 
 def avrdude_upload(port: str, image: str | os.PathLike, *, timeout: float = 120.0, avrdude: str = "avrdude",
                    verify: bool = True) -> subprocess.CompletedProcess:
-    """``avrdude -c wiring -p atmega2560 -P port -b 115200 -D -U flash:w:image:<fmt>``:
-    the Arduino IDE's upload to a Mega (stk500v2 to its boot loader, no chip
-    erase: the boot loader erases each page it writes), then a read-back
-    verify unless verify=False. fmt is ``e`` for an ELF, ``i`` for Intel HEX.
-    On a pty avrdude cannot toggle DTR/RTS (it says ``ioctl("TIOCMGET")``
-    and goes on): with the harness's reset_on_open the open itself resets
-    the board. Returns the finished process (returncode 0: written and
-    verified; avrdude reports on stderr)."""
-    path = pathlib.Path(image)
-    if not path.exists():
-        raise FileNotFoundError(f"image {path} does not exist")
-    fmt = "i" if path.suffix.lower() in (".hex", ".ihex") else "e"
-    args = [avrdude, "-c", "wiring", "-p", "atmega2560", "-P", port, "-b", "115200", "-D",
-            *([] if verify else ["-V"]), "-U", f"flash:w:{path}:{fmt}"]
-    return subprocess.run(args, capture_output=True, text=True, timeout=timeout)
+    """The upload `eeec flash` makes (eeec.flash.upload_command: stk500v2 to the boot loader, no
+    chip erase, read-back verify). On a pty avrdude cannot toggle DTR/RTS (it says
+    ``ioctl("TIOCMGET")`` and goes on): with the harness's reset_on_open the open itself resets
+    the board. Returns the finished process (returncode 0: written and verified)."""
+    from eeec.flash import upload
+
+    return upload(port, image, timeout=timeout, avrdude=avrdude, verify=verify)
 
 
 def run_all(boards: Sequence[AvrBoard], t_us: int) -> list[list[Event]]:

@@ -20,6 +20,7 @@ COMMANDS = {
     "v2v": "eeec.v2v.cli",
     "view": "eeec.ui.cli",
     "export": "eeec.export_cli",
+    "flash": "eeec.flash_cli",
     "config": "eeec.config_cli",
 }
 
