@@ -6,6 +6,7 @@ archive with -w and -fpermissive (its own code, not ours) and without WString.cp
 which gcc-avr 5.4 cannot compile (String is never used by the sketches).
 """
 import os
+import sys
 
 from SCons.Script import DefaultEnvironment
 
@@ -19,8 +20,9 @@ CORE_LEFT_OUT = ["WString.cpp"]
 
 for path in (CORE_DIR, VARIANT_DIR):
     if not os.path.isdir(path):
-        env.Exit("avr-debian: no Arduino core at %s (install Debian's arduino-core-avr, "
-                 "or set EEEC_ARDUINO_AVR_DIR)" % path)
+        sys.stderr.write("avr-debian: no Arduino core at %s (install Debian's arduino-core-avr, "
+                         "or set EEEC_ARDUINO_AVR_DIR)\n" % path)
+        env.Exit(1)
 
 env.Append(
     CPPDEFINES=["ARDUINO_ARCH_AVR", ("ARDUINO", 10808)],
