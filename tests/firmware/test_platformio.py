@@ -1,7 +1,8 @@
 """platformio.ini (what users flash with) and firmware/Makefile (what CI builds) must agree.
 
-PlatformIO cannot download its AVR toolchain on the CI machine, so the boards are
-built there by the Makefile; this keeps the two descriptions of one build in step.
+The first tests compare the two descriptions of one build; the rest run PlatformIO
+itself offline (firmware/tools/pio-offline: the same platformio.ini with local
+platforms on Debian's toolchain) and compare its ELFs with the Makefile's.
 """
 from __future__ import annotations
 
