@@ -183,6 +183,11 @@ def main(argv: list[str]) -> int:
         "PLATFORMIO_DISABLE_UPGRADE_CHECK": "true",
         "PLATFORMIO_DISABLE_PROGRESSBAR": "true",
     })
+    try:
+        import platformio  # noqa: F401
+    except ImportError:
+        sys.exit("pio-offline: PlatformIO is not installed in %s (scripts/setup installs it: "
+                 "pip install -e '.[pio]')" % sys.executable)
     prepare_tool_scons(core_dir)
     config, doctest_envs = write_configs(build_dir.parent / "config", project_dir / "platformio.ini")
 
