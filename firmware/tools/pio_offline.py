@@ -6,12 +6,13 @@ name -> tools/pio-platforms/<dir>). PlatformIO's own parts that it would downloa
 are laid out from what is installed here:
 
 * tool-scons (PlatformIO's build engine) from the SCons that pip installed beside
-  platformio (pinned by scripts/setup);
+  platformio (both pinned in pyproject.toml's `pio` extra);
 * the doctest library of `test_framework = doctest` from Debian's doctest-dev.
 
 State lives in a core dir of its own ($EEEC_PIO_CORE_DIR, default
 ~/.cache/eeec/platformio), never in the user's ~/.platformio; builds go to
-firmware/.pio/offline (PLATFORMIO_BUILD_DIR / PLATFORMIO_LIBDEPS_DIR override it).
+firmware/.pio/offline (PLATFORMIO_BUILD_DIR / PLATFORMIO_LIBDEPS_DIR override it), beside
+the generated configuration (.pio/offline/config).
 """
 from __future__ import annotations
 
@@ -189,7 +190,7 @@ def main(argv: list[str]) -> int:
         sys.exit("pio-offline: PlatformIO is not installed in %s (scripts/setup installs it: "
                  "pip install -e '.[pio]')" % sys.executable)
     prepare_tool_scons(core_dir)
-    config, doctest_envs = write_configs(build_dir.parent / "config", project_dir / "platformio.ini")
+    config, doctest_envs = write_configs(offline_dir / "config", project_dir / "platformio.ini")
 
     _use_local_test_frameworks(argv[:1] == ["run"], doctest_envs, libdeps_dir)
 
