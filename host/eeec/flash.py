@@ -63,7 +63,8 @@ def build(tool: str = "make") -> dict[str, pathlib.Path]:
                               capture_output=True, text=True, cwd=str(root))
         if proc.returncode != 0:
             raise FlashError(f"PlatformIO build failed:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
-        elves = {r: root / ".pio" / "build" / r / "firmware.elf" for r in ROLES}
+        # where pio-offline builds (firmware/README.md, PlatformIO offline)
+        elves = {r: root / ".pio" / "offline" / "build" / r / "firmware.elf" for r in ROLES}
         out = root
     else:
         raise FlashError(f"--build {tool!r}: must be make or pio")
