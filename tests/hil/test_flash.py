@@ -105,3 +105,17 @@ def test_fuses_need_an_isp_programmer_and_print_the_makefiles_line(capsys):
     assert eeec_main(["flash", "--fuses", "--programmer", "usbasp", "--print"]) == 0
     line = capsys.readouterr().out.strip()
     assert line.endswith("-U efuse:w:0xFC:m") and "-c usbasp" in line and "-p atmega2560" in line
+
+
+def test_flash_builds_through_platformio_too():
+    """--build pio: the ELFs firmware/tools/pio-offline makes (tests/firmware/test_platformio.py
+    checks them against the Makefile's), with the sections an upload needs."""
+    import subprocess
+
+    from eeec import flash as F
+
+    elves = F.build("pio")
+    for role, elf in elves.items():
+        assert elf.exists() and elf.name == "firmware.elf" and elf.parent.name == role
+        sections = subprocess.run(["avr-objdump", "-h", str(elf)], capture_output=True, text=True).stdout
+        assert ".text" in sections and ".data" in sections, role
