@@ -354,6 +354,8 @@ class ScriptPort:
         self.inbox: list[object] = []     # board -> host, taken by recv
         self.sent: list[object] = []      # host -> board
         self.is_open = False
+        # how the board answers a ConfigSet (None: it does not answer)
+        self.answer_config: Callable[[proto.ConfigSet], proto.ConfigValue] | None = None
 
     def open(self) -> None:
         self.is_open = True
@@ -367,6 +369,8 @@ class ScriptPort:
         self.sent.append(msg)
         if isinstance(msg, proto.Request) and msg.message_id == proto.Identify.ID:
             self.inbox.append(identify(self.role))
+        if isinstance(msg, proto.ConfigSet) and self.answer_config is not None:
+            self.inbox.append(self.answer_config(msg))
 
     def recv(self, timeout: float) -> object | None:
         if not self.is_open:
@@ -481,8 +485,8 @@ class ScriptedRig:
             self.throttle, self.braking = 0, True
         if self.braking:
             self.speed = max(0.0, self.speed - 7.0 * dt)
-        else:
-            self.speed += (self.throttle * 0.004 - self.speed) * dt / 0.3
+        else:   # the speed loop's plant: 40 permille of friction, 4 mm/s per permille, 0.3 s lag
+            self.speed = max(0.0, self.speed + (max(0, self.throttle - 40) * 0.004 - self.speed) * dt / 0.3)
         self.odometer += self.speed * dt
         if not self.encoder_dead:
             self.encoder_m = self.odometer

@@ -7,7 +7,7 @@ import sys
 import time
 
 from eeec import protocol as proto
-from eeec.runlog import read_log
+from eeec.runlog import RunLogError, read_log
 
 EEEC = [sys.executable, "-m", "eeec.cli", "run"]
 
@@ -69,8 +69,11 @@ def test_sigterm_brakes_flushes_and_exits_0(pty_boards, tmp_path):
     try:
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline:
-            if log.exists() and len(read_log(log).ticks) >= 10:
-                break
+            try:
+                if log.exists() and len(read_log(log).ticks) >= 10:
+                    break
+            except RunLogError:
+                pass      # created, its version line not written yet
             time.sleep(0.05)
         n_before = sum(isinstance(m, proto.MotorCommand) for m in motor.received)
         proc.send_signal(signal.SIGTERM)

@@ -66,3 +66,55 @@ def test_board_settings_are_checked_against_the_protocol(tmp_path):
         load_config(write(tmp_path, "[boards.thalamus]\ncommand_timeout_ms = 200\n"))
     with pytest.raises(ConfigError, match="unknown setting"):
         load_config(write(tmp_path, "[boards.motor]\nturbo = 1\n"))
+
+
+# ---------------------------------------------------------------- settings cannot make it unsafe (issue 21)
+@pytest.mark.parametrize("data, words", [
+    ({"timeouts": {"sonar_loss_s": 0.31}}, ["sonar_loss_s", "0.31", "[0.02, 0.3]"]),
+    ({"timeouts": {"motor_status_loss_s": 0.5}}, ["motor_status_loss_s", "0.5"]),
+    ({"timeouts": {"link_silence_s": 0.6}}, ["link_silence_s", "0.6"]),
+    ({"timeouts": {"encoder_silence_s": 0.35}}, ["encoder_silence_s", "0.35"]),
+    ({"timeouts": {"encoder_start_s": 1.5}}, ["encoder_start_s", "1.5"]),
+    ({"timeouts": {"encoder_min_permille": 0}}, ["encoder_min_permille", "0", "range"]),
+    ({"timeouts": {"encoder_min_permille": 200}}, ["encoder_min_permille", "200", "creep"]),
+    ({"timeouts": {"front_pings_to_rearm": 2}}, ["front_pings_to_rearm", "2"]),
+    ({"timeouts": {"fresh_frames_to_rearm": 3}}, ["fresh_frames_to_rearm", "renamed", "front_pings_to_rearm"]),
+    ({"speed_loop": {"max_speed_mps": 3.5}}, ["max_speed_mps", "3.5"]),
+    ({"percept": {"max_range_m": 1.0}}, ["max_range_m", "1.0", "stopping distance"]),
+    ({"safety": {"creep_mps": 0.8}}, ["creep_mps", "0.8"]),
+    ({"safety": {"no_echo_creep_s": 3.0}}, ["no_echo_creep_s", "3.0"]),
+    ({"safety": {"brake_decel_mps2": 9.81}}, ["brake_decel_mps2", "9.81"]),
+    ({"boards": {"thalamus": {"sonar_max_range_mm": 300}}}, ["sonar_max_range_mm", "300", "stopping distance"]),
+    ({"boards": {"motor": {"ramp_down_permille_per_s": 1}}}, ["ramp_down_permille_per_s", "1", "2000"]),
+    ({"boards": {"motor": {"command_timeout_ms": 3000}}}, ["command_timeout_ms", "3000", "250"]),
+])
+def test_settings_that_would_make_the_vehicle_unsafe_are_refused(data, words):
+    from eeec.daemon.config import config_from_dict
+
+    with pytest.raises(ConfigError) as err:
+        config_from_dict(data)
+    for w in words:
+        assert w in str(err.value), (w, str(err.value))
+
+
+def test_the_safety_limits_themselves_are_accepted():
+    from eeec.daemon.config import config_from_dict
+
+    cfg = config_from_dict({"timeouts": {"sonar_loss_s": 0.3, "encoder_silence_s": 0.3, "front_pings_to_rearm": 3,
+                                         "encoder_min_permille": 115},
+                            "boards": {"thalamus": {"sonar_max_range_mm": 1800},
+                                       "motor": {"ramp_down_permille_per_s": 2000, "command_timeout_ms": 250}}})
+    assert cfg.timeouts.sonar_loss_s == 0.3 and cfg.boards.thalamus == (("sonar_max_range_mm", 1800),)
+    # the stopping distance the range is checked against: 3 m/s, 6 m/s^2, 0.2 s, 0.2 m
+    assert cfg.safety.stopping_distance_m(3.0) == pytest.approx(3 * 0.2 + 9 / 12 + 0.2)
+
+
+def test_a_safety_brake_is_a_full_brake_whatever_brake_permille_says():
+    from eeec.daemon.config import config_from_dict
+    from eeec.daemon.core import DaemonCore
+
+    cfg = config_from_dict({"speed_loop": {"brake_permille": 100}, "timeouts": {"loss_brake_mode": "brake"}})
+    core = DaemonCore.__new__(DaemonCore)
+    core.cfg = cfg
+    act = core._safety_brake()
+    assert act.mode == "brake" and act.brake_permille == 1000

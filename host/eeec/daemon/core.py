@@ -326,11 +326,19 @@ class DaemonCore:
             self.state = WAITING
             self.rearm_seq = None
 
+    def _odometer_at(self, t: float) -> float | None:
+        """The odometer now: the last MotorStatus's, carried on at the ego speed (a report is up to
+        50 ms old, 0.15 m at 3 m/s: dead reckoning must not start that late)."""
+        st = self.motor_status
+        if st is None:
+            return None
+        return st.odometer_m + max(0.0, self.ego_speed) * min(max(0.0, t - self.motor_status_t), 0.1)
+
     def _on_sonar(self, s: wire.Sonar, t_rx: float) -> None:
         self.tick += 1
         board_t = self.sonar_clock.unwrap(s.timestamp_raw)
         ego = self.ego_speed if self.motor_status is not None else 0.0
-        odometer = self.motor_status.odometer_m if self.motor_status is not None else None
+        odometer = self._odometer_at(t_rx)
         fresh = self.front.frame(s, t_rx, odometer, ego)   # a new front measurement in this frame
         valid = fresh and s.front_status in ALIVE
         if valid:

@@ -10,8 +10,8 @@ wind the throttle up against a reading of 0.
 Faults (the daemon stops until the motor board reconnects or reboots):
   - silence for encoder_silence_s after the vehicle last ticked at creep speed or more,
     unbraked: a moving vehicle cannot stop ticking without a brake;
-  - silence for encoder_start_s under a throttle of encoder_min_permille or more (a start
-    from standstill that never turns the wheel).
+  - encoder_start_s of throttle at encoder_min_permille or more (summed over brakes in
+    between) without a tick: a start from standstill that never turns the wheel.
 """
 from __future__ import annotations
 
@@ -31,6 +31,7 @@ class EncoderWatch:
         self._tick_t = -math.inf          # host time of the last tick (or since the wheel may turn)
         self._tick_speed = 0.0            # the worst plausible speed since the last tick
         self._last_t: float | None = None
+        self._driven_s = 0.0              # time at encoder_min_permille or more since the last tick
         self.unknown = False
         self.speed_mps = 0.0              # the speed to use (= the estimate unless unknown)
 
@@ -43,9 +44,13 @@ class EncoderWatch:
         if self._odo is None or st.odometer_m != self._odo:
             self._odo, self._tick_t = st.odometer_m, t_rx
             self._tick_speed = abs(estimate_mps)
+            self._driven_s = 0.0
             self.unknown = False
             self.speed_mps = estimate_mps
             return ""
+        if driven and abs(st.applied_permille) >= to.encoder_min_permille:
+            # summed, not reset by a brake: a start that keeps being braked still has to tick
+            self._driven_s += dt
         if st.brake_applied:
             # braking: the speed falls at least at the deceleration counted on
             self._tick_speed = max(0.0, self._tick_speed - sf.brake_decel_mps2 * dt)
@@ -57,16 +62,17 @@ class EncoderWatch:
             self.speed_mps = estimate_mps
             return ""
         silent = t_rx - self._tick_t
-        if silent <= to.encoder_silence_s:
+        if silent <= to.encoder_silence_s and self._driven_s <= to.encoder_start_s:
             self.unknown = False
             self.speed_mps = estimate_mps
             return ""
         self.unknown = True
         plausible = max(self._tick_speed, abs(st.applied_permille) * sl.motor_mps_per_permille, abs(estimate_mps))
         self.speed_mps = min(plausible, sl.max_speed_mps)
+        if self._driven_s > to.encoder_start_s:
+            return (f"no wheel encoder tick in {self._driven_s * 1000:.0f} ms of throttle at "
+                    f"{to.encoder_min_permille} permille or more (now {st.applied_permille})")
         if self._tick_speed >= sf.creep_mps:
             return (f"no wheel encoder tick for {silent * 1000:.0f} ms after {self._tick_speed:.2f} m/s "
                     f"unbraked (applied {st.applied_permille} permille)")
-        if abs(st.applied_permille) >= to.encoder_min_permille and silent > to.encoder_start_s:
-            return f"no wheel encoder tick for {silent * 1000:.0f} ms at {st.applied_permille} permille"
         return ""

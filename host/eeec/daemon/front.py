@@ -67,8 +67,10 @@ class FrontWatch:
     def frame(self, s: Sonar, t_rx: float, odometer_m: float | None, ego_mps: float) -> bool:
         """Takes one frame; True if it carried a fresh front measurement."""
         if not s.front_fresh or s.front_age_s is None:
-            return False              # a side frame: the front's status in it is old news
-        t = t_rx - s.front_age_s
+            # a side frame: the front's status in it is old news (and a "fresh" front with no
+            # reading since boot is a contradiction, not a measurement)
+            return False
+        t = t_rx
         self.range_m = s.range_m
         status = s.front_status
         if status not in ALIVE:
