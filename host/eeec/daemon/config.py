@@ -43,10 +43,10 @@ class Timeouts:
     # driven (any level), or while the vehicle rolled at creep speed or more unbraked, makes the
     # speed unknown: it is taken as the worst plausible one. A vehicle that was moving at creep
     # speed or more cannot stop ticking unbraked (a tick is ~16 mm: 53 ms at 0.3 m/s): that is
-    # a dead encoder, stopped at once (fault to brake <= encoder_silence_s + one MotorStatus).
+    # a dead encoder, stopped at once (fault to brake <= encoder_silence_s + one MotorStatus: 0.2 s).
     # Starting from standstill, a throttle of encoder_min_permille or more with no tick for
     # encoder_start_s is one too (the prototype starts in ~0.5 s at 120-260 permille).
-    encoder_silence_s: float = 0.2
+    encoder_silence_s: float = 0.15
     encoder_start_s: float = 1.0
     encoder_min_permille: int = 100
     heartbeat_period_s: float = 0.1  # host heartbeat to both boards

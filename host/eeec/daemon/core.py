@@ -69,7 +69,7 @@ REARM_RETRY_S = 0.3
 _log = logging.getLogger("eeec.daemon")
 # events an operator must see (the rest are INFO: connects, identify, config, arming)
 _WARN_EVENTS = frozenset({"disconnect", "open_failed", "failsafe", "stop", "encoder_fault", "board_reset",
-                          "identity_mismatch", "front_fault", "creep", "permanence", "config_locked"})
+                          "identity_mismatch", "front_fault", "permanence", "config_locked"})
 
 
 class DaemonCore:

@@ -32,6 +32,7 @@ class EncoderWatch:
         self._tick_speed = 0.0            # the worst plausible speed since the last tick
         self._last_t: float | None = None
         self._driven_s = 0.0              # time at encoder_min_permille or more since the last tick
+        self._interval = math.inf         # between the last two ticks (inf: not moving before)
         self.unknown = False
         self.speed_mps = 0.0              # the speed to use (= the estimate unless unknown)
 
@@ -42,6 +43,7 @@ class EncoderWatch:
         self._last_t = t_rx
         driven = st.applied_permille != 0 and not st.brake_applied
         if self._odo is None or st.odometer_m != self._odo:
+            self._interval = t_rx - self._tick_t if self._odo is not None else math.inf
             self._odo, self._tick_t = st.odometer_m, t_rx
             self._tick_speed = abs(estimate_mps)
             self._driven_s = 0.0
@@ -62,7 +64,12 @@ class EncoderWatch:
             self.speed_mps = estimate_mps
             return ""
         silent = t_rx - self._tick_t
-        if silent <= to.encoder_silence_s and self._driven_s <= to.encoder_start_s:
+        # below creep speed ticks come slowly (a ~16 mm tick: 0.3 s at 0.05 m/s): twice the last
+        # interval is still "known"; at creep speed or more, encoder_silence_s is all it gets
+        allowed = to.encoder_silence_s
+        if self._tick_speed < sf.creep_mps and math.isfinite(self._interval):
+            allowed = min(max(allowed, 2.0 * self._interval), to.encoder_start_s)
+        if silent < allowed and self._driven_s <= to.encoder_start_s:
             self.unknown = False
             self.speed_mps = estimate_mps
             return ""
