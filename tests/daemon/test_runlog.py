@@ -89,3 +89,20 @@ def test_a_cell_that_is_not_a_number_is_refused_naming_its_column(tmp_path):
     path.write_text(text)
     with pytest.raises(RunLogError, match="front_m"):
         read_log(path)
+
+
+def test_the_envelope_and_guard_columns_round_trip_and_old_logs_still_read(tmp_path):
+    path = tmp_path / "run.csv"
+    with RunLogWriter(path) as log:
+        log.tick({"host_time_s": 0.0, "envelope_rule": "stopping_distance", "envelope_gap_mm": 1234,
+                  "guard": "creep", "creep": "no echo heard for 1200 ms", "speed_unknown": 1,
+                  "permanence_gap_m": 0.8})
+    row = read_log(path).ticks[0]
+    assert row["envelope_rule"] == "stopping_distance" and row["envelope_gap_mm"] == 1234
+    assert row["guard"] == "creep" and row["creep"] == "no echo heard for 1200 ms"
+    assert row["speed_unknown"] == 1 and row["permanence_gap_m"] == 0.8
+    # a log written before these columns existed (same format version: the reader takes the header)
+    old = tmp_path / "old.csv"
+    old.write_text("# eeec-runlog v1\nhost_time_s,front_m,daemon_state,event,event_detail\n0.1,2.5,running,,\n")
+    run = read_log(old)
+    assert run.ticks[0]["front_m"] == 2.5 and "envelope_rule" not in run.header

@@ -10,7 +10,7 @@ const FIS_IN = [["imp_goal", "ImpGoal"], ["ach_goal", "AchGoal"], ["distance_in"
                 ["speed_in", "speed"], ["sor", "sense of reality"], ["proximity", "proximity"]];
 const FIS_OUT = [["undesirability", "undesirability"], ["likelihood", "likelihood"], ["ig", "IG (Ig)"]];
 const WARN = new Set(["disconnect", "open_failed", "failsafe", "stop", "encoder_fault", "board_reset",
-                      "identity_mismatch"]);
+                      "identity_mismatch", "front_fault", "permanence", "config_locked"]);
 const ROLES = ["thalamus", "motor"];
 
 const $ = (id) => document.getElementById(id);
@@ -72,6 +72,8 @@ function render(f) {
   setText("mode-sent", f.mode || row.mode || "–");
   setText("actuation", `${fmt(row.throttle_permille, 0)} ‰ / ${fmt(row.brake_permille, 0)} ‰`);
   setText("encoder", f.encoder_fault ? "FAULT (stopped until reset)" : "ok");
+  setText("envelope", envelopeText(row));
+  setText("guard", guardText(row));
   // links
   for (const role of ROLES) {
     const l = (f.links || {})[role] || {};
@@ -206,6 +208,27 @@ function setConn(state) {
   const el = $("conn-status");
   el.dataset.state = state;
   setText("conn-status", state === "live" ? "live" : state === "stale" ? "no data" : state);
+}
+
+// the motor board's safety envelope: which rule clips the host's request (old logs: no column)
+function envelopeText(row) {
+  const rule = row.envelope_rule;
+  if (rule === undefined || rule === null) return "–";
+  const gap = row.envelope_gap_mm;
+  const gapText = typeof gap === "number" && isFinite(gap) ? `, gap ${fmt(gap / 1000, 2, "m")}` : ", gap unknown";
+  return (rule === "none" ? "passes" : "CLIPS: " + rule.replace(/_/g, " ")) + gapText;
+}
+
+// the daemon's own guards: creep (nothing heard / unknown speed), permanence (a vanished object)
+function guardText(row) {
+  if (row.guard === undefined) return "–";
+  const parts = [];
+  if (row.guard === "permanence") parts.push(`BRAKE: vanished object at ${fmt(row.permanence_gap_m, 2, "m")}`);
+  else if (row.permanence_gap_m !== null && row.permanence_gap_m !== undefined)
+    parts.push(`vanished object dead-reckoned at ${fmt(row.permanence_gap_m, 2, "m")}`);
+  if (row.creep) parts.push("creep: " + row.creep);
+  if (row.speed_unknown) parts.push("speed unknown");
+  return parts.length ? parts.join("; ") : "none";
 }
 
 function liveFrame() {
