@@ -243,10 +243,12 @@ def test_rearming_after_a_thalamus_reset_takes_several_fresh_front_pings(scripte
     assert rig.core.state == RUNNING
 
 
-def test_locked_thalamus_settings_are_sent_again_before_rearming(scripted):
+@pytest.mark.parametrize("loss_brake_mode", ["emergency_stop", "brake"])
+def test_locked_thalamus_settings_are_sent_again_before_rearming(scripted, loss_brake_mode):
     from eeec.daemon.config import config_from_dict
 
-    cfg = config_from_dict({"boards": {"thalamus": {"sonar_max_range_mm": 4000}}})
+    cfg = config_from_dict({"boards": {"thalamus": {"sonar_max_range_mm": 4000}},
+                            "timeouts": {"loss_brake_mode": loss_brake_mode}})
     rig = scripted(lambda t, odo: OPEN, cfg=cfg)
     answers = []
 
@@ -280,3 +282,23 @@ def test_a_locked_setting_blocks_arming_until_it_takes(scripted):
     rig.run(3.0)
     assert rig.core.state == WAITING and rig.core.locked_settings == {"sonar_max_range_mm": 4000}
     assert not rig.driving()
+
+
+def test_a_thalamus_reconnect_while_the_motor_board_is_armed_unlocks_it_with_a_failsafe(scripted):
+    # loss_brake_mode "brake" leaves the motor board armed while the daemon waits: a thalamus
+    # that answers "locked" must still get its settings, so the daemon trips the failsafe itself
+    from eeec.daemon.config import config_from_dict
+
+    cfg = config_from_dict({"boards": {"thalamus": {"sonar_max_range_mm": 4000}},
+                            "timeouts": {"loss_brake_mode": "brake"}})
+    rig = scripted(lambda t, odo: OPEN, cfg=cfg)
+    rig.ports["thalamus"].answer_config = lambda m: proto.ConfigValue(
+        key=m.key, value=m.value, status=proto.ConfigStatus.OK if rig.failsafe else proto.ConfigStatus.LOCKED)
+    rig.run(3.0)
+    assert rig.core.state == RUNNING
+    t_lost = rig.t
+    rig.core._notes(rig.core.thalamus.drop(rig.t, "test: cable pulled"))   # the link drops and comes back
+    rig.run(3.0)
+    modes = [proto.MotorMode(m.mode) for t, m in rig.commands if t > t_lost]
+    assert proto.MotorMode.EMERGENCY_STOP in modes
+    assert rig.core.locked_settings == {} and rig.core.state == RUNNING

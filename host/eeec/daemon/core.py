@@ -268,7 +268,10 @@ class DaemonCore:
                                              f"armed): the motor board is put in failsafe and it is sent again")
             self.locked_settings[ack.key] = wanted[ack.key]
             if self.motor_status is not None and not self.motor_status.failsafe and self.motor.writable:
-                self._to_waiting("thalamus settings locked", emergency=True)
+                # the lock follows the motor board's armed state: put it in failsafe (also from
+                # WAITING, whose "brake" loss mode leaves it armed)
+                self._to_waiting("thalamus settings locked")
+                self._send_motor(Actuation(MODE_EMERGENCY, 0, 1000, 0.0), self.now)
         elif ack.status == "ok":
             self.locked_settings.pop(ack.key, None)
 
