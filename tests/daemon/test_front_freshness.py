@@ -39,3 +39,16 @@ def test_dropouts_on_the_front_are_not_valid_front_data(scripted):
             assert rig.core.state == WAITING, status
             t_brake = rig.first_brake_after(2.0)
             assert t_brake is not None and t_brake <= 2.0 + rig.cfg.timeouts.sonar_loss_s + 0.01, status
+
+
+def test_no_target_after_an_echo_is_a_dropout_not_a_clear_road_for_the_controller(scripted, fakes):
+    # the percept holds the tracked object through "nothing heard" (mutant: no_target read as
+    # out_of_range, i.e. a clear road, and the object vanishes from the controller's view)
+    ctl = fakes.Controller()
+    rig = scripted(lambda t, odo: ("ok", 4.5 - odo + 0.001 * (int(t * 100) % 3)) if t < 3.0 else ("no_target", 0.0),
+                   controller=ctl)
+    rig.run(3.0)
+    n = len(ctl.steps)
+    rig.run(0.12)          # the next front ping: no_target
+    fronts = [p.front_m for _, p in ctl.steps[n:]]
+    assert fronts and all(f is not None for f in fronts)
