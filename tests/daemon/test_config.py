@@ -84,7 +84,9 @@ def test_board_settings_are_checked_against_the_protocol(tmp_path):
     ({"safety": {"creep_mps": 0.8}}, ["creep_mps", "0.8"]),
     ({"safety": {"no_echo_creep_s": 3.0}}, ["no_echo_creep_s", "3.0"]),
     ({"safety": {"brake_decel_mps2": 9.81}}, ["brake_decel_mps2", "9.81"]),
-    ({"boards": {"thalamus": {"sonar_max_range_mm": 300}}}, ["sonar_max_range_mm", "300", "stopping distance"]),
+    ({"boards": {"thalamus": {"sonar_max_range_mm": 300}}}, ["sonar_max_range_mm", "300", "range"]),
+    ({"safety": {"reaction_s": 1.0}, "boards": {"thalamus": {"sonar_max_range_mm": 3000}}},
+     ["sonar_max_range_mm", "3000", "stopping distance"]),
     ({"boards": {"motor": {"ramp_down_permille_per_s": 1}}}, ["ramp_down_permille_per_s", "1", "2000"]),
     ({"boards": {"motor": {"command_timeout_ms": 3000}}}, ["command_timeout_ms", "3000", "250"]),
 ])
@@ -102,11 +104,11 @@ def test_the_safety_limits_themselves_are_accepted():
 
     cfg = config_from_dict({"timeouts": {"sonar_loss_s": 0.3, "encoder_silence_s": 0.3, "front_pings_to_rearm": 3,
                                          "encoder_min_permille": 115},
-                            "boards": {"thalamus": {"sonar_max_range_mm": 1800},
+                            "boards": {"thalamus": {"sonar_max_range_mm": 2000},
                                        "motor": {"ramp_down_permille_per_s": 2000, "command_timeout_ms": 250}}})
-    assert cfg.timeouts.sonar_loss_s == 0.3 and cfg.boards.thalamus == (("sonar_max_range_mm", 1800),)
-    # the stopping distance the range is checked against: 3 m/s, 6 m/s^2, 0.2 s, 0.2 m
-    assert cfg.safety.stopping_distance_m(3.0) == pytest.approx(3 * 0.2 + 9 / 12 + 0.2)
+    assert cfg.timeouts.sonar_loss_s == 0.3 and cfg.boards.thalamus == (("sonar_max_range_mm", 2000),)
+    # the stopping distance the range is checked against: 3 m/s, 5.8 m/s^2, 0.2 s, 0.2 m
+    assert cfg.safety.stopping_distance_m(3.0) == pytest.approx(3 * 0.2 + 9 / 11.6 + 0.2)
 
 
 def test_a_safety_brake_is_a_full_brake_whatever_brake_permille_says():

@@ -74,10 +74,13 @@ class SafetyCfg:
 
     Platform numbers (the prototype, sim_bench/vehicle.py): top speed 3 m/s, full brake
     ~7.85 m/s^2. Stopping distance = speed x reaction_s + speed^2 / (2 brake_decel_mps2)
-    + margin_m: 1.7 m at 3 m/s with the defaults."""
+    + margin_m: 1.58 m at 3 m/s with the defaults. The motor board's ConfigKey ranges
+    (protocol/messages.toml: ramp-down >= 2000 permille/s, command timeout <= 250 ms, range
+    2-5 m) are checked with every [boards.*] value."""
 
-    # the deceleration counted on (below the platform's 7.85 m/s^2 full brake: wet roads, wear)
-    brake_decel_mps2: float = 6.0
+    # the deceleration counted on: below the platform's 7.85 m/s^2 full brake (wear, a wet floor)
+    # and no more than the motor board's envelope counts on (EEEC_BRAKE_DECEL_MM_S2, 75 %: 5.9)
+    brake_decel_mps2: float = 5.8
     # host reaction: a front ping's age (<= 100 ms) + a command's transit and the board's step
     reaction_s: float = 0.2
     margin_m: float = 0.2
@@ -86,7 +89,7 @@ class SafetyCfg:
     # unknown. 0.3 m/s: stopping distance 0.27 m (mostly margin), a walking-pace touch at worst
     creep_mps: float = 0.3
     # how long "nothing heard" may last at speed: the last heard echo showed the road to range_mm
-    # (5 m); at 3 m/s 1 s covers 3 m, leaving 2 m >= the 1.7 m stopping distance
+    # (5 m); at 3 m/s 1 s covers 3 m, leaving 2 m >= the 1.58 m stopping distance
     no_echo_creep_s: float = 1.0
     # a sonar whose value stays the same to the millimetre over this many fresh front pings
     # while the odometer moves frozen_travel_m or more contradicts odometry: a fault
@@ -325,12 +328,6 @@ def _boards(table: Any) -> BoardSettings:
     return BoardSettings(**out)
 
 
-# the motor board settings the daemon will not send (issue 21 part 4): a slower ramp-down or a
-# longer command timeout lets a lost host drive on; the board's own ranges are messages.toml's
-MOTOR_RAMP_DOWN_MIN = 2000       # permille/s: full throttle to 0 in 0.5 s at most
-MOTOR_COMMAND_TIMEOUT_MAX = 250  # ms
-
-
 def _check_safety(cfg: DaemonConfig) -> None:
     """Settings that pass every range but together leave the vehicle unsafe are refused."""
     sl, sf, to = cfg.speed_loop, cfg.safety, cfg.timeouts
@@ -351,13 +348,6 @@ def _check_safety(cfg: DaemonConfig) -> None:
     if rng < need_m * 1000.0:
         raise ConfigError(f"[boards.thalamus] sonar_max_range_mm = {rng}: shorter than the stopping distance "
                           f"at max_speed_mps {sl.max_speed_mps:g} ({need_m * 1000:.0f} mm)")
-    motor = dict(cfg.boards.motor)
-    if motor.get("ramp_down_permille_per_s", MOTOR_RAMP_DOWN_MIN) < MOTOR_RAMP_DOWN_MIN:
-        raise ConfigError(f"[boards.motor] ramp_down_permille_per_s = {motor['ramp_down_permille_per_s']}: "
-                          f"below {MOTOR_RAMP_DOWN_MIN} (a lost host's throttle must fall in 0.5 s)")
-    if motor.get("command_timeout_ms", 0) > MOTOR_COMMAND_TIMEOUT_MAX:
-        raise ConfigError(f"[boards.motor] command_timeout_ms = {motor['command_timeout_ms']}: above "
-                          f"{MOTOR_COMMAND_TIMEOUT_MAX} ms (the board must stop a vehicle nobody commands)")
 
 
 def config_from_dict(data: dict[str, Any]) -> DaemonConfig:

@@ -385,13 +385,7 @@ class DaemonCore:
             self.emergency_latched = False
             return self._hold_brake()
         sf = self.cfg.safety
-        gap = self.permanence_gap
-        if gap is not None and gap <= sf.stopping_distance_m(ego) and not (cmd.brake > 0 or cmd.emergency):
-            # a vanished object, dead-reckoned to the stopping distance: brake whatever the controller says
-            if self.guard != GUARD_PERMANENCE:
-                self._event("permanence", f"a vanished object dead-reckoned {gap:.2f} m ahead at {ego:.2f} m/s: "
-                                          f"braking")
-            self.guard = GUARD_PERMANENCE
+        if self._permanence_brakes(ego) and not (cmd.brake > 0 or cmd.emergency):
             return self.speed.brake(Command(0.0, brake=1.0), ego)
         cap = sf.creep_mps if self.creep else None
         act = self.speed.actuate(cmd, ego, t, cap)
@@ -403,6 +397,16 @@ class DaemonCore:
         if act.mode == MODE_EMERGENCY:
             self.emergency_latched = True
         return act
+
+    def _permanence_brakes(self, ego: float) -> bool:
+        """A vanished object dead-reckoned to the stopping distance: brake whatever the controller says."""
+        gap = self.permanence_gap
+        if gap is None or gap > self.cfg.safety.stopping_distance_m(ego):
+            return False
+        if self.guard != GUARD_PERMANENCE:
+            self._event("permanence", f"a vanished object dead-reckoned {gap:.2f} m ahead at {ego:.2f} m/s: braking")
+        self.guard = GUARD_PERMANENCE
+        return True
 
     def _update_creep(self, now: float) -> None:
         why = self.front.creep_reason(now, self.cfg.speed_loop.max_speed_mps)
@@ -471,6 +475,11 @@ class DaemonCore:
             self._locked_t = now
             for key, value in board_rules.send_order("thalamus", tuple(self.locked_settings.items())):
                 self._notes(self.thalamus.send(wire.config_set(key, value), now))
+        if self.state == RUNNING and self.guard != GUARD_PERMANENCE and self.front.track is not None:
+            # between sonar frames (33 ms, 0.1 m at 3 m/s) the dead-reckoned gap keeps shrinking
+            self.permanence_gap = self.front.dead_reckoned_gap(self._odometer_at(now))
+            if self._permanence_brakes(self.ego_speed):
+                self._send_motor(self.speed.brake(Command(0.0, brake=1.0), self.ego_speed), now)
         if self.state == RUNNING and now - self.motor_status_t > to.motor_status_loss_s:
             self._to_waiting(f"no MotorStatus for {(now - self.motor_status_t) * 1000:.0f} ms")
         if self.motor.writable and now - self.last_command_t >= to.command_period_s:
