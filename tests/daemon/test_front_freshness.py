@@ -52,3 +52,21 @@ def test_no_target_after_an_echo_is_a_dropout_not_a_clear_road_for_the_controlle
     rig.run(0.12)          # the next front ping: no_target
     fronts = [p.front_m for _, p in ctl.steps[n:]]
     assert fronts and all(f is not None for f in fronts)
+
+
+def test_a_frame_that_says_fresh_with_no_front_reading_since_boot_is_no_measurement():
+    import math
+
+    from eeec.daemon import wire
+    from eeec.daemon.config import SafetyCfg
+    from eeec.daemon.front import FrontWatch
+
+    def frame(fresh: bool, age_s):
+        return wire.Sonar(1000, 2.0, 0.0, 0.0, "ok", "out_of_range", "out_of_range", fresh,
+                          front_age_s=age_s, range_m=5.0)
+    watch = FrontWatch(SafetyCfg())
+    assert not watch.frame(frame(True, None), 1.0, 0.0, 0.0)     # 65535: none since boot
+    assert not watch.frame(frame(False, 0.033), 1.0, 0.0, 0.0)   # a side frame
+    assert watch.last_alive_t == -math.inf and watch.alive_pings == 0 and watch.last_heard_t is None
+    assert watch.frame(frame(True, 0.0), 1.1, 0.0, 0.0)
+    assert watch.last_alive_t == 1.1 and watch.alive_pings == 1 and watch.last_heard_t == 1.1

@@ -5,7 +5,6 @@ re-arming after a thalamus reset takes several fresh front pings.
 All on the scripted rig (tests/daemon/conftest.py): a virtual clock, the front scripted per ping."""
 from __future__ import annotations
 
-import dataclasses
 
 import pytest
 
