@@ -5,6 +5,11 @@
 // config handling in lib/eeec_board. Echo edges are timed by external
 // interrupts (attachInterrupt CHANGE + micros()): no pulseIn(), no delay(),
 // the loop never blocks on a sensor.
+//
+// Serial1 is the link to the motor board (peer_link.h): every SonarReadings
+// goes out there too (the motor board's envelope works from them, whatever
+// the host does), and the motor board's MotorStatus comes in: while it says
+// the vehicle is armed the sonar settings are locked.
 #include <Arduino.h>
 #include <avr/wdt.h>
 
@@ -12,7 +17,9 @@
 #include "board_core.h"
 #include "eeec_time.h"
 #include "eeec_protocol.h"
+#include "link_policy.h"
 #include "median.h"
+#include "peer_link.h"
 #include "pins.h"
 #include "sonar.h"
 
@@ -56,6 +63,7 @@ void (*const ISRS[N])() = {isr_front, isr_left, isr_right};
 
 eeec::ConfigStore config(eeec::THALAMUS_SCHEMA);
 eeec::BoardCore core(P::BoardRole::thalamus, config);
+eeec::PeerLink peer(Serial1, P::BoardRole::thalamus, P::BoardRole::motor, P::MotorStatus::ID);
 SonarScheduler sched(N);
 eeec::MedianFilter filters[N];
 SonarReading latest[N];
@@ -87,6 +95,17 @@ void apply_config() {
     applied_generation = config.generation();
 }
 
+// The vehicle's armed state, from the motor board's MotorStatus on Serial1 (link_policy.h:
+// never heard since boot = a lone thalamus, unlocked; silent for EEEC_MOTOR_STATUS_SILENCE_MS
+// after it was heard = unknown, locked). The sonar keys lock while it is armed.
+eeec::MotorLinkWatch motor_link;
+
+uint8_t config_policy(uint8_t key) {
+    return eeec::thalamus_config_policy(key, motor_link.vehicle_armed(millis())) == eeec::POLICY_OK
+               ? static_cast<uint8_t>(eeec::CFG_OK)
+               : static_cast<uint8_t>(eeec::CFG_LOCKED);
+}
+
 P::SonarStatus wire_status(uint8_t s) { return static_cast<P::SonarStatus>(s); }
 
 // per-sensor age for SonarReadings: 65535 = none since boot, else saturating at 65534
@@ -111,6 +130,7 @@ void send_readings(uint32_t timestamp_us, uint8_t fresh_mask, bool droppable) {
     m.right_age_ms = age_ms(2, timestamp_us);
     m.range_mm = sched.params().max_mm;
     core.send(m, droppable);
+    peer.send(m);
 }
 
 void publish(const SonarReading& raw) {
@@ -153,7 +173,9 @@ void setup() {
         attachInterrupt(digitalPinToInterrupt(ECHO[i]), ISRS[i], CHANGE);
     }
     apply_config();
+    core.set_config_policy(config_policy);
     core.begin(THALAMUS_SERIAL_BAUD);
+    peer.begin(THALAMUS_PEER_BAUD);
     wdt_enable(WDTO_250MS);
 }
 
@@ -167,6 +189,12 @@ void loop() {
             send_readings(micros(), 0, false);
         }
     }
+    // the motor board's status: one frame per pass at most (it sends one every 50 ms)
+    if (peer.next_frame(eeec::BoardCore::RX_BYTES_PER_PASS)) {
+        P::MotorStatus m;
+        if (peer.frame().get(m)) { motor_link.heard(m.failsafe_state == P::FailsafeState::armed, millis()); }
+    }
+    motor_link.vehicle_armed(millis());  // every pass: the silence latches (link_policy.h)
     if (config.generation() != applied_generation) { apply_config(); }
 
     SonarReading r;

@@ -38,7 +38,9 @@ BoardCore::BoardCore(P::BoardRole role, ConfigStore& config)
       config_policy_(0),
       refused_(0),
       reported_refused_(0),
-      last_refused_(0) {}
+      last_refused_(0),
+      rx_budget_(RX_BYTES_PER_PASS),
+      frame_budget_(FRAMES_PER_PASS) {}
 
 void BoardCore::begin(uint32_t baud) {
     Serial.begin(baud);
@@ -49,6 +51,10 @@ void BoardCore::begin(uint32_t baud) {
     free_ram_min();   // the one full scan of the painted RAM (~8 ms), before any traffic matters
     last_loop_us_ = micros();
     heartbeat_.restart(millis(), EEEC_HEARTBEAT_MS);
+}
+
+bool BoardCore::tx_room() const {
+    return Serial.availableForWrite() >= static_cast<int>(P::MAX_ENCODED);
 }
 
 bool BoardCore::write(const uint8_t* buf, size_t n, bool droppable, uint8_t msg_id) {
@@ -117,6 +123,8 @@ void BoardCore::send_link_counters() {
 void BoardCore::tick(uint32_t now_ms) {
     wdt_reset();
     now_ms_ = now_ms;
+    rx_budget_ = RX_BYTES_PER_PASS;
+    frame_budget_ = FRAMES_PER_PASS;
     const uint32_t now_us = micros();
     const uint32_t loop_us = elapsed(now_us, last_loop_us_);
     last_loop_us_ = now_us;
@@ -125,22 +133,25 @@ void BoardCore::tick(uint32_t now_ms) {
     if (heartbeat_.due(now_ms)) {
         send_heartbeat();
         // errors are reported once per heartbeat at most, so a flood of bad
-        // frames cannot turn into a flood of events
+        // frames cannot turn into a flood of events; and only while the TX
+        // ring has room for them (events wait for room, the loop must not):
+        // otherwise at a later heartbeat, the counts still add up
         const P::DecoderCounters& k = dec_.counters();
+        if (!tx_room()) { return; }
         if (k.schema_mismatches != reported_mismatches_) {
             reported_mismatches_ = k.schema_mismatches;
             event(P::EventCode::schema_mismatch,
                   (static_cast<uint32_t>(dec_.last_foreign_schema()) << 16) | P::SCHEMA_HASH16);
         }
-        if (rx_overruns_ != reported_overruns_) {
+        if (rx_overruns_ != reported_overruns_ && tx_room()) {
             event(P::EventCode::rx_overrun, rx_overruns_ - reported_overruns_);
             reported_overruns_ = rx_overruns_;
         }
-        if (tx_dropped_ != reported_dropped_) {
+        if (tx_dropped_ != reported_dropped_ && tx_room()) {
             reported_dropped_ = tx_dropped_;
             event(P::EventCode::tx_dropped, last_dropped_id_);
         }
-        if (refused_ != reported_refused_) {
+        if (refused_ != reported_refused_ && tx_room()) {
             const uint32_t n = refused_ - reported_refused_;
             reported_refused_ = refused_;
             event(P::EventCode::frame_refused, ((n > 0xFFFFu ? 0xFFFFu : n) << 16) | last_refused_);
@@ -149,13 +160,19 @@ void BoardCore::tick(uint32_t now_ms) {
 }
 
 bool BoardCore::next_frame() {
-    for (;;) {
+    while (rx_budget_ > 0 && frame_budget_ > 0) {
+        // the next frame may want a reply, and replies wait for TX room: read on only while
+        // the longest one fits, so that none waits. A host that asks faster than the line
+        // carries the answers fills the RX ring instead (lost bytes: rx_overruns).
+        if (!tx_room()) { return false; }
         const int avail = Serial.available();
         if (avail <= 0) { return false; }
+        --rx_budget_;
         // HardwareSerial drops bytes silently once its ring is full: a full
         // ring is the only sign that some may have been lost
         if (avail >= SERIAL_RX_BUFFER_SIZE - 1) { ++rx_overruns_; }
         if (!dec_.feed(static_cast<uint8_t>(Serial.read()))) { continue; }
+        --frame_budget_;
         if (frame_policy(dec_.sender(), dec_.msg_id()) != POLICY_OK) {
             refuse();
             if (dec_.msg_id() == P::ConfigSet::ID) {
@@ -166,6 +183,7 @@ bool BoardCore::next_frame() {
         }
         if (!handle_common()) { return true; }
     }
+    return false;
 }
 
 void BoardCore::reply_config(uint8_t key, uint8_t result) {
