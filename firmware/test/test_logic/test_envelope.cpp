@@ -243,6 +243,26 @@ TEST_CASE("envelope: the worst speed grows with the duty: a silent encoder at lo
     CHECK(s.e.speed_mm_s(s.t) <= expect + 2);
 }
 
+TEST_CASE("envelope: a silent encoder at speed: the worst speed grows to the cap, never beyond") {
+    Cruise c;
+    c.run(500, 2000, 600, 600);
+    REQUIRE(c.e.speed_mm_s(c.t) >= 2000);
+    for (int i = 1; i <= 1000; ++i) {  // the encoder dies; the duty stays
+        ++c.t;
+        if (i % 99 == 0) { c.e.front(reading(OUT_OF_RANGE), c.t); }
+        c.e.clip(600, 600, c.t);
+    }
+    CHECK(c.e.speed_mm_s(c.t) == L.speed_cap_mm_s);
+    // a measured speed above the cap stays what it is (downhill, a cap overshoot)
+    Cruise d;
+    d.run(500, 3300, 900, 900);
+    const uint32_t measured = d.e.speed_mm_s(d.t);
+    REQUIRE(measured > L.speed_cap_mm_s);
+    ++d.t;
+    d.e.clip(900, 900, d.t);
+    CHECK(d.e.speed_mm_s(d.t) >= measured);
+}
+
 TEST_CASE("envelope: the speed the drive may have gained stays after the drive ends, then decays") {
     Still s;
     for (int i = 0; i < 200; ++i) {
@@ -660,6 +680,36 @@ TEST_CASE("motor: a command whose seq is not newer is refused; u16 wrap-around")
     w.t += 20;
     CHECK(w.cmd_seq(0xFFFFu, MODE_DRIVE, 300) == CMD_REFUSED_STALE);
     CHECK(w.cmd_seq(static_cast<uint16_t>(w.seq + 1u), MODE_DRIVE, 300) == CMD_APPLIED);
+}
+
+TEST_CASE("motor: what the envelope said while the board was in failsafe holds nothing after the rearm") {
+    Board b;
+    b.arm();  // no front during the arming: stale, but the board was braked on its own
+    b.m.front(reading(OUT_OF_RANGE), b.t);
+    b.cmd(MODE_DRIVE, 300);
+    b.step();
+    CHECK_FALSE(b.m.output().brake);
+    CHECK(b.m.output().pwm_permille > 0);
+    CHECK(b.m.envelope_rule() == ENV_NONE);
+}
+
+TEST_CASE("motor: a refusal is reported EEEC_ENVELOPE_REPORT_MS, not a ms longer") {
+    Board b;
+    b.arm();
+    b.drive(100, 300, 5);
+    b.t += 20;
+    const uint32_t at = b.t;
+    REQUIRE(b.cmd_seq(b.seq, MODE_DRIVE, 300) == CMD_REFUSED_STALE);
+    CHECK(b.m.envelope_rule() == ENV_STALE_COMMAND);
+    while (b.t < at + params().report_hold_ms) {
+        if ((b.t - at) % 20 == 0) { b.cmd(MODE_DRIVE, 300); }
+        if ((b.t - at) % 99 == 0) { b.m.front(reading(OUT_OF_RANGE), b.t); }
+        b.step();
+        if (b.t < at + params().report_hold_ms) { REQUIRE(b.m.envelope_rule() == ENV_STALE_COMMAND); }
+    }
+    b.m.front(reading(OUT_OF_RANGE), b.t);
+    b.step();  // at + hold
+    CHECK(b.m.envelope_rule() == ENV_NONE);
 }
 
 TEST_CASE("motor: a refused drive does not feed the command timeout") {

@@ -90,8 +90,9 @@
 #define EEEC_NO_ECHO_CREEP_MS 1000
 #endif
 #ifndef EEEC_NO_ECHO_BOOT_GRACE_MS
-// the arming check: after power-on the front must hear an echo before the car may go faster
-// than creep; 0 = from power-on (set by measurement, see below)
+// the arming check a pilot makes before take-off: after power-on the front must hear an
+// echo before the car may go faster than creep. 0: from power-on on (issue 21); the bench's
+// scenarios start with nothing in range and creep until the first echo, as the host does
 #define EEEC_NO_ECHO_BOOT_GRACE_MS 0
 #endif
 #ifndef EEEC_ENVELOPE_RELEASE_MS

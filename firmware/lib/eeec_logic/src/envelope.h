@@ -111,6 +111,8 @@ public:
     // The verdict for a request (signed permille the host asks for, 0 for brake/stop)
     // given the duty applied now. Updates the rule reported by rule().
     EnvelopeVerdict clip(int16_t request, int16_t applied, uint32_t now_ms);
+    // Forget a brake rule's release hold (the board is braked on its own: nothing to hold).
+    void reset_hold() { held_rule_ = ENV_NONE; }
     // Throttle above stall_permille for stall_ms (summed) with no encoder edge; call every step.
     bool stalled(int16_t applied, uint32_t now_ms);
 

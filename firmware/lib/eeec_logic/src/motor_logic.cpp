@@ -19,8 +19,6 @@ MotorLogic::MotorLogic(const MotorParams& p, const EnvelopeLimits& l)
       last_seq_(0),
       have_obeyed_(false),
       obeyed_ms_(0),
-      refusal_rule_(ENV_NONE),
-      refusal_ms_(0),
       reported_rule_(ENV_NONE),
       reported_ms_(0),
       gap_mm_(Envelope::NONE) {
@@ -53,7 +51,6 @@ void MotorLogic::boot(uint32_t now_ms, uint8_t reset_reason) {
     have_seq_ = false;
     last_seq_ = 0;
     have_obeyed_ = false;
-    refusal_rule_ = ENV_NONE;
     reported_rule_ = ENV_NONE;
     gap_mm_ = Envelope::NONE;
     hold(FULL_BRAKE);
@@ -73,18 +70,15 @@ uint8_t MotorLogic::command(const MotorCommandIn& c, uint32_t now_ms) {
     const bool can_release = c.mode == MODE_DRIVE || c.mode == MODE_REARM;
     if (can_release && failsafe_.armed()) {
         if (have_seq_ && !seq_newer(c.seq, last_seq_)) {
-            refusal_rule_ = ENV_STALE_COMMAND;
-            refusal_ms_ = now_ms;
+            refused(ENV_STALE_COMMAND, now_ms);
             return CMD_REFUSED_STALE;
         }
         if (c.mode == MODE_DRIVE && have_obeyed_ &&
             elapsed(now_ms, obeyed_ms_) < params_.min_command_interval_ms) {
-            refusal_rule_ = ENV_COMMAND_RATE;
-            refusal_ms_ = now_ms;
+            refused(ENV_COMMAND_RATE, now_ms);
             return CMD_REFUSED_RATE;
         }
     }
-    refusal_rule_ = ENV_NONE;
     if (!have_seq_ || !failsafe_.armed() || seq_newer(c.seq, last_seq_)) {
         last_seq_ = c.seq;
         have_seq_ = true;
@@ -127,11 +121,15 @@ void MotorLogic::hold(uint8_t level) {
     out_.brake_level = level;
 }
 
-void MotorLogic::report(uint8_t rule, uint32_t now_ms) {
-    if (rule == ENV_NONE && refusal_rule_ != ENV_NONE &&
-        elapsed(now_ms, refusal_ms_) < params_.report_hold_ms) {
-        rule = refusal_rule_;
+void MotorLogic::refused(uint8_t rule, uint32_t now_ms) {
+    // reported like a clip, unless a clip rule is reported now (the next step renews it)
+    if (reported_rule_ == ENV_NONE || reported_rule_ == ENV_STALE_COMMAND || reported_rule_ == ENV_COMMAND_RATE) {
+        reported_rule_ = rule;
+        reported_ms_ = now_ms;
     }
+}
+
+void MotorLogic::report(uint8_t rule, uint32_t now_ms) {
     if (rule != ENV_NONE) {
         reported_rule_ = rule;
         reported_ms_ = now_ms;
@@ -168,7 +166,9 @@ MotorOutput MotorLogic::step(uint32_t now_ms) {
 
     if (stopped) {
         hold(FULL_BRAKE);
-        report(ENV_NONE, now_ms);  // the board is braked on its own: nothing to clip
+        // the board is braked on its own: nothing to clip, and nothing to hold once it may drive
+        envelope_.reset_hold();
+        report(ENV_NONE, now_ms);
         return out_;
     }
     if (v.brake) {

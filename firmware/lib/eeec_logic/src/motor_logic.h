@@ -106,8 +106,9 @@ public:
     // Advances the ramp to `now_ms` and returns what the pins should show.
     MotorOutput step(uint32_t now_ms);
 
-    // EnvelopeRule clipping the host now (held report_hold_ms; the refusals when no
-    // clip rule applies), for MotorStatus.envelope_rule and Event(envelope_clip).
+    // EnvelopeRule clipping the host now, or the refusal of a command: each held
+    // report_hold_ms after it last applied (a clip rule wins over a refusal), for
+    // MotorStatus.envelope_rule and Event(envelope_clip).
     uint8_t envelope_rule() const { return reported_rule_; }
     // MotorStatus.envelope_gap_mm as of the last step() (Envelope::NONE: unknown or nothing in range).
     uint16_t envelope_gap_mm() const { return gap_mm_; }
@@ -128,6 +129,7 @@ public:
 private:
     void hold(uint8_t level);
     void report(uint8_t rule, uint32_t now_ms);
+    void refused(uint8_t rule, uint32_t now_ms);
 
     MotorParams params_;
     Failsafe failsafe_;
@@ -143,8 +145,6 @@ private:
     uint16_t last_seq_;
     bool have_obeyed_;
     uint32_t obeyed_ms_;     // when the last command was obeyed (rate bound)
-    uint8_t refusal_rule_;   // ENV_STALE_COMMAND / ENV_COMMAND_RATE of the newest command, or ENV_NONE
-    uint32_t refusal_ms_;
     uint8_t reported_rule_;
     uint32_t reported_ms_;
     uint16_t gap_mm_;
