@@ -11,11 +11,17 @@ board logic that matters for safety runs in the firmware's own C++ through
                  `sense(sensor) -> SonarReading` callable (usually `World.ping`).
                  Sends Identify + Event(boot) at boot, SonarReadings after every
                  ping, Heartbeat at its heartbeat period.
-  MotorBoard     failsafe + comfort ramp (eeec_motor): boots in failsafe (brake)
-                 until a re-arm, trips on the command timeout, emergency stop.
+  MotorBoard     failsafe + safety envelope + comfort ramp (eeec_motor): boots in
+                 failsafe (brake) until a re-arm, trips on the command timeout,
+                 emergency stop, encoder stall; clips the host's requests with its own
+                 front data and encoder (`envelope=False`: the host alone).
                  Its pins are `actuation` (a `vehicle.Actuation`); the wheel
                  encoder is fed with `feed_encoder(ticks)`. Sends MotorStatus every
-                 status period, Events on failsafe changes, Heartbeat.
+                 status period, Events on failsafe and envelope changes, Heartbeat.
+
+`link1` is a board's Serial1 on the inter-board cable (`sim_bench.vlink.BoardLink`):
+the thalamus sends every SonarReadings on it too, the motor board every MotorStatus;
+each obeys only its peer's one message there (counted in `link1_refused` otherwise).
 
 Both answer Request (Identify, Heartbeat, LinkCounters, MotorStatus), ConfigSet and
 ConfigGet, and count every rejected frame. Fault hooks for tests: `disconnect()` /
