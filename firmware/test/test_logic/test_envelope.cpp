@@ -712,6 +712,16 @@ TEST_CASE("motor: a refusal is reported EEEC_ENVELOPE_REPORT_MS, not a ms longer
     CHECK(b.m.envelope_rule() == ENV_NONE);
 }
 
+TEST_CASE("motor: a refusal does not hide a clip rule in force") {
+    Board b;
+    b.arm();
+    b.drive(100, 1000, 5);
+    REQUIRE(b.m.envelope_rule() == ENV_THROTTLE_CAP);
+    b.t += 5;
+    REQUIRE(b.cmd_seq(b.seq, MODE_DRIVE, 1000) == CMD_REFUSED_STALE);
+    CHECK(b.m.envelope_rule() == ENV_THROTTLE_CAP);
+}
+
 TEST_CASE("motor: a refused drive does not feed the command timeout") {
     Board b;
     b.arm();
