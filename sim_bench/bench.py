@@ -47,7 +47,7 @@ from sim_bench.scenario import Scenario, load_scenario
 from sim_bench.sonar import SonarArray, corner_mounts
 from sim_bench.summary import TruthSample, TruthStream, summarise
 from sim_bench.vehicle import BRAKE as BRAKE_PINS, Actuation
-from sim_bench.world import World
+from sim_bench.world import PRE_DRIVE_CHECK_PINGS, World
 
 START_TIMEOUT_S = 20.0                   # daemon start + identify + arm + ramp
 LOCKSTEP_START_S = 10.0                  # the same in virtual time (no process start-up to wait for)
@@ -154,6 +154,7 @@ class BenchOptions:
     # switch, MotorLogic::set_envelope), for the campaign's "envelope off" rows
     envelope: bool = True
     stop_on_collision_s: float | None = 1.0          # end a run this long after a collision
+    pre_drive_check: bool = True                     # the front hears the operator's check board at start
     mcap: bool = False                               # also run.mcap (Foxglove): as the run goes, then with truth
 
 
@@ -193,8 +194,11 @@ class BenchLoop:
 
     `started` is the bench time the scenario clock started (None while held)."""
 
-    def __init__(self, world: World, rig: Rig, duration_s: float) -> None:
+    def __init__(self, world: World, rig: Rig, duration_s: float, pre_drive_check: bool = True) -> None:
         self.world, self.rig, self.duration_s = world, rig, duration_s
+        # the operator's check before driving (world.PRE_DRIVE_CHECK_M): the front hears a board
+        # held ahead while the boards start; it is gone when the scenario clock starts
+        world.pre_drive_check = PRE_DRIVE_CHECK_PINGS if pre_drive_check else 0
         self.v0 = world.ego.v
         self.truth: list[TruthSample] = []
         self.started: float | None = None
@@ -281,6 +285,7 @@ class BenchLoop:
             self.monitor(now, pins)
         if self._ready(now, pins):
             self.started = now
+            self.world.pre_drive_check = 0
             self._held_ticks = int(self._hold_ticks)    # the count the scenario starts from
             self.world.sonar_rng = self._scenario_sonar_rng
 
@@ -296,9 +301,9 @@ class Physics(threading.Thread):
     """The real-time clock: `BenchLoop.tick` at 1 kHz on the wall clock."""
 
     def __init__(self, world: World, rig: Rig, duration_s: float, period_s: float = 0.001,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, pre_drive_check: bool = True) -> None:
         super().__init__(name="eeec-bench-physics", daemon=True)
-        self.loop = BenchLoop(world, rig, duration_s)
+        self.loop = BenchLoop(world, rig, duration_s, pre_drive_check=pre_drive_check)
         self.world, self.rig, self.period_s, self.clock = world, rig, period_s, clock
         self.finished = threading.Event()
         self.stop_flag = threading.Event()
@@ -804,7 +809,7 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     clock = VirtualClock()
     cables = Cables(seed, clock=clock)
     rig = make_rig(opts, world, out, seed, cables=cables, clock=clock)
-    loop = BenchLoop(world, rig, duration)
+    loop = BenchLoop(world, rig, duration, pre_drive_check=opts.pre_drive_check)
     daemon: LockstepDaemon | None = None
     event = _Events(loop, rig, clock)
     stream = _start_outputs(opts, sc, seed, duration, out, "virtual")
@@ -884,7 +889,7 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     gc.collect()
     log_path = out / "run.csv"
     rig = make_rig(opts, world, out, seed)
-    physics = Physics(world, rig, duration, opts.period_s)
+    physics = Physics(world, rig, duration, opts.period_s, pre_drive_check=opts.pre_drive_check)
     daemon: DaemonProcess | None = None
     event = _Events(physics.loop, rig, time.monotonic)
     stream = _start_outputs(opts, sc, seed, duration, out, "real")

@@ -15,13 +15,13 @@ directly, or the motor-board emulation's outputs).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
 
 from sim_bench.road_users import RoadUser
-from sim_bench.sonar import Box, SonarArray, SonarReading
+from sim_bench.sonar import Box, SonarArray, SonarReading, SonarStatus
 from sim_bench.vehicle import COAST, Actuation, ParamError, Vehicle, VehicleState
 
 __all__ = ["World", "WorldState", "Actuation", "COAST"]
@@ -42,6 +42,14 @@ class WorldState:   # built every step: slots, not frozen (3x cheaper to make)
     readings: tuple[SonarReading, ...] = ()   # auto-sonar pings fired during the last step
 
 
+# The operator's pre-drive check (firmware/README.md, "Before driving"): while the boards start,
+# a board is held ahead of the front sonar, so the thalamus hears an echo before the first drive
+# and the arming check ("no echo since power-on: creep") passes. At the range's edge (5 m), so
+# that its going away is a plausible vanish, not an object the envelope must keep.
+PRE_DRIVE_CHECK_M = 4.8
+PRE_DRIVE_CHECK_PINGS = 3     # front pings that hear it
+
+
 class World:
     def __init__(self, ego: Vehicle, road_users: Sequence[RoadUser] = (), sonars: SonarArray | None = None,
                  *, sonar_rng: np.random.Generator | None = None, dt: float = 0.001,
@@ -55,6 +63,7 @@ class World:
         self.sonar_rng = sonar_rng if sonar_rng is not None else np.random.default_rng(0)
         self.dt = dt
         self.auto_sonar = auto_sonar
+        self.pre_drive_check = 0      # front pings left that hear the check board (BenchLoop sets it)
         self.t = 0.0
         self.collision_t: float | None = None
         self.impact_speed: float | None = None   # ego speed relative to the object at first contact
@@ -99,7 +108,14 @@ class World:
 
     def ping(self, sensor: int) -> SonarReading:
         """One ping of sensor `sensor` now (for a board emulation that keeps its own schedule)."""
-        return self.sonars.ping(sensor, self.t, self.ego.x, self.boxes(), self.sonar_rng)
+        r = self.sonars.ping(sensor, self.t, self.ego.x, self.boxes(), self.sonar_rng)
+        if sensor == 0 and self.pre_drive_check > 0:
+            # the draws above happened as usual: the check changes no noise stream
+            self.pre_drive_check -= 1
+            echo_us = int(round(2.0 * PRE_DRIVE_CHECK_M / self.sonars.params.sound_speed_mps * 1e6))
+            return replace(r, status=SonarStatus.OK, distance_m=PRE_DRIVE_CHECK_M, true_range_m=PRE_DRIVE_CHECK_M,
+                           echo_us=echo_us)
+        return r
 
     @property
     def state(self) -> WorldState:

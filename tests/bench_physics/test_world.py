@@ -113,3 +113,42 @@ def test_a_scripted_collision_reports_the_true_impact_speed_in_the_summary():
     # no collision: no impact figures
     clear = summarise(loop.truth[:10], None, impact_speed_mps=None)
     assert not clear["collision"] and clear["impact_speed_mps"] is None
+
+
+def test_the_pre_drive_check_is_heard_while_the_boards_start_and_changes_no_noise_stream():
+    """The operator's check before driving: the front hears a board at the range's edge for a few
+    pings while the scenario clock is held, then only the scenario; the noise draws are the ones
+    a run without the check makes, so the scenario's sonar stream is unchanged."""
+    from sim_bench.world import PRE_DRIVE_CHECK_M, PRE_DRIVE_CHECK_PINGS
+
+    checked, plain = hazard_world(20.0, 0.0), hazard_world(20.0, 0.0)
+    checked.pre_drive_check = PRE_DRIVE_CHECK_PINGS
+    front = [checked.ping(0) for _ in range(PRE_DRIVE_CHECK_PINGS + 2)]
+    assert [r.status for r in front] == [SonarStatus.OK] * PRE_DRIVE_CHECK_PINGS + [SonarStatus.NO_TARGET] * 2
+    assert all(r.distance_m == PRE_DRIVE_CHECK_M for r in front[:PRE_DRIVE_CHECK_PINGS])
+    checked.ping(1)   # a side sensor: never the check board
+    for _ in range(PRE_DRIVE_CHECK_PINGS + 2):
+        plain.ping(0)
+    assert plain.ping(1).status == SonarStatus.NO_TARGET
+    assert checked.sonar_rng.random() == plain.sonar_rng.random()    # the same draws were made
+
+
+def test_the_bench_loop_holds_the_check_until_the_scenario_starts():
+    from sim_bench.bench import BenchLoop, MotorPins
+    from sim_bench.vehicle import BRAKE
+
+    class Rig:
+        def feed(self, *a):
+            pass
+
+        def poll(self, now, world):
+            return MotorPins(BRAKE, now > 0.5)
+
+    world = hazard_world(20.0, 0.0)
+    loop = BenchLoop(world, Rig(), duration_s=1.0)
+    assert world.pre_drive_check > 0
+    loop.tick(0.1, 0.001)
+    assert loop.started is None and world.pre_drive_check > 0    # held: still there
+    loop.tick(0.6, 0.001)
+    assert loop.started is not None and world.pre_drive_check == 0   # gone when the clock starts
+    assert BenchLoop(hazard_world(20.0, 0.0), Rig(), 1.0, pre_drive_check=False).world.pre_drive_check == 0
