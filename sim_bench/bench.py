@@ -40,15 +40,15 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar, Protocol
 
+from eeec import paths
 from eeec.daemon.supervisor import IdentityMismatch
 from sim_bench.defaults import DEFAULT_SCENARIO, FAULT_KINDS
 from sim_bench.scenario import Scenario, load_scenario
 from sim_bench.sonar import SonarArray, corner_mounts
 from sim_bench.summary import TruthSample, TruthStream, summarise
 from sim_bench.vehicle import BRAKE as BRAKE_PINS, Actuation
-from sim_bench.world import World
+from sim_bench.world import PRE_DRIVE_CHECK_PINGS, World
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
 START_TIMEOUT_S = 20.0                   # daemon start + identify + arm + ramp
 LOCKSTEP_START_S = 10.0                  # the same in virtual time (no process start-up to wait for)
 
@@ -154,6 +154,8 @@ class BenchOptions:
     # switch, MotorLogic::set_envelope), for the campaign's "envelope off" rows
     envelope: bool = True
     stop_on_collision_s: float | None = 1.0          # end a run this long after a collision
+    pre_drive_check: bool = True                     # the front hears the operator's check board at start
+    mcap: bool = False                               # also run.mcap (Foxglove): as the run goes, then with truth
 
 
 @dataclass
@@ -192,8 +194,11 @@ class BenchLoop:
 
     `started` is the bench time the scenario clock started (None while held)."""
 
-    def __init__(self, world: World, rig: Rig, duration_s: float) -> None:
+    def __init__(self, world: World, rig: Rig, duration_s: float, pre_drive_check: bool = True) -> None:
         self.world, self.rig, self.duration_s = world, rig, duration_s
+        # the operator's check before driving (world.PRE_DRIVE_CHECK_M): the front hears a board
+        # held ahead while the boards start; it is gone when the scenario clock starts
+        world.pre_drive_check = PRE_DRIVE_CHECK_PINGS if pre_drive_check else 0
         self.v0 = world.ego.v
         self.truth: list[TruthSample] = []
         self.started: float | None = None
@@ -280,6 +285,7 @@ class BenchLoop:
             self.monitor(now, pins)
         if self._ready(now, pins):
             self.started = now
+            self.world.pre_drive_check = 0
             self._held_ticks = int(self._hold_ticks)    # the count the scenario starts from
             self.world.sonar_rng = self._scenario_sonar_rng
 
@@ -295,9 +301,9 @@ class Physics(threading.Thread):
     """The real-time clock: `BenchLoop.tick` at 1 kHz on the wall clock."""
 
     def __init__(self, world: World, rig: Rig, duration_s: float, period_s: float = 0.001,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, pre_drive_check: bool = True) -> None:
         super().__init__(name="eeec-bench-physics", daemon=True)
-        self.loop = BenchLoop(world, rig, duration_s)
+        self.loop = BenchLoop(world, rig, duration_s, pre_drive_check=pre_drive_check)
         self.world, self.rig, self.period_s, self.clock = world, rig, period_s, clock
         self.finished = threading.Event()
         self.stop_flag = threading.Event()
@@ -520,7 +526,7 @@ class DaemonProcess:
         env = dict(os.environ)
         env.setdefault("PYTHONUNBUFFERED", "1")
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=self._err, env=env, cwd=str(REPO))
+                                     stderr=self._err, env=env)   # our cwd: relative paths mean the same
 
     @property
     def alive(self) -> bool:
@@ -576,7 +582,8 @@ class LockstepDaemon:
             controller.world = world   # an oracle: the ground truth only the lockstep bench has
         paths = {role: cables.path(role) for role in ("thalamus", "motor")}
         log = open_run_log(log_path, cfg, controller, model=str(opts.model) if opts.model else None,
-                           thalamus=paths["thalamus"], motor=paths["motor"], origin_s=0.0, virtual=True)
+                           thalamus=paths["thalamus"], motor=paths["motor"], origin_s=0.0, virtual=True,
+                           mcap=log_path.with_suffix(".mcap") if opts.mcap else None)
         self.err = io.StringIO()
         self.core = DaemonCore(controller, cfg, {r: (paths[r], cables.factory(r)) for r in paths}, log=log,
                                clock=clock, err=self.err, started=0.0)
@@ -634,7 +641,7 @@ class LockstepDaemon:
 def _default_out(opts: BenchOptions, sc: Scenario, seed: int) -> pathlib.Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     kind = ("hil" if opts.hil else "emu") + ("-rt" if opts.realtime else "")
-    return REPO / "runs" / f"bench-{sc.name}-s{seed}-{kind}-{stamp}"
+    return paths.runs_dir() / f"bench-{sc.name}-s{seed}-{kind}-{stamp}"
 
 
 def make_rig(opts: BenchOptions, world: World, out: pathlib.Path, seed: int, cables: Any = None,
@@ -802,7 +809,7 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     clock = VirtualClock()
     cables = Cables(seed, clock=clock)
     rig = make_rig(opts, world, out, seed, cables=cables, clock=clock)
-    loop = BenchLoop(world, rig, duration)
+    loop = BenchLoop(world, rig, duration, pre_drive_check=opts.pre_drive_check)
     daemon: LockstepDaemon | None = None
     event = _Events(loop, rig, clock)
     stream = _start_outputs(opts, sc, seed, duration, out, "virtual")
@@ -882,14 +889,16 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     gc.collect()
     log_path = out / "run.csv"
     rig = make_rig(opts, world, out, seed)
-    physics = Physics(world, rig, duration, opts.period_s)
+    physics = Physics(world, rig, duration, opts.period_s, pre_drive_check=opts.pre_drive_check)
     daemon: DaemonProcess | None = None
     event = _Events(physics.loop, rig, time.monotonic)
     stream = _start_outputs(opts, sc, seed, duration, out, "real")
     try:
         physics.start()
         daemon = DaemonProcess(daemon_command(rig.thalamus_path, rig.motor_path, log_path, opts.daemon_config,
-                                              opts.daemon_args, opts.agent_config, opts.model, opts.controller),
+                                              opts.daemon_args + (["--mcap", str(log_path.with_suffix(".mcap"))]
+                                                                  if opts.mcap else []),
+                                              opts.agent_config, opts.model, opts.controller),
                                out)
         deadline = time.monotonic() + START_TIMEOUT_S
         while physics.started_wall is None:
@@ -965,6 +974,12 @@ def _finish(opts: BenchOptions, sc: Scenario, seed: int, out: pathlib.Path, log_
     summary["daemon_returncode"] = rc
     summary["physics_overruns"] = overruns
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if opts.mcap and log is not None:
+        from eeec.mcap_log import export
+
+        # the daemon wrote it as the run went; now with the truth, as `eeec export` would
+        export(log_path, log_path.with_suffix(".mcap"), truth_path if truth_path.exists() else None,
+               truth_offset_s=offset)
     plots: list[pathlib.Path] = []
     if opts.plots and log is not None and log.ticks:
         from eeec.plot import plot_log

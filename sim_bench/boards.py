@@ -11,11 +11,17 @@ board logic that matters for safety runs in the firmware's own C++ through
                  `sense(sensor) -> SonarReading` callable (usually `World.ping`).
                  Sends Identify + Event(boot) at boot, SonarReadings after every
                  ping, Heartbeat at its heartbeat period.
-  MotorBoard     failsafe + comfort ramp (eeec_motor): boots in failsafe (brake)
-                 until a re-arm, trips on the command timeout, emergency stop.
+  MotorBoard     failsafe + safety envelope + comfort ramp (eeec_motor): boots in
+                 failsafe (brake) until a re-arm, trips on the command timeout,
+                 emergency stop, encoder stall; clips the host's requests with its own
+                 front data and encoder (`envelope=False`: the host alone).
                  Its pins are `actuation` (a `vehicle.Actuation`); the wheel
                  encoder is fed with `feed_encoder(ticks)`. Sends MotorStatus every
-                 status period, Events on failsafe changes, Heartbeat.
+                 status period, Events on failsafe and envelope changes, Heartbeat.
+
+`link1` is a board's Serial1 on the inter-board cable (`sim_bench.vlink.BoardLink`):
+the thalamus sends every SonarReadings on it too, the motor board every MotorStatus;
+each obeys only its peer's one message there (counted in `link1_refused` otherwise).
 
 Both answer Request (Identify, Heartbeat, LinkCounters, MotorStatus), ConfigSet and
 ConfigGet, and count every rejected frame. Fault hooks for tests: `disconnect()` /
@@ -48,7 +54,7 @@ from sim_bench.fwlogic import C, EchoCapture
 from sim_bench.sonar import SonarReading, SonarStatus
 from sim_bench.vehicle import BRAKE, Actuation
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
+from eeec import paths
 
 
 
@@ -56,7 +62,7 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 def firmware_version() -> tuple[int, int, int]:
     """The firmware's version as its build defines it (EEEC_FW_MAJOR/MINOR/PATCH), else 0.1.0."""
     found: dict[str, int] = {}
-    for path in sorted((REPO / "firmware" / "lib").glob("**/*.[ch]*")):
+    for path in sorted((paths.source_root() / "firmware" / "lib").glob("**/*.[ch]*")):
         try:
             text = path.read_text(errors="replace")
         except OSError:
@@ -72,7 +78,7 @@ def firmware_version() -> tuple[int, int, int]:
 def build_id() -> int:
     """First 8 hex digits of the checked-out commit, 0 if unknown (as firmware/Makefile sets it)."""
     try:
-        out = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short=8", "HEAD"], capture_output=True,
+        out = subprocess.run(["git", "-C", str(paths.source_root()), "rev-parse", "--short=8", "HEAD"], capture_output=True,
                              text=True, timeout=5)
         rev = out.stdout.strip()
         return int(rev, 16) if out.returncode == 0 and re.fullmatch(r"[0-9a-f]{8}", rev) else 0

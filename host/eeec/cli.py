@@ -10,6 +10,7 @@ COMMANDS = {
     "fis": "eeec.fuzzy.cli",
     "approach": "eeec.agent_cli",
     "run": "eeec.daemon.cli",
+    "boards": "eeec.daemon.boards_cli",
     "plot": "eeec.plot",
     "bench": "sim_bench.cli",
     "experiment": "eeec.experiments.cli",
@@ -18,6 +19,8 @@ COMMANDS = {
     "sumo": "sim_bench.traffic.cli",
     "v2v": "eeec.v2v.cli",
     "view": "eeec.ui.cli",
+    "export": "eeec.export_cli",
+    "flash": "eeec.flash_cli",
     "config": "eeec.config_cli",
 }
 

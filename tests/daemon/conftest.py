@@ -343,6 +343,49 @@ def pty_boards():
         b.close()
 
 
+@pytest.fixture
+def emulated():
+    """The bench's emulated boards on ptys (the firmware's C++ through fwlogic), polled by a thread
+    as the real-time bench polls them: `emulated("thalamus")`, `emulated("motor")`."""
+    import numpy as np
+
+    from sim_bench.boards import MotorBoard, ThalamusBoard
+    from sim_bench.sonar import SonarArray, SonarParams
+    from sim_bench.road_users import StationaryHazard
+    from sim_bench.vehicle import Vehicle, VehicleParams
+    from sim_bench.world import World
+
+    boards: list = []
+    stop = threading.Event()
+
+    def pump():
+        while not stop.wait(0.002):
+            for b in list(boards):
+                try:
+                    b.poll()
+                except OSError:
+                    pass
+
+    thread = threading.Thread(target=pump, daemon=True)
+    thread.start()
+
+    def make(role: str):
+        if role == "thalamus":
+            world = World(Vehicle(VehicleParams()), [StationaryHazard(2.5)], SonarArray(SonarParams()),
+                          sonar_rng=np.random.default_rng(3), auto_sonar=False)
+            b = ThalamusBoard(world.ping)
+        else:
+            b = MotorBoard()
+        boards.append(b)
+        return b
+
+    yield make
+    stop.set()
+    thread.join(2)
+    for b in boards:
+        b.close()
+
+
 # ---------------------------------------------------------------- a scripted rig on a virtual clock
 class ScriptPort:
     """A port whose board is a script: the test decides every frame (no threads, no waiting)."""
@@ -354,6 +397,8 @@ class ScriptPort:
         self.inbox: list[object] = []     # board -> host, taken by recv
         self.sent: list[object] = []      # host -> board
         self.is_open = False
+        # how the board answers a ConfigSet (None: it does not answer)
+        self.answer_config: Callable[[proto.ConfigSet], proto.ConfigValue] | None = None
 
     def open(self) -> None:
         self.is_open = True
@@ -367,6 +412,8 @@ class ScriptPort:
         self.sent.append(msg)
         if isinstance(msg, proto.Request) and msg.message_id == proto.Identify.ID:
             self.inbox.append(identify(self.role))
+        if isinstance(msg, proto.ConfigSet) and self.answer_config is not None:
+            self.inbox.append(self.answer_config(msg))
 
     def recv(self, timeout: float) -> object | None:
         if not self.is_open:
@@ -481,8 +528,8 @@ class ScriptedRig:
             self.throttle, self.braking = 0, True
         if self.braking:
             self.speed = max(0.0, self.speed - 7.0 * dt)
-        else:
-            self.speed += (self.throttle * 0.004 - self.speed) * dt / 0.3
+        else:   # the speed loop's plant: 40 permille of friction, 4 mm/s per permille, 0.3 s lag
+            self.speed = max(0.0, self.speed + (max(0, self.throttle - 40) * 0.004 - self.speed) * dt / 0.3)
         self.odometer += self.speed * dt
         if not self.encoder_dead:
             self.encoder_m = self.odometer

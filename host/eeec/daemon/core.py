@@ -69,7 +69,7 @@ REARM_RETRY_S = 0.3
 _log = logging.getLogger("eeec.daemon")
 # events an operator must see (the rest are INFO: connects, identify, config, arming)
 _WARN_EVENTS = frozenset({"disconnect", "open_failed", "failsafe", "stop", "encoder_fault", "board_reset",
-                          "identity_mismatch", "front_fault", "creep", "permanence", "config_locked"})
+                          "identity_mismatch", "front_fault", "permanence", "config_locked"})
 
 
 class DaemonCore:
@@ -268,7 +268,10 @@ class DaemonCore:
                                              f"armed): the motor board is put in failsafe and it is sent again")
             self.locked_settings[ack.key] = wanted[ack.key]
             if self.motor_status is not None and not self.motor_status.failsafe and self.motor.writable:
-                self._to_waiting("thalamus settings locked", emergency=True)
+                # the lock follows the motor board's armed state: put it in failsafe (also from
+                # WAITING, whose "brake" loss mode leaves it armed)
+                self._to_waiting("thalamus settings locked")
+                self._send_motor(Actuation(MODE_EMERGENCY, 0, 1000, 0.0), self.now)
         elif ack.status == "ok":
             self.locked_settings.pop(ack.key, None)
 
@@ -326,11 +329,19 @@ class DaemonCore:
             self.state = WAITING
             self.rearm_seq = None
 
+    def _odometer_at(self, t: float) -> float | None:
+        """The odometer now: the last MotorStatus's, carried on at the ego speed (a report is up to
+        50 ms old, 0.15 m at 3 m/s: dead reckoning must not start that late)."""
+        st = self.motor_status
+        if st is None:
+            return None
+        return st.odometer_m + max(0.0, self.ego_speed) * min(max(0.0, t - self.motor_status_t), 0.1)
+
     def _on_sonar(self, s: wire.Sonar, t_rx: float) -> None:
         self.tick += 1
         board_t = self.sonar_clock.unwrap(s.timestamp_raw)
         ego = self.ego_speed if self.motor_status is not None else 0.0
-        odometer = self.motor_status.odometer_m if self.motor_status is not None else None
+        odometer = self._odometer_at(t_rx)
         fresh = self.front.frame(s, t_rx, odometer, ego)   # a new front measurement in this frame
         valid = fresh and s.front_status in ALIVE
         if valid:
@@ -374,13 +385,7 @@ class DaemonCore:
             self.emergency_latched = False
             return self._hold_brake()
         sf = self.cfg.safety
-        gap = self.permanence_gap
-        if gap is not None and gap <= sf.stopping_distance_m(ego) and not (cmd.brake > 0 or cmd.emergency):
-            # a vanished object, dead-reckoned to the stopping distance: brake whatever the controller says
-            if self.guard != GUARD_PERMANENCE:
-                self._event("permanence", f"a vanished object dead-reckoned {gap:.2f} m ahead at {ego:.2f} m/s: "
-                                          f"braking")
-            self.guard = GUARD_PERMANENCE
+        if self._permanence_brakes(ego) and not (cmd.brake > 0 or cmd.emergency):
             return self.speed.brake(Command(0.0, brake=1.0), ego)
         cap = sf.creep_mps if self.creep else None
         act = self.speed.actuate(cmd, ego, t, cap)
@@ -392,6 +397,16 @@ class DaemonCore:
         if act.mode == MODE_EMERGENCY:
             self.emergency_latched = True
         return act
+
+    def _permanence_brakes(self, ego: float) -> bool:
+        """A vanished object dead-reckoned to the stopping distance: brake whatever the controller says."""
+        gap = self.permanence_gap
+        if gap is None or gap > self.cfg.safety.stopping_distance_m(ego):
+            return False
+        if self.guard != GUARD_PERMANENCE:
+            self._event("permanence", f"a vanished object dead-reckoned {gap:.2f} m ahead at {ego:.2f} m/s: braking")
+        self.guard = GUARD_PERMANENCE
+        return True
 
     def _update_creep(self, now: float) -> None:
         why = self.front.creep_reason(now, self.cfg.speed_loop.max_speed_mps)
@@ -460,6 +475,11 @@ class DaemonCore:
             self._locked_t = now
             for key, value in board_rules.send_order("thalamus", tuple(self.locked_settings.items())):
                 self._notes(self.thalamus.send(wire.config_set(key, value), now))
+        if self.state == RUNNING and self.guard != GUARD_PERMANENCE and self.front.track is not None:
+            # between sonar frames (33 ms, 0.1 m at 3 m/s) the dead-reckoned gap keeps shrinking
+            self.permanence_gap = self.front.dead_reckoned_gap(self._odometer_at(now))
+            if self._permanence_brakes(self.ego_speed):
+                self._send_motor(self.speed.brake(Command(0.0, brake=1.0), self.ego_speed), now)
         if self.state == RUNNING and now - self.motor_status_t > to.motor_status_loss_s:
             self._to_waiting(f"no MotorStatus for {(now - self.motor_status_t) * 1000:.0f} ms")
         if self.motor.writable and now - self.last_command_t >= to.command_period_s:
