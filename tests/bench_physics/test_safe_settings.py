@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import re
 
+from eeec import paths
 from eeec import protocol as P
 from eeec.daemon.config import PLATFORM_TOP_SPEED_MPS, PerceptCfg, SafetyCfg, Timeouts
 from eeec.protocol import CONFIG_KEYS, ConfigKey
@@ -33,7 +34,7 @@ def echo_timeout_s(range_mm: int) -> float:
 
 
 def link_s() -> float:
-    text = (fwlogic.REPO / "firmware" / "thalamus" / "pins.h").read_text()
+    text = (paths.source_root() / "firmware" / "thalamus" / "pins.h").read_text()
     baud = int(re.search(r"#define\s+THALAMUS_SERIAL_BAUD\s+(\d+)", text).group(1))
     frame = P.encode(P.SonarReadings(timestamp_us=0, front_mm=0, left_mm=0, right_mm=0,
                                      front_status=P.SonarStatus.OK, left_status=P.SonarStatus.OK,
