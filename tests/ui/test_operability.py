@@ -56,11 +56,29 @@ def test_run_check_identifies_both_boards_and_prints_their_config(emulated_board
 
 
 def test_run_check_names_a_board_that_does_not_answer(tmp_path):
+    """A port that is there but silent: the check waits for Identify and names the board; a port
+    that is not there at all is refused at once (issue 25: "no such port", with the ports seen)."""
+    import os
+    import pty
+
+    masters = []
+    names = []
+    for _ in range(2):
+        master, slave = pty.openpty()     # a serial port with nobody behind it
+        masters.append(master)
+        names.append(os.ttyname(slave))
+        masters.append(slave)
+    try:
+        proc = eeec("run", "--thalamus", names[0], "--motor", names[1], "--check")
+        out, err = proc.communicate(timeout=120)
+    finally:
+        for fd in masters:
+            os.close(fd)
+    assert proc.returncode == 1, out + err
+    assert "thalamus board on" in out and "no Identify answer within" in out and "Traceback" not in err
     proc = eeec("run", "--thalamus", str(tmp_path / "nothing"), "--motor", str(tmp_path / "nothing2"), "--check")
     out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 1
-    assert "thalamus board on" in out and "no Identify answer within" in out and "Traceback" not in err
-    assert "open_failed" in err          # and the operator log said why
+    assert proc.returncode == 2 and "no such port" in err and "Traceback" not in err
 
 
 def test_config_show_gives_every_value_and_its_source(tmp_path):
