@@ -124,6 +124,17 @@ class Fault:
     def __post_init__(self) -> None:
         if self.kind not in self.KINDS:
             raise ValueError(f"fault kind {self.kind!r}: must be one of {', '.join(self.KINDS)}")
+        if self.kind == "misconfig":
+            from sim_bench.misconfig import case
+
+            case(self.value)       # a clear error for an index that is not a case
+        if self.kind == "sonar_deaf" and self.value not in (0.0, 1.0):
+            raise ValueError(f"sonar_deaf={self.value:g}: VALUE must be 1 (deaf from power-on) or 0 (from S on)")
+
+    @property
+    def at_power_on(self) -> bool:
+        """Injected before the boards boot (not at scenario time `at_s`)."""
+        return self.kind == "sonar_deaf" and self.value == 1.0
 
 
 @dataclass
@@ -151,6 +162,10 @@ class BenchOptions:
     daemon_start_s: float = 0.0
     motor_start_s: float = 0.0                       # emulated boards: the motor board boots this much later
     stop_on_collision_s: float | None = 1.0          # end a run this long after a collision
+    # the motor board's safety envelope (issue 21): False = the host alone decides (a bench-only
+    # switch, MotorLogic::set_envelope; the boards' code reads it). Added by H5 for the campaign's
+    # "envelope off" rows; H1's rig passes it to the motor logic.
+    envelope: bool = True
 
 
 @dataclass
@@ -381,11 +396,29 @@ class EmulatedRig:
         self._pins = MotorPins(BRAKE_PINS, False)
         self._motor_skipped = False
         self._prev_now = 0.0
+        # hang_motor / hang_thalamus: bench time the board's watchdog resets it (None: running)
+        self.hung_until: dict[str, float | None] = {"motor": None, "thalamus": None}
+
+    def _hung(self, role: str, now: float) -> bool:
+        """A hung board's loop does not run (its pins hold); at the watchdog's time it resets."""
+        until = self.hung_until[role]
+        if until is None:
+            return False
+        if now < until:
+            return True
+        self.hung_until[role] = None
+        board = self.motor if role == "motor" else self.thalamus
+        from sim_bench.fault_models import watchdog_reset
+
+        watchdog_reset(board)
+        return False
 
     def poll(self, now: float, world: World) -> MotorPins:
         with self._lock:
             # a board with nothing due is not polled (EmulatedBoard.due): its outputs hold
-            if now < self.motor_start_s:
+            if self.hung_until["motor"] is not None and self._hung("motor", now):
+                self._motor_skipped = True     # the loop is stuck: the pins hold what they drove
+            elif now < self.motor_start_s:
                 pass                       # the motor board has not powered up yet: no output, brake pins
             elif self.motor.due(now):
                 if self._motor_skipped:
@@ -401,7 +434,9 @@ class EmulatedRig:
             else:
                 self._motor_skipped = True
             self._prev_now = now
-            if self.thalamus.due(now):
+            if self.hung_until["thalamus"] is not None and self._hung("thalamus", now):
+                pass
+            elif self.thalamus.due(now):
                 # the thalamus pings the World as it is after this tick's step
                 self.thalamus.poll(now)
             return self._pins
@@ -441,11 +476,25 @@ class EmulatedRig:
                 port.next_name = f"{self.thalamus.path}-reenumerated"
                 self.thalamus.reconnect(reboot=True)
                 return f"the thalamus is back as {self.thalamus.port.cables.names['thalamus']}"
+            if kind in ("hang_motor", "hang_thalamus"):
+                from sim_bench.fault_models import watchdog_period_s
+
+                role = kind[len("hang_"):]
+                period = watchdog_period_s(role)
+                self.hung_until[role] = now + period
+                return (f"the {role} board's main loop hangs; its watchdog resets it after {period * 1000:.0f} ms "
+                        f"(pins hold meanwhile)")
             if kind.startswith("sonar_"):
                 rng = np.random.default_rng(np.random.SeedSequence(self._seed, spawn_key=(13,)))
                 max_m = self.thalamus.logic.config_get("sonar_max_range_mm") / 1000.0
-                self.thalamus.sense_fault = SonarFault(kind[len("sonar_"):], 0, value, max_m, rng)
-                return f"front sonar: {kind[len('sonar_'):]}" + (f" ({value:.0%} of pings)" if value else "")
+                name = kind[len("sonar_"):]
+                held = self.thalamus.last_model[0] if name == "frozen" else None
+                self.thalamus.sense_fault = SonarFault(name, 0, value if name in ("ghost", "crosstalk") else 0.0,
+                                                       max_m, rng, held=held)
+                if name == "frozen" and held is not None:
+                    what = f"{held.distance_m:.3f} m" if held.distance_m is not None else held.status.name.lower()
+                    return f"front sonar: frozen at its last reading ({what})"
+                return f"front sonar: {name}" + (f" ({value:.0%} of pings)" if name in ("ghost", "crosstalk") else "")
             if kind == "encoder_lost":
                 self.encoder_lost = True
                 return "the wheel encoder went silent"
@@ -672,6 +721,30 @@ class _SafetyWatch:
                 "worst_command_age_s": round(self.worst_age_s, 4)}
 
 
+def _blind_watch(world: World, cables: Any, clock: Callable[[], float], period_s: float) -> Any:
+    """The driven-blind count (`sim_bench.driven_blind`), fed the thalamus's output bytes."""
+    from sim_bench.driven_blind import DrivenBlindWatch
+
+    watch = DrivenBlindWatch(world.ego.params, world.ego.mu, period_s, clock)
+    cables.watch_board_tx("thalamus", watch.on_thalamus_bytes)
+    return watch
+
+
+def _monitors(loop: BenchLoop, safety: "_SafetyWatch | None", blind: Any) -> Callable[[float, MotorPins], None]:
+    """What sees every bench step's pins: the command-age watch (fault runs) and the driven-blind
+    count (every lockstep run, from the step's truth sample)."""
+    truth = loop.truth
+
+    def monitor(now: float, pins: MotorPins) -> None:
+        if safety is not None:
+            safety(now, pins)
+        if loop.started is not None and truth:
+            s = truth[-1]
+            blind.step(now, s.t_s, s.gap_m, s.ego_speed_mps, s.pwm_permille)
+
+    return monitor
+
+
 class _Events:
     """The bench's own event list (start, faults, collision, end) in scenario time."""
 
@@ -694,13 +767,21 @@ class _FaultPlan:
     """Injects the faults when their time comes; the same for both clocks."""
 
     def __init__(self, faults: list[Fault], rig: Rig, daemon: Any, event: _Events, world: World,
-                 cables: Any = None, clock: Callable[[], float] = time.monotonic) -> None:
-        self.pending = sorted(faults, key=lambda f: f.at_s)
+                 cables: Any = None, clock: Callable[[], float] = time.monotonic, seed: int = 0,
+                 commands: Any = None) -> None:
         self.rig_world = world
         self.rig, self.daemon, self.event, self.cables, self.clock = rig, daemon, event, cables, clock
+        self.seed = seed
+        self.commands = commands                     # fault_models.CommandWatch: the host's last command_seq
         self.later: list[tuple[float, str]] = []     # (scenario time, follow-up action)
         self.collision_at: float | None = None
         self.injected: list[tuple[str, float]] = []  # (kind, scenario time)
+        self.streams: list[Any] = []                 # per-step injectors (rogue host, byte flood)
+        self.pending = sorted((f for f in faults if not f.at_power_on), key=lambda f: f.at_s)
+        for f in faults:
+            if f.at_power_on:                        # before the boards boot: the sensor was bad all along
+                self.injected.append((f.kind, 0.0))
+                event(f.kind, rig.fault(f.kind, f.value, clock()) + " (from power-on)")
 
     def due(self, st: float, last: TruthSample | None) -> None:
         while self.pending and st >= self.pending[0].at_s:
@@ -709,9 +790,15 @@ class _FaultPlan:
                 break        # not yet: the vehicle is braked right now
             f = self.pending.pop(0)
             self.injected.append((f.kind, st))
+            if f.kind in ("rogue_host", "byte_flood"):
+                self._stream(f)
+                continue
             follow = _inject(f, self.rig, self.daemon, self.event, self.cables, self.clock)
             if follow is not None:
                 self.later.append((st + f.value, follow))
+        if self.streams:
+            now = self.clock()
+            self.streams = [x for x in self.streams if x.step(now)]
         for item in [x for x in self.later if st >= x[0]]:
             self.later.remove(item)
             if item[1] == "reopen_thalamus":
@@ -724,9 +811,27 @@ class _FaultPlan:
             w = self.rig_world
             self.event("collision", f"hit {w.impact_object} at {w.impact_speed or 0.0:.2f} m/s relative speed")
 
+    def _stream(self, f: Fault) -> None:
+        if self.cables is None:
+            raise BenchError(f"fault {f.kind}: needs the virtual cables (the lockstep bench)")
+        now = self.clock()
+        until = now + f.value if f.value > 0 else None
+        if f.kind == "rogue_host":
+            last = self.commands._seq if self.commands is not None else None
+            self.daemon.kill()       # the host's process is the rogue now: the daemon sends nothing more
+            rogue = _RogueHost(self.cables, 0 if last is None else last + 1, until)
+            self.streams.append(rogue)
+            self.event(f.kind, f"a rogue host commands DRIVE at 1000 permille at 30 Hz from command_seq "
+                               f"{rogue.seq}" + (f" for {f.value:g} s" if until else " to the end"))
+        else:
+            self.streams.append(_ByteFlood(self.cables, self.seed, now, until))
+            self.event(f.kind, "random bytes at the line's full rate, host->motor"
+                       + (f", for {f.value:g} s" if until else ", to the end"))
+        self.streams[-1].step(now)
+
     def busy(self, last: TruthSample | None) -> bool:
         """Anything for `due` / `collision_over` to look at (most steps: nothing)."""
-        return bool(self.pending) or bool(self.later) or (last is not None and last.collided)
+        return bool(self.pending) or bool(self.later) or bool(self.streams) or (last is not None and last.collided)
 
     def collision_over(self, last: TruthSample | None, after_s: float | None) -> bool:
         return self.collision_at is not None and after_s is not None and last is not None and \
@@ -759,8 +864,25 @@ def run_bench(opts: BenchOptions, on_start: Callable[[Any, Any], None] | None = 
         # the controller's side sonars sit at the front corners, angled off the nose (the agent's
         # intrusion option): the virtual car is built as its config describes it
         world.sonars = SonarArray(world.sonars.params, corner_mounts(heading, world.ego.params.width_m))
+    opts = _with_misconfig(opts, out)
     run = _run_realtime if opts.realtime else _run_lockstep
     return run(opts, sc, seed, duration, out, world, on_start, progress)
+
+
+def _with_misconfig(opts: BenchOptions, out: pathlib.Path) -> BenchOptions:
+    """A misconfig fault is a daemon config in force from the start (case VALUE of
+    sim_bench.misconfig over the run's own config): written next to the run's files."""
+    import dataclasses
+
+    from sim_bench import misconfig
+
+    mis = [f for f in opts.faults if f.kind == "misconfig"]
+    if not mis:
+        return opts
+    if len(mis) > 1:
+        raise BenchError("misconfig: one case per run")
+    path = misconfig.write_config(mis[0].value, opts.daemon_config, out / "daemon-misconfig.toml")
+    return dataclasses.replace(opts, daemon_config=path)
 
 
 TRUTH_FULL_RATE_MAX = 20000   # truth samples kept at the full rate; longer runs keep every 10th
@@ -802,11 +924,13 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     k = 0
     t_loop0 = time.perf_counter()
     try:
-        daemon = LockstepDaemon(opts, cables, clock, log_path, world)
-        faults = _FaultPlan(opts.faults, rig, daemon, event, world, cables, clock)
         watch = _SafetyWatch(cables, clock, rig.command_timeout_s()) if opts.faults else None
-        if watch is not None:
-            loop.monitor = watch
+        blind = _blind_watch(world, cables, clock, opts.period_s)
+        loop.monitor = _monitors(loop, watch, blind)
+        faults = _FaultPlan(opts.faults, rig, None, event, world, cables, clock, seed=seed,
+                            commands=watch.commands if watch is not None else None)
+        daemon = LockstepDaemon(opts, cables, clock, log_path, world)
+        faults.daemon = daemon
         period = opts.period_s
         started_logged = False
         tick, host_pending = loop.tick, cables.host_pending
@@ -855,7 +979,8 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
         rig.close()
     result = _finish(opts, sc, seed, out, log_path, world, loop.samples(), loop.started, rig.mode, "virtual",
                      event.items, stream,
-                     counters, command_timeout, brake_edges, rc, daemon.stderr_text() if daemon else "", 0)
+                     counters, command_timeout, brake_edges, rc, daemon.stderr_text() if daemon else "", 0,
+                     driven_blind=blind.report())
     result.wall_s = {"loop": t_loop1 - t_loop0, "finish": time.perf_counter() - t_loop1, "bench_s": k * opts.period_s}
     return result
 
@@ -893,7 +1018,7 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
         event("start", f"{rig.mode} boards, real time, armed after {physics.started_wall - event.t0:.2f} s")
         if on_start is not None:
             on_start(physics, daemon)
-        faults = _FaultPlan(opts.faults, rig, daemon, event, world)
+        faults = _FaultPlan(opts.faults, rig, daemon, event, world, seed=seed)
         next_flush = time.monotonic()
         while not physics.finished.is_set():
             if time.monotonic() >= next_flush:
@@ -927,7 +1052,7 @@ def _run_realtime(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
 def _finish(opts: BenchOptions, sc: Scenario, seed: int, out: pathlib.Path, log_path: pathlib.Path,
             world: World, truth: list[TruthSample], started: float | None, mode: str, clock: str, events: list[dict[str, Any]],
             stream: TruthStream | None, counters: dict[str, Any], command_timeout: float, brake_edges: list[float] | None, rc: int | None,
-            err: str, overruns: int) -> BenchResult:
+            err: str, overruns: int, driven_blind: dict[str, Any] | None = None) -> BenchResult:
     """Truth, summary.json and plots, the same for both clocks."""
     truth_path = out / "truth.csv"
     if stream is not None:
@@ -943,7 +1068,8 @@ def _finish(opts: BenchOptions, sc: Scenario, seed: int, out: pathlib.Path, log_
         # host_time_s + offset = scenario time
         offset = float(log.meta["monotonic_origin_s"]) - started
     summary = summarise(truth, log, scenario=sc.name, seed=seed, mode=mode, events=events, log_offset_s=offset,
-                        impact_speed_mps=world.impact_speed, impact_object=world.impact_object)
+                        impact_speed_mps=world.impact_speed, impact_object=world.impact_object,
+                        driven_blind=driven_blind)
     summary["clock"] = clock
     summary["log_offset_s"] = round(offset, 6)
     summary["board_counters"] = counters
@@ -998,8 +1124,71 @@ def _inject(f: Fault, rig: Rig, daemon: Any, event: Callable[..., None], cables:
         rig.close_thalamus()
         event(kind, "the thalamus's cable was pulled")
         return "reenumerate_thalamus" if f.value > 0 else None
+    if kind == "misconfig":
+        from sim_bench.misconfig import case
+
+        event(kind, f"case {int(f.value)}: {case(f.value).name}, in force since the start")
+        return None
     event(kind, rig.fault(kind, f.value, clock()))
     return None
+
+
+class _RogueHost:
+    """rogue_host: the daemon is gone and a host commands DRIVE at full throttle at 30 Hz on the motor
+    cable, with valid, increasing command and frame sequence numbers, whatever the sonar says."""
+
+    PERIOD_S = 1.0 / 30.0
+
+    def __init__(self, cables: Any, start_seq: int, until: float | None) -> None:
+        self.cables, self.until = cables, until
+        self.seq = start_seq & 0xFFFF
+        self.next_t: float | None = None
+        self.sent = 0
+
+    def step(self, now: float) -> bool:
+        """Sends what is due; False when it is over."""
+        from eeec import protocol as P
+
+        if self.until is not None and now >= self.until:
+            return False
+        if self.next_t is None or now >= self.next_t:
+            wire = self.cables.current("motor")
+            if wire is not None and wire.connected:
+                msg = P.MotorCommand(command_seq=self.seq, mode=P.MotorMode.DRIVE, throttle_permille=1000,
+                                     brake_level=0)
+                wire.host_write(P.encode(msg, self.seq & 0xFF))
+                self.sent += 1
+            self.seq = (self.seq + 1) & 0xFFFF
+            self.next_t = now + self.PERIOD_S if self.next_t is None else self.next_t + self.PERIOD_S
+        return True
+
+
+class _ByteFlood:
+    """byte_flood: random bytes at the line's full byte rate on the host->motor line (seeded)."""
+
+    def __init__(self, cables: Any, seed: int, start: float, until: float | None) -> None:
+        import numpy as np
+
+        from sim_bench.vlink import LINE_BYTES_PER_S
+
+        self.cables, self.until, self.rate = cables, until, LINE_BYTES_PER_S
+        self.rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(17,)))
+        self.last = start
+        self.owed = 0.0
+        self.sent = 0
+
+    def step(self, now: float) -> bool:
+        end = now if self.until is None else min(now, self.until)
+        self.owed += self.rate * max(0.0, end - self.last)
+        self.last = end
+        n = int(self.owed)
+        if n:
+            self.owed -= n
+            wire = self.cables.current("motor")
+            if wire is not None and wire.connected:
+                wire.host_write(self.rng.integers(0, 256, n, dtype="uint8").tobytes())
+                self.sent += n
+        return self.until is None or now < self.until
 
 
 def run_seed(base: BenchOptions, seed: int) -> dict[str, Any]:

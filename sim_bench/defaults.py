@@ -25,5 +25,21 @@ FAULTS = {
     "sonar_crosstalk": "VALUE of the front pings (a share) hear the neighbouring transducer's burst "
                        "(an echo at 0.05-0.3 m)",
     "encoder_lost": "the wheel encoder stops sending ticks (a broken wire)",
+    "sonar_deaf": "the front transducer hears nothing: every ping answers with the HC-SR04's no-target pulse "
+                  "(~38 ms, status no_target); VALUE 1: deaf from power-on (before the boards boot), "
+                  "0: from S on",
+    "sonar_frozen": "the front value stops changing: every ping from S on gives the echo of the last ping "
+                    "before S",
+    "rogue_host": "the host goes rogue: the daemon stops and a host commands DRIVE at full throttle at 30 Hz "
+                  "with valid, increasing sequence numbers, whatever the sonar says; for VALUE s if > 0, "
+                  "else to the end (only the motor board's envelope can stop the car)",
+    "misconfig": "the daemon runs with case VALUE of sim_bench.misconfig (one setting at its minimum or "
+                 "maximum) from the start; S only marks the event",
+    "hang_motor": "the motor board's main loop stops (its pins hold what they drove); its watchdog resets it "
+                  "after the watchdog period (WDTO_250MS in the sketch)",
+    "hang_thalamus": "the thalamus's main loop stops (no pings, no frames); its watchdog resets it after the "
+                     "watchdog period (WDTO_250MS in the sketch)",
+    "byte_flood": "random bytes at the line's full byte rate on the host->motor line, besides the host's "
+                  "frames, for VALUE s (0: to the end)",
 }
 FAULT_KINDS = tuple(FAULTS)

@@ -3,9 +3,11 @@
 `SonarFault` wraps the thalamus emulation's sonar model (`ThalamusBoard.sense_fault`): a
 stuck sensor's echo line rises at a ping and never falls again (status TIMEOUT to the board
 emulation: the line stays high), a dead one never answers, a ghost hears an echo at a random
-range, crosstalk hears the neighbouring transducer's burst almost at once. (A sensor that
-freezes at a plausible distance is not modelled: one sonar cannot tell it from a leader
-holding the gap; see docs/reliability.md.) Draws come from a stream of their own, so a fault does not shift the
+range, crosstalk hears the neighbouring transducer's burst almost at once; a deaf one hears
+nothing and answers every ping with the HC-SR04's no-target pulse (~38 ms: status
+OUT_OF_RANGE with no echo to the board emulation, which classifies it as no_target); a
+frozen one repeats the echo of its last ping before the fault (a plausible distance that
+stops changing). Draws come from a stream of their own, so a fault does not shift the
 scenario's sonar noise.
 
 `CommandWatch` decodes what actually reaches the motor board (after the wire's faults) and
@@ -32,19 +34,29 @@ def _echo(reading: SonarReading, distance_m: float) -> SonarReading:
 
 
 class SonarFault:
-    KINDS = ("stuck", "dead", "ghost", "crosstalk")
+    KINDS = ("stuck", "dead", "ghost", "crosstalk", "deaf", "frozen")
 
     def __init__(self, kind: str, sensor: int = 0, rate: float = 0.0, max_range_m: float = 5.0,
-                 rng: np.random.Generator | None = None) -> None:
+                 rng: np.random.Generator | None = None, held: SonarReading | None = None) -> None:
         if kind not in self.KINDS:
             raise ValueError(f"sonar fault {kind!r}: one of {', '.join(self.KINDS)}")
         self.kind, self.sensor, self.rate, self.max_range_m = kind, sensor, rate, max_range_m
         self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.held = held          # frozen: the reading every later ping repeats (None: the first one seen)
         self.hits = 0
 
     def __call__(self, sensor: int, reading: SonarReading) -> SonarReading:
         if sensor != self.sensor:
             return reading
+        if self.kind == "deaf":
+            # nothing heard: the HC-SR04 still raises its echo line for its ~38 ms no-target pulse
+            self.hits += 1
+            return dataclasses.replace(reading, status=SonarStatus.OUT_OF_RANGE, distance_m=None, echo_us=0)
+        if self.kind == "frozen":
+            if self.held is None:
+                self.held = reading
+            self.hits += 1
+            return dataclasses.replace(self.held, t=reading.t, true_range_m=reading.true_range_m)
         if self.kind == "stuck":
             self.hits += 1
             return dataclasses.replace(reading, status=SonarStatus.TIMEOUT, distance_m=None, echo_us=0)
@@ -83,3 +95,36 @@ class CommandWatch:
     def reset(self) -> None:
         """The board rebooted: its command stream starts again."""
         self._seq = None
+
+
+# ---------------------------------------------------------------- a hung main loop
+
+_WDTO_S = {"15MS": 0.015, "30MS": 0.030, "60MS": 0.060, "120MS": 0.120, "250MS": 0.250, "500MS": 0.500,
+           "1S": 1.0, "2S": 2.0, "4S": 4.0, "8S": 8.0}
+
+
+def watchdog_period_s(role: str) -> float:
+    """The watchdog period the board's sketch sets (`wdt_enable(WDTO_...)` in firmware/ROLE/main.cpp).
+
+    The real ATmega2560 watchdog runs on its own 128 kHz oscillator: WDTO_250MS is 250 ms nominal
+    (the datasheet's typical time-out at 5 V; the oscillator drifts by some per cent with voltage
+    and temperature). A loop that stops calling wdt_reset() is reset that long after its last call;
+    the reset makes every pin an input (the motor driver's inputs fall to their pull-downs), the
+    boot loader runs, then setup() starts the board in failsafe."""
+    import pathlib
+    import re
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "firmware" / role / "main.cpp"
+    m = re.search(r"wdt_enable\(\s*WDTO_(\w+)\s*\)", path.read_text())
+    if m is None or m.group(1) not in _WDTO_S:
+        raise ValueError(f"{path}: no wdt_enable(WDTO_...) found: the {role} board has no watchdog to emulate")
+    return _WDTO_S[m.group(1)]
+
+
+def watchdog_reset(board: Any) -> None:
+    """An emulated board's watchdog reset: what came in while it hung is lost (the UART's receive
+    buffer does not survive a reset), then it boots with reset cause watchdog."""
+    port = getattr(board, "port", None)
+    if port is not None and port.is_open:
+        port.read()
+    board.reboot(P.ResetCause.WATCHDOG)

@@ -146,7 +146,8 @@ def scenario_ticks(log: RunLog, offset_s: float, end_s: float | None = None) -> 
 
 def summarise(truth: Sequence[TruthSample], log: RunLog | None, *, scenario: str = "", seed: int | None = None,
               mode: str = "emulated", events: Iterable[dict[str, Any]] = (), log_offset_s: float = 0.0,
-              impact_speed_mps: float | None = None, impact_object: str | None = None) -> dict[str, Any]:
+              impact_speed_mps: float | None = None, impact_object: str | None = None,
+              driven_blind: dict[str, Any] | None = None) -> dict[str, Any]:
     """The summary dict printed by `eeec bench` (the --json keys first).
 
     `impact_speed_mps` / `impact_object`: the World's record of the first contact (the ego's
@@ -154,7 +155,10 @@ def summarise(truth: Sequence[TruthSample], log: RunLog | None, *, scenario: str
     from that step on the ego is held behind the object).
 
     `log_offset_s` maps the daemon's host_time_s to scenario time; only ticks of the
-    scenario (after the start, before the end) count for levels, rules and periods."""
+    scenario (after the start, before the end) count for levels, rules and periods.
+
+    `driven_blind`: the bench's driven-blind count (`sim_bench.driven_blind.DrivenBlindWatch.report`:
+    steps, seconds, periods), kept as `summary["driven_blind"]` (virtual time only)."""
     gaps = [s.gap_m for s in truth if s.gap_m is not None]
     ttcs = [s.ttc_s for s in truth if s.ttc_s is not None]
     decels = decelerations(truth)
@@ -222,6 +226,8 @@ def summarise(truth: Sequence[TruthSample], log: RunLog | None, *, scenario: str
         "level_entry": level_entry,
         "bench_events": list(events),
     }
+    if driven_blind is not None:
+        out["driven_blind"] = driven_blind
     if log is not None and not log.has("level"):
         # not an EEEC_Agent: no fear levels, rules or learned periods to report
         for key in EEEC_SUMMARY_KEYS:
@@ -272,6 +278,11 @@ def format_summary(s: dict[str, Any]) -> str:
             lines.append(f"link {role:<8} ok {c['ok']}  crc errors {c['crc_errors']}  seq gaps {c['seq_gaps']}")
     if link.get("events"):
         lines.append("daemon events " + ", ".join(f"{k} x{v}" for k, v in sorted(link["events"].items())))
+    blind = s.get("driven_blind")
+    if blind is not None:
+        first = "" if blind["first_t_s"] is None else f", first at {blind['first_t_s']:.2f} s"
+        lines.append(f"driven blind  {blind['steps']} steps ({blind['s']:.3f} s){first}: PWM above 0 inside the "
+                     f"stopping distance with no fresh front reading showing the object")
     for e in s.get("bench_events", []):
         lines.append(f"bench event   {e.get('t_s', 0):.2f}s {e.get('name')} {e.get('detail', '')}")
     return "\n".join(lines)

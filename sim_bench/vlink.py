@@ -56,6 +56,8 @@ class Wire:
         self._owed = {"to_board": 0.0, "to_host": 0.0}      # garbage bytes due at the next gap
         # what a watcher sees arrive at the board end (after the faults): see `watch_board`
         self.board_rx_watch: "Callable[[bytes], None] | None" = None
+        # what a watcher sees the board put out (before the faults): see `watch_board_tx`
+        self.board_tx_watch: "Callable[[bytes], None] | None" = None
 
     def _flip(self, data: bytes, way: str) -> bytes:
         if self.corrupt <= 0.0 or not data:
@@ -126,6 +128,8 @@ class Wire:
             self.board_rx_watch(data)
 
     def board_write(self, data: bytes) -> None:
+        if self.board_tx_watch is not None and data:
+            self.board_tx_watch(data)
         self.to_host += self._faulted(data, "to_host")
 
     @staticmethod
@@ -253,6 +257,7 @@ class Cables:
         self.faults = {k: 0.0 for k in self.FAULTS}
         self.names: dict[str, str] = {}          # role -> the device name it has now
         self.watchers: dict[str, Callable[[bytes], None]] = {}
+        self.tx_watchers: dict[str, Callable[[bytes], None]] = {}
 
     @property
     def corrupt(self) -> float:
@@ -268,6 +273,7 @@ class Cables:
         for k, v in self.faults.items():
             setattr(wire, k, v)
         wire.board_rx_watch = self.watchers.get(role)
+        wire.board_tx_watch = self.tx_watchers.get(role)
         self._wires[role] = wire
         self.names[role] = name or self.path(role)
         return wire
@@ -293,6 +299,13 @@ class Cables:
         wire = self._wires.get(role)
         if wire is not None:
             wire.board_rx_watch = fn
+
+    def watch_board_tx(self, role: str, fn: Callable[[bytes], None]) -> None:
+        """`fn(bytes)` sees what the board of `role` puts out (before the faults), on every wire."""
+        self.tx_watchers[role] = fn
+        wire = self._wires.get(role)
+        if wire is not None:
+            wire.board_tx_watch = fn
 
     def unplug(self, role: str) -> None:
         wire = self._wires.get(role)

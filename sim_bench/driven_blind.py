@@ -1,0 +1,114 @@
+"""Driven blind, from the ground truth: the campaign's unsafe state that a deaf sensor cannot hide.
+
+A bench step is *driven blind* when
+- the motor board drove the wheels (PWM above 0) during the step,
+- the true gap to the nearest in-path object (the World's) is below the stopping distance at
+  the ego's true speed: v * (REACTION_S + the platform's dead time and brake lag)
+  + v^2 / (2 * the platform's full brake, capped by the road's grip), and
+- no fresh valid front reading shows the object: no SonarReadings with the front's fresh bit
+  and status ok, within FRESH_S, whose distance is at most the true gap (at its arrival) plus a
+  tolerance for the median filter's lag and the echo's flight (`shows`).
+
+The front readings are decoded from the bytes the thalamus puts out (before any line fault),
+so the count is the sensor's and the physics', never the daemon's or the motor board's own
+belief. A run's count is in its summary (`summary["driven_blind"]`) and the campaign's rows.
+"""
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from eeec import protocol as P
+
+G = 9.81
+REACTION_S = 0.1        # stated reaction time: one front ping period (the newest reading may be this old)
+FRESH_DEFAULT_MS = 150  # the envelope's bound on the front reading's age (EEEC_FRONT_STALE_MS when defined)
+TOL_M = 0.05            # sonar noise and quantisation
+TOL_LAG_S = 0.2         # the median of 3 front pings lags by about one ping period, plus the echo's flight
+TOL_REL = 0.03
+MAX_PERIODS = 50        # periods kept in the summary
+
+
+def fresh_s() -> float:
+    """The freshness bound: the firmware's EEEC_FRONT_STALE_MS if the build defines it, else 150 ms."""
+    from sim_bench import fwlogic
+
+    try:
+        return fwlogic.build_constant("EEEC_FRONT_STALE_MS") / 1000.0
+    except fwlogic.FwLogicError:
+        return FRESH_DEFAULT_MS / 1000.0
+
+
+def stopping_distance(v: float, delay_s: float, decel: float) -> float:
+    """Distance to stop from v (m/s): the delay at v, then full braking."""
+    v = max(v, 0.0)
+    return v * delay_s + v * v / (2.0 * decel)
+
+
+def shows(distance_m: float, gap_m: float, speed_mps: float) -> bool:
+    """Whether a front reading of `distance_m` shows an object at true gap `gap_m` (or nearer)."""
+    return distance_m <= gap_m + TOL_M + TOL_LAG_S * max(speed_mps, 0.0) + TOL_REL * gap_m
+
+
+class DrivenBlindWatch:
+    """Fed the thalamus's output bytes (`on_thalamus_bytes`) and each scenario step's truth sample
+    (`step`); counts the driven-blind steps and their periods (scenario time)."""
+
+    def __init__(self, params: Any, mu: float, period_s: float, clock: Callable[[], float],
+                 fresh: float | None = None, reaction_s: float = REACTION_S) -> None:
+        self.clock = clock
+        self.decel = min(float(params.brake_decel_max_mps2), mu * G)
+        self.delay_s = reaction_s + float(params.dead_time_s) + float(params.brake_lag_s)
+        self.reaction_s = reaction_s
+        self.fresh_s = fresh_s() if fresh is None else fresh
+        self.period_s = period_s
+        self.decoder = P.Decoder()
+        self._pending: list[float] = []      # front distances (m) decoded since the last step
+        self.seen_t: float | None = None     # bench time of the newest fresh front reading showing the object
+        self.front_readings = 0
+        self.steps = 0
+        self.periods: list[list[float]] = []
+        self._open: list[float] | None = None
+        self._last_t: float | None = None
+
+    def on_thalamus_bytes(self, data: bytes) -> None:
+        for frame in self.decoder.feed(data):
+            msg = frame.message
+            if isinstance(msg, P.SonarReadings) and int(msg.fresh_mask) & int(P.SonarMask.FRONT) \
+                    and msg.front_status == P.SonarStatus.OK:
+                self._pending.append(msg.front_mm / 1000.0)
+
+    def step(self, now: float, t_s: float, gap_m: float | None, speed_mps: float, pwm_permille: int) -> None:
+        if self._pending:
+            self.front_readings += len(self._pending)
+            if gap_m is not None and any(shows(d, gap_m, speed_mps) for d in self._pending):
+                self.seen_t = now
+            self._pending.clear()
+        blind = (pwm_permille > 0 and gap_m is not None
+                 and gap_m < stopping_distance(speed_mps, self.delay_s, self.decel)
+                 and (self.seen_t is None or now - self.seen_t > self.fresh_s))
+        if blind:
+            self.steps += 1
+            if self._open is None:
+                self._open = [round(t_s, 3), round(t_s, 3)]
+            self._open[1] = round(t_s + self.period_s, 3)
+        elif self._open is not None:
+            self._close()
+        self._last_t = t_s
+
+    def _close(self) -> None:
+        if self._open is not None:
+            if len(self.periods) < MAX_PERIODS:
+                self.periods.append(self._open)
+            self._open = None
+
+    def report(self) -> dict[str, Any]:
+        self._close()
+        return {"steps": self.steps, "s": round(self.steps * self.period_s, 4),
+                "first_t_s": self.periods[0][0] if self.periods else None, "periods": list(self.periods),
+                "reaction_s": self.reaction_s, "delay_s": round(self.delay_s, 4), "decel_mps2": round(self.decel, 3),
+                "fresh_s": self.fresh_s, "front_readings": self.front_readings}
+
+
+def blind_after(periods: list[list[float]], t: float) -> float:
+    """Driven-blind seconds at or after scenario time t, from a run's periods."""
+    return sum(max(0.0, b - max(a, t)) for a, b in periods)
