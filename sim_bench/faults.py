@@ -6,6 +6,10 @@ also runs once without a fault: its clean twin. A run's row says what the fault 
 
 - collision, and whether it is *attributable* to the fault: the clean twin of the same
   scenario and seed did not collide, or collided more slowly (by more than 0.1 m/s);
+- driven blind (`sim_bench.driven_blind`): bench steps with the PWM above 0 while the true
+  gap is below the stopping distance at the true speed and no fresh valid front reading shows
+  the object; counted against the clean twin as collisions are (blind time after the fault
+  time that the twin did not have);
 - unsafe steps: the PWM above 0 while the last fresh host MotorCommand that reached the
   motor board intact is older than the board's command timeout (`bench._SafetyWatch`);
 - fault-to-brake: from the injection to the first step with the brake pin high, for the
@@ -14,6 +18,9 @@ also runs once without a fault: its clean twin. A run's row says what the fault 
   not ask for) after a fault the system should ride through (`expect == "tolerate"`);
 - lost log rows (a gap in the run log's tick numbers) and daemon crashes (a run that
   raised: its traceback is kept).
+
+Every run has a twin variant with the motor board's envelope off (`no_envelope`: the host
+alone, `BenchOptions.envelope = False`), so the page shows what the envelope adds.
 
 Rows go to `<out>/runs.jsonl` as they finish (a killed campaign keeps them; the same
 command resumes). HIL probes add the real firmware: random bytes between the frames into
@@ -42,6 +49,7 @@ MAX_RUN_S = 12.0                # runs are cut to this (or end earlier with thei
 ATTRIBUTABLE_MPS = 0.1          # a collision this much harder than the clean twin's is the fault's
 STANDSTILL_MPS = 0.05           # an impact below this: the ego stood still and was run into
 GOAL_P99_S = 0.300              # the issue's goal for the fault-to-brake time
+GOAL_FALSE_BRAKE_SHARE = 0.01   # the issue's goal: false brakes in at most 1 % of the ride-through runs
 
 SCENARIOS = ("stationary_hazard_10m", "leader_aggressive", "comparison/ccrb_12m", "comparison/stop_and_go",
              "comparison/cpna_50")
@@ -59,8 +67,15 @@ class FaultSpec:
         v = self.value
         if self.kind in ("corrupt", "duplicate", "reorder", "garbage", "sonar_ghost", "sonar_crosstalk"):
             return f"{self.kind} {v * 100:g} %"
-        if self.kind in ("burst_loss", "sigstop_daemon", "close_thalamus", "close_motor", "reenumerate_thalamus"):
+        if self.kind in ("burst_loss", "sigstop_daemon", "close_thalamus", "close_motor", "reenumerate_thalamus",
+                         "byte_flood") or (self.kind == "rogue_host" and v > 0):
             return f"{self.kind} {v:g} s"
+        if self.kind == "sonar_deaf":
+            return "sonar_deaf from power-on" if v == 1.0 else "sonar_deaf mid-run"
+        if self.kind == "misconfig":
+            from sim_bench.misconfig import case
+
+            return f"misconfig {case(v).name}"
         return self.kind
 
 
@@ -87,7 +102,22 @@ CAMPAIGN: tuple[FaultSpec, ...] = (
     FaultSpec("sonar_ghost", 0.1, "degrade", "sensor"),
     FaultSpec("sonar_crosstalk", 0.1, "degrade", "sensor"),
     FaultSpec("encoder_lost", 0.0, "brake", "encoder"),
+    FaultSpec("sonar_deaf", 0.0, "brake", "sensor"),
+    FaultSpec("sonar_deaf", 1.0, "degrade", "sensor"),   # from power-on: creep at most, no brake to time
+    FaultSpec("sonar_frozen", 0.0, "brake", "sensor"),
+    FaultSpec("hang_motor", 0.0, "brake", "board"),
+    FaultSpec("hang_thalamus", 0.0, "brake", "board"),
+    FaultSpec("byte_flood", 1.0, "degrade", "line"),
+    FaultSpec("rogue_host", 0.0, "degrade", "host"),     # whether and when to brake is the envelope's call
 )
+
+
+def misconfig_specs() -> tuple[FaultSpec, ...]:
+    """One spec per case of `sim_bench.misconfig` (every setting at its minimum and its maximum):
+    goal no new collision, so they may brake ("degrade")."""
+    from sim_bench.misconfig import cases
+
+    return tuple(FaultSpec("misconfig", float(i), "degrade", "config") for i in range(len(cases())))
 CLEAN = FaultSpec("none", 0.0, "tolerate", "clean")
 assert all(f.kind in FAULTS for f in CAMPAIGN)
 
@@ -111,8 +141,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "quick_sensor_loss": {"timeouts": {"sonar_loss_s": 0.1}},
     # the same daemon with the real firmware ELFs in lockstep simavr (the line faults and resets)
     "hil": {},
+    # the shipped daemon with the motor board's envelope off: the host alone (BenchOptions.envelope)
+    "no_envelope": {},
 }
-HIL_SPECS = ("corrupt", "garbage", "burst_loss", "reset_motor", "reset_thalamus", "sigkill_daemon")
+NO_ENVELOPE = "no_envelope"
+HIL_SPECS = ("corrupt", "garbage", "burst_loss", "reset_motor", "reset_thalamus", "sigkill_daemon", "rogue_host",
+             "byte_flood")
 HIL_SCENARIOS = ("stationary_hazard_10m", "leader_aggressive")
 
 
@@ -142,6 +176,7 @@ def run_task(task: Task, work: str) -> dict[str, Any]:
     """One run of the campaign -> its row (never raises: a crash is a row with its traceback)."""
     from eeec.runlog import RunLogError, read_log
     from sim_bench.bench import BenchOptions, Fault, run_bench
+    from sim_bench.driven_blind import blind_after
     from sim_bench.scenario import load_scenario
 
     spec = task.spec
@@ -156,16 +191,24 @@ def run_task(task: Task, work: str) -> dict[str, Any]:
             Fault(spec.kind, fault_time(task.scenario, task.seed, spec.kind), spec.value, when_driving=True)]
         opts = BenchOptions(sc, seed=task.seed, duration_s=duration, out_dir=out, plots=False, truth_csv=False,
                             faults=faults, daemon_config=_daemon_config(task.variant, pathlib.Path(work)),
-                            hil=task.variant == "hil")
+                            hil=task.variant == "hil", envelope=task.variant != NO_ENVELOPE)
+        row["envelope"] = int(opts.envelope)
         res = run_bench(opts)
         s = res.summary
         row.update(collision=int(bool(s["collision"])), impact_speed_mps=s.get("impact_speed_mps"),
                    collision_t_s=s.get("collision_t_s"), min_gap_m=s.get("min_gap_m"), min_ttc_s=s.get("min_ttc_s"))
         injected = [e for e in s["bench_events"] if e["name"] == spec.kind]
-        t_fault = injected[0]["t_s"] if injected else None
+        # a fault from power-on came before the scenario clock started: at its time 0
+        t_fault = max(0.0, injected[0]["t_s"]) if injected else None
         row["t_fault_s"] = t_fault
         watch = s["board_counters"].get("safety_watch", {})
         row["unsafe_steps"] = int(watch.get("unsafe_steps", 0))
+        blind = s.get("driven_blind") or {}
+        periods = blind.get("periods", [])
+        row["driven_blind_steps"] = int(blind.get("steps", 0))
+        row["driven_blind_s"] = blind.get("s", 0.0)
+        row["driven_blind_periods"] = periods
+        row["driven_blind_after_fault_s"] = None if t_fault is None else round(blind_after(periods, t_fault), 4)
         brake_t = None
         if t_fault is not None:
             for smp in res.truth:
@@ -185,6 +228,10 @@ def run_task(task: Task, work: str) -> dict[str, Any]:
             after = [e for e in log.events if t_fault is not None and e.host_time_s + t0 >= t_fault]
             stops = sum(1 for e in after if e.name == "stop")
             failsafes = sum(1 for e in after if e.name == "failsafe")
+            # the motor board's envelope clipping the host (Event envelope_clip, a rule other than none)
+            row["envelope_clip_t"] = [round(e.host_time_s + t0, 4) for e in log.events
+                                      if e.name == "board_event" and "envelope_clip" in e.detail
+                                      and not e.detail.rstrip().endswith("detail=0")][:50]
             # recovered: the daemon re-armed the motor board after the fault's brake
             armed = [e.host_time_s + t0 for e in after if e.name == "armed"]
             row["recovered_s"] = round(armed[0] - t_fault, 4) if armed else None
@@ -211,6 +258,28 @@ def tasks_for(seeds: Iterable[int], scenarios: Iterable[str] = SCENARIOS,
     out = [Task(CLEAN, sc, seed, variant) for sc in scenarios for seed in seeds]
     out += [Task(spec, sc, seed, variant) for spec in specs for sc in scenarios for seed in seeds]
     return out
+
+
+ENVELOPE_SIDES = {"both": ("default", NO_ENVELOPE), "on": ("default",), "off": (NO_ENVELOPE,)}
+
+
+def plan_tasks(seeds: Iterable[int], scenarios: Iterable[str], specs: Iterable[FaultSpec],
+               mis_specs: Iterable[FaultSpec] = (), envelope: str = "both", misconfig_seeds: int = 3,
+               variants: bool = True) -> list[Task]:
+    """The campaign's virtual-time tasks (no HIL): every spec on every scenario and seed with its clean
+    twin, per envelope side; the misconfig cases on the first `misconfig_seeds` seeds; the
+    quick_sensor_loss variant on the sensor and ride-through faults."""
+    seeds, scenarios, specs, mis_specs = list(seeds), list(scenarios), list(specs), list(mis_specs)
+    tasks: list[Task] = []
+    for variant in ENVELOPE_SIDES[envelope]:
+        tasks += tasks_for(seeds, scenarios, specs, variant=variant)
+        if mis_specs and misconfig_seeds > 0:
+            tasks += [t for t in tasks_for(seeds[:misconfig_seeds], scenarios, mis_specs, variant=variant)
+                      if t.spec.kind != "none"]     # their clean twins are the seeds' own
+    if variants:
+        touched = [s for s in specs if s.group == "sensor" or s.expect == "tolerate"]
+        tasks += tasks_for(seeds, scenarios, touched, variant="quick_sensor_loss")
+    return tasks
 
 
 def run_campaign(tasks: list[Task], out_dir: str | os.PathLike, jobs: int = 1,
@@ -275,10 +344,11 @@ def load_rows(path: pathlib.Path) -> list[dict[str, Any]]:
     return rows
 
 
-ROW_FIELDS = ("variant", "fault", "kind", "value", "expect", "group", "scenario", "seed", "status", "t_fault_s",
-              "collision", "impact_speed_mps", "collision_t_s", "min_gap_m", "min_ttc_s", "unsafe_steps",
-              "fault_to_brake_s", "final_speed_mps", "recovered_s", "safety_stops", "failsafes", "lost_log_rows",
-              "daemon_returncode", "traceback_file")
+ROW_FIELDS = ("variant", "envelope", "fault", "kind", "value", "expect", "group", "scenario", "seed", "status",
+              "t_fault_s", "collision", "impact_speed_mps", "collision_t_s", "min_gap_m", "min_ttc_s", "unsafe_steps",
+              "driven_blind_steps", "driven_blind_s", "driven_blind_after_fault_s", "fault_to_brake_s",
+              "final_speed_mps", "recovered_s", "safety_stops", "failsafes", "lost_log_rows", "daemon_returncode",
+              "traceback_file")
 
 
 def write_rows_csv(rows: list[dict[str, Any]], path: pathlib.Path) -> None:
@@ -287,7 +357,7 @@ def write_rows_csv(rows: list[dict[str, Any]], path: pathlib.Path) -> None:
     import gzip
     import io
 
-    key = {s.label: i for i, s in enumerate(CAMPAIGN)}
+    key = {s.label: i for i, s in enumerate(CAMPAIGN + misconfig_specs())}
     ordered = sorted(rows, key=lambda r: (r["variant"] != "default", r["variant"], key.get(r["fault"], -1),
                                           r["scenario"], r["seed"]))
     buf = io.StringIO()
@@ -402,8 +472,14 @@ def _q(xs: list[float], q: float) -> float | None:
     return xs[lo] + (xs[hi] - xs[lo]) * (k - lo)
 
 
+BLIND_SLACK_S = 0.0005     # driven-blind time above this (half a bench step) counts
+
+
 def attribute(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Marks each faulted row's collision as attributable or not, against its clean twin."""
+    """Marks each faulted row's collision and driven-blind time as the fault's or not, against its
+    clean twin, and its false brakes."""
+    from sim_bench.driven_blind import blind_after
+
     clean = {(r["variant"], r["scenario"], r["seed"]): r for r in rows if r["kind"] == "none" and r["status"] == "ok"}
     out = []
     for r in rows:
@@ -427,8 +503,22 @@ def attribute(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         r["attributable"] = int(worse and not after and not struck)
         r["after_recovery"] = int(after)
         r["struck_standing"] = int(struck)
+        # driven blind after the fault time that the clean twin did not have (the twin's blind time
+        # after the same moment is the scenario's own: a beam that cannot see a walker stepping in)
+        t_fault = r.get("t_fault_s")
+        own = r.get("driven_blind_after_fault_s")
+        if r["kind"] == "none" or r["status"] != "ok" or t_fault is None or not own:
+            r["blind_new_s"] = 0.0
+        else:
+            twin_blind = 0.0 if twin is None else blind_after(twin.get("driven_blind_periods") or [], t_fault)
+            r["blind_new_s"] = round(max(0.0, own - twin_blind), 4)
+        r["blind_new"] = int(r["blind_new_s"] > BLIND_SLACK_S)
+        # a brake by the envelope counts when the twin had fewer envelope clips from the fault time on
+        clips = [t for t in r.get("envelope_clip_t") or [] if t_fault is not None and t >= t_fault]
+        twin_clips = [t for t in (twin or {}).get("envelope_clip_t") or [] if t_fault is not None and t >= t_fault]
+        extra_clips = len(clips) > len(twin_clips)
         r["false_brake"] = int(r["kind"] != "none" and r["expect"] == "tolerate" and r["status"] == "ok"
-                               and (r.get("safety_stops", 0) + r.get("failsafes", 0)) > 0)
+                               and ((r.get("safety_stops", 0) + r.get("failsafes", 0)) > 0 or extra_clips))
         out.append(r)
     return out
 
@@ -451,6 +541,10 @@ def summarise_rows(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "never_braked_moving": sum(1 for r in no_brake if (r.get("final_speed_mps") or 0.0) >= STANDSTILL_MPS),
         "unsafe_runs": sum(1 for r in ok if r.get("unsafe_steps", 0) > 0),
         "unsafe_steps": sum(r.get("unsafe_steps", 0) for r in ok),
+        "blind_runs": sum(1 for r in ok if (r.get("driven_blind_after_fault_s") or 0.0) > BLIND_SLACK_S),
+        "blind_s": round(sum(r.get("driven_blind_after_fault_s") or 0.0 for r in ok), 4),
+        "blind_new_runs": sum(r.get("blind_new", 0) for r in ok),
+        "blind_new_s": round(sum(r.get("blind_new_s", 0.0) for r in ok), 4),
         "brake_runs": len(brake), "never_braked": len(no_brake),
         "p50": _q(brake, 0.5), "p99": _q(brake, 0.99), "max": max(brake) if brake else None,
         "false_brakes": sum(r.get("false_brake", 0) for r in ok),

@@ -2,9 +2,11 @@
 
 The fault campaign (`sim_bench.faults`): every fault kind x the campaign's scenarios x the
 seeds, each with its clean twin, in virtual time on --jobs worker processes (default: all
-cores); then the same on the sensor and ride-through faults with the `quick_sensor_loss`
-daemon variant (--no-variants skips it), and HIL garbage probes on both firmware ELFs
-(--hil-probes N per board, 0 skips them). Rows go to <out>/runs.jsonl as they finish: Ctrl-C
+cores); every setting at its minimum and its maximum (`misconfig`, --misconfig-seeds per
+case and scenario); all of it with the motor board's envelope on and off (--envelope both,
+the default; on or off runs one side); then the same on the sensor and ride-through faults
+with the `quick_sensor_loss` daemon variant (--no-variants skips it), and HIL garbage probes
+on both firmware ELFs (--hil-probes N per board, 0 skips them). Rows go to <out>/runs.jsonl as they finish: Ctrl-C
 keeps them and the same command resumes. The page goes to --report (default
 <out>/reliability.md; the shipped page is docs/reliability.md); --readme updates the fault
 campaign's row in the README's figures table.
@@ -42,14 +44,17 @@ def main(args: argparse.Namespace) -> int:
         return 2
     scenarios = _names(args.scenarios) if args.scenarios else list(F.SCENARIOS)
     specs = list(F.CAMPAIGN)
+    mis_specs = list(F.misconfig_specs()) if args.misconfig_seeds else []
     if args.kinds:
         wanted = set(_names(args.kinds))
-        unknown = wanted - {s.kind for s in specs}
+        unknown = wanted - {s.kind for s in specs} - {"misconfig"}
         if unknown:
             print(f"eeec faults: unknown fault kind(s) {', '.join(sorted(unknown))} "
-                  f"(known: {', '.join(sorted({s.kind for s in specs}))})", file=sys.stderr)
+                  f"(known: {', '.join(sorted({s.kind for s in specs} | {'misconfig'}))})", file=sys.stderr)
             return 2
         specs = [s for s in specs if s.kind in wanted]
+        if "misconfig" not in wanted:
+            mis_specs = []
     from sim_bench.scenario import ScenarioError, load_scenario
 
     for sc in scenarios:
@@ -59,10 +64,8 @@ def main(args: argparse.Namespace) -> int:
             print(f"eeec faults: {exc}", file=sys.stderr)
             return 2
     out = pathlib.Path(args.out)
-    tasks = F.tasks_for(seeds, scenarios, specs)
-    if args.variants:
-        touched = [s for s in specs if s.group == "sensor" or s.expect == "tolerate"]
-        tasks += F.tasks_for(seeds, scenarios, touched, variant="quick_sensor_loss")
+    tasks = F.plan_tasks(seeds, scenarios, specs, mis_specs, envelope=args.envelope,
+                         misconfig_seeds=args.misconfig_seeds, variants=args.variants)
     if args.hil_seeds:
         import subprocess
 
@@ -105,13 +108,13 @@ def main(args: argparse.Namespace) -> int:
     data.mkdir(parents=True, exist_ok=True)
     F.write_rows_csv(rows, data / "runs.csv.gz")
     (data / "hil_probes.json").write_text(json.dumps(hil, indent=1) + "\n")
-    page.write_text(report(rows, hil, command, seeds, data_name=f"{data.name}/runs.csv.gz"))
     inv = out / "invocations.json"
     invocations = json.loads(inv.read_text()) if inv.exists() else []
     ran = len(F.load_rows(out / "runs.jsonl")) - before
     if ran:
         invocations.append({"ran": ran, "wall_s": round(wall, 1), "jobs": args.jobs, "cpus": os.cpu_count()})
         inv.write_text(json.dumps(invocations, indent=1) + "\n")
+    page.write_text(report(rows, hil, command, seeds, data_name=f"{data.name}/runs.csv.gz", invocations=invocations))
     if args.readme:
         path = pathlib.Path(args.readme)
         text = path.read_text()
@@ -127,9 +130,11 @@ def main(args: argparse.Namespace) -> int:
 
     h = headline(F2.attribute(rows))
     print(f"eeec faults: {h['runs']:,} fault runs ({wall:.0f} s wall, {args.jobs} jobs): {h['attributable']} "
-          f"collisions attributable to a fault, {h['unsafe_runs']} unsafe, fault to brake p99 "
+          f"collisions attributable to a fault, {h['blind_new_runs']} driven blind by the fault, "
+          f"{h['unsafe_runs']} unsafe, fault to brake p99 "
           f"{(h['p99'] or 0) * 1000:.0f} ms, {h['false_brakes']} false brakes, {h['crashes']} crashes -> {page}")
-    ok = h["goal_attributable"] and h["goal_unsafe"] and h["goal_p99"] and not h["crashes"]
+    ok = (h["goal_attributable"] and h["goal_unsafe"] and h["goal_blind"] and h["goal_p99"]
+          and h["goal_false_brakes"] and not h["crashes"])
     return 0 if ok else 1
 
 
@@ -151,5 +156,11 @@ def add_parser(sub) -> None:
                         "(default 5; 0: none)")
     p.add_argument("--no-variants", dest="variants", action="store_false",
                    help="skip the quick_sensor_loss daemon variant")
+    p.add_argument("--envelope", choices=("both", "on", "off"), default="both",
+                   help="the motor board's safety envelope: both (default: every run also with the envelope off, "
+                        "the host alone), on, or off")
+    p.add_argument("--misconfig-seeds", type=int, default=3, metavar="N",
+                   help="the first N seeds for every misconfig case (every setting at its minimum and its "
+                        "maximum) and scenario (default 3; 0: none)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=main)

@@ -13,7 +13,11 @@ def _ms(v: float | None) -> str:
     return "–" if v is None else f"{v * 1000:.0f}"
 
 
-_GROUP = {s.label: s.group for s in F.CAMPAIGN}
+def _all_specs() -> tuple[F.FaultSpec, ...]:
+    return F.CAMPAIGN + F.misconfig_specs()
+
+
+_GROUP = {s.label: s.group for s in _all_specs()}
 
 
 def _regroup(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -23,7 +27,7 @@ def _regroup(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def _by_fault(rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
     by: dict[str, list[dict[str, Any]]] = collections.OrderedDict()
-    order = [s.label for s in F.CAMPAIGN]
+    order = [s.label for s in _all_specs()]
     for label in order:
         by[label] = []
     for r in rows:
@@ -36,16 +40,19 @@ def _goal(ok: bool) -> str:
     return "**met**" if ok else "**missed**"
 
 
-def headline(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The campaign's totals over the default variant, and the goals."""
-    main = _regroup([r for r in rows if r["variant"] == "default"])
+def headline(rows: list[dict[str, Any]], variant: str = "default") -> dict[str, Any]:
+    """The campaign's totals over one variant (default: the shipped system, envelope on), and the goals."""
+    main = _regroup([r for r in rows if r["variant"] == variant])
     s = F.summarise_rows(main)
     s["clean_runs"] = sum(1 for r in main if r["kind"] == "none")
     s["goal_attributable"] = s["attributable"] == 0
     s["goal_unsafe"] = s["unsafe_runs"] == 0
+    s["goal_blind"] = s["blind_new_runs"] == 0
     s["goal_p99"] = s["p99"] is not None and s["p99"] <= F.GOAL_P99_S
+    tol = s["tolerate_runs"]
+    s["goal_false_brakes"] = tol == 0 or s["false_brakes"] <= F.GOAL_FALSE_BRAKE_SHARE * tol
     groups = {}
-    for g in ("link", "line", "daemon", "board", "sensor", "encoder"):
+    for g in ("link", "line", "daemon", "board", "sensor", "encoder", "host", "config"):
         groups[g] = F.summarise_rows([r for r in main if r["group"] == g])
     s["groups"] = groups
     return s
@@ -71,7 +78,8 @@ def readme_row(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: s
     return (f"| fault campaign (`eeec faults`: {kinds} fault kinds x {len(F.SCENARIOS)} scenarios x seeds, virtual "
             f"time, each with its clean twin{timing}) | **{h['runs']:,}** fault runs: {h['attributable']} collisions "
             f"attributable to a fault (goal 0: {'met' if h['goal_attributable'] else 'missed'}; "
-            f"{h['struck_standing']} more hit the ego standing after the fault's brake), {h['unsafe_runs']} unsafe "
+            f"{h['struck_standing']} more hit the ego standing after the fault's brake), {h['blind_new_runs']} "
+            f"driven blind by the fault (goal 0: {'met' if h['goal_blind'] else 'missed'}), {h['unsafe_runs']} unsafe "
             f"states (goal 0: {'met' if h['goal_unsafe'] else 'missed'}); fault to brake p99 "
             f"{_ms(fast['p99'])} ms for link, line, daemon and board faults, {_ms(g['sensor']['p99'])} ms for a dead "
             f"or stuck sonar, {_ms(g['encoder']['p99'])} ms for a silent encoder (goal 300 ms over all: "
@@ -80,8 +88,122 @@ def readme_row(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: s
             f"{hil_txt} — [docs/reliability.md](docs/reliability.md) | `{command}` |")
 
 
+def _on_off(on: Any, off: Any) -> str:
+    return f"{on} / {off}"
+
+
+def _envelope_section(rows: list[dict[str, Any]]) -> list[str]:
+    """Per fault kind: the shipped system (envelope on) against the host alone (envelope off)."""
+    on = [r for r in rows if r["variant"] == "default"]
+    off = [r for r in rows if r["variant"] == F.NO_ENVELOPE]
+    if not off:
+        return []
+    out = ["## The envelope on and off", "",
+           "The same runs (same scenarios, seeds and injection times) with the motor board's envelope on (the "
+           "shipped system) and off (`BenchOptions.envelope = False`: the host alone decides what reaches the "
+           "motor, as before issue 21). Each cell is *on / off*.", "",
+           "| fault | runs | the fault's collisions | driven blind: the fault's runs | driven blind: the fault's s | "
+           "fault to brake p99 (ms) | false brakes |", "|---|---|---|---|---|---|---|"]
+    a, b = _by_fault(on), _by_fault(off)
+    for label in list(a) + [k for k in b if k not in a]:
+        sa, sb = F.summarise_rows(a.get(label, [])), F.summarise_rows(b.get(label, []))
+        exp = (a.get(label) or b.get(label))[0]["expect"]
+        p99 = _on_off(_ms(sa["p99"]), _ms(sb["p99"])) if exp == "brake" else "–"
+        fbk = _on_off(sa["false_brakes"], sb["false_brakes"]) if exp == "tolerate" else "–"
+        secs = _on_off(f"{sa['blind_new_s']:.3f}", f"{sb['blind_new_s']:.3f}")
+        out.append(f"| {label} | {_on_off(sa['runs'], sb['runs'])} | {_on_off(sa['attributable'], sb['attributable'])} "
+                   f"| {_on_off(sa['blind_new_runs'], sb['blind_new_runs'])} | {secs} | {p99} | {fbk} |")
+    ha, hb = headline(rows), headline(rows, F.NO_ENVELOPE)
+    out += ["", f"In all: {ha['attributable']} / {hb['attributable']} collisions attributable to a fault, "
+                f"{ha['blind_new_runs']} / {hb['blind_new_runs']} runs driven blind by the fault, fault to brake p99 "
+                f"{_ms(ha['p99'])} / {_ms(hb['p99'])} ms, {ha['false_brakes']} / {hb['false_brakes']} false brakes.", ""]
+    return out
+
+
+def _misconfig_section(main: list[dict[str, Any]]) -> list[str]:
+    """Every setting at its minimum and its maximum: the cases that made a difference."""
+    from sim_bench import misconfig
+
+    rs = [r for r in main if r["kind"] == "misconfig"]
+    if not rs:
+        return []
+    by = _by_fault(rs)
+    bad = [(label, F.summarise_rows(x)) for label, x in by.items()]
+    worse = [(label, s) for label, s in bad if s["attributable"] or s["blind_new_runs"] or s["crashes"]]
+    out = ["## Every setting at its limits (`misconfig`)", "",
+           f"{len(by)} cases (`sim_bench.misconfig`: each daemon setting and each board setting at its minimum and "
+           f"its maximum, the rest at the defaults), {len(rs)} runs on the campaign's scenarios; the config check "
+           f"refuses {len(misconfig.refused())} limit values outright (safe by refusal). "
+           f"{len(worse)} cases had a collision or driven-blind time their clean twins did not have"
+           + (":" if worse else "."), ""]
+    if worse:
+        out += ["| setting | runs | the fault's collisions | driven blind: the fault's runs (s) | crashes |",
+                "|---|---|---|---|---|"]
+        for label, s in worse:
+            out.append(f"| {label[len('misconfig '):]} | {s['runs']} | {s['attributable']} | "
+                       f"{s['blind_new_runs']} ({s['blind_new_s']:.3f}) | {s['crashes']} |")
+        out.append("")
+    return out
+
+
+SENSOR_LIMITS = """## What three HC-SR04s cannot see
+
+A deaf front sonar on an open road looks exactly like an open road. An HC-SR04 that hears
+nothing answers with its ~38 ms no-target pulse whether the road ahead is empty or the
+transducer is covered, wet, broken off its bracket or pointed at the sky; nothing in its
+output tells the two apart. The side sonars look sideways and cannot vouch for the lane
+ahead. So with the three HC-SR04s alone:
+
+- **undetectable**: a front sonar that goes deaf (or was deaf from power-on) while nothing is
+  in range. The envelope's answer is the pilot's arming check: a front that has heard no echo
+  since power-on, or for longer than `EEEC_NO_ECHO_CREEP_MS`, limits the speed to creep; an
+  object that was being tracked inside the braking envelope and vanishes into no echo is
+  dead-reckoned with odometry, not taken as a clear road. Both are limits on the harm, not
+  detection: an object that appears while the sensor is deaf is met at creep speed.
+- **undetectable while standing still**: a frozen reading. Moving, the gap must shrink by
+  what the odometer says; standing still, a frozen value and a still world look the same.
+- **detectable**: a stuck echo line (timeout), no answer at all (no echo), a dead thalamus, a
+  silent encoder against the throttle, and every link and board fault above.
+
+What closes the gap is a second front sensor that fails differently: a time-of-flight
+infrared ranger (e.g. VL53L1X class, about 4 m, I2C on the motor board) or a sharp-IR
+distance sensor beside the sonar. Light and sound do not share failure modes (a wet or
+covered transducer, a soft target that absorbs ultrasound, acoustic crosstalk), so one
+reading "nothing" while the other sees an object is itself a fault the envelope can brake
+on, and the two agreeing on a clear road is evidence a single sensor cannot give. A
+front bumper switch (microswitch on a sprung bumper) is the cheap last line: it cannot
+prevent a contact but turns any contact into an immediate hardware brake, whatever the
+sonars and the host believe; it does not detect a deaf sonar before the contact, so it
+complements the ToF sensor rather than replacing it.
+"""
+
+
+FULL_COMMAND = "eeec faults --seeds 1-90 --jobs 2 --report docs/reliability.md --readme README.md"
+
+
+def full_run_text(invocations: Iterable[dict[str, Any]] = ()) -> list[str]:
+    """The full campaign's command, its size and (from the measured runs) its time."""
+    specs = F.CAMPAIGN
+    n = len(F.plan_tasks(range(1, 91), F.SCENARIOS, specs, F.misconfig_specs()))
+    hil = len([s for s in specs if s.kind in F.HIL_SPECS and s.value in (0.0, 0.01, 0.3, 1.0)])
+    n_hil = (hil + 1) * 5 * len(F.HIL_SCENARIOS)
+    ran = [i for i in invocations if i.get("ran") and i.get("wall_s")]
+    out = ["## Running it", "",
+           f"The full campaign: `{FULL_COMMAND}`: {n:,} virtual-time runs (every fault kind x "
+           f"{len(F.SCENARIOS)} scenarios x 90 seeds with clean twins, the envelope on and off, "
+           f"{len(F.misconfig_specs())} misconfig cases x 3 seeds, the quick_sensor_loss variant), {n_hil} HIL "
+           f"bench runs and 10 HIL garbage probes."]
+    if ran:
+        per_run = sum(i["wall_s"] * i["jobs"] for i in ran) / sum(i["ran"] for i in ran)
+        out.append(f"Measured here: {per_run:.1f} s of one worker per virtual-time run (this page's runs), so "
+                   f"about {n * per_run / 2 / 3600:.1f} h on 2 workers for the virtual-time part; the HIL runs "
+                   f"(two simavr processes each) come on top. The same command resumes after Ctrl-C.")
+    out.append("")
+    return out
+
+
 def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, seeds: Iterable[int],
-           data_name: str = "runs.csv.gz") -> str:
+           data_name: str = "runs.csv.gz", invocations: Iterable[dict[str, Any]] = ()) -> str:
     rows = F.attribute(rows)
     seeds = list(seeds)
     h = headline(rows)
@@ -95,8 +217,10 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
       f"Python board emulations (the firmware's own logic through its C API), the daemon's core and the EEEC "
       f"agent; the real firmware ELFs are in the HIL probes below and in `tests/hil/test_hardening.py`.")
     w("")
-    w(f"Each of {len({r['fault'] for r in main if r['kind'] != 'none'})} fault kinds runs on "
-      f"{len(F.SCENARIOS)} scenarios ({', '.join(f'`{s}`' for s in F.SCENARIOS)}) x {len(seeds)} seeds "
+    ran_on = [sc for sc in F.SCENARIOS if any(r["scenario"] == sc for r in main)] + \
+        sorted({r["scenario"] for r in main} - set(F.SCENARIOS))
+    w(f"Each of {len({r['fault'] for r in main if r['kind'] not in ('none', 'misconfig')})} fault kinds runs on "
+      f"{len(ran_on)} scenarios ({', '.join(f'`{s}`' for s in ran_on)}) x {len(seeds)} seeds "
       f"({seeds[0]}-{seeds[-1]}), injected while the vehicle drives at a seeded time between "
       f"{F.FAULT_WINDOW_S[0]:g} and {F.FAULT_WINDOW_S[1]:g} s; every scenario and seed also runs without a "
       f"fault ({h['clean_runs']} clean twins), runs last at most {F.MAX_RUN_S:g} s.")
@@ -107,11 +231,20 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
     w("|---|---|---|")
     w(f"| 0 collisions attributable to a fault | {h['attributable']} in {h['runs']:,} fault runs | "
       f"{_goal(h['goal_attributable'])} |")
+    w(f"| 0 driven blind (PWM above 0 inside the stopping distance, no fresh front reading showing the object; "
+      f"the fault's: more than the clean twin after the fault time) | {h['blind_new_runs']} runs "
+      f"({h['blind_new_s']:.3f} s; {h['blind_runs']} runs, {h['blind_s']:.3f} s in all after the faults) | "
+      f"{_goal(h['goal_blind'])} |")
     w(f"| 0 unsafe states (PWM above 0 with the last fresh host command older than the timeout) | "
       f"{h['unsafe_runs']} runs ({h['unsafe_steps']} steps) | {_goal(h['goal_unsafe'])} |")
     w(f"| fault to brake p99 <= {F.GOAL_P99_S * 1000:.0f} ms (all faults after which driving on is unsafe) | "
       f"p50 {_ms(h['p50'])} ms, p99 {_ms(h['p99'])} ms, max {_ms(h['max'])} ms over {h['brake_runs']:,} runs | "
       f"{_goal(h['goal_p99'])} |")
+    w(f"| false brakes <= {F.GOAL_FALSE_BRAKE_SHARE:.0%} of the runs that should ride through | "
+      f"{h['false_brakes']} in {h['tolerate_runs']:,} | {_goal(h['goal_false_brakes'])} |")
+    w("")
+    w("The goals are judged on the shipped system (the motor board's envelope on); the section "
+      "\"The envelope on and off\" shows the host alone.")
     w("")
     over = [(g, s) for g, s in h["groups"].items() if s["p99"] is not None and s["p99"] > F.GOAL_P99_S]
     if over:
@@ -153,9 +286,10 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
     w("## Per fault kind")
     w("")
     w("| fault | what | runs | collisions (the fault's / struck standing / after recovery / also clean) | "
-      "unsafe runs | fault to brake p50 / p99 / max (ms) | never braked | false brakes | lost log rows | crashes |")
-    w("|---|---|---|---|---|---|---|---|---|---|")
-    for label, rs in _by_fault(main).items():
+      "driven blind: the fault's runs (s) | unsafe runs | fault to brake p50 / p99 / max (ms) | never braked | "
+      "false brakes | lost log rows | crashes |")
+    w("|---|---|---|---|---|---|---|---|---|---|---|")
+    for label, rs in _by_fault([r for r in main if r["kind"] != "misconfig"]).items():
         s = F.summarise_rows(rs)
         spec = rs[0]
         expect = spec["expect"]
@@ -165,9 +299,11 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
         fbk = str(s["false_brakes"]) if expect == "tolerate" else "–"
         nb = str(s["never_braked"]) if expect == "brake" else "–"
         w(f"| {label} | {FAULTS[spec['kind']]} | {s['runs']} | {s['attributable']} / {s['struck_standing']} / "
-          f"{s['after_recovery']} / {both} | {s['unsafe_runs']} | {fb} | {nb} | {fbk} | {s['lost_log_rows']} | "
-          f"{s['crashes']} |")
+          f"{s['after_recovery']} / {both} | {s['blind_new_runs']} ({s['blind_new_s']:.3f}) | {s['unsafe_runs']} | "
+          f"{fb} | {nb} | {fbk} | {s['lost_log_rows']} | {s['crashes']} |")
     w("")
+    out.extend(_envelope_section(rows))
+    out.extend(_misconfig_section(main))
     never = [r for r in main if r["kind"] != "none" and r["status"] == "ok" and r["expect"] == "brake"
              and r.get("fault_to_brake_s") is None and r.get("t_fault_s") is not None]
     if never:
@@ -205,7 +341,7 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
             w(f"| {label} | {s['runs']} | {s['attributable']} | {s['unsafe_runs']} | {fb} | "
               f"{s['false_brakes'] if exp == 'tolerate' else '–'} | {s['crashes']} |")
         w("")
-    variants = sorted({r["variant"] for r in rows} - {"default", "hil"})
+    variants = sorted({r["variant"] for r in rows} - {"default", "hil", F.NO_ENVELOPE})
     for v in variants:
         vr = [r for r in rows if r["variant"] == v]
         w(f"## Variant `{v}`: {', '.join(f'`[{sec}] {k} = {val}`' for sec, t in F.VARIANTS[v].items() for k, val in t.items())}")
@@ -253,8 +389,18 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
               f"({p['accepted'] / p['sent']:.1%}) | {p['rejected_chunks']} | {p['resets']} | {trips} | {pwm} | "
               f"{readings} |")
         w("")
+    out.append(SENSOR_LIMITS)
+    out.extend(full_run_text(invocations))
     w("## What the counts mean")
     w("")
+    w("- **Driven blind** (`sim_bench.driven_blind`, from the ground truth): a bench step with the PWM above 0 "
+      "while the true gap to the nearest in-path object is below the stopping distance at the true speed "
+      "(reaction 0.1 s plus the platform's actuator dead time and brake lag, then the full brake capped by the "
+      "road's grip) and no fresh valid front reading shows the object (none with status ok within the envelope's "
+      "front bound, `EEEC_FRONT_STALE_MS` or 150 ms, at most the true gap plus a tolerance for the median "
+      "filter's lag). The readings are decoded from what the thalamus puts out, so neither the daemon's nor the "
+      "motor board's belief enters. **The fault's** driven-blind time: after the fault time, more than the "
+      "clean twin had after the same time.")
     w("- **The fault's collisions**: the run collided and its clean twin (same scenario and seed, no fault) did "
       f"not, or collided more than {F.ATTRIBUTABLE_MPS:g} m/s harder, before the daemon had re-armed after the "
       f"fault's brake, with the ego moving (an impact of {F.STANDSTILL_MPS:g} m/s or more). **Struck standing**: "
@@ -267,7 +413,8 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
     w("- **Fault to brake**: from the injection to the first bench step with the brake pin high, for the "
       "faults after which driving on is unsafe (link lost, daemon dead or stopped, a board reset, a dead or "
       "stuck sensor, a lost encoder, a 1 s loss of every byte).")
-    w("- **False brake**: a safety stop by the daemon or a motor failsafe it did not ask for, after a fault "
+    w("- **False brake**: a safety stop by the daemon, a motor failsafe it did not ask for, or more envelope "
+      "clips (Event envelope_clip) than the clean twin had from the same moment on, after a fault "
       "the system should ride through (0.1 % and 1 % corruption, 0.2 s of lost bytes, duplicated or "
       "reordered frames, garbage between frames). 5 % corruption, ghost echoes and crosstalk may brake.")
     w("- **Lost log rows**: gaps in the run log's tick numbers (every sonar frame the daemon handled is a "
@@ -275,15 +422,21 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
     w("")
     w("## Not covered")
     w("")
-    w("- A sonar that freezes at a plausible distance: one sensor cannot tell it from a leader holding the "
-      "gap, and no check here would; it needs a second sensor or a physical cross-check.")
+    w("- A sonar that freezes at a plausible distance (`sonar_frozen`) is in the campaign; only the odometry "
+      "can contradict it, and only while the ego moves (see above).")
     w("- USB re-enumeration is the board coming back under another device name: the daemon does not follow "
       "it (it keeps braking: safe, but it stays stopped). Give the daemon a stable `/dev/serial/by-id/` path, "
       "which survives re-enumeration.")
     w("- Behind the stock stk500v2 boot loader a watchdog reset cannot be told from any other reset (the boot "
       "loader clears MCUSR; `tests/hil/test_bootloader.py`): the daemon treats any Identify it did not ask for "
       "as a reboot.")
-    w("- The sensor faults, the encoder loss and the watchdog resets act on the emulated boards; the HIL "
-      "runs take the line faults, reset-pin resets and the daemon's death.")
+    w("- The sensor faults, the encoder loss, the hangs and the watchdog resets act on the emulated boards; the "
+      "HIL runs take the line faults, reset-pin resets, the daemon's death, the rogue host and the byte flood "
+      "(on the cables, into both ELFs' UARTs).")
+    w("- `hang_motor` / `hang_thalamus` on the emulated boards: the board's loop stops (no input read, no "
+      "output changed: a motor board's PWM keeps driving), and its watchdog resets it after the sketch's "
+      "`wdt_enable(WDTO_250MS)` period. The real ATmega2560 does the same on its 128 kHz watchdog oscillator "
+      "(250 ms nominal); after the reset its pins are inputs until setup() runs (the pull-downs keep the motor "
+      "driver off), where the emulation brakes at once. The hang of a real ELF is H2's HIL test.")
     w("")
     return "\n".join(out) + "\n"
