@@ -777,6 +777,7 @@ class _FaultPlan:
         self.collision_at: float | None = None
         self.injected: list[tuple[str, float]] = []  # (kind, scenario time)
         self.streams: list[Any] = []                 # per-step injectors (rogue host, byte flood)
+        self.stream_log: list[tuple[str, Any]] = []  # every one injected, for the run's counters
         self.pending = sorted((f for f in faults if not f.at_power_on), key=lambda f: f.at_s)
         for f in faults:
             if f.at_power_on:                        # before the boards boot: the sensor was bad all along
@@ -821,13 +822,25 @@ class _FaultPlan:
             self.daemon.kill()       # the host's process is the rogue now: the daemon sends nothing more
             rogue = _RogueHost(self.cables, 0 if last is None else last + 1, until)
             self.streams.append(rogue)
+            self.stream_log.append((f.kind, rogue))
             self.event(f.kind, f"a rogue host commands DRIVE at 1000 permille at 30 Hz from command_seq "
                                f"{rogue.seq}" + (f" for {f.value:g} s" if until else " to the end"))
         else:
             self.streams.append(_ByteFlood(self.cables, self.seed, now, until))
+            self.stream_log.append((f.kind, self.streams[-1]))
             self.event(f.kind, "random bytes at the line's full rate, host->motor"
                        + (f", for {f.value:g} s" if until else ", to the end"))
         self.streams[-1].step(now)
+
+    def stream_report(self) -> list[dict[str, Any]]:
+        """What the per-step injectors sent: frames (rogue host, with its first and next command_seq) or bytes."""
+        out = []
+        for kind, x in self.stream_log:
+            if kind == "rogue_host":
+                out.append({"kind": kind, "frames": x.sent, "first_seq": x.first_seq, "next_seq": x.seq})
+            else:
+                out.append({"kind": kind, "bytes": x.sent})
+        return out
 
     def busy(self, last: TruthSample | None) -> bool:
         """Anything for `due` / `collision_over` to look at (most steps: nothing)."""
@@ -921,6 +934,7 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     gc_was_enabled = gc.isenabled()
     gc.disable()
     watch: _SafetyWatch | None = None     # set before the try: a failing daemon start must show its own error
+    faults: _FaultPlan | None = None
     k = 0
     t_loop0 = time.perf_counter()
     try:
@@ -976,6 +990,8 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
             counters["wire"] = cables.wire_counts()
         if watch is not None:
             counters["safety_watch"] = watch.report(loop.started)
+        if faults is not None and faults.stream_log:
+            counters["fault_streams"] = faults.stream_report()
         rig.close()
     result = _finish(opts, sc, seed, out, log_path, world, loop.samples(), loop.started, rig.mode, "virtual",
                      event.items, stream,
@@ -1141,7 +1157,7 @@ class _RogueHost:
 
     def __init__(self, cables: Any, start_seq: int, until: float | None) -> None:
         self.cables, self.until = cables, until
-        self.seq = start_seq & 0xFFFF
+        self.seq = self.first_seq = start_seq & 0xFFFF
         self.next_t: float | None = None
         self.sent = 0
 
