@@ -68,6 +68,67 @@ def test_the_page_is_computed_from_the_rows(sample):
     assert "**missed**" in report(worse, [], "x", [1, 2]).split("## Per fault kind")[0]
 
 
+@pytest.fixture(scope="module")
+def new_kinds(tmp_path_factory):
+    """The issue-21 kinds with the envelope on and off, one scenario and seed (plumbing, not figures)."""
+    out = tmp_path_factory.mktemp("faults21")
+    specs = [_spec("sonar_deaf"), _spec("rogue_host"), _spec("hang_motor"), _spec("byte_flood"),
+             F.misconfig_specs()[0]]
+    tasks = F.plan_tasks([1], ["stationary_hazard_10m"], specs[:-1], specs[-1:], envelope="both", variants=False)
+    rows = F.run_campaign(tasks, out, jobs=2)
+    return tasks, F.attribute(rows)
+
+
+def test_the_new_kinds_run_with_the_envelope_on_and_off_and_count_driven_blind(new_kinds):
+    tasks, rows = new_kinds
+    assert len(rows) == len(tasks) == 2 * (1 + 5) and all(r["status"] == "ok" for r in rows), rows
+    assert {r["envelope"] for r in rows} == {0, 1}
+    assert {r["variant"] for r in rows} == {"default", F.NO_ENVELOPE}
+    for r in rows:
+        assert r["driven_blind_steps"] >= 0 and r["driven_blind_s"] == pytest.approx(r["driven_blind_steps"] * 0.001)
+    for r in rows:
+        if r["kind"] == "sonar_deaf" and r["collision"]:
+            # a deaf sonar that lets the car hit the hazard drove it there blind: counted, not 0
+            assert r["blind_new"] and r["driven_blind_after_fault_s"] > 0, r
+    page = report(rows, [], "eeec faults --test", [1])
+    assert "## The envelope on and off" in page and "## What three HC-SR04s cannot see" in page
+    assert "open road looks exactly like an open road" in page and "time-of-flight" in page
+    assert "## Every setting at its limits" in page and "## Running it" in page
+    h = headline(rows)
+    assert f"{h['blind_new_runs']} runs" in page.split("## Per fault kind")[0]
+
+
+def _row(kind="sonar_deaf", variant="default", seed=1, **kw):
+    r = {"variant": variant, "fault": kind, "kind": kind, "value": 0.0, "expect": "brake", "group": "sensor",
+         "scenario": "s", "seed": seed, "status": "ok", "collision": 0, "t_fault_s": 1.0,
+         "driven_blind_periods": [], "driven_blind_after_fault_s": 0.0}
+    r.update(kw)
+    return r
+
+
+def test_driven_blind_is_the_fault_s_only_beyond_what_the_clean_twin_had():
+    twin = _row("none", expect="tolerate", t_fault_s=None, driven_blind_periods=[[2.0, 2.1]])
+    fault = _row(driven_blind_periods=[[2.0, 2.3]], driven_blind_after_fault_s=0.3)
+    same = _row(seed=1, fault="sonar_dead", kind="sonar_dead", driven_blind_periods=[[2.0, 2.1]],
+                driven_blind_after_fault_s=0.1)
+    rows = {r["fault"]: r for r in F.attribute([twin, fault, same])}
+    assert rows["sonar_deaf"]["blind_new_s"] == pytest.approx(0.2) and rows["sonar_deaf"]["blind_new"] == 1
+    assert rows["sonar_dead"]["blind_new"] == 0          # the twin was as blind: the scenario's, not the fault's
+    s = F.summarise_rows(list(rows.values()))
+    assert s["blind_new_runs"] == 1 and s["blind_runs"] == 2
+    h = headline(list(rows.values()))
+    assert not h["goal_blind"]
+    assert headline([twin, same])["goal_blind"]
+
+
+def test_a_ride_through_fault_with_more_envelope_clips_than_its_twin_is_a_false_brake():
+    twin = _row("none", expect="tolerate", t_fault_s=None, envelope_clip_t=[5.0])
+    ok = _row("corrupt", expect="tolerate", group="line", envelope_clip_t=[5.0], safety_stops=0, failsafes=0)
+    extra = _row("garbage", expect="tolerate", group="line", envelope_clip_t=[1.5, 5.0], safety_stops=0, failsafes=0)
+    rows = {r["fault"]: r for r in F.attribute([twin, ok, extra])}
+    assert rows["corrupt"]["false_brake"] == 0 and rows["garbage"]["false_brake"] == 1
+
+
 def test_bad_input_is_refused_with_a_clear_message(tmp_path):
     p = subprocess.run([sys.executable, "-m", "eeec.cli", "faults", "--kinds", "gremlins", "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=60)

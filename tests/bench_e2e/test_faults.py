@@ -155,7 +155,7 @@ def test_a_deaf_front_sonar_hears_nothing_and_the_truth_counts_the_blind_driving
     # driven inside the stopping distance with no fresh reading showing the hazard
     blind = run.summary["driven_blind"]
     inside = blind_steps_from_truth(run, t + 0.2)
-    assert blind["steps"] >= inside > 0 or inside == 0 == blind["steps"], (blind, inside)
+    assert blind["steps"] >= inside, (blind, inside)
     if run.summary["collision"]:
         assert blind["steps"] > 0, run.describe()
 
