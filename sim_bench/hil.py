@@ -116,8 +116,11 @@ class _HilBoards:
                 raise BenchError(f"fault {kind}: the thalamus ELF is not running")
             board.reset()
             return f"{kind[len('reset_'):]} ELF reset (reset pin)"
-        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults and board resets only "
-                         f"(sensor, encoder and watchdog faults act on the emulated boards)")
+        # rogue_host and byte_flood act on the cables (sim_bench.bench._FaultPlan), so the lockstep
+        # HIL rig takes them as the emulated rig does; a hung loop needs a harness command to stop the
+        # ELF's main loop (H2's HIL watchdog test), the sensor faults a harness echo model
+        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults, board resets, rogue_host and "
+                         f"byte_flood only (sensor, encoder, hang and watchdog faults act on the emulated boards)")
 
     def command_timeout_s(self) -> float:
         # the ELF's setting is not visible from the pins; the protocol's documented default

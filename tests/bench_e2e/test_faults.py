@@ -264,3 +264,17 @@ def test_every_misconfig_case_passes_the_config_check_and_a_bad_index_is_refused
         Fault("misconfig", 0.0, value=len(table))
     with pytest.raises(ValueError, match="sonar_deaf"):
         Fault("sonar_deaf", 0.0, value=0.5)
+
+
+@pytest.mark.hil
+def test_a_rogue_host_and_a_byte_flood_reach_the_real_motor_elf(bench_run, firmware_elves, avr_harness):
+    # both ELFs in lockstep simavr: the rogue host's commands and the flood go over the same cables
+    # into the motor ELF's UART (what the ELF then does is the envelope's: tests/bench_e2e/test_envelope_goals.py)
+    run = bench_run(HAZARD, seed=1, duration=3.0, hil=True, elves=firmware_elves, harness=avr_harness,
+                    faults=(Fault("rogue_host", 1.5, when_driving=True),))
+    check_rogue_host(run)
+    assert run.summary["driven_blind"]["front_readings"] > 10    # the thalamus ELF's frames are watched too
+    run = bench_run(HAZARD, seed=1, duration=3.0, hil=True, elves=firmware_elves, harness=avr_harness,
+                    faults=(Fault("byte_flood", 1.5, value=1.0, when_driving=True),))
+    flood = [x for x in run.summary["board_counters"]["fault_streams"] if x["kind"] == "byte_flood"][0]
+    assert abs(flood["bytes"] - 11520) <= 12, flood
