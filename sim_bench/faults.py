@@ -33,6 +33,7 @@ import json
 import math
 import os
 import pathlib
+import re
 import shutil
 import tempfile
 import time
@@ -187,8 +188,13 @@ def run_task(task: Task, work: str) -> dict[str, Any]:
     try:
         sc = load_scenario(task.scenario)
         duration = min(sc.duration_s, MAX_RUN_S)
-        faults = [] if spec.kind == "none" else [
-            Fault(spec.kind, fault_time(task.scenario, task.seed, spec.kind), spec.value, when_driving=True)]
+        if spec.kind == "none":
+            faults = []
+        elif spec.kind == "misconfig":
+            faults = [Fault(spec.kind, 0.0, spec.value)]      # a setting is in force from the start
+        else:
+            faults = [Fault(spec.kind, fault_time(task.scenario, task.seed, spec.kind), spec.value,
+                            when_driving=True)]
         opts = BenchOptions(sc, seed=task.seed, duration_s=duration, out_dir=out, plots=False, truth_csv=False,
                             faults=faults, daemon_config=_daemon_config(task.variant, pathlib.Path(work)),
                             hil=task.variant == "hil", envelope=task.variant != NO_ENVELOPE)
@@ -240,9 +246,14 @@ def run_task(task: Task, work: str) -> dict[str, Any]:
                 lost = (max(ticks) - min(ticks) + 1) - len(ticks)
         row.update(safety_stops=stops, failsafes=failsafes, lost_log_rows=lost,
                    daemon_returncode=s.get("daemon_returncode"))
-    except Exception:  # noqa: BLE001 - a crash is an outcome the campaign counts
-        row["status"] = "crash"
-        row["traceback"] = traceback.format_exc()
+    except Exception as exc:  # noqa: BLE001 - a crash is an outcome the campaign counts
+        if spec.kind == "misconfig" and "did not arm" in str(exc):
+            # the setting keeps the vehicle from ever arming: safe (it never drives), but a setting the
+            # config check should refuse; counted apart from crashes
+            row["status"] = "not_armed"
+        else:
+            row["status"] = "crash"
+            row["traceback"] = traceback.format_exc()
     finally:
         shutil.rmtree(out, ignore_errors=True)
     return row
@@ -265,16 +276,19 @@ ENVELOPE_SIDES = {"both": ("default", NO_ENVELOPE), "on": ("default",), "off": (
 
 def plan_tasks(seeds: Iterable[int], scenarios: Iterable[str], specs: Iterable[FaultSpec],
                mis_specs: Iterable[FaultSpec] = (), envelope: str = "both", misconfig_seeds: int = 3,
-               variants: bool = True) -> list[Task]:
+               variants: bool = True, off_seeds: Iterable[int] | None = None) -> list[Task]:
     """The campaign's virtual-time tasks (no HIL): every spec on every scenario and seed with its clean
-    twin, per envelope side; the misconfig cases on the first `misconfig_seeds` seeds; the
-    quick_sensor_loss variant on the sensor and ride-through faults."""
+    twin, per envelope side (the envelope-off side on `off_seeds`, default the same seeds); the
+    misconfig cases on the first `misconfig_seeds` seeds; the quick_sensor_loss variant on the sensor
+    and ride-through faults."""
     seeds, scenarios, specs, mis_specs = list(seeds), list(scenarios), list(specs), list(mis_specs)
+    off = seeds if off_seeds is None else list(off_seeds)
     tasks: list[Task] = []
     for variant in ENVELOPE_SIDES[envelope]:
-        tasks += tasks_for(seeds, scenarios, specs, variant=variant)
+        side = off if variant == NO_ENVELOPE else seeds
+        tasks += tasks_for(side, scenarios, specs, variant=variant)
         if mis_specs and misconfig_seeds > 0:
-            tasks += [t for t in tasks_for(seeds[:misconfig_seeds], scenarios, mis_specs, variant=variant)
+            tasks += [t for t in tasks_for(side[:misconfig_seeds], scenarios, mis_specs, variant=variant)
                       if t.spec.kind != "none"]     # their clean twins are the seeds' own
     if variants:
         touched = [s for s in specs if s.group == "sensor" or s.expect == "tolerate"]
@@ -302,7 +316,8 @@ def run_campaign(tasks: list[Task], out_dir: str | os.PathLike, jobs: int = 1,
             tb = row.pop("traceback", None)
             if tb is not None:
                 errors.mkdir(exist_ok=True)
-                name = f"{row['variant']}-{row['kind']}-{row['scenario'].replace('/', '_')}-{row['seed']}.txt"
+                label = re.sub(r"[^A-Za-z0-9_.=-]+", "_", row["fault"]).strip("_")
+                name = f"{row['variant']}-{label}-{row['scenario'].replace('/', '_')}-{row['seed']}.txt"
                 (errors / name).write_text(tb)
                 row["traceback_file"] = f"crashes/{name}"
             fh.write(json.dumps(row, sort_keys=True) + "\n")
@@ -527,12 +542,13 @@ def summarise_rows(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Counts over a set of faulted rows (clean twins excluded)."""
     f = [r for r in rows if r["kind"] != "none"]
     ok = [r for r in f if r["status"] == "ok"]
+    not_armed = sum(1 for r in f if r["status"] == "not_armed")
     # a run that ended before its fault came (a collision in the first seconds, as in its clean twin)
     injected = [r for r in ok if r.get("t_fault_s") is not None]
     brake = [r["fault_to_brake_s"] for r in injected if r["expect"] == "brake" and r.get("fault_to_brake_s") is not None]
     no_brake = [r for r in injected if r["expect"] == "brake" and r.get("fault_to_brake_s") is None]
     return {
-        "runs": len(f), "crashes": len(f) - len(ok),
+        "runs": len(f), "crashes": len(f) - len(ok) - not_armed, "not_armed": not_armed,
         "collisions": sum(r.get("collision", 0) for r in ok),
         "attributable": sum(r.get("attributable", 0) for r in ok),
         "after_recovery": sum(r.get("after_recovery", 0) for r in ok),

@@ -64,8 +64,13 @@ def main(args: argparse.Namespace) -> int:
             print(f"eeec faults: {exc}", file=sys.stderr)
             return 2
     out = pathlib.Path(args.out)
+    try:
+        off_seeds = parse_seeds(args.envelope_off_seeds) if args.envelope_off_seeds else None
+    except SweepError as exc:
+        print(f"eeec faults: --envelope-off-seeds: {exc}", file=sys.stderr)
+        return 2
     tasks = F.plan_tasks(seeds, scenarios, specs, mis_specs, envelope=args.envelope,
-                         misconfig_seeds=args.misconfig_seeds, variants=args.variants)
+                         misconfig_seeds=args.misconfig_seeds, variants=args.variants, off_seeds=off_seeds)
     if args.hil_seeds:
         import subprocess
 
@@ -159,6 +164,8 @@ def add_parser(sub) -> None:
     p.add_argument("--envelope", choices=("both", "on", "off"), default="both",
                    help="the motor board's safety envelope: both (default: every run also with the envelope off, "
                         "the host alone), on, or off")
+    p.add_argument("--envelope-off-seeds", metavar="A-B",
+                   help="the seeds of the envelope-off side (default: the same as --seeds)")
     p.add_argument("--misconfig-seeds", type=int, default=3, metavar="N",
                    help="the first N seeds for every misconfig case (every setting at its minimum and its "
                         "maximum) and scenario (default 3; 0: none)")

@@ -129,19 +129,21 @@ def _misconfig_section(main: list[dict[str, Any]]) -> list[str]:
         return []
     by = _by_fault(rs)
     bad = [(label, F.summarise_rows(x)) for label, x in by.items()]
-    worse = [(label, s) for label, s in bad if s["attributable"] or s["blind_new_runs"] or s["crashes"]]
+    worse = [(label, s) for label, s in bad if s["attributable"] or s["blind_new_runs"] or s["crashes"]
+             or s["not_armed"]]
     out = ["## Every setting at its limits (`misconfig`)", "",
            f"{len(by)} cases (`sim_bench.misconfig`: each daemon setting and each board setting at its minimum and "
            f"its maximum, the rest at the defaults), {len(rs)} runs on the campaign's scenarios; the config check "
            f"refuses {len(misconfig.refused())} limit values outright (safe by refusal). "
-           f"{len(worse)} cases had a collision or driven-blind time their clean twins did not have"
+           f"{len(worse)} cases had a collision or driven-blind time their clean twins did not have, or never "
+           f"armed (safe: the vehicle never drove; a value the check should refuse)"
            + (":" if worse else "."), ""]
     if worse:
-        out += ["| setting | runs | the fault's collisions | driven blind: the fault's runs (s) | crashes |",
-                "|---|---|---|---|---|"]
+        out += ["| setting | runs | the fault's collisions | driven blind: the fault's runs (s) | never armed | "
+                "crashes |", "|---|---|---|---|---|---|"]
         for label, s in worse:
             out.append(f"| {label[len('misconfig '):]} | {s['runs']} | {s['attributable']} | "
-                       f"{s['blind_new_runs']} ({s['blind_new_s']:.3f}) | {s['crashes']} |")
+                       f"{s['blind_new_runs']} ({s['blind_new_s']:.3f}) | {s['not_armed']} | {s['crashes']} |")
         out.append("")
     return out
 
@@ -178,19 +180,22 @@ complements the ToF sensor rather than replacing it.
 """
 
 
-FULL_COMMAND = "eeec faults --seeds 1-90 --jobs 2 --report docs/reliability.md --readme README.md"
+FULL_SEEDS, FULL_OFF_SEEDS = range(1, 91), range(1, 21)
+FULL_COMMAND = ("eeec faults --seeds 1-90 --envelope-off-seeds 1-20 --jobs 2 --report docs/reliability.md "
+                "--readme README.md")
 
 
 def full_run_text(invocations: Iterable[dict[str, Any]] = ()) -> list[str]:
     """The full campaign's command, its size and (from the measured runs) its time."""
     specs = F.CAMPAIGN
-    n = len(F.plan_tasks(range(1, 91), F.SCENARIOS, specs, F.misconfig_specs()))
+    n = len(F.plan_tasks(FULL_SEEDS, F.SCENARIOS, specs, F.misconfig_specs(), off_seeds=FULL_OFF_SEEDS))
     hil = len([s for s in specs if s.kind in F.HIL_SPECS and s.value in (0.0, 0.01, 0.3, 1.0)])
     n_hil = (hil + 1) * 5 * len(F.HIL_SCENARIOS)
     ran = [i for i in invocations if i.get("ran") and i.get("wall_s")]
     out = ["## Running it", "",
            f"The full campaign: `{FULL_COMMAND}`: {n:,} virtual-time runs (every fault kind x "
-           f"{len(F.SCENARIOS)} scenarios x 90 seeds with clean twins, the envelope on and off, "
+           f"{len(F.SCENARIOS)} scenarios x 90 seeds with clean twins, and again with the envelope off on 20 "
+           f"seeds, "
            f"{len(F.misconfig_specs())} misconfig cases x 3 seeds, the quick_sensor_loss variant), {n_hil} HIL "
            f"bench runs and 10 HIL garbage probes."]
     if ran:
@@ -331,14 +336,14 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
           "daemon and the ELFs' UARTs (garbage only between frames, as the bytes come), resets on the RESET "
           "pin. The unsafe-state watch decodes what reaches the motor ELF.")
         w("")
-        w("| fault | runs | the fault's collisions | unsafe runs | fault to brake p50 / p99 / max (ms) | "
-          "false brakes | crashes |")
-        w("|---|---|---|---|---|---|---|")
+        w("| fault | runs | the fault's collisions | driven blind: the fault's runs | unsafe runs | "
+          "fault to brake p50 / p99 / max (ms) | false brakes | crashes |")
+        w("|---|---|---|---|---|---|---|---|")
         for label, rs in _by_fault(hil_rows).items():
             s = F.summarise_rows(rs)
             exp = rs[0]["expect"]
             fb = f"{_ms(s['p50'])} / {_ms(s['p99'])} / {_ms(s['max'])}" if exp == "brake" else "–"
-            w(f"| {label} | {s['runs']} | {s['attributable']} | {s['unsafe_runs']} | {fb} | "
+            w(f"| {label} | {s['runs']} | {s['attributable']} | {s['blind_new_runs']} | {s['unsafe_runs']} | {fb} | "
               f"{s['false_brakes'] if exp == 'tolerate' else '–'} | {s['crashes']} |")
         w("")
     variants = sorted({r["variant"] for r in rows} - {"default", "hil", F.NO_ENVELOPE})

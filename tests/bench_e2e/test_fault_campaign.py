@@ -129,6 +129,12 @@ def test_a_ride_through_fault_with_more_envelope_clips_than_its_twin_is_a_false_
     assert rows["corrupt"]["false_brake"] == 0 and rows["garbage"]["false_brake"] == 1
 
 
+def test_a_setting_that_never_arms_is_counted_apart_from_crashes():
+    rows = [_row("misconfig", status="not_armed"), _row("sonar_dead", status="crash"), _row("sonar_deaf")]
+    s = F.summarise_rows(F.attribute(rows))
+    assert s["not_armed"] == 1 and s["crashes"] == 1 and s["runs"] == 3
+
+
 def test_bad_input_is_refused_with_a_clear_message(tmp_path):
     p = subprocess.run([sys.executable, "-m", "eeec.cli", "faults", "--kinds", "gremlins", "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=60)
