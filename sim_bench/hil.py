@@ -4,7 +4,9 @@
 daemon opens. `LockstepHilRig` (virtual time): each harness unpaced and stepped to
 the bench time (`eeec-avr --lockstep`: board cycles = bench time), its UART bytes
 carried to and from the daemon's core over `sim_bench.vlink` cables; both ELFs run
-in parallel, one process each.
+in parallel, one process each, their UART1s joined (the wire between the boards:
+what one board's UART1 sent during a step enters the other's at the next step, at
+the baud rate).
 
 The motor ELF's PWM duty, direction and brake pins (read back by the harness)
 drive the World; the World's sonar model sets the echo distance each thalamus
@@ -220,6 +222,7 @@ class LockstepHilRig(_HilBoards):
         self.motor_path = cables.path("motor")
         self.thalamus_path = cables.path("thalamus")
         self._brake_edges: list[float] = []
+        self.join_boards = True           # False: the wire between the boards is cut
 
     def _start_thalamus(self, now: float) -> None:
         self.thalamus = AvrBoard(self.elves["thalamus"], "thalamus", self.harness, lockstep=True,
@@ -247,7 +250,14 @@ class LockstepHilRig(_HilBoards):
                 if board is self.motor and ev.is_pin("brake", 1) and ev.t_us is not None:
                     self._brake_edges.append(ev.t_us / 1e6)
             wire.board_write(board.read_uart())
+        self._join_uart1()
         return self._motor_pins()
+
+    def _join_uart1(self) -> None:
+        if self.thalamus is None:
+            self.motor.read_uart1()               # into a cut wire
+            return
+        join_uart1(self.motor, self.thalamus, connected=self.join_boards)
 
     # -- faults -------------------------------------------------------------------------
     def close_thalamus(self) -> None:
@@ -282,6 +292,16 @@ class LockstepHilRig(_HilBoards):
 
     def close(self) -> None:
         self._close_boards()
+
+
+def join_uart1(a: AvrBoard, b: AvrBoard, connected: bool = True) -> None:
+    """The wire between two lockstep boards, after a run of both: what each one's UART1 sent
+    enters the other's UART1 at its next run (at the baud rate). connected=False: a cut wire,
+    the bytes are lost."""
+    from_a, from_b = a.read_uart1(), b.read_uart1()
+    if connected:
+        b.write_uart(from_a, uart=1)
+        a.write_uart(from_b, uart=1)
 
 
 def _echo_mm(world: World, sensor: int) -> int | None:

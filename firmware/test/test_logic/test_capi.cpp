@@ -1,12 +1,14 @@
 // The C ABI the bench loads through ctypes behaves like the C++ classes.
 #include "doctest_include.h"
 #include "eeec_logic_capi.h"
+#include "link_policy.h"
 
 #include <string.h>
 
 TEST_CASE("capi: motor failsafe trips after the command timeout and stays braked") {
     eeec_motor* m = eeec_motor_create();
     REQUIRE(m != 0);
+    eeec_motor_set_envelope(m, 0);  // the failsafe alone (the envelope: test_envelope.cpp)
     const int timeout = eeec_motor_config_get(m, eeec_config_key_lookup(EEEC_BOARD_MOTOR, "command_timeout_ms"));
     REQUIRE(timeout > 0);
     eeec_motor_output o;
@@ -14,12 +16,13 @@ TEST_CASE("capi: motor failsafe trips after the command timeout and stays braked
     CHECK(o.armed == 0);
     CHECK(o.failsafe_reason == EEEC_FS_BOOT);
     CHECK(o.brake == 1);
-    CHECK(eeec_motor_command(m, 0, EEEC_MODE_BRAKE, 0, 0) == EEEC_CMD_APPLIED);
-    CHECK(eeec_motor_command(m, 20, EEEC_MODE_BRAKE, 0, 0) == EEEC_CMD_APPLIED);
-    CHECK(eeec_motor_command(m, 40, EEEC_MODE_REARM, 0, 0) == EEEC_CMD_ARMED);
+    CHECK(eeec_motor_command(m, 0, EEEC_MODE_BRAKE, 0, 0, 1) == EEEC_CMD_APPLIED);
+    CHECK(eeec_motor_command(m, 20, EEEC_MODE_BRAKE, 0, 0, 2) == EEEC_CMD_APPLIED);
+    CHECK(eeec_motor_command(m, 40, EEEC_MODE_REARM, 0, 0, 3) == EEEC_CMD_ARMED);
     uint32_t t = 60;
+    uint16_t seq = 3;
     for (; t <= 3060; t += 20) {
-        eeec_motor_command(m, t, EEEC_MODE_DRIVE, 500, 0);
+        eeec_motor_command(m, t, EEEC_MODE_DRIVE, 500, 0, ++seq);
         eeec_motor_step(m, t, &o);
     }
     const uint32_t last = t - 20;
@@ -105,4 +108,20 @@ TEST_CASE("capi: wheel speed") {
     CHECK(eeec_wheel_speed_mm_s(5, 50000, 10000) == 1000);
     CHECK(eeec_wheel_speed_mm_s(5, 0, 10000) == 0);
     CHECK(eeec_capi_version() == EEEC_CAPI_VERSION);
+}
+
+TEST_CASE("capi: the thalamus's settings lock while the motor board's status says armed") {
+    const int rng = eeec_config_key_lookup(EEEC_BOARD_THALAMUS, "sonar_max_range_mm");
+    CHECK(eeec_thalamus_config_policy(rng, 1) == EEEC_POLICY_LOCKED);
+    CHECK(eeec_thalamus_config_policy(rng, 0) == EEEC_POLICY_OK);
+    eeec_thalamus* t = eeec_thalamus_create();
+    REQUIRE(t != 0);
+    CHECK(eeec_thalamus_vehicle_armed(t, 0) == 0);              // nothing heard: a lone thalamus
+    eeec_thalamus_motor_status(t, 1, 100);
+    CHECK(eeec_thalamus_vehicle_armed(t, 100) == 1);
+    eeec_thalamus_motor_status(t, 0, 150);
+    CHECK(eeec_thalamus_vehicle_armed(t, 150) == 0);
+    CHECK(eeec_thalamus_vehicle_armed(t, 150 + EEEC_MOTOR_STATUS_SILENCE_MS) == 1);   // silent: locked
+    eeec_thalamus_destroy(t);
+    CHECK(EEEC_SONAR_NO_TARGET == 5);
 }

@@ -32,13 +32,18 @@ uint8_t thalamus_key_at(uint8_t i) {
 
 bool thalamus_allowed(uint8_t key, int32_t v) {
     if (key == k(K::median_window)) { return v >= 1 && v <= MedianFilter::MAX_WINDOW; }
-    if (key == k(K::sonar_max_range_mm)) { return v > EEEC_SONAR_MIN_RANGE_MM; }
+    if (key == k(K::sonar_max_range_mm)) {
+        // the echo timeout of the range must end before an HC-SR04's nothing-heard pulse
+        return v > EEEC_SONAR_MIN_RANGE_MM &&
+               sonar_interval_needed_us(static_cast<uint32_t>(v)) < EEEC_SONAR_NO_TARGET_PULSE_US;
+    }
     return true;
 }
 
-// A ping interval too short for the farthest echo's round trip cannot work: the echo of
-// one ping would still be under way when the next sensor fires, and far echoes would
-// read as timeouts. Refused whichever of the two keys is set last.
+// A ping interval too short for the farthest echo's round trip cannot work: the reading
+// (at the echo timeout, the round trip + margin) must come before the next ping is due, or
+// the echo of one ping would still be under way when the next sensor fires. Refused
+// whichever of the two keys is set last.
 bool thalamus_consistent(const ConfigStore& store, uint8_t key, int32_t value, uint8_t* other) {
     const uint8_t ki = k(K::sonar_interval_ms);
     const uint8_t kr = k(K::sonar_max_range_mm);
@@ -88,14 +93,11 @@ SonarParams thalamus_sonar_params(const ConfigStore& c) {
     p.interval_us = static_cast<uint32_t>(c.get(k(K::sonar_interval_ms))) * 1000u;
     p.min_mm = EEEC_SONAR_MIN_RANGE_MM;
     p.max_mm = static_cast<uint16_t>(c.get(k(K::sonar_max_range_mm)));
-    // the echo timeout outlasts the farthest accepted echo (beyond 5 m, more than the built-in
-    // 30 ms): its round trip plus 1 ms for the sensor's burst before the echo line rises, so an
-    // over-long pulse is classed out_of_range, not timeout. A ping must be over before the next
-    // one is due. Computed once per config change, not in the poll path.
-    uint32_t timeout = EEEC_SONAR_ECHO_TIMEOUT_US;
-    const uint32_t needed = mm_to_echo_us(p.max_mm, EEEC_SOUND_SPEED_MPS) + 1000u;
-    if (p.max_mm > 5000u && needed > timeout) { timeout = needed; }
-    p.echo_timeout_us = timeout < p.interval_us ? timeout : p.interval_us;
+    // the echo timeout: the farthest accepted echo's round trip plus the burst before the echo
+    // line rises. An echo heard beyond range ends before it (out_of_range); the HC-SR04's 38 ms
+    // nothing-heard pulse is still high then (no_target). The conflict rule keeps it inside the
+    // ping interval, so the reading comes before the next ping is due.
+    p.echo_timeout_us = sonar_interval_needed_us(p.max_mm);
     p.sound_speed_mps = EEEC_SOUND_SPEED_MPS;
     p.enabled_mask = EEEC_SONAR_ENABLED_MASK;
     finish_sonar_params(&p);
@@ -113,7 +115,36 @@ MotorParams motor_params(const ConfigStore& c) {
     p.ramp_up_permille_per_s = static_cast<uint16_t>(c.get(k(K::ramp_up_permille_per_s)));
     p.ramp_down_permille_per_s = static_cast<uint16_t>(c.get(k(K::ramp_down_permille_per_s)));
     p.max_throttle_permille = EEEC_MAX_THROTTLE_PERMILLE;
+    p.min_command_interval_ms = EEEC_MIN_COMMAND_INTERVAL_MS;
+    p.report_hold_ms = EEEC_ENVELOPE_REPORT_MS;
     return p;
+}
+
+// issue 21: the front must be fresher than 150 ms; the stall check is the issue's 300 ms
+static_assert(EEEC_FRONT_STALE_MS <= 150, "EEEC_FRONT_STALE_MS must be <= 150 (issue 21)");
+static_assert(EEEC_STALL_MS <= 300, "EEEC_STALL_MS must be <= 300 (issue 21)");
+static_assert(EEEC_CREEP_PERMILLE <= EEEC_THROTTLE_CAP_PERMILLE && EEEC_CREEP_MM_S <= EEEC_SPEED_CAP_MM_S,
+              "creep must be below the caps");
+static_assert(EEEC_SPEED_CAP_MM_S <= 0xFFFF && EEEC_BRAKE_DECEL_MM_S2 > 0, "envelope limits out of range");
+
+EnvelopeLimits default_envelope_limits() {
+    EnvelopeLimits l;
+    l.front_stale_ms = EEEC_FRONT_STALE_MS;
+    l.speed_cap_mm_s = EEEC_SPEED_CAP_MM_S;
+    l.throttle_cap_permille = EEEC_THROTTLE_CAP_PERMILLE;
+    l.creep_mm_s = EEEC_CREEP_MM_S;
+    l.creep_permille = EEEC_CREEP_PERMILLE;
+    l.brake_mm_s2 = EEEC_BRAKE_DECEL_MM_S2;
+    l.drive_accel_mm_s2 = EEEC_DRIVE_ACCEL_MM_S2;
+    l.reaction_ms = EEEC_ENVELOPE_REACTION_MS;
+    l.margin_mm = EEEC_ENVELOPE_MARGIN_MM;
+    l.no_echo_creep_ms = EEEC_NO_ECHO_CREEP_MS;
+    l.boot_grace_ms = EEEC_NO_ECHO_BOOT_GRACE_MS;
+    l.release_ms = EEEC_ENVELOPE_RELEASE_MS;
+    l.um_per_tick = EEEC_WHEEL_UM_PER_TICK;
+    l.stall_permille = EEEC_STALL_PERMILLE;
+    l.stall_ms = EEEC_STALL_MS;
+    return l;
 }
 
 MotorParams default_motor_params() {
