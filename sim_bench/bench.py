@@ -165,10 +165,6 @@ class BenchOptions:
     # switch, MotorLogic::set_envelope), for the campaign's "envelope off" rows
     envelope: bool = True
     stop_on_collision_s: float | None = 1.0          # end a run this long after a collision
-    # the motor board's safety envelope (issue 21): False = the host alone decides (a bench-only
-    # switch, MotorLogic::set_envelope; the boards' code reads it). Added by H5 for the campaign's
-    # "envelope off" rows; H1's rig passes it to the motor logic.
-    envelope: bool = True
 
 
 @dataclass
