@@ -69,7 +69,7 @@ REARM_RETRY_S = 0.3
 _log = logging.getLogger("eeec.daemon")
 # events an operator must see (the rest are INFO: connects, identify, config, arming)
 _WARN_EVENTS = frozenset({"disconnect", "open_failed", "failsafe", "stop", "encoder_fault", "board_reset",
-                          "identity_mismatch", "front_fault", "creep", "permanence", "config_locked"})
+                          "identity_mismatch", "front_fault", "permanence", "config_locked"})
 
 
 class DaemonCore:
@@ -268,7 +268,10 @@ class DaemonCore:
                                              f"armed): the motor board is put in failsafe and it is sent again")
             self.locked_settings[ack.key] = wanted[ack.key]
             if self.motor_status is not None and not self.motor_status.failsafe and self.motor.writable:
-                self._to_waiting("thalamus settings locked", emergency=True)
+                # the lock follows the motor board's armed state: put it in failsafe (also from
+                # WAITING, whose "brake" loss mode leaves it armed)
+                self._to_waiting("thalamus settings locked")
+                self._send_motor(Actuation(MODE_EMERGENCY, 0, 1000, 0.0), self.now)
         elif ack.status == "ok":
             self.locked_settings.pop(ack.key, None)
 
@@ -326,11 +329,19 @@ class DaemonCore:
             self.state = WAITING
             self.rearm_seq = None
 
+    def _odometer_at(self, t: float) -> float | None:
+        """The odometer now: the last MotorStatus's, carried on at the ego speed (a report is up to
+        50 ms old, 0.15 m at 3 m/s: dead reckoning must not start that late)."""
+        st = self.motor_status
+        if st is None:
+            return None
+        return st.odometer_m + max(0.0, self.ego_speed) * min(max(0.0, t - self.motor_status_t), 0.1)
+
     def _on_sonar(self, s: wire.Sonar, t_rx: float) -> None:
         self.tick += 1
         board_t = self.sonar_clock.unwrap(s.timestamp_raw)
         ego = self.ego_speed if self.motor_status is not None else 0.0
-        odometer = self.motor_status.odometer_m if self.motor_status is not None else None
+        odometer = self._odometer_at(t_rx)
         fresh = self.front.frame(s, t_rx, odometer, ego)   # a new front measurement in this frame
         valid = fresh and s.front_status in ALIVE
         if valid:
