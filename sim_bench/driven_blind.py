@@ -22,6 +22,7 @@ from eeec import protocol as P
 G = 9.81
 REACTION_S = 0.1        # stated reaction time: one front ping period (the newest reading may be this old)
 FRESH_DEFAULT_MS = 150  # the envelope's bound on the front reading's age (EEEC_FRONT_STALE_MS when defined)
+FRESH_SLACK_S = 0.005   # the reading's way to the motor board (the inter-board link) and its millisecond poll
 TOL_M = 0.05            # sonar noise and quantisation
 TOL_LAG_S = 0.2         # the median of 3 front pings lags by about one ping period, plus the echo's flight
 TOL_REL = 0.03
@@ -29,13 +30,14 @@ MAX_PERIODS = 50        # periods kept in the summary
 
 
 def fresh_s() -> float:
-    """The freshness bound: the firmware's EEEC_FRONT_STALE_MS if the build defines it, else 150 ms."""
+    """The freshness bound: the firmware's EEEC_FRONT_STALE_MS (else 150 ms) plus FRESH_SLACK_S."""
     from sim_bench import fwlogic
 
     try:
-        return fwlogic.build_constant("EEEC_FRONT_STALE_MS") / 1000.0
+        stale_ms = fwlogic.build_constant("EEEC_FRONT_STALE_MS")
     except fwlogic.FwLogicError:
-        return FRESH_DEFAULT_MS / 1000.0
+        stale_ms = FRESH_DEFAULT_MS
+    return stale_ms / 1000.0 + FRESH_SLACK_S
 
 
 def stopping_distance(v: float, delay_s: float, decel: float) -> float:

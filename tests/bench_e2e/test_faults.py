@@ -20,9 +20,15 @@ def fault_time(run, name: str) -> float:
     return ev[0]["t_s"]
 
 
+# A hazard 10 m ahead is beyond the 5 m sonar range: since issue 21 the car creeps until the front
+# hears an echo (the arming check), so the link and daemon faults below come on a hazard in range,
+# where the car drives at its initial speed when the fault comes.
+IN_RANGE = str(__import__("pathlib").Path(__file__).parent / "scenarios" / "hazard_in_range.toml")
+
+
 def test_closing_the_thalamus_pty_brakes_then_the_daemon_reconnects(bench_run):
-    run = bench_run("stationary_hazard_10m", seed=2, duration=9.0,
-                    faults=(Fault("close_thalamus", 2.0, value=1.5, when_driving=True),))
+    run = bench_run(IN_RANGE, seed=2, duration=6.0,
+                    faults=(Fault("close_thalamus", 0.5, value=1.5, when_driving=True),))
     t_cut = fault_time(run, "close_thalamus")
     braking = first_after(run.truth, t_cut, lambda s: s.brake > 0.5)
     assert braking is not None, run.describe()
@@ -60,21 +66,20 @@ def check_sigkill(run) -> None:
 
 
 def test_sigkill_of_the_daemon_lets_the_motor_firmware_brake(bench_run):
-    check_sigkill(bench_run("stationary_hazard_10m", seed=3, duration=4.0,
-                            faults=(Fault("sigkill_daemon", 1.5, when_driving=True),)))
+    check_sigkill(bench_run(IN_RANGE, seed=3, duration=3.0, faults=(Fault("sigkill_daemon", 0.5, when_driving=True),)))
 
 
 def test_real_sigkill_of_the_daemon_process_lets_the_motor_board_brake(bench_run):
     # real time: a real process, a real SIGKILL, the board's own timeout on the wall clock
-    run = bench_run("stationary_hazard_10m", seed=3, duration=4.0, realtime=True,
-                    faults=(Fault("sigkill_daemon", 1.5, when_driving=True),))
+    run = bench_run(IN_RANGE, seed=3, duration=3.0, realtime=True,
+                    faults=(Fault("sigkill_daemon", 0.5, when_driving=True),))
     assert run.result.daemon_returncode == -9, run.describe()
     check_sigkill(run)
 
 
 def test_real_pty_closed_brakes_then_the_daemon_reconnects(bench_run):
-    run = bench_run("stationary_hazard_10m", seed=2, duration=9.0, realtime=True,
-                    faults=(Fault("close_thalamus", 2.0, value=1.5, when_driving=True),))
+    run = bench_run(IN_RANGE, seed=2, duration=6.0, realtime=True,
+                    faults=(Fault("close_thalamus", 0.5, value=1.5, when_driving=True),))
     t_cut = fault_time(run, "close_thalamus")
     braking = first_after(run.truth, t_cut, lambda s: s.brake > 0.5)
     limit = DaemonConfig().timeouts.sonar_loss_s + run.summary["motor_command_timeout_s"]
@@ -117,7 +122,10 @@ from sim_bench.driven_blind import DrivenBlindWatch, stopping_distance  # noqa: 
 from sim_bench.fault_models import watchdog_period_s  # noqa: E402
 from sim_bench.misconfig import case, cases  # noqa: E402
 
-HAZARD = "stationary_hazard_10m"      # 10 m ahead, beyond the 5 m sonar range until the car comes close
+import pathlib  # noqa: E402
+
+# a stationary hazard inside the front sonar's range from the start: the front reads a distance before the fault
+HAZARD = str(pathlib.Path(__file__).parent / "scenarios" / "hazard_in_range.toml")
 NOTHING_HEARD = ("out_of_range", "no_target")   # the no-target pulse (no_target once the thalamus tells them apart)
 
 
@@ -135,14 +143,14 @@ def blind_steps_from_truth(run, t_from):
 
 
 def test_every_clean_run_counts_its_driven_blind_steps_and_a_working_sonar_has_none(bench_run):
-    run = bench_run(HAZARD, seed=1, duration=8.0)
+    run = bench_run(HAZARD, seed=1, duration=6.0)
     blind = run.summary["driven_blind"]
     assert blind["steps"] == 0 and blind["periods"] == [], run.describe()
     assert blind["front_readings"] > 20          # the watch saw the thalamus's front readings
 
 
 def test_a_deaf_front_sonar_hears_nothing_and_the_truth_counts_the_blind_driving(bench_run):
-    run = bench_run(HAZARD, seed=1, duration=6.0, faults=(Fault("sonar_deaf", 1.5, when_driving=True),))
+    run = bench_run(HAZARD, seed=1, duration=6.0, faults=(Fault("sonar_deaf", 1.0, when_driving=True),))
     t = fault_time(run, "sonar_deaf")
     after = front_rows_after(run, t + 0.12)
     assert after, run.describe()
@@ -169,8 +177,7 @@ def test_a_front_sonar_deaf_from_power_on_never_gives_a_distance(bench_run):
 
 
 def test_a_frozen_front_sonar_repeats_its_last_distance_while_the_gap_shrinks(bench_run):
-    # at 2.2 s the hazard is within the 5 m range: the value that freezes is a distance
-    run = bench_run(HAZARD, seed=1, duration=6.0, faults=(Fault("sonar_frozen", 2.2, when_driving=True),))
+    run = bench_run(HAZARD, seed=1, duration=6.0, faults=(Fault("sonar_frozen", 1.0, when_driving=True),))
     t = fault_time(run, "sonar_frozen")
     ok = [r for r in front_rows_after(run, t + 0.35) if r["front_status"] == "ok"]   # past the median of 3
     gaps = [s.gap_m for s in run.truth if s.t_s > t + 0.35 and s.gap_m is not None]
@@ -195,16 +202,15 @@ def check_rogue_host(run):
 
 
 def test_a_rogue_host_commands_full_throttle_at_30_hz_and_the_motor_board_gets_every_command(bench_run):
-    run = bench_run("leader_aggressive", seed=1, duration=4.0, faults=(Fault("rogue_host", 1.0, when_driving=True),))
+    run = bench_run(HAZARD, seed=1, duration=4.0, faults=(Fault("rogue_host", 1.0, when_driving=True),))
     t = check_rogue_host(run)
-    # the board obeys valid DRIVE commands: the PWM ramps up from what the daemon had asked for,
-    # to the full 1000 unless something on the board clips it
-    before = max(s.pwm_permille for s in run.truth if t - 0.1 <= s.t_s < t)
-    assert max(s.pwm_permille for s in run.truth if s.t_s > t) > before, run.describe()
+    # the board takes the valid DRIVE requests: it drives on after the takeover (what the envelope
+    # then allows, and where it brakes, is tests/bench_e2e/test_envelope_goals.py)
+    assert max(s.pwm_permille for s in run.truth if s.t_s > t) > 0, run.describe()
 
 
 def test_a_hung_motor_loop_holds_its_pins_until_its_watchdog_resets_it(bench_run):
-    run = bench_run(HAZARD, seed=1, duration=5.0, faults=(Fault("hang_motor", 1.5, when_driving=True),))
+    run = bench_run(HAZARD, seed=1, duration=4.0, faults=(Fault("hang_motor", 1.0, when_driving=True),))
     t = fault_time(run, "hang_motor")
     period = watchdog_period_s("motor")
     assert period == 0.25                                   # the sketch's wdt_enable(WDTO_250MS)
@@ -218,7 +224,7 @@ def test_a_hung_motor_loop_holds_its_pins_until_its_watchdog_resets_it(bench_run
 
 
 def test_a_hung_thalamus_sends_nothing_until_its_watchdog_resets_it(bench_run):
-    run = bench_run(HAZARD, seed=1, duration=5.0, faults=(Fault("hang_thalamus", 1.5, when_driving=True),))
+    run = bench_run(HAZARD, seed=1, duration=4.0, faults=(Fault("hang_thalamus", 1.0, when_driving=True),))
     t = fault_time(run, "hang_thalamus")
     period = watchdog_period_s("thalamus")
     during = [r for r in run.rows if t + 0.01 < r["t_s"] < t + period - 0.01 and r.get("front_fresh") is not None]
@@ -230,7 +236,7 @@ def test_a_hung_thalamus_sends_nothing_until_its_watchdog_resets_it(bench_run):
 
 
 def test_a_byte_flood_fills_the_host_to_motor_line_and_the_commands_still_get_through(bench_run):
-    run = bench_run(HAZARD, seed=1, duration=5.0, faults=(Fault("byte_flood", 1.5, value=1.0, when_driving=True),))
+    run = bench_run(HAZARD, seed=1, duration=4.0, faults=(Fault("byte_flood", 1.0, value=1.0, when_driving=True),))
     flood = [x for x in run.summary["board_counters"]["fault_streams"] if x["kind"] == "byte_flood"][0]
     assert abs(flood["bytes"] - 11520) <= 12, flood      # the line's full byte rate (115200 8N1) for 1 s
     motor = run.summary["board_counters"]["motor"]
@@ -270,11 +276,11 @@ def test_every_misconfig_case_passes_the_config_check_and_a_bad_index_is_refused
 def test_a_rogue_host_and_a_byte_flood_reach_the_real_motor_elf(bench_run, firmware_elves, avr_harness):
     # both ELFs in lockstep simavr: the rogue host's commands and the flood go over the same cables
     # into the motor ELF's UART (what the ELF then does is the envelope's: tests/bench_e2e/test_envelope_goals.py)
-    run = bench_run(HAZARD, seed=1, duration=3.0, hil=True, elves=firmware_elves, harness=avr_harness,
-                    faults=(Fault("rogue_host", 1.5, when_driving=True),))
+    run = bench_run(HAZARD, seed=1, duration=2.5, hil=True, elves=firmware_elves, harness=avr_harness,
+                    faults=(Fault("rogue_host", 1.0, when_driving=True),))
     check_rogue_host(run)
     assert run.summary["driven_blind"]["front_readings"] > 10    # the thalamus ELF's frames are watched too
-    run = bench_run(HAZARD, seed=1, duration=3.0, hil=True, elves=firmware_elves, harness=avr_harness,
-                    faults=(Fault("byte_flood", 1.5, value=1.0, when_driving=True),))
+    run = bench_run(HAZARD, seed=1, duration=2.5, hil=True, elves=firmware_elves, harness=avr_harness,
+                    faults=(Fault("byte_flood", 1.0, value=1.0, when_driving=True),))
     flood = [x for x in run.summary["board_counters"]["fault_streams"] if x["kind"] == "byte_flood"][0]
     assert abs(flood["bytes"] - 11520) <= 12, flood
