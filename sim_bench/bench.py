@@ -729,12 +729,16 @@ class _SafetyWatch:
                 "worst_command_age_s": round(self.worst_age_s, 4)}
 
 
-def _blind_watch(world: World, cables: Any, clock: Callable[[], float], period_s: float) -> Any:
-    """The driven-blind count (`sim_bench.driven_blind`), fed the thalamus's output bytes."""
+def _blind_watch(world: World, rig: Rig, cables: Any, clock: Callable[[], float], period_s: float) -> Any:
+    """The driven-blind count (`sim_bench.driven_blind`), fed the thalamus's output bytes: its USB
+    cable, and the inter-board link when the rig has one in Python (the emulated boards)."""
     from sim_bench.driven_blind import DrivenBlindWatch
 
     watch = DrivenBlindWatch(world.ego.params, world.ego.mu, period_s, clock)
     cables.watch_board_tx("thalamus", watch.on_thalamus_bytes)
+    link = getattr(rig, "board_link", None)
+    if link is not None:
+        link.tx_watch["thalamus"] = watch.on_link_bytes
     return watch
 
 
@@ -947,7 +951,7 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     t_loop0 = time.perf_counter()
     try:
         watch = _SafetyWatch(cables, clock, rig.command_timeout_s()) if opts.faults else None
-        blind = _blind_watch(world, cables, clock, opts.period_s)
+        blind = _blind_watch(world, rig, cables, clock, opts.period_s)
         loop.monitor = _monitors(loop, watch, blind)
         faults = _FaultPlan(opts.faults, rig, None, event, world, cables, clock, seed=seed,
                             commands=watch.commands if watch is not None else None)

@@ -9,9 +9,10 @@ A bench step is *driven blind* when
   and status ok, within FRESH_S, whose distance is at most the true gap (at its arrival) plus a
   tolerance for the median filter's lag and the echo's flight (`shows`).
 
-The front readings are decoded from the bytes the thalamus puts out (before any line fault),
-so the count is the sensor's and the physics', never the daemon's or the motor board's own
-belief. A run's count is in its summary (`summary["driven_blind"]`) and the campaign's rows.
+The front readings are decoded from the bytes the thalamus puts out (before any line fault), on
+its USB port and on the inter-board link (`on_link_bytes`: the motor board's envelope reads them
+there even with the USB cable pulled), so the count is the sensor's and the physics', never the
+daemon's or the motor board's own belief. A run's count is in its summary (`summary["driven_blind"]`) and the campaign's rows.
 """
 from __future__ import annotations
 
@@ -64,6 +65,7 @@ class DrivenBlindWatch:
         self.fresh_s = fresh_s() if fresh is None else fresh
         self.period_s = period_s
         self.decoder = P.Decoder()
+        self.link_decoder = P.Decoder()      # the inter-board link: a stream of its own
         self._pending: list[float] = []      # front distances (m) decoded since the last step
         self.seen_t: float | None = None     # bench time of the newest fresh front reading showing the object
         self.front_readings = 0
@@ -73,7 +75,13 @@ class DrivenBlindWatch:
         self._last_t: float | None = None
 
     def on_thalamus_bytes(self, data: bytes) -> None:
-        for frame in self.decoder.feed(data):
+        self._take(self.decoder, data)
+
+    def on_link_bytes(self, data: bytes) -> None:
+        self._take(self.link_decoder, data)
+
+    def _take(self, decoder: Any, data: bytes) -> None:
+        for frame in decoder.feed(data):
             msg = frame.message
             if isinstance(msg, P.SonarReadings) and int(msg.fresh_mask) & int(P.SonarMask.FRONT) \
                     and msg.front_status == P.SonarStatus.OK:

@@ -352,6 +352,8 @@ class BoardLink:
         self.to = {"motor": bytearray(), "thalamus": bytearray()}
         self.cut = False
         self.bytes = {"motor": 0, "thalamus": 0}     # delivered to each board
+        # fn(bytes) sees what a board sends on it, by sender role (the bench's driven-blind watch)
+        self.tx_watch: dict[str, "Callable[[bytes], None] | None"] = {"motor": None, "thalamus": None}
 
     def end(self, role: str) -> "BoardLinkEnd":
         if role not in self.to:
@@ -379,6 +381,9 @@ class BoardLinkEnd:
         return data
 
     def write(self, data: bytes) -> bool:
+        watch = self.link.tx_watch[self.role]
+        if watch is not None and data:
+            watch(data)
         if self.link.cut:
             return True          # a UART sends whether or not a wire is there
         self.link.to[self.peer] += data

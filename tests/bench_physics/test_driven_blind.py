@@ -106,3 +106,17 @@ def test_blind_after_counts_only_the_time_from_t_on():
     assert blind_after(periods, 0.0) == pytest.approx(0.7)
     assert blind_after(periods, 1.25) == pytest.approx(0.45)
     assert blind_after(periods, 3.0) == 0.0
+
+
+def test_a_reading_on_the_inter_board_link_counts_as_sight_too():
+    # the USB cable pulled: the motor board still reads the thalamus on Serial1
+    w, clock = watch()
+    w.on_link_bytes(front(500))
+    assert drive(w, clock, 0.0, 0.1, 0.5) == 0
+    # the two streams have decoders of their own: halves of two frames do not make one
+    w2, clock2 = watch()
+    a, b = front(500), front(500)
+    w2.on_thalamus_bytes(a[:10])
+    w2.on_link_bytes(b[:10])
+    w2.on_thalamus_bytes(a[10:])
+    assert drive(w2, clock2, 0.0, 0.01, 0.5) == 0
