@@ -234,10 +234,11 @@ def run_task(task: Task, work: str) -> dict[str, Any]:
             after = [e for e in log.events if t_fault is not None and e.host_time_s + t0 >= t_fault]
             stops = sum(1 for e in after if e.name == "stop")
             failsafes = sum(1 for e in after if e.name == "failsafe")
-            # the motor board's envelope clipping the host (Event envelope_clip, a rule other than none)
+            # the motor board's envelope braking on its own (Event envelope_clip with a braking rule;
+            # the caps and creep limit the throttle, they are not brakes)
             row["envelope_clip_t"] = [round(e.host_time_s + t0, 4) for e in log.events
                                       if e.name == "board_event" and "envelope_clip" in e.detail
-                                      and not e.detail.rstrip().endswith("detail=0")][:50]
+                                      and _clip_rule(e.detail) in BRAKING_RULES][:50]
             # recovered: the daemon re-armed the motor board after the fault's brake
             armed = [e.host_time_s + t0 for e in after if e.name == "armed"]
             row["recovered_s"] = round(armed[0] - t_fault, 4) if armed else None
@@ -257,6 +258,21 @@ def run_task(task: Task, work: str) -> dict[str, Any]:
     finally:
         shutil.rmtree(out, ignore_errors=True)
     return row
+
+
+def _braking_rules() -> frozenset[int]:
+    from eeec import protocol as P
+
+    return frozenset(int(getattr(P.EnvelopeRule, n)) for n in ("FRONT_STALE", "STOPPING_DISTANCE", "OBJECT_VANISHED"))
+
+
+BRAKING_RULES = _braking_rules()
+
+
+def _clip_rule(detail: str) -> int | None:
+    """The EnvelopeRule of a logged envelope_clip board event ("motor: envelope_clip detail=2")."""
+    m = re.search(r"detail=(\d+)", detail)
+    return int(m.group(1)) if m else None
 
 
 def _worker(args: tuple[Task, str]) -> dict[str, Any]:
