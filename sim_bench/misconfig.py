@@ -108,7 +108,7 @@ def case(index: float) -> MisconfigCase:
     table = cases()
     i = int(index)
     if i != index or not 0 <= i < len(table):
-        raise ValueError(f"misconfig case {index!r}: must be an index 0..{len(table) - 1} "
+        raise ValueError(f"misconfig case {index:g}: must be an index 0..{len(table) - 1} "
                          f"(sim_bench.misconfig.cases())")
     return table[i]
 
