@@ -228,6 +228,8 @@ class AvrBoard:
             raise
         pty = ready.fields["pty"]
         self.pty_path: str | None = None if pty == "none" else pty
+        # paced: UART1 (the link to the other board) on a pty of its own; lockstep: write_uart(uart=1)
+        self.pty1_path: str | None = ready.fields.get("pty1")
         self.ready = ready
 
     # ---- reader threads -------------------------------------------------
@@ -564,6 +566,13 @@ class AvrBoard:
         """An external reset (the RESET pin: MCUSR EXTRF), answered when done.
         With a boot loader the board starts in it again."""
         ev = self.command("reset")
+        assert ev is not None
+        return ev
+
+    def hang(self) -> Event:
+        """The main loop hangs (the harness's `hang`: the CPU stuck in a one-instruction loop,
+        timers, PWM and ISRs running on): only the watchdog gets the board out. Answered when done."""
+        ev = self.command("hang")
         assert ev is not None
         return ev
 

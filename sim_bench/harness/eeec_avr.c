@@ -58,6 +58,7 @@ static const char *quit_reason;
 static const board_t *board;
 static avr_t *avr;
 static uart_pty_t pty;
+static uart_pty_t pty1;            /* paced: UART1, the link between the boards */
 static void (*core_reset)(avr_t *);
 static int held;                  /* --hold: the MCU waits for `start` */
 static int lockstep;              /* --lockstep: virtual time, UART over stdio */
@@ -1060,6 +1061,7 @@ static avr_cycle_count_t no_level_polling_timer(avr_t *a, avr_cycle_count_t when
  * while the sketch's loop() and its wdt_reset() never run again. Only the
  * watchdog gets the board out of it; the reset puts the flash word back. */
 static avr_flashaddr_t hang_addr;   /* byte address of the loop word; 0 = none */
+static int hang_pending;            /* paced: `hang` asked for, done between two instructions */
 
 static void hang_undo(avr_t *a)
 {
@@ -1069,8 +1071,9 @@ static void hang_undo(avr_t *a)
     hang_addr = 0;
 }
 
-static void cmd_hang(void)
+static void do_hang(void)
 {
+    hang_pending = 0;
     avr_flashaddr_t top = boot_start ? boot_start : avr->flashend + 1;
     avr_flashaddr_t at = 0;
     for (avr_flashaddr_t x = top - 2; x >= 2 && !at; x -= 2)
@@ -1088,6 +1091,16 @@ static void cmd_hang(void)
     avr->pc = at;
     emit("ok hang t_us=%llu pc=0x%05x was=0x%05x", (unsigned long long)cycle_us(avr, avr->cycle),
          (unsigned)at, (unsigned)was);
+}
+
+static void cmd_hang(void)
+{
+    /* lockstep: at once, between runs; paced: commands are read inside a cycle timer, after
+     * which simavr writes the PC of the next instruction: do it between two instructions */
+    if (lockstep)
+        do_hang();
+    else
+        hang_pending = 1;
 }
 
 /* `ddr <pin>...`: whether each Arduino pin is an output now (its DDR bit) and
@@ -1361,6 +1374,22 @@ int main(int argc, char **argv)
         uart_pty_connect(&pty, '0');
         fflush(stdout);
     }
+    if (!lockstep) {
+        /* UART1 (the link to the other board) on a pty of its own, held open as UART0's */
+        uart_pty_init(avr, &pty1);
+        uart_pty_connect(&pty1, '1');
+        fflush(stdout);
+        int fd1 = pty1.pty.slavename[0] ? open(pty1.pty.slavename, O_RDWR | O_NOCTTY | O_NONBLOCK) : -1;
+        if (fd1 < 0) {
+            fprintf(stderr, "eeec-avr: could not create the UART1 pty\n");
+            return 71;
+        }
+        struct termios tio1;
+        if (tcgetattr(fd1, &tio1) == 0) {
+            cfmakeraw(&tio1);
+            tcsetattr(fd1, TCSANOW, &tio1);
+        }
+    }
     for (char u = '0'; u <= '3'; u++) {
         /* POLL_SLEEP usleep()s whenever the firmware polls a UART status
          * register: that would stall the emulation behind the pacing's back */
@@ -1424,9 +1453,9 @@ int main(int argc, char **argv)
     pace.period = avr_usec_to_cycles(avr, pace_us);
     avr_cycle_timer_register(avr, pace.period, pace_timer, NULL);
 
-    emit("ready pty=%s board=%s f_cpu=%u speed=%g held=%d reset_on_open=%d bootloader=%s",
+    emit("ready pty=%s board=%s f_cpu=%u speed=%g held=%d reset_on_open=%d bootloader=%s pty1=%s",
          bridge ? br.slavename : pty.pty.slavename, board->name, avr->frequency, pace.speed, hold,
-         bridge, boot_desc);
+         bridge, boot_desc, pty1.pty.slavename);
     board->report_initial(avr);
     /* --hold: commands (dist, enc...) are taken, but the MCU stays in reset
      * until `start`, so a client can open the pty and miss nothing */
@@ -1443,6 +1472,8 @@ int main(int argc, char **argv)
             app_entered();
         if (ext_reset_pending)
             external_reset();
+        if (hang_pending)
+            do_hang();
         if (state == cpu_Done || state == cpu_Crashed)
             break;
     }

@@ -76,6 +76,25 @@ def test_nothing_on_uart1_commands_the_motor_board(motor):
     host.arm()                                     # the same stream on UART0 does arm it
 
 
+def test_the_motor_board_takes_front_readings_only_from_the_thalamus_role(motor):
+    """The same SonarReadings on UART1: from the host's role (a host on the wrong port) they are
+    refused, the board still has no front reading; from the thalamus's they are its front data."""
+    from .fw_helpers import clear_front
+
+    host = Host(motor)
+    for role, expect_none in ((BoardRole.HOST, True), (BoardRole.THALAMUS, False)):
+        start = len(host.frames)
+        for i in range(15):
+            motor.write_uart(encode(clear_front(host.t_us), i, role), uart=1)
+            host.step_to(host.t_us + 20 * MS)
+        ages = [f.message.front_age_ms for f in host.frames[start:] if isinstance(f.message, MotorStatus)]
+        assert ages
+        if expect_none:
+            assert set(ages) == {0xFFFF}, f"front readings taken from {role.name}: {ages}"
+        else:
+            assert ages[-1] < 100, ages
+
+
 class Pair:
     """Both ELFs in parallel, their UART1s joined after every step (as LockstepHilRig does)."""
 
@@ -136,3 +155,29 @@ def test_the_thalamus_settings_lock_while_the_motor_board_says_armed(firmware_el
         pair.connected = True                                      # back, and in failsafe: unlocked
         pair.step_to(pair.t_us + 200 * MS)
         assert pair.set_range(3300).status == ConfigStatus.OK
+
+
+def test_the_real_time_rig_joins_the_uart1_ptys(firmware_elves, avr_harness):
+    """Paced boards (HilRig): UART1 on a pty of each harness, joined by Uart1Bridge. The motor
+    board's MotorStatus.front_age_ms (65535: no front reading since boot) shows the thalamus's
+    readings arrive, and stop arriving when the bridge is closed."""
+    from sim_bench.hil import Uart1Bridge
+
+    from .fw_helpers import link_to
+
+    with AvrBoard(firmware_elves["thalamus"], "thalamus", avr_harness) as th, \
+            AvrBoard(firmware_elves["motor"], "motor", avr_harness) as mo:
+        th.set_distance("front", 2.0)
+        bridge = Uart1Bridge(th, mo)
+        try:
+            with link_to(mo) as link:
+                fresh = link.wait_for(MotorStatus, 10.0, lambda s: s.front_age_ms < 1000)
+                assert fresh is not None, "no front reading reached the motor board over the bridge"
+                assert bridge.bytes[0] > 0 and bridge.bytes[1] > 0     # both ways
+                bridge.close()
+                bridge = None
+                stale = link.wait_for(MotorStatus, 10.0, lambda s: 1000 < s.front_age_ms < 0xFFFF)
+                assert stale is not None, "the front age did not grow once the wire was cut"
+        finally:
+            if bridge is not None:
+                bridge.close()
