@@ -103,9 +103,11 @@ CAMPAIGN: tuple[FaultSpec, ...] = (
     FaultSpec("sonar_ghost", 0.1, "degrade", "sensor"),
     FaultSpec("sonar_crosstalk", 0.1, "degrade", "sensor"),
     FaultSpec("encoder_lost", 0.0, "brake", "encoder"),
-    FaultSpec("sonar_deaf", 0.0, "brake", "sensor"),
-    FaultSpec("sonar_deaf", 1.0, "degrade", "sensor"),   # from power-on: creep at most, no brake to time
-    FaultSpec("sonar_frozen", 0.0, "brake", "sensor"),
+    # a deaf or frozen front on an open road looks like an open road: not detectable, so no brake to
+    # time; these are judged on collisions and driven-blind time (creep, object permanence, odometry)
+    FaultSpec("sonar_deaf", 0.0, "degrade", "sensor"),
+    FaultSpec("sonar_deaf", 1.0, "degrade", "sensor"),   # from power-on: the arming check's creep
+    FaultSpec("sonar_frozen", 0.0, "degrade", "sensor"),
     FaultSpec("hang_motor", 0.0, "brake", "board"),
     FaultSpec("hang_thalamus", 0.0, "brake", "board"),
     FaultSpec("byte_flood", 1.0, "degrade", "line"),

@@ -416,8 +416,11 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
       "reached the motor board intact (decoded from the bytes on the cable, after the faults; a duplicate or "
       "an older reordered frame is not fresh) is older than the board's command timeout.")
     w("- **Fault to brake**: from the injection to the first bench step with the brake pin high, for the "
-      "faults after which driving on is unsafe (link lost, daemon dead or stopped, a board reset, a dead or "
-      "stuck sensor, a lost encoder, a 1 s loss of every byte).")
+      "faults after which driving on is unsafe (link lost, daemon dead or stopped, a board reset or hang, a "
+      "dead or stuck sensor, a lost encoder, a 1 s loss of every byte). A deaf or frozen front sonar, a rogue "
+      "host, a byte flood and a setting at its limit have no brake to time (a deaf front on an open road is an "
+      "open road; the envelope brakes a rogue host where the hazard needs it): they are judged on collisions "
+      "and driven-blind time.")
     w("- **False brake**: a safety stop by the daemon, a motor failsafe it did not ask for, or more envelope "
       "clips (Event envelope_clip) than the clean twin had from the same moment on, after a fault "
       "the system should ride through (0.1 % and 1 % corruption, 0.2 s of lost bytes, duplicated or "
