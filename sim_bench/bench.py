@@ -228,6 +228,9 @@ class BenchLoop:
         self._scenario_sonar_rng = world.sonar_rng
         world.sonar_rng = np.random.default_rng(int(world.sonar_rng.integers(2**63)))
         self.monitor: Callable[[float, MotorPins], None] | None = None   # sees every step's pins
+        # the motor board's own word that it is armed (its MotorStatus), where the pins cannot say:
+        # a real ELF holds its brake pin while armed and braking (a creeping start); None: the pins
+        self.armed_hint: Callable[[], bool] | None = None
 
     def scenario_time(self, now: float) -> float | None:
         return None if self.started is None else now - self.started
@@ -237,7 +240,7 @@ class BenchLoop:
             # armed once, 3 s ago, and still not driving at v0: the controller keeps braking at
             # what it sees ahead (an emergency stop disarms the board); start with its brake on
             return True
-        if not pins.armed:
+        if not (pins.armed or (self.armed_hint is not None and self.armed_hint())):
             self.armed_at = None
             return False
         if self.armed_at is None:
@@ -952,6 +955,12 @@ def _run_lockstep(opts: BenchOptions, sc: Scenario, seed: int, duration: float, 
     try:
         watch = _SafetyWatch(cables, clock, rig.command_timeout_s()) if opts.faults else None
         blind = _blind_watch(world, rig, cables, clock, opts.period_s)
+        if rig.mode == "hil":
+            from sim_bench.fault_models import ArmedWatch
+
+            armed = ArmedWatch()
+            cables.watch_board_tx("motor", armed)
+            loop.armed_hint = armed.is_armed
         loop.monitor = _monitors(loop, watch, blind)
         faults = _FaultPlan(opts.faults, rig, None, event, world, cables, clock, seed=seed,
                             commands=watch.commands if watch is not None else None)

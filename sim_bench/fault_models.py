@@ -72,6 +72,22 @@ class SonarFault:
         return _echo(reading, 0.05 + where * 0.25)          # crosstalk: the neighbour's burst
 
 
+class ArmedWatch:
+    """Whether the motor board's newest MotorStatus (decoded from its output bytes) says armed."""
+
+    def __init__(self) -> None:
+        self.decoder = P.Decoder()
+        self.armed = False
+
+    def __call__(self, data: bytes) -> None:
+        for frame in self.decoder.feed(data):
+            if isinstance(frame.message, P.MotorStatus):
+                self.armed = frame.message.failsafe_state == P.FailsafeState.ARMED
+
+    def is_armed(self) -> bool:
+        return self.armed
+
+
 class CommandWatch:
     """The bench time of the last fresh host MotorCommand that reached the motor board intact."""
 
