@@ -127,8 +127,11 @@ class _HilBoards:
                 raise BenchError(f"fault {kind}: the thalamus ELF is not running")
             ev = board.hang()
             return f"{kind[len('hang_'):]} ELF main loop hung at t_us={ev.t_us} (only its watchdog ends it)"
-        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults, board resets and main-loop "
-                         f"hangs only (sensor, encoder and watchdog faults act on the emulated boards)")
+        # rogue_host and byte_flood act on the cables (sim_bench.bench._FaultPlan), so the lockstep HIL
+        # rig takes them as the emulated rig does
+        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults, board resets, main-loop hangs, "
+                         f"rogue_host and byte_flood only (sensor, encoder and watchdog faults act on the "
+                         f"emulated boards)")
 
     def command_timeout_s(self) -> float:
         # the ELF's setting is not visible from the pins; the protocol's documented default
