@@ -25,8 +25,8 @@
 namespace eeec {
 namespace proto {
 
-static const uint32_t SCHEMA_HASH = 0xB1C0AE04UL;  ///< full hash of the definition (Identify)
-static const uint16_t SCHEMA_HASH16 = 0xAE04u;  ///< low 16 bits, in every frame header
+static const uint32_t SCHEMA_HASH = 0xD731400BUL;  ///< full hash of the definition (Identify)
+static const uint16_t SCHEMA_HASH16 = 0x400Bu;  ///< low 16 bits, in every frame header
 static const uint8_t PROTOCOL_VERSION = 1;
 static const uint8_t HEADER_SIZE = 6;
 static const uint8_t MAX_PAYLOAD = 64;
@@ -279,7 +279,7 @@ enum class EnvelopeRule : uint8_t {
     object_vanished = 3,  ///< braked: a tracked object inside the braking envelope vanished into no echo; its gap is dead-reckoned with odometry
     speed_cap = 4,  ///< throttle cut: the wheel speed is at or above the hard speed cap
     throttle_cap = 5,  ///< throttle clipped to the hard throttle cap
-    creep = 6,  ///< throttle limited to creep: the front sonar has heard no echo since power-on or for longer than EEEC_NO_ECHO_CREEP_MS, or its range is shorter than the stopping distance
+    creep = 6,  ///< throttle limited to creep: the front sonar has heard no echo since the thalamus powered on or for longer than EEEC_NO_ECHO_CREEP_MS (SonarReadings.front_echo_age_ms), or its range is shorter than the stopping distance
     stale_command = 7,  ///< refused: the command's sequence number is not newer than the last one obeyed
     command_rate = 8,  ///< refused: commands arrive faster than EEEC_MIN_COMMAND_INTERVAL_MS apart
 };
@@ -795,9 +795,9 @@ inline bool unpack(const uint8_t* p, uint8_t len, Event& m) {
     return is_valid(m);
 }
 
-/// 0x10 SonarReadings (22 bytes, from thalamus): After every ping, to the host (Serial) and to the motor board (Serial1): the latest filtered distance of all three sonars, each with its own status and age; fresh_mask says which one this ping updated. Only a fresh sensor's status is news: the others repeat what they said before.
+/// 0x10 SonarReadings (24 bytes, from thalamus): After every ping, to the host (Serial) and to the motor board (Serial1): the latest filtered distance of all three sonars, each with its own status and age; fresh_mask says which one this ping updated. Only a fresh sensor's status is news: the others repeat what they said before.
 struct SonarReadings {
-    enum : uint8_t { ID = 0x10, PAYLOAD_SIZE = 22 };
+    enum : uint8_t { ID = 0x10, PAYLOAD_SIZE = 24 };
     uint32_t timestamp_us;  ///< [us]; board time of the ping (micros(), wraps every ~71 min)
     uint16_t front_mm;  ///< [mm]
     uint16_t left_mm;  ///< [mm]
@@ -810,6 +810,7 @@ struct SonarReadings {
     uint16_t left_age_ms;  ///< [ms]; as front_age_ms, for the left sensor
     uint16_t right_age_ms;  ///< [ms]; as front_age_ms, for the right sensor
     uint16_t range_mm;  ///< [mm]; sonar_max_range_mm in force for these readings: out_of_range and no_target say nothing about what lies beyond it
+    uint16_t front_echo_age_ms;  ///< [ms]; from the front sensor's newest echo heard (raw status ok, too_close or out_of_range, before the median: proof that the transducer hears) to timestamp_us; saturates at 65534; 65535 = no echo heard since the thalamus powered on (the arming check)
 };
 
 inline bool operator==(const SonarReadings& a, const SonarReadings& b) {
@@ -824,7 +825,8 @@ inline bool operator==(const SonarReadings& a, const SonarReadings& b) {
            a.front_age_ms == b.front_age_ms &&
            a.left_age_ms == b.left_age_ms &&
            a.right_age_ms == b.right_age_ms &&
-           a.range_mm == b.range_mm;
+           a.range_mm == b.range_mm &&
+           a.front_echo_age_ms == b.front_echo_age_ms;
 }
 inline bool operator!=(const SonarReadings& a, const SonarReadings& b) { return !(a == b); }
 
@@ -850,6 +852,7 @@ inline void pack(const SonarReadings& m, uint8_t* p) {
     put_u16(p + 16, m.left_age_ms);
     put_u16(p + 18, m.right_age_ms);
     put_u16(p + 20, m.range_mm);
+    put_u16(p + 22, m.front_echo_age_ms);
 }
 
 /// False if the length is wrong or a field is out of range (`m` is then unspecified).
@@ -867,6 +870,7 @@ inline bool unpack(const uint8_t* p, uint8_t len, SonarReadings& m) {
     m.left_age_ms = get_u16(p + 16);
     m.right_age_ms = get_u16(p + 18);
     m.range_mm = get_u16(p + 20);
+    m.front_echo_age_ms = get_u16(p + 22);
     return is_valid(m);
 }
 
@@ -1482,7 +1486,7 @@ inline const char* message_name(uint8_t msg_id) {
 
 struct Schema {
     enum : uint8_t { HEADER_SIZE = 6, MAX_PAYLOAD = 64 };
-    enum : uint16_t { HASH16 = 0xAE04u };
+    enum : uint16_t { HASH16 = 0x400Bu };
     static FrameError check(uint8_t id, const uint8_t* p, uint8_t len) { return check_payload(id, p, len); }
 };
 

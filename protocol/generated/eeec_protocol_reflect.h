@@ -117,6 +117,7 @@ inline bool set_field(SonarReadings& m, const char* name, long long v) {
     if (strcmp(name, "left_age_ms") == 0) { m.left_age_ms = static_cast<uint16_t>(v); return true; }
     if (strcmp(name, "right_age_ms") == 0) { m.right_age_ms = static_cast<uint16_t>(v); return true; }
     if (strcmp(name, "range_mm") == 0) { m.range_mm = static_cast<uint16_t>(v); return true; }
+    if (strcmp(name, "front_echo_age_ms") == 0) { m.front_echo_age_ms = static_cast<uint16_t>(v); return true; }
     return false;
 }
 inline void print_json(FILE* out, const SonarReadings& m) {
@@ -132,6 +133,7 @@ inline void print_json(FILE* out, const SonarReadings& m) {
     fprintf(out, ", \"left_age_ms\": %llu", static_cast<unsigned long long>(m.left_age_ms));
     fprintf(out, ", \"right_age_ms\": %llu", static_cast<unsigned long long>(m.right_age_ms));
     fprintf(out, ", \"range_mm\": %llu", static_cast<unsigned long long>(m.range_mm));
+    fprintf(out, ", \"front_echo_age_ms\": %llu", static_cast<unsigned long long>(m.front_echo_age_ms));
 }
 
 inline bool set_field(MotorCommand& m, const char* name, long long v) {

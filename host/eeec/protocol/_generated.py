@@ -8,8 +8,8 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0xB1C0AE04
-SCHEMA_HASH16 = 0xAE04
+SCHEMA_HASH = 0xD731400B
+SCHEMA_HASH16 = 0x400B
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
@@ -106,7 +106,7 @@ class EnvelopeRule(enum.IntEnum):
     OBJECT_VANISHED = 3  # braked: a tracked object inside the braking envelope vanished into no echo; its gap is dead-reckoned with odometry
     SPEED_CAP = 4  # throttle cut: the wheel speed is at or above the hard speed cap
     THROTTLE_CAP = 5  # throttle clipped to the hard throttle cap
-    CREEP = 6  # throttle limited to creep: the front sonar has heard no echo since power-on or for longer than EEEC_NO_ECHO_CREEP_MS, or its range is shorter than the stopping distance
+    CREEP = 6  # throttle limited to creep: the front sonar has heard no echo since the thalamus powered on or for longer than EEEC_NO_ECHO_CREEP_MS (SonarReadings.front_echo_age_ms), or its range is shorter than the stopping distance
     STALE_COMMAND = 7  # refused: the command's sequence number is not newer than the last one obeyed
     COMMAND_RATE = 8  # refused: commands arrive faster than EEEC_MIN_COMMAND_INTERVAL_MS apart
 
@@ -318,7 +318,7 @@ class SonarReadings(Message):
     """0x10: After every ping, to the host (Serial) and to the motor board (Serial1): the latest filtered distance of all three sonars, each with its own status and age; fresh_mask says which one this ping updated. Only a fresh sensor's status is news: the others repeat what they said before."""
 
     ID: ClassVar[int] = 0x10
-    SIZE: ClassVar[int] = 22
+    SIZE: ClassVar[int] = 24
     SENDERS: ClassVar[tuple[BoardRole, ...]] = (BoardRole.THALAMUS, )
     SPECS: ClassVar[tuple[FieldSpec, ...]] = (
         FieldSpec('timestamp_us', 'u32', None, None, None, 'us', False),
@@ -333,6 +333,7 @@ class SonarReadings(Message):
         FieldSpec('left_age_ms', 'u16', None, None, None, 'ms', False),
         FieldSpec('right_age_ms', 'u16', None, None, None, 'ms', False),
         FieldSpec('range_mm', 'u16', None, None, None, 'mm', False),
+        FieldSpec('front_echo_age_ms', 'u16', None, None, None, 'ms', False),
     )
 
     timestamp_us: int = 0  # [us] board time of the ping (micros(), wraps every ~71 min)
@@ -347,6 +348,7 @@ class SonarReadings(Message):
     left_age_ms: int = 0  # [ms] as front_age_ms, for the left sensor
     right_age_ms: int = 0  # [ms] as front_age_ms, for the right sensor
     range_mm: int = 0  # [mm] sonar_max_range_mm in force for these readings: out_of_range and no_target say nothing about what lies beyond it
+    front_echo_age_ms: int = 0  # [ms] from the front sensor's newest echo heard (raw status ok, too_close or out_of_range, before the median: proof that the transducer hears) to timestamp_us; saturates at 65534; 65535 = no echo heard since the thalamus powered on (the arming check)
 
 
 @dataclass
