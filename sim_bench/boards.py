@@ -686,7 +686,8 @@ class ThalamusBoard(EmulatedBoard):
                               front_status=P.SonarStatus(fs), left_status=P.SonarStatus(ls),
                               right_status=P.SonarStatus(rs), fresh_mask=P.SonarMask(1 << r.sensor),
                               front_age_ms=fa, left_age_ms=la, right_age_ms=ra,
-                              range_mm=self._params()["max_mm"])
+                              range_mm=self._params()["max_mm"],
+                              front_echo_age_ms=self.logic.front_echo_age_ms(r.trigger_us))
         if self.send(msg):
             self.readings_sent += 1
 
@@ -811,7 +812,7 @@ class MotorBoard(EmulatedBoard):
             return
         self.fronts_heard += 1
         self.logic.front(self.board_ms(now), int(msg.front_status), msg.front_mm, msg.front_age_ms, msg.range_mm,
-                         bool(int(msg.fresh_mask) & self._FRONT))
+                         bool(int(msg.fresh_mask) & self._FRONT), msg.front_echo_age_ms)
 
     def _reply_to_request(self, message_id: int, now: float) -> P.Message | None:
         if message_id == P.MotorStatus.ID:

@@ -25,7 +25,7 @@ from eeec import paths
 # the sources: a checkout or the copy an installed eeec ships; the build: in place or in the user's cache
 HEADER = paths.source_root() / "firmware" / "lib" / "eeec_logic" / "eeec_logic_capi.h"
 DEFAULT_LIB = paths.firmware_build_dir() / "native" / "libeeec_fw_logic.so"
-CAPI_VERSION_EXPECTED = 6
+CAPI_VERSION_EXPECTED = 7
 
 
 class FwLogicError(RuntimeError):
@@ -143,7 +143,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "eeec_motor_config_set": (i, [vp, i, i32]),
         "eeec_motor_config_get": (i32, [vp, i]),
         "eeec_motor_command": (i, [vp, u32, i, i16, i, u16]),
-        "eeec_motor_front": (None, [vp, u32, i, u16, u16, u16, i]),
+        "eeec_motor_front": (None, [vp, u32, i, u16, u16, u16, i, u16]),
         "eeec_motor_encoder": (None, [vp, u32, i32]),
         "eeec_motor_set_envelope": (None, [vp, i]),
         "eeec_motor_last_command_seq": (u16, [vp]),
@@ -164,6 +164,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "eeec_thalamus_poll": (i, [vp, u32, i, u32, i, u32, P(u8), P(_SonarReading)]),
         "eeec_thalamus_motor_status": (None, [vp, i, u32]),
         "eeec_thalamus_vehicle_armed": (i, [vp, u32]),
+        "eeec_thalamus_front_echo_age_ms": (u16, [vp, u32]),
     }
     for name, (res, args) in sig.items():
         try:
@@ -313,11 +314,13 @@ class MotorLogic(_Handle):
         return self._lib.eeec_motor_command(self._h, _u32(now_ms), int(mode), int(throttle_permille),
                                             int(brake_level), int(seq) & 0xFFFF)
 
-    def front(self, now_ms: int, status: int, distance_mm: int, age_ms: int, range_mm: int, fresh: bool) -> None:
+    def front(self, now_ms: int, status: int, distance_mm: int, age_ms: int, range_mm: int, fresh: bool,
+              echo_age_ms: int) -> None:
         """A SonarReadings frame from the thalamus: the front's status, front_mm, front_age_ms,
-        range_mm and whether fresh_mask has the front bit."""
+        range_mm, whether fresh_mask has the front bit, and front_echo_age_ms."""
         self._lib.eeec_motor_front(self._h, _u32(now_ms), int(status), int(distance_mm) & 0xFFFF,
-                                   int(age_ms) & 0xFFFF, int(range_mm) & 0xFFFF, 1 if fresh else 0)
+                                   int(age_ms) & 0xFFFF, int(range_mm) & 0xFFFF, 1 if fresh else 0,
+                                   int(echo_age_ms) & 0xFFFF)
 
     def encoder(self, now_ms: int, ticks: int) -> None:
         """The running signed encoder count (before step())."""
@@ -444,3 +447,8 @@ class ThalamusLogic(_Handle):
                                             int(cap.fell), _u32(cap.fall_us), *self._refs)
         reading = _reading(self._out) if kind == _ACT_READING else None
         return kind, self._sensor.value, reading
+
+    def front_echo_age_ms(self, now_us: int) -> int:
+        """SonarReadings.front_echo_age_ms at now_us: from the front's newest raw reading that
+        heard an echo (ok, too_close, out_of_range); 65535 = none since this logic was made."""
+        return int(self._lib.eeec_thalamus_front_echo_age_ms(self._h, _u32(now_us)))

@@ -264,6 +264,7 @@ void front_heard(const P::FrameDecoder& f) {
     front.distance_mm = r.front_mm;
     front.age_ms = r.front_age_ms;
     front.range_mm = r.range_mm;
+    front.echo_age_ms = r.front_echo_age_ms;
     front.fresh = (r.fresh_mask & P::SonarMask::front) != 0;
     logic.front(front, millis());
 }

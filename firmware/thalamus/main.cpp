@@ -16,6 +16,7 @@
 #include "board_config.h"
 #include "board_core.h"
 #include "eeec_time.h"
+#include "echo_age.h"
 #include "eeec_protocol.h"
 #include "link_policy.h"
 #include "median.h"
@@ -68,6 +69,7 @@ SonarScheduler sched(N);
 eeec::MedianFilter filters[N];
 SonarReading latest[N];
 bool measured[N];  // latest[i] holds a reading (trigger_us valid)
+eeec::EchoAge front_echo;  // the front's newest heard echo, from raw readings (echo_age.h)
 uint8_t bad_streak[N];
 uint8_t faulty_mask = 0;
 uint16_t applied_generation = 0xFFFF;
@@ -129,12 +131,14 @@ void send_readings(uint32_t timestamp_us, uint8_t fresh_mask, bool droppable) {
     m.left_age_ms = age_ms(1, timestamp_us);
     m.right_age_ms = age_ms(2, timestamp_us);
     m.range_mm = sched.params().max_mm;
+    m.front_echo_age_ms = front_echo.age_ms(timestamp_us);
     core.send(m, droppable);
     peer.send(m);
 }
 
 void publish(const SonarReading& raw) {
     const uint8_t s = raw.sensor;
+    if (s == 0) { front_echo.reading(raw.status, raw.trigger_us); }  // before the median: one echo counts
     latest[s] = filters[s].push(raw);
     latest[s].trigger_us = raw.trigger_us;
     measured[s] = true;

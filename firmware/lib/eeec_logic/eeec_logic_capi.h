@@ -50,8 +50,10 @@ extern "C" {
  * 5: EEEC_SONAR_NO_TARGET; the thalamus's settings lock (eeec_thalamus_config_policy,
  *    eeec_thalamus_motor_status, eeec_thalamus_vehicle_armed).
  * 6: the safety envelope (eeec_motor_front/encoder/set_envelope, EEEC_ENV_*), command seq,
- *    refused commands, EEEC_FS_ENCODER_STALL, envelope fields in the output. */
-#define EEEC_CAPI_VERSION 6
+ *    refused commands, EEEC_FS_ENCODER_STALL, envelope fields in the output.
+ * 7: SonarReadings.front_echo_age_ms: eeec_motor_front takes it, eeec_thalamus_front_echo_age_ms
+ *    gives it. */
+#define EEEC_CAPI_VERSION 7
 EEEC_API int eeec_capi_version(void);
 
 /* ---- enums (wire values) ---- */
@@ -174,9 +176,9 @@ EEEC_API int32_t eeec_motor_config_get(const eeec_motor* m, int key);
 EEEC_API int eeec_motor_command(eeec_motor* m, uint32_t now_ms, int mode, int16_t throttle_permille,
                        int brake_level, uint16_t seq);
 /* A SonarReadings frame from the thalamus (status EEEC_SONAR_*, its front_mm, front_age_ms,
- * range_mm; fresh != 0 when fresh_mask has the front bit). */
+ * range_mm, front_echo_age_ms; fresh != 0 when fresh_mask has the front bit). */
 EEEC_API void eeec_motor_front(eeec_motor* m, uint32_t now_ms, int status, uint16_t distance_mm,
-                       uint16_t age_ms, uint16_t range_mm, int fresh);
+                       uint16_t age_ms, uint16_t range_mm, int fresh, uint16_t echo_age_ms);
 /* The running signed wheel-encoder count (every loop pass, before eeec_motor_step). */
 EEEC_API void eeec_motor_encoder(eeec_motor* m, uint32_t now_ms, int32_t ticks);
 /* The newest command seq obeyed (MotorStatus.last_command_seq), now (no step needed). */
@@ -255,6 +257,9 @@ EEEC_API int eeec_thalamus_vehicle_armed(eeec_thalamus* t, uint32_t now_ms);
  * Returns EEEC_SONAR_ACT_*; *sensor gets the sensor concerned. */
 EEEC_API int eeec_thalamus_poll(eeec_thalamus* t, uint32_t now_us, int rose, uint32_t rise_us, int fell,
                        uint32_t fall_us, uint8_t* sensor, eeec_sonar_reading* out);
+/* SonarReadings.front_echo_age_ms at now_us (a frame's timestamp_us): from the front's newest
+ * raw reading that heard an echo (ok, too_close, out_of_range); 65535 = none since create. */
+EEEC_API uint16_t eeec_thalamus_front_echo_age_ms(eeec_thalamus* t, uint32_t now_us);
 
 #ifdef __cplusplus
 }

@@ -90,6 +90,7 @@ TEST_CASE("capi: thalamus scheduler round robin at the configured interval") {
     CHECK(timeout_us <= interval_us);
     uint8_t sensor = 0xFF;
     eeec_sonar_reading r;
+    CHECK(eeec_thalamus_front_echo_age_ms(t, 0) == 0xFFFFu);  // nothing heard since create
     CHECK(eeec_thalamus_poll(t, 0, 0, 0, 0, 0, &sensor, &r) == EEEC_SONAR_ACT_TRIGGER_HIGH);
     CHECK(sensor == 0);
     CHECK(eeec_thalamus_poll(t, 10, 0, 0, 0, 0, &sensor, &r) == EEEC_SONAR_ACT_TRIGGER_LOW);
@@ -97,6 +98,7 @@ TEST_CASE("capi: thalamus scheduler round robin at the configured interval") {
     CHECK(r.sensor == 0);
     CHECK(r.status == EEEC_SONAR_OK);
     CHECK(r.distance_mm == 300);
+    CHECK(eeec_thalamus_front_echo_age_ms(t, r.trigger_us + 33000u) == 33);  // the front heard it
     CHECK(eeec_thalamus_poll(t, 32999, 0, 0, 0, 0, &sensor, &r) == EEEC_SONAR_ACT_IDLE);
     CHECK(eeec_thalamus_poll(t, 33000, 0, 0, 0, 0, &sensor, &r) == EEEC_SONAR_ACT_TRIGGER_HIGH);
     CHECK(sensor == 1);

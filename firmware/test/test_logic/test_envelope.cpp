@@ -22,10 +22,17 @@ const uint32_t WRAP = 0xFFFFFF00u;  // 256 ms before the u32 millisecond clock w
 
 const EnvelopeLimits L = default_envelope_limits();
 
-FrontReading reading(uint8_t status, uint16_t mm = 0, bool fresh = true, uint16_t range = 5000) {
-    FrontReading r = {status, mm, 0, range, fresh};
+const uint16_t NEVER = 0xFFFFu;  // front_echo_age_ms: no echo since the thalamus powered on
+
+// echo_age: the thalamus's front_echo_age_ms (0: it heard an echo just now)
+FrontReading reading(uint8_t status, uint16_t mm = 0, bool fresh = true, uint16_t range = 5000,
+                     uint16_t echo_age = 0) {
+    FrontReading r = {status, mm, 0, range, fresh, echo_age};
     return r;
 }
+
+// what the thalamus's front can have moved away between two front pings (the vanish edge)
+uint32_t leave_mm() { return static_cast<uint32_t>(L.speed_cap_mm_s) * L.front_stale_ms / 1000u; }
 
 // travelled_mm() counts one tick more than seen: the wheel may be just short of its next edge
 uint32_t one_tick_mm() { return (L.um_per_tick + 999u) / 1000u; }
@@ -80,7 +87,11 @@ struct Board {
     uint32_t t;
     uint16_t seq;
     int32_t ticks;
-    explicit Board(uint32_t t0 = 0) : m(params(), L), t(t0), seq(100), ticks(0) { m.boot(t); }
+    bool heard;        // the thalamus heard a front echo (drive() keeps its front_echo_age_ms)
+    uint32_t heard_t;
+    explicit Board(uint32_t t0 = 0) : m(params(), L), t(t0), seq(100), ticks(0), heard(false), heard_t(t0) {
+        m.boot(t);
+    }
     uint8_t cmd(uint8_t mode, int16_t throttle = 0, uint8_t brake = 0) {
         MotorCommandIn c = {mode, throttle, brake, ++seq};
         return m.command(c, t);
@@ -110,7 +121,14 @@ struct Board {
                uint16_t mm = 0) {
         for (uint32_t i = 0; i < ms; ++i) {
             if (i % 20 == 0) { cmd(MODE_DRIVE, throttle); }
-            if (i % 99 == 0) { m.front(reading(status, mm), t); }
+            if (i % 99 == 0) {
+                if (status == OK || status == TOO_CLOSE || status == OUT_OF_RANGE) {
+                    heard = true;
+                    heard_t = t;
+                }
+                const uint32_t age = heard ? t - heard_t : NEVER;
+                m.front(reading(status, mm, true, 5000, static_cast<uint16_t>(age > 0xFFFEu ? 0xFFFEu : age)), t);
+            }
             if (tick_ms && i % tick_ms == 0) { ++ticks; }
             step();
         }
@@ -393,10 +411,10 @@ TEST_CASE("envelope: a brake rule holds EEEC_ENVELOPE_RELEASE_MS after it clears
 
 // ---------------------------------------------------------------- creep
 
-TEST_CASE("envelope: creep until the front has heard an echo since power-on") {
+TEST_CASE("envelope: creep until the thalamus's front has heard an echo since it powered on") {
     Still s;
     for (uint8_t st : {NO_TARGET, NO_ECHO, TIMEOUT}) {
-        s.e.front(reading(st), s.t);
+        s.e.front(reading(st, 0, true, 5000, NEVER), s.t);
         const EnvelopeVerdict v = s.e.clip(800, 0, s.t);
         CHECK(v.rule == ENV_CREEP);
         CHECK(v.limit_permille == L.creep_permille);
@@ -407,19 +425,41 @@ TEST_CASE("envelope: creep until the front has heard an echo since power-on") {
     CHECK(s.e.clip(static_cast<int16_t>(L.creep_permille + 1), 0, s.t).rule == ENV_CREEP);
     s.e.front(reading(OUT_OF_RANGE), s.t);  // an echo beyond the range: the sensor hears
     CHECK(s.e.clip(800, 0, s.t).rule == ENV_NONE);
+    // a side frame says it too: every frame carries the front's echo age
+    s.e.front(reading(NO_TARGET, 0, false, 5000, NEVER), s.t);
+    CHECK(s.e.clip(800, 0, s.t).rule == ENV_CREEP);
 }
 
-TEST_CASE("envelope: creep after EEEC_NO_ECHO_CREEP_MS without an echo, not at it") {
+TEST_CASE("envelope: an echo the thalamus heard before this board booted counts (a motor board reset)") {
+    // the board itself never saw an echo: only no_target frames since its boot
+    Still s;
+    for (uint32_t i = 0; i < 5; ++i) { s.e.front(reading(NO_TARGET, 0, true, 5000, 3000), s.t + 99 * i); }
+    s.t += 4 * 99;
+    CHECK(s.e.clip(800, 0, s.t).rule == ENV_NONE);
+    // the thalamus's own reset: nothing heard since it powered on
+    s.e.front(reading(NO_TARGET, 0, true, 5000, NEVER), s.t);
+    CHECK(s.e.clip(800, 0, s.t).rule == ENV_CREEP);
+}
+
+TEST_CASE("envelope: EEEC_NO_ECHO_CREEP_MS is 10 s: an open road is not a crawl") {
+    CHECK(L.no_echo_creep_ms == 10000u);
+}
+
+TEST_CASE("envelope: creep when the front's echo age passes EEEC_NO_ECHO_CREEP_MS, not at it") {
+    const uint16_t bound = static_cast<uint16_t>(L.no_echo_creep_ms);
     for (uint32_t t0 : {0u, WRAP - 500u}) {
         Still s(t0);
-        s.e.front(reading(OK, 4000), s.t);
-        const uint32_t heard = s.t;
-        // nothing heard since, every ping no_target (keeps the front fresh)
-        uint32_t t = heard;
-        for (; t < heard + L.no_echo_creep_ms; t += 99) { s.e.front(reading(NO_TARGET), t); }
-        s.e.front(reading(NO_TARGET), heard + L.no_echo_creep_ms);
-        CHECK(s.e.clip(800, 0, heard + L.no_echo_creep_ms).rule == ENV_NONE);
-        CHECK(s.e.clip(800, 0, heard + L.no_echo_creep_ms + 1).rule == ENV_CREEP);
+        s.e.front(reading(OUT_OF_RANGE), s.t);  // the front is fresh and answering
+        s.e.front(reading(NO_TARGET, 0, true, 5000, bound), s.t);
+        CHECK(s.e.clip(800, 0, s.t).rule == ENV_NONE);
+        s.e.front(reading(NO_TARGET, 0, true, 5000, static_cast<uint16_t>(bound + 1)), s.t);
+        CHECK(s.e.clip(800, 0, s.t).rule == ENV_CREEP);
+        s.e.front(reading(NO_TARGET, 0, true, 5000, 0xFFFEu), s.t);  // saturated
+        CHECK(s.e.clip(800, 0, s.t).rule == ENV_CREEP);
+        // the age grows with the board's own clock after the frame (frames may pause)
+        s.e.front(reading(NO_TARGET, 0, true, 5000, static_cast<uint16_t>(bound - 100)), s.t);
+        CHECK(s.e.clip(800, 0, s.t + 100).rule == ENV_NONE);
+        CHECK(s.e.clip(800, 0, s.t + 101).rule == ENV_CREEP);
     }
 }
 
@@ -438,9 +478,9 @@ TEST_CASE("envelope: creep when the range is shorter than the stopping distance 
 TEST_CASE("envelope: creep cuts the throttle at creep speed; reverse is creep (no sensor behind)") {
     Cruise c;
     c.run(300, L.creep_mm_s + 50, 100, 100);
-    c.e.front(reading(NO_TARGET), c.t);
+    c.e.front(reading(NO_TARGET, 0, true, 5000, 0), c.t);
     c.t += L.no_echo_creep_ms + 1;
-    c.e.front(reading(NO_TARGET), c.t);
+    c.e.front(reading(NO_TARGET, 0, true, 5000, static_cast<uint16_t>(L.no_echo_creep_ms + 1)), c.t);
     c.e.encoder(static_cast<int32_t>(c.um / L.um_per_tick) + 1, c.t);  // still rolling
     EnvelopeVerdict v = c.e.clip(100, 100, c.t);
     CHECK(v.rule == ENV_CREEP);
@@ -477,16 +517,50 @@ TEST_CASE("envelope: an object inside the envelope that vanishes is dead-reckone
     }
 }
 
-TEST_CASE("envelope: the braking envelope's edge: vanishing at the stopping distance at the cap is kept, 1 mm beyond is not") {
-    const uint32_t edge = Envelope(L).stopping_distance_mm(L.speed_cap_mm_s);
-    Still a;
-    a.e.front(reading(OK, static_cast<uint16_t>(edge + one_tick_mm())), a.t);
-    a.e.front(reading(NO_TARGET), a.t);
-    CHECK(a.e.gap_mm(a.t) == edge);
-    Still b;
-    b.e.front(reading(OK, static_cast<uint16_t>(edge + one_tick_mm() + 1)), b.t);
-    b.e.front(reading(NO_TARGET), b.t);
-    CHECK(b.e.gap_mm(b.t) == Envelope::NONE);
+TEST_CASE("envelope: the vanish edge: an object that could not have left the beam in one ping is kept") {
+    // it can leave only from within speed_cap x front_stale_ms (450 mm) of the range's edge
+    CHECK(leave_mm() == 450u);
+    for (uint16_t range : {5000, 3000}) {
+        const uint32_t edge = range - leave_mm();
+        Still a;
+        a.e.front(reading(OK, static_cast<uint16_t>(edge + one_tick_mm()), true, range), a.t);
+        a.e.front(reading(NO_TARGET, 0, true, range), a.t);
+        CHECK(a.e.gap_mm(a.t) == edge);
+        Still b;
+        b.e.front(reading(OK, static_cast<uint16_t>(edge + one_tick_mm() + 1), true, range), b.t);
+        b.e.front(reading(NO_TARGET, 0, true, range), b.t);
+        CHECK(b.e.gap_mm(b.t) == Envelope::NONE);
+    }
+}
+
+TEST_CASE("envelope: a leader at 4 m whose echo vanishes (a deaf front) is braked for before the stopping distance") {
+    // cruising at 3 m/s behind an object at 4 m; then the front hears nothing (no_target)
+    Envelope e(L);
+    uint32_t t = 1000;
+    e.boot(t);
+    e.encoder(0, t);
+    const uint32_t v = 2800;  // mm/s, just below the speed cap
+    uint64_t um = 0;
+    e.front(reading(OK, 4000), t);
+    uint32_t gap_true = 4000;
+    uint8_t rule = ENV_NONE;
+    uint32_t braked_gap = 0;
+    bool brake = false;
+    for (uint32_t i = 1; i < 3000 && !brake; ++i) {
+        ++t;
+        um += v;
+        e.encoder(static_cast<int32_t>(um / L.um_per_tick), t);
+        gap_true = 4000u - static_cast<uint32_t>(um / 1000u);
+        if (i % 99 == 0) { e.front(reading(NO_TARGET, 0, true, 5000, static_cast<uint16_t>(i)), t); }
+        const EnvelopeVerdict verdict = e.clip(800, 800, t);
+        brake = verdict.brake;
+        rule = verdict.rule;
+        if (brake) { braked_gap = gap_true; }
+    }
+    CHECK(rule == ENV_OBJECT_VANISHED);
+    // braked while the true gap still held the stopping distance at the speed it had
+    CHECK(braked_gap >= e.stopping_distance_mm(v) - one_tick_mm());
+    CHECK(e.gap_mm(t) <= e.stopping_distance_mm(e.speed_mm_s(t)));
 }
 
 TEST_CASE("envelope: a vanished object is cleared by an echo: a new distance or one beyond range") {

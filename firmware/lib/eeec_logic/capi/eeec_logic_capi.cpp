@@ -10,6 +10,7 @@
 #include "eeec_protocol.h"
 #include "fear_display.h"
 #include "link_policy.h"
+#include "echo_age.h"
 #include "median.h"
 #include "motor_logic.h"
 #include "sonar.h"
@@ -98,6 +99,7 @@ struct eeec_thalamus {
     ConfigStore config;
     SonarScheduler sched;
     MedianFilter filters[3];
+    EchoAge front_echo;  // raw front readings, before the median (echo_age.h)
     MotorLinkWatch motor_link;
     eeec_thalamus() : config(THALAMUS_SCHEMA), sched(3) { apply(); }
     void apply() {
@@ -246,13 +248,14 @@ int eeec_motor_command(eeec_motor* m, uint32_t now_ms, int mode, int16_t throttl
 }
 
 void eeec_motor_front(eeec_motor* m, uint32_t now_ms, int status, uint16_t distance_mm, uint16_t age_ms,
-                      uint16_t range_mm, int fresh) {
+                      uint16_t range_mm, int fresh, uint16_t echo_age_ms) {
     FrontReading r;
     r.status = static_cast<uint8_t>(status < 0 || status > 255 ? 255 : status);
     r.distance_mm = distance_mm;
     r.age_ms = age_ms;
     r.range_mm = range_mm;
     r.fresh = fresh != 0;
+    r.echo_age_ms = echo_age_ms;
     m->logic.front(r, now_ms);
 }
 
@@ -369,10 +372,13 @@ int eeec_thalamus_poll(eeec_thalamus* t, uint32_t now_us, int rose, uint32_t ris
     const SonarScheduler::Action a = t->sched.poll(now_us, cap, &r);
     if (sensor) { *sensor = a.sensor; }
     if (a.kind == SonarScheduler::READING && out) {
+        if (r.sensor == 0) { t->front_echo.reading(r.status, r.trigger_us); }
         const SonarReading f = r.sensor < 3 ? t->filters[r.sensor].push(r) : r;
         to_c(f, out);
     }
     return a.kind;
 }
+
+uint16_t eeec_thalamus_front_echo_age_ms(eeec_thalamus* t, uint32_t now_us) { return t->front_echo.age_ms(now_us); }
 
 }  // extern "C"

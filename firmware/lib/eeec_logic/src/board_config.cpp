@@ -122,6 +122,9 @@ MotorParams motor_params(const ConfigStore& c) {
 
 // issue 21: the front must be fresher than 150 ms; the stall check is the issue's 300 ms
 static_assert(EEEC_FRONT_STALE_MS <= 150, "EEEC_FRONT_STALE_MS must be <= 150 (issue 21)");
+// front_echo_age_ms 65535 (nothing heard since the thalamus powered on) and 65534 (saturated)
+// must always be beyond the bound: the envelope creeps on them without a special case
+static_assert(EEEC_NO_ECHO_CREEP_MS < 0xFFFE, "EEEC_NO_ECHO_CREEP_MS must be below 65534 ms");
 static_assert(EEEC_STALL_MS <= 300, "EEEC_STALL_MS must be <= 300 (issue 21)");
 static_assert(EEEC_CREEP_PERMILLE <= EEEC_THROTTLE_CAP_PERMILLE && EEEC_CREEP_MM_S <= EEEC_SPEED_CAP_MM_S,
               "creep must be below the caps");
@@ -139,7 +142,6 @@ EnvelopeLimits default_envelope_limits() {
     l.reaction_ms = EEEC_ENVELOPE_REACTION_MS;
     l.margin_mm = EEEC_ENVELOPE_MARGIN_MM;
     l.no_echo_creep_ms = EEEC_NO_ECHO_CREEP_MS;
-    l.boot_grace_ms = EEEC_NO_ECHO_BOOT_GRACE_MS;
     l.release_ms = EEEC_ENVELOPE_RELEASE_MS;
     l.um_per_tick = EEEC_WHEEL_UM_PER_TICK;
     l.stall_permille = EEEC_STALL_PERMILLE;

@@ -84,16 +84,18 @@
 #define EEEC_ENVELOPE_MARGIN_MM 150  // sonar noise, beam geometry, encoder rounding
 #endif
 #ifndef EEEC_NO_ECHO_CREEP_MS
-// a front that hears nothing for this long limits to creep: at the 3 m/s cap the car
-// covers 3 m, which with the 1.5 m stopping distance fits the 5 m default range
-// (an object entering it while the sensor is deaf is still stopped for)
-#define EEEC_NO_ECHO_CREEP_MS 1000
-#endif
-#ifndef EEEC_NO_ECHO_BOOT_GRACE_MS
-// the arming check a pilot makes before take-off: after power-on the front must hear an
-// echo before the car may go faster than creep. 0: from power-on on (issue 21); the bench's
-// scenarios start with nothing in range and creep until the first echo, as the host does
-#define EEEC_NO_ECHO_BOOT_GRACE_MS 0
+// The arming check a pilot makes before take-off: the thalamus's front_echo_age_ms says
+// when its front last heard an echo (65535: never since it powered on -> creep until it
+// does). A front that has heard nothing for this long limits to creep. 10 s, not less: an
+// open road (nothing within the 5 m range) gives no echo, and the shipped scenarios have
+// open stretches of up to 7.3 s; at 1 s the car would crawl on every open road.
+// The price, said plainly: a front sonar that goes deaf while nothing is in range is
+// undetectable for up to this long (30 m at the 3 m/s cap); an object entering the range
+// meanwhile is not seen. With three HC-SR04s nothing closes that; a second front sensor of
+// another kind would (a ToF lidar or an IR distance sensor that always sees the floor, or
+// a downward-angled sonar whose floor echo is a proof of life). An object that vanishes
+// while tracked is kept (object_vanished), so only a sensor deaf on an empty road is blind.
+#define EEEC_NO_ECHO_CREEP_MS 10000
 #endif
 #ifndef EEEC_ENVELOPE_RELEASE_MS
 #define EEEC_ENVELOPE_RELEASE_MS 100  // a brake rule holds this long after it clears (no chatter)

@@ -30,9 +30,8 @@ void Envelope::boot(uint32_t now_ms) {
     have_answer_ = false;
     answer_ms_ = now_ms;
     lost_streak_ = 0;
-    heard_ = false;
-    heard_ms_ = now_ms;
-    boot_ms_ = now_ms;
+    echo_age_ms_ = NONE;  // no frame yet: nothing known to be heard
+    echo_rx_ms_ = now_ms;
     have_range_ = false;
     range_mm_ = 0;
     track_ = TRACK_NONE;
@@ -67,6 +66,9 @@ void Envelope::boot(uint32_t now_ms) {
 void Envelope::front(const FrontReading& r, uint32_t now_ms) {
     range_mm_ = r.range_mm;
     have_range_ = true;
+    // every frame carries the thalamus's own echo age (its memory since it powered on)
+    echo_age_ms_ = r.echo_age_ms;
+    echo_rx_ms_ = now_ms;
     if (!r.fresh) { return; }  // the frame repeats an older front status: not news
     // one lost echo is what an HC-SR04 does now and then (a soft target, a bad angle): it
     // answers for the sensor like "nothing heard"; a second in a row is a sensor that does not
@@ -76,24 +78,21 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
         have_answer_ = true;
         answer_ms_ = now_ms;
     }
-    if (heard(r.status)) {
-        heard_ = true;
-        heard_ms_ = now_ms;
-    }
     if (r.status == SONAR_OK || r.status == SONAR_TOO_CLOSE) {
         track_ = TRACK_OBJECT;
         track_gap_mm_ = r.status == SONAR_OK ? r.distance_mm : 0;
         track_ticks_ = ticks_;
     } else if (r.status == SONAR_OUT_OF_RANGE) {
         track_ = TRACK_NONE;  // heard beyond the range: nothing within it
-    } else if (track_ != TRACK_NONE) {
-        // no_echo, no_target, timeout: an object inside the braking envelope that
-        // vanishes is still there, dead-reckoned; one beyond it is forgotten
-        if (gap_mm(now_ms) <= stopping_distance_mm(lim_.speed_cap_mm_s)) {
-            track_ = TRACK_VANISHED;
-        } else {
-            track_ = TRACK_NONE;
-        }
+    } else if (track_ == TRACK_OBJECT) {
+        // no_echo, no_target, timeout: the object can have left the beam since the last ping
+        // only if it was within what it moves away in one front-ping interval (a leader pulling
+        // away at up to the speed cap for front_stale_ms) of the range's edge. From nearer it
+        // is still there (a deaf or covered transducer): dead-reckoned as stationary until an
+        // echo. A vanished object stays so until an echo says otherwise.
+        const uint32_t leave_mm = static_cast<uint32_t>(lim_.speed_cap_mm_s) * lim_.front_stale_ms / 1000u;
+        const uint32_t gap = gap_mm(now_ms);
+        track_ = gap + leave_mm > range_mm_ ? TRACK_NONE : TRACK_VANISHED;
     }
 }
 
@@ -189,6 +188,14 @@ uint16_t Envelope::gap_mm(uint32_t now_ms) const {
     return t >= track_gap_mm_ ? 0 : sat16(track_gap_mm_ - t);
 }
 
+bool Envelope::deaf(uint32_t now_ms) const {
+    // 65535 (nothing heard since the thalamus powered on, or no frame since our boot) and
+    // 65534 (saturated) exceed the bound (static_assert in board_config.cpp); the age grows
+    // with our own clock since the frame
+    const uint32_t since = elapsed(now_ms, echo_rx_ms_);
+    return since > lim_.no_echo_creep_ms || echo_age_ms_ > lim_.no_echo_creep_ms - since;
+}
+
 uint16_t Envelope::front_age_ms(uint32_t now_ms) const {
     return have_answer_ ? sat16(elapsed(now_ms, answer_ms_)) : NONE;
 }
@@ -271,9 +278,7 @@ EnvelopeVerdict Envelope::clip(int16_t request, int16_t applied, uint32_t now_ms
 
     const uint32_t v = speed_mm_s(now_ms);
     const uint16_t want = abs16(request);
-    const bool deaf_since_boot = !heard_ && elapsed(now_ms, boot_ms_) >= lim_.boot_grace_ms;
-    const bool creep = deaf_since_boot || (heard_ && elapsed(now_ms, heard_ms_) > lim_.no_echo_creep_ms) ||
-                       !have_range_ || range_mm_ < stopping_distance_mm(lim_.speed_cap_mm_s) || request < 0;
+    const bool creep = deaf(now_ms) || !have_range_ || range_mm_ < stopping_distance_mm(lim_.speed_cap_mm_s) || request < 0;
     if (creep) {
         out.limit_permille = v >= lim_.creep_mm_s ? 0 : lim_.creep_permille;
         if (want > out.limit_permille) { out.rule = ENV_CREEP; }

@@ -14,10 +14,14 @@
 //                      moving or asked to move -> brake
 //   stopping_distance  front gap (dead-reckoned with odometry since the reading)
 //                      <= stopping_distance_mm(worst plausible speed) -> brake
-//   object_vanished    as stopping_distance, for an object tracked within range that
-//                      vanished into no_echo / no_target / timeout: not a clear road
-//   creep              no echo heard since power-on (after boot_grace_ms; 0: at once) or
-//                      for more than no_echo_creep_ms,
+//   object_vanished    as stopping_distance, for a tracked object that vanished into
+//                      no_echo / no_target / timeout from nearer than it could have left
+//                      the beam in one front-ping interval (gap + speed_cap x front_stale_ms
+//                      <= range_mm): a deaf or covered sensor, not a clear road; dead-
+//                      reckoned as stationary until the front hears an echo again
+//   creep              the thalamus says its front has heard no echo since it powered on
+//                      (front_echo_age_ms 65535), or none for more than no_echo_creep_ms,
+//                      or no SonarReadings since this board booted,
 //                      or range_mm shorter than the stopping distance at the speed cap,
 //                      or reverse (no sensor behind): |throttle| <= creep, cut at creep speed
 //   speed_cap          worst plausible speed >= speed cap: throttle cut to 0
@@ -63,6 +67,9 @@ struct FrontReading {
     uint16_t age_ms;       // front_age_ms: reading age at the frame's timestamp (65535 = none since boot)
     uint16_t range_mm;     // sonar_max_range_mm in force
     bool fresh;            // fresh_mask has the front bit: a new front measurement
+    uint16_t echo_age_ms;  // front_echo_age_ms: since the front's newest heard echo, judged by the
+                           // thalamus (65535 = none since it powered on): right after a motor
+                           // board reset too
 };
 
 // Build-time limits (board_config.h EEEC_* constants; the untrusted host cannot change them).
@@ -77,7 +84,6 @@ struct EnvelopeLimits {
     uint16_t reaction_ms;            // EEEC_ENVELOPE_REACTION_MS
     uint16_t margin_mm;              // EEEC_ENVELOPE_MARGIN_MM
     uint32_t no_echo_creep_ms;       // EEEC_NO_ECHO_CREEP_MS
-    uint32_t boot_grace_ms;          // EEEC_NO_ECHO_BOOT_GRACE_MS: 0 = creep from power-on until an echo
     uint16_t release_ms;             // EEEC_ENVELOPE_RELEASE_MS: a brake rule holds this long after it clears
     uint32_t um_per_tick;            // EEEC_WHEEL_UM_PER_TICK
     uint16_t stall_permille;         // EEEC_STALL_PERMILLE
@@ -134,6 +140,7 @@ private:
     static const uint8_t RING = 16;        // encoder edge events kept for the speed window
 
     uint32_t travelled_mm() const;         // since the tracked reading, rounded up a tick
+    bool deaf(uint32_t now_ms) const;      // no echo heard since the thalamus booted, or too long ago
     uint32_t measured_mm_s(uint32_t now_ms) const;
     uint8_t brake_rule(int16_t request, int16_t applied, uint32_t now_ms);
 
@@ -142,9 +149,8 @@ private:
     bool have_answer_;       // a reading from a working front sensor since boot
     uint32_t answer_ms_;     // newest of them (ok, too_close, out_of_range, no_target, one lost echo)
     uint8_t lost_streak_;    // no_echo / timeout readings in a row
-    bool heard_;             // an echo heard since boot (ok, too_close, out_of_range)
-    uint32_t heard_ms_;
-    uint32_t boot_ms_;
+    uint16_t echo_age_ms_;   // front_echo_age_ms of the newest frame (NONE: none heard, or no frame)
+    uint32_t echo_rx_ms_;    // when that frame arrived
     bool have_range_;
     uint16_t range_mm_;
     uint8_t track_;          // Track
