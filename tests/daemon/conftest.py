@@ -138,7 +138,7 @@ class FakeThalamus(FakeBoard):
                 front_status=proto.SonarStatus.OK if ok else proto.SonarStatus.OUT_OF_RANGE,
                 left_status=proto.SonarStatus.OUT_OF_RANGE, right_status=proto.SonarStatus.OUT_OF_RANGE,
                 fresh_mask=proto.SonarMask.FRONT, front_age_ms=0, left_age_ms=NONE_SINCE_BOOT,
-                right_age_ms=NONE_SINCE_BOOT, range_mm=5000))
+                right_age_ms=NONE_SINCE_BOOT, range_mm=5000, front_echo_age_ms=0))
 
     def stop(self) -> None:
         self._stop.set()
@@ -440,10 +440,13 @@ class ScriptedRig:
     distance in metres for each front ping (None = the front is not pinged: its frame is a
     side frame that repeats the last front reading, not fresh). The motor board keeps the
     failsafe's rules (a rearm after >= 3 commands, emergency_stop trips it) and reports every
-    50 ms; its wheel follows the throttle, its odometer the wheel unless `encoder_dead`."""
+    50 ms; its wheel follows the throttle, its odometer the wheel unless `encoder_dead`.
+    The thalamus keeps its own front_echo_age_ms: `echo_t0` is when its front last heard an
+    echo before the daemon started (None: nothing since it powered on)."""
 
     def __init__(self, front: Callable[[float, float], tuple[str, float] | None], cfg=None,
-                 controller=None, ping_s: float = 0.033, speed0: float = 0.0, range_mm: int = 5000) -> None:
+                 controller=None, ping_s: float = 0.033, speed0: float = 0.0, range_mm: int = 5000,
+                 echo_t0: float | None = None) -> None:
         from eeec.daemon.config import DaemonConfig
         from eeec.daemon.core import DaemonCore
 
@@ -460,6 +463,7 @@ class ScriptedRig:
         self.sensor = 0
         self.boot_us = 0.0                 # the thalamus's micros() origin
         self.latest = [("out_of_range", 0.0, None)] * 3   # per sensor: status, m, time of reading
+        self.echo_t = echo_t0              # the thalamus's newest heard front echo (None: none since boot)
         self.next_status = 0.02
         self.failsafe, self.reason, self.streak, self.last_cmd_t = True, proto.FailsafeReason.BOOT, 0, -1.0
         self.last_seq = 0
@@ -483,6 +487,8 @@ class ScriptedRig:
                 if r is None:
                     continue       # the front is not measured: no frame says it is fresh
                 self.latest[0] = (r[0], r[1], tp)
+                if r[0] in ("ok", "too_close", "out_of_range"):
+                    self.echo_t = tp
             else:
                 self.latest[s] = ("out_of_range", 0.0, tp)
             if not port.is_open:
@@ -493,16 +499,18 @@ class ScriptedRig:
                 age = NONE_SINCE_BOOT if when is None else min(65534, round((tp - when) * 1000))
                 return proto.SonarStatus[st.upper()], round(m * 1000) if st == "ok" else 0, age
             (fs, fm, fa), (ls, lm, la), (rs, rm, ra) = field(0), field(1), field(2)
+            echo = NONE_SINCE_BOOT if self.echo_t is None else min(65534, round((tp - self.echo_t) * 1000))
             port.inbox.append(proto.SonarReadings(
                 timestamp_us=int((tp - self.boot_us) * 1e6) & 0xFFFFFFFF, front_mm=fm, left_mm=lm,
                 right_mm=rm, front_status=fs, left_status=ls, right_status=rs,
                 fresh_mask=proto.SonarMask(1 << s), front_age_ms=fa, left_age_ms=la, right_age_ms=ra,
-                range_mm=self.range_mm))
+                range_mm=self.range_mm, front_echo_age_ms=echo))
 
     def reboot_thalamus(self) -> None:
         """The thalamus resets: its readings and clock start again, it says so unasked."""
         self.boot_us = self.t
         self.latest = [("out_of_range", 0.0, None)] * 3
+        self.echo_t = None
         self.ports["thalamus"].inbox.append(identify(proto.BoardRole.THALAMUS))
 
     def _motor(self, dt: float) -> None:

@@ -33,7 +33,9 @@ def test_dropouts_on_the_front_are_not_valid_front_data(scripted):
         rig.run(1.5)
         if status == "no_target":
             # the sensor is alive (it answered its nothing-heard pulse): no sonar loss, but
-            # nothing heard is never a clear road: the speed is held to creep
+            # nothing heard for no_echo_creep_s is never a clear road: the speed is held to creep
+            assert rig.core.state == RUNNING, status
+            rig.run(rig.cfg.safety.no_echo_creep_s - 1.5 + 0.2)
             assert rig.core.creep, status
         else:
             assert rig.core.state == WAITING, status
@@ -65,8 +67,8 @@ def test_a_frame_that_says_fresh_with_no_front_reading_since_boot_is_no_measurem
         return wire.Sonar(1000, 2.0, 0.0, 0.0, "ok", "out_of_range", "out_of_range", fresh,
                           front_age_s=age_s, range_m=5.0)
     watch = FrontWatch(SafetyCfg())
-    assert not watch.frame(frame(True, None), 1.0, 0.0, 0.0)     # 65535: none since boot
-    assert not watch.frame(frame(False, 0.033), 1.0, 0.0, 0.0)   # a side frame
-    assert watch.last_alive_t == -math.inf and watch.alive_pings == 0 and watch.last_heard_t is None
-    assert watch.frame(frame(True, 0.0), 1.1, 0.0, 0.0)
-    assert watch.last_alive_t == 1.1 and watch.alive_pings == 1 and watch.last_heard_t == 1.1
+    assert not watch.frame(frame(True, None), 1.0, 0.0)     # 65535: none since boot
+    assert not watch.frame(frame(False, 0.033), 1.0, 0.0)   # a side frame
+    assert watch.last_alive_t == -math.inf and watch.alive_pings == 0
+    assert watch.frame(frame(True, 0.0), 1.1, 0.0)
+    assert watch.last_alive_t == 1.1 and watch.alive_pings == 1

@@ -50,7 +50,7 @@ def test_a_front_that_has_heard_nothing_since_power_on_holds_the_speed_to_creep(
     rig = track_speed(scripted(lambda t, odo: DEAF))
     rig.run(6.0)
     assert rig.core.state == RUNNING and rig.driving()      # it drives: slowly
-    assert "since the thalamus booted" in rig.core.creep
+    assert "since the thalamus powered on" in rig.core.creep
     assert top_speed(rig, 0.0) <= CREEP + 0.1
 
 
@@ -73,6 +73,43 @@ def test_a_front_that_goes_deaf_at_speed_is_held_to_creep_after_no_echo_creep_s(
     assert rig.first_brake_after(4.0 + bound - 0.05) is not None   # faster than creep: brake down to it
     rig.run(2.0)
     assert rig.core.state == RUNNING and rig.speed <= CREEP + 0.1
+
+
+def test_a_daemon_started_after_the_thalamus_heard_an_echo_does_not_creep(scripted):
+    # the daemon (re)starts on an open road with nothing in range: it never sees an echo itself,
+    # but the thalamus heard one 1 s before (front_echo_age_ms): no creep, until that age passes
+    # the bound (mutant: the daemon's own memory of echoes -> it creeps from the start)
+    rig = track_speed(scripted(lambda t, odo: DEAF, echo_t0=-1.0))
+    rig.run(4.0)
+    assert rig.core.state == RUNNING and rig.core.creep == ""
+    assert top_speed(rig, 0.0) > 3 * CREEP
+    bound = rig.cfg.safety.no_echo_creep_s
+    rig.run(bound - 1.0 - 4.0 - 0.1)
+    assert rig.core.creep == ""
+    rig.run(0.2)
+    assert "no echo heard for" in rig.core.creep
+
+
+def test_an_echo_age_beyond_no_echo_creep_s_creeps_from_the_start(scripted):
+    bound = DaemonConfig().safety.no_echo_creep_s
+    rig = track_speed(scripted(lambda t, odo: DEAF, echo_t0=-(bound + 0.5)))
+    rig.run(4.0)
+    assert rig.core.state == RUNNING and "no echo heard for" in rig.core.creep
+    assert top_speed(rig, 0.0) <= CREEP + 0.1
+
+
+def test_a_thalamus_reset_makes_the_daemon_creep_again(scripted):
+    rig = scripted(lambda t, odo: OPEN if t < 3.0 else DEAF)
+    rig.run(3.0)
+    assert rig.core.creep == ""
+    rig.reboot_thalamus()                       # powered on again: nothing heard since
+    rig.run(1.5)
+    assert "since the thalamus powered on" in rig.core.creep
+
+
+def test_no_echo_creep_s_is_10_s_by_default():
+    # the lead's trade (docs/daemon-safety.md): at 1 s the car crawls on every open road
+    assert SafetyCfg().no_echo_creep_s == 10.0
 
 
 def test_an_echo_lifts_the_creep_limit(scripted):
@@ -136,12 +173,13 @@ def test_an_out_of_range_echo_says_the_object_left(scripted):
         return OPEN if t < left[0] + 0.5 else DEAF     # gone; later the sensor hears nothing at all
     rig = scripted(front)
     guards = []
-    while rig.t < 8.0:
+    bound = rig.cfg.safety.no_echo_creep_s
+    while rig.t < 8.0 or (left[0] is not None and rig.t < left[0] + 0.5 + bound + 0.3):
         rig.run(0.01)
         guards.append(rig.core.guard)
     assert left[0] is not None
     assert "permanence" not in guards and rig.core.permanence_gap is None
-    assert rig.core.creep                          # nothing heard: creep, not a phantom brake
+    assert rig.core.creep                          # nothing heard for the bound: creep, not a phantom brake
 
 
 # ---------------------------------------------------------------- a reading that contradicts odometry
@@ -301,3 +339,62 @@ def test_a_thalamus_reconnect_while_the_motor_board_is_armed_unlocks_it_with_a_f
     modes = [proto.MotorMode(m.mode) for t, m in rig.commands if t > t_lost]
     assert proto.MotorMode.EMERGENCY_STOP in modes
     assert rig.core.locked_settings == {} and rig.core.state == RUNNING
+
+
+# ---------------------------------------------------------------- the vanish edge
+def _watch_seen_then_gone(gap_m: float, gone: str, range_m: float = 5.0):
+    from eeec.daemon import wire
+    from eeec.daemon.front import FrontWatch
+
+    def frame(status: str, m: float = 0.0):
+        return wire.Sonar(1000, m, 0.0, 0.0, status, "out_of_range", "out_of_range", True,
+                          front_age_s=0.0, range_m=range_m, front_echo_age_s=0.0)
+    watch = FrontWatch(SafetyCfg())
+    watch.frame(frame("ok", gap_m), 1.0, 10.0)
+    watch.frame(frame(gone), 1.1, 10.0)
+    return watch
+
+
+@pytest.mark.parametrize("gone", ["no_target", "no_echo", "timeout"])
+@pytest.mark.parametrize("range_m", [5.0, 3.0])
+def test_an_object_vanishing_from_nearer_than_it_could_leave_the_beam_is_kept(gone, range_m):
+    # it can leave the beam in one front ping only from within vanish_leave_m (0.45 m) of the edge
+    leave = SafetyCfg().vanish_leave_m
+    assert leave == pytest.approx(0.45)
+    kept = _watch_seen_then_gone(range_m - leave - 0.01, gone, range_m)
+    assert kept.track is not None and kept.track.vanished
+    assert kept.dead_reckoned_gap(10.5) == pytest.approx(range_m - leave - 0.01 - 0.5)
+    left = _watch_seen_then_gone(range_m - leave + 0.01, gone, range_m)
+    assert left.track is None and left.dead_reckoned_gap(10.5) is None
+
+
+def test_a_leader_at_4_m_whose_echo_vanishes_is_braked_for_before_the_stopping_distance(scripted):
+    # a stationary object answers until it is 4 m ahead, then the front goes deaf (no_target);
+    # the old rule (closer than v x 1 s + the stopping distance) forgot it at 4 m
+    x = 12.0
+    seen = hazard_at(x)
+    rig = scripted(lambda t, odo: seen(t, odo) if x - odo > 4.0 else DEAF)
+    first = None
+    while rig.t < 20.0 and first is None:
+        rig.run(0.002)
+        if rig.core.guard == "permanence":
+            first = (x - rig.odometer, rig.core.ego_speed)
+    assert first is not None, "the daemon never braked for the vanished object"
+    true_gap, v = first
+    assert true_gap >= rig.cfg.safety.stopping_distance_m(v) - 0.1
+    rig.run(3.0)
+    assert rig.speed == 0.0 and rig.odometer < x - 0.05
+
+
+def test_the_echo_age_grows_with_the_host_clock_after_the_frame():
+    # frames may pause (a stalled link): the thalamus's age at the frame plus our time since
+    from eeec.daemon import wire
+    from eeec.daemon.front import FrontWatch
+    cfg = SafetyCfg()
+    watch = FrontWatch(cfg)
+    assert "since the thalamus powered on" in watch.creep_reason(0.0, 3.0)   # no frame yet: unknown
+    age = cfg.no_echo_creep_s - 0.1
+    watch.frame(wire.Sonar(1000, 0.0, 0.0, 0.0, "no_target", "out_of_range", "out_of_range", True,
+                           front_age_s=0.0, range_m=5.0, front_echo_age_s=age), 1.0, 0.0)
+    assert watch.creep_reason(1.05, 3.0) == ""
+    assert "no echo heard for" in watch.creep_reason(1.15, 3.0)

@@ -84,13 +84,21 @@ class SafetyCfg:
     # host reaction: a front ping's age (<= 100 ms) + a command's transit and the board's step
     reaction_s: float = 0.2
     margin_m: float = 0.2
-    # creep: the speed held while the front sensor hears nothing (no echo since power-on or for
-    # no_echo_creep_s), the range in force is short of the stopping distance, or the speed is
-    # unknown. 0.3 m/s: stopping distance 0.27 m (mostly margin), a walking-pace touch at worst
+    # creep: the speed held while the front sensor hears nothing (no echo since the thalamus
+    # powered on or for no_echo_creep_s, by its SonarReadings.front_echo_age_ms), the range in
+    # force is short of the stopping distance, or the speed is unknown. 0.3 m/s: stopping
+    # distance 0.27 m (mostly margin), a walking-pace touch at worst
     creep_mps: float = 0.3
-    # how long "nothing heard" may last at speed: the last heard echo showed the road to range_mm
-    # (5 m); at 3 m/s 1 s covers 3 m, leaving 2 m >= the 1.58 m stopping distance
-    no_echo_creep_s: float = 1.0
+    # how long "nothing heard" may last before creep. 10 s (the motor board's
+    # EEEC_NO_ECHO_CREEP_MS): an open road gives no echo, and the scenarios have open stretches
+    # of up to 7.3 s. The price: a front that goes deaf while nothing is in range is not
+    # detected for up to this long (30 m at 3 m/s); see docs/daemon-safety.md
+    no_echo_creep_s: float = 10.0
+    # object permanence: a tracked object that vanishes into no_target/no_echo/timeout can
+    # have left the beam only from within this of the range's edge (a leader pulling away at
+    # the platform's 3 m/s top speed for one 150 ms front-ping interval); from nearer it is
+    # dead-reckoned as stationary until an echo (a deaf or covered transducer)
+    vanish_leave_m: float = 0.45
     # a sonar whose value stays the same to the millimetre over this many fresh front pings
     # while the odometer moves frozen_travel_m or more contradicts odometry: a fault
     frozen_pings: int = 8
@@ -226,7 +234,8 @@ _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     ("safety", "reaction_s"): (0.1, 1.0),
     ("safety", "margin_m"): (0.1, 2.0),
     ("safety", "creep_mps"): (0.05, 0.5),
-    ("safety", "no_echo_creep_s"): (0.1, 1.0),
+    ("safety", "no_echo_creep_s"): (0.1, 10.0),
+    ("safety", "vanish_leave_m"): (0.0, 0.45),
     ("safety", "frozen_pings"): (3, 20),
     ("safety", "frozen_travel_m"): (0.05, 1.0),
     ("log", "status_period_s"): (0.01, 60.0),

@@ -17,11 +17,12 @@ Freshness is judged per front measurement (daemon/front.py): side frames never
 refresh the front.
 
 While RUNNING the daemon's own guards clip the controller (unknown means unknown):
-  creep       the speed is held to safety.creep_mps while the front has heard no echo
-              since the thalamus booted or for no_echo_creep_s, the range in force is short
-              of the stopping distance, or the speed is unknown (daemon/encoder.py)
-  permanence  an object that vanished while close is dead-reckoned with the odometer;
-              at the stopping distance the daemon brakes
+  creep       the speed is held to safety.creep_mps while the thalamus says its front has
+              heard no echo since it powered on or for no_echo_creep_s (front_echo_age_ms),
+              the range in force is short of the stopping distance, or the speed is unknown
+              (daemon/encoder.py)
+  permanence  an object that vanished from nearer than it could have left the beam is
+              dead-reckoned with the odometer; at the stopping distance the daemon brakes
 
 `DaemonCore` is the whole of that logic as a step function: `step(now, items)`
 takes the frames that arrived (as `Inbound` items) and the time, sends the
@@ -342,7 +343,7 @@ class DaemonCore:
         board_t = self.sonar_clock.unwrap(s.timestamp_raw)
         ego = self.ego_speed if self.motor_status is not None else 0.0
         odometer = self._odometer_at(t_rx)
-        fresh = self.front.frame(s, t_rx, odometer, ego)   # a new front measurement in this frame
+        fresh = self.front.frame(s, t_rx, odometer)   # a new front measurement in this frame
         valid = fresh and s.front_status in ALIVE
         if valid:
             self.last_valid_sonar = self.front.last_alive_t

@@ -12,15 +12,17 @@ What a fresh front status says:
   no_echo, timeout   the sensor failed: no measurement at all
 
 `alive` (ok, too_close, out_of_range, no_target) runs the sonar-loss timer and counts toward
-re-arming; `heard` (ok, too_close, out_of_range) is the proof that the sensor hears: without
-one since the thalamus booted, or for `no_echo_creep_s`, the speed is held to creep.
+re-arming. Whether the sensor hears is the thalamus's judgement, not ours: every frame carries
+`front_echo_age_ms`, the time since its front last heard an echo (ok, too_close, out_of_range)
+since it powered on. Without one since then, or for `no_echo_creep_s`, the speed is held to
+creep. A daemon (re)started after the thalamus therefore knows what was heard before it.
 
 Object permanence: an object tracked by echoes that vanishes into no_echo / no_target /
-timeout while close is not a clear road. Its gap is dead-reckoned with the motor board's
+timeout is not a clear road unless it could have left the beam: only from within
+`vanish_leave_m` (what it moves away in one front-ping interval) of the range's edge. From
+nearer (a deaf or covered transducer) its gap is dead-reckoned with the motor board's
 odometer (a stationary object: the worst case for one that was ahead) until an echo or an
 out_of_range says otherwise, and the daemon brakes when it reaches the stopping distance.
-"Close" is the distance the vehicle could cover before the no-echo creep bound holds it,
-plus its stopping distance: anything farther is covered by that bound.
 
 A reading that contradicts odometry is a fault: the same distance to the millimetre over
 `frozen_pings` fresh pings while the odometer moved `frozen_travel_m` (a frozen sensor or
@@ -54,7 +56,8 @@ class FrontWatch:
     def reset(self) -> None:
         """The thalamus (re)connected or rebooted: nothing it said before counts."""
         self.last_alive_t = -math.inf     # host time of the newest fresh alive front measurement
-        self.last_heard_t: float | None = None   # ... of the newest echo heard (None: none since boot)
+        self.echo_age_s: float | None = None     # the newest frame's front_echo_age (None: none heard)
+        self.echo_rx_t = -math.inf               # host time that frame arrived
         self.alive_pings = 0              # consecutive fresh alive front measurements
         self.range_m = 0.0
         self.track: Track | None = None
@@ -64,8 +67,10 @@ class FrontWatch:
         self.fault = ""                   # why the front contradicts odometry ("" = it does not)
 
     # ------------------------------------------------------------------ per frame
-    def frame(self, s: Sonar, t_rx: float, odometer_m: float | None, ego_mps: float) -> bool:
+    def frame(self, s: Sonar, t_rx: float, odometer_m: float | None) -> bool:
         """Takes one frame; True if it carried a fresh front measurement."""
+        # every frame, side frames too, carries the thalamus's own memory of the front's echoes
+        self.echo_age_s, self.echo_rx_t = s.front_echo_age_s, t_rx
         if not s.front_fresh or s.front_age_s is None:
             # a side frame: the front's status in it is old news (and a "fresh" front with no
             # reading since boot is a contradiction, not a measurement)
@@ -75,12 +80,10 @@ class FrontWatch:
         status = s.front_status
         if status not in ALIVE:
             self.alive_pings = 0
-            self._vanish(ego_mps)
+            self._vanish(odometer_m)
             return True
         self.alive_pings += 1
         self.last_alive_t = max(self.last_alive_t, t)
-        if status in HEARD:
-            self.last_heard_t = t if self.last_heard_t is None else max(self.last_heard_t, t)
         if status in ECHO:
             gap = s.front_m if status == "ok" else 0.0
             if odometer_m is not None:
@@ -90,15 +93,16 @@ class FrontWatch:
             self.track = None         # an echo from beyond range: the object is gone
             self._same_mm = None
         else:
-            self._vanish(ego_mps)
+            self._vanish(odometer_m)
         return True
 
-    def _vanish(self, ego_mps: float) -> None:
+    def _vanish(self, odometer_m: float | None) -> None:
         tr = self.track
         if tr is None or tr.vanished:
             return
-        if tr.gap_m > self.close_m(ego_mps):
-            self.track = None         # far: the no-echo creep bound holds the vehicle before it gets there
+        gap = tr.gap_m if odometer_m is None else max(0.0, tr.gap_m - (odometer_m - tr.odometer_m))
+        if gap + self.cfg.vanish_leave_m > self.range_m:
+            self.track = None         # near the range's edge: it may have left the beam
         else:
             self.track = Track(tr.gap_m, tr.odometer_m, vanished=True)
 
@@ -116,11 +120,6 @@ class FrontWatch:
                           f"{moved:.2f} m")
 
     # ------------------------------------------------------------------ what it means
-    def close_m(self, ego_mps: float) -> float:
-        """An object nearer than this that vanishes is dead-reckoned (see the module docstring)."""
-        v = max(0.0, ego_mps)
-        return v * self.cfg.no_echo_creep_s + self.cfg.stopping_distance_m(v)
-
     def dead_reckoned_gap(self, odometer_m: float | None) -> float | None:
         """The gap to a vanished object from odometry (None: no vanished object, or no odometer)."""
         tr = self.track
@@ -129,14 +128,17 @@ class FrontWatch:
         return max(0.0, tr.gap_m - (odometer_m - tr.odometer_m))
 
     def deaf_for(self, now: float) -> float:
-        """Seconds since the front last heard an echo (inf: none since the thalamus booted)."""
-        return math.inf if self.last_heard_t is None else now - self.last_heard_t
+        """Seconds since the thalamus's front last heard an echo, by its newest frame and our
+        clock since (inf: none since the thalamus powered on, or no frame since reset())."""
+        if self.echo_age_s is None:
+            return math.inf
+        return self.echo_age_s + max(0.0, now - self.echo_rx_t)
 
     def creep_reason(self, now: float, top_speed_mps: float) -> str:
         """Why the speed must be held to creep now ("" = it need not)."""
-        if self.last_heard_t is None:
-            return "no echo heard since the thalamus booted"
-        deaf = now - self.last_heard_t
+        deaf = self.deaf_for(now)
+        if deaf == math.inf:
+            return "no echo heard since the thalamus powered on"
         if deaf > self.cfg.no_echo_creep_s:
             return f"no echo heard for {deaf * 1000:.0f} ms"
         need = self.cfg.stopping_distance_m(top_speed_mps)

@@ -63,6 +63,9 @@ class Sonar:
     left_age_s: float | None = 0.0
     right_age_s: float | None = 0.0
     range_m: float = 0.0     # sonar_max_range_mm in force: nothing is known beyond it (0: not said)
+    # the thalamus's own memory: time from the front's newest echo heard (ok, too_close,
+    # out_of_range) to this frame; None = no echo since the thalamus powered on
+    front_echo_age_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -118,7 +121,7 @@ def decode(msg: Any) -> Identity | Sonar | MotorState | BoardEvent | ConfigAck |
                      _name(msg.left_status, proto.SonarStatus), _name(msg.right_status, proto.SonarStatus),
                      bool(fresh & _FRONT), bool(fresh & _LEFT), bool(fresh & _RIGHT),
                      _age_s(msg.front_age_ms), _age_s(msg.left_age_ms), _age_s(msg.right_age_ms),
-                     msg.range_mm / 1000.0)
+                     msg.range_mm / 1000.0, _age_s(msg.front_echo_age_ms))
     if isinstance(msg, proto.MotorStatus):
         return MotorState(int(msg.board_time_ms), msg.wheel_speed_mm_s / 1000.0, int(msg.applied_permille),
                           int(msg.brake_state) == _BRAKE_APPLIED, int(msg.failsafe_state) == _FAILSAFE,
