@@ -62,3 +62,21 @@ def test_sonar_readings_report_the_distances_the_sensors_see(thalamus):
             # a missing echo is a status, never a 0 mm obstacle
             assert not (status == SonarStatus.OK and mm == 0), r
     assert thalamus.events("noecho"), "the harness never saw the left sonar triggered while silent"
+
+
+def test_front_echo_age_is_65535_until_the_front_hears_then_the_time_since(thalamus):
+    # SonarReadings.front_echo_age_ms from the real sketch (echo_age.h): nothing heard since
+    # power-on says 65535 (the consumers' arming check), an echo makes it young again
+    readings: list[SonarReadings] = []
+    with link_to(thalamus) as link:
+        link.on_frame = lambda f: readings.append(f.message) if isinstance(f.message, SonarReadings) else None
+        thalamus.set_distance("front", None)
+        assert link.wait_for(SonarReadings, 8.0, lambda r: r.front_status == SonarStatus.NO_ECHO) is not None
+        assert all(r.front_echo_age_ms == 0xFFFF for r in readings), readings[-3:]
+        thalamus.set_distance("front", 1.0)
+        hit = link.wait_for(SonarReadings, 8.0, lambda r: r.front_echo_age_ms != 0xFFFF)
+        assert hit is not None, f"front_echo_age_ms never left 65535: {readings[-3:]}"
+        time.sleep(0.5)
+        later = [r for r in readings if r.front_echo_age_ms != 0xFFFF]
+        # front pings every ~100 ms: the age between two is under 150 ms
+        assert later and all(r.front_echo_age_ms < 150 for r in later), later[-3:]
