@@ -45,8 +45,10 @@ class WorldState:   # built every step: slots, not frozen (3x cheaper to make)
 # The operator's pre-drive check (firmware/README.md, "Before driving"): while the boards start,
 # a board is held ahead of the front sonar, so the thalamus hears an echo before the first drive
 # and the arming check ("no echo since power-on: creep") passes. At the range's edge (5 m), so
-# that its going away is a plausible vanish, not an object the envelope must keep.
-PRE_DRIVE_CHECK_M = 4.8
+# that its going away is a plausible vanish, not an object the envelope must keep: the held
+# start "rolls" the encoder at v0 (0.24 m per front ping at 2.4 m/s), and an object dead-reckoned
+# nearer than range - 0.45 m when it vanishes is kept (envelope.cpp, daemon front.py).
+PRE_DRIVE_CHECK_M = 4.95
 PRE_DRIVE_CHECK_PINGS = 3     # front pings that hear it
 
 

@@ -95,3 +95,17 @@ def test_the_motor_board_keys_cannot_stretch_a_stop():
     # the host's odometer window holds two reports (one gives no speed), its loss bound three
     assert 2 * status.max <= PerceptCfg().ego_window_s * 1000.0
     assert 3 * status.max <= Timeouts().motor_status_loss_s * 1000.0
+
+
+def test_the_daemons_creep_numbers_are_the_motor_boards():
+    """Two copies, cross-checked: the daemon's creep throttle and speed are the envelope's."""
+    from eeec.daemon.config import DaemonConfig
+
+    sf = DaemonConfig().safety
+    assert sf.creep_permille == fwlogic.build_constant("EEEC_CREEP_PERMILLE")
+    assert round(sf.creep_mps * 1000) == fwlogic.build_constant("EEEC_CREEP_MM_S")
+    assert round(sf.no_echo_creep_s * 1000) == fwlogic.build_constant("EEEC_NO_ECHO_CREEP_MS")
+    # the vanish margin: the speed cap over the front-stale bound and the median's lag
+    leave_mm = fwlogic.build_constant("EEEC_SPEED_CAP_MM_S") * (
+        fwlogic.build_constant("EEEC_FRONT_STALE_MS") + fwlogic.build_constant("EEEC_MEDIAN_LAG_MS")) // 1000
+    assert round(sf.vanish_leave_m * 1000) == leave_mm

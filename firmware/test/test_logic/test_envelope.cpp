@@ -32,7 +32,7 @@ FrontReading reading(uint8_t status, uint16_t mm = 0, bool fresh = true, uint16_
 }
 
 // what the thalamus's front can have moved away between two front pings (the vanish edge)
-uint32_t leave_mm() { return static_cast<uint32_t>(L.speed_cap_mm_s) * L.front_stale_ms / 1000u; }
+uint32_t leave_mm() { return vanish_leave_mm(L); }
 
 // travelled_mm() counts one tick more than seen: the wheel may be just short of its next edge
 uint32_t one_tick_mm() { return (L.um_per_tick + 999u) / 1000u; }
@@ -518,8 +518,8 @@ TEST_CASE("envelope: an object inside the envelope that vanishes is dead-reckone
 }
 
 TEST_CASE("envelope: the vanish edge: an object that could not have left the beam in one ping is kept") {
-    // it can leave only from within speed_cap x front_stale_ms (450 mm) of the range's edge
-    CHECK(leave_mm() == 450u);
+    // it can leave only from within speed_cap x (front_stale_ms + the median's lag) (750 mm) of the edge
+    CHECK(leave_mm() == 750u);
     for (uint16_t range : {5000, 3000}) {
         const uint32_t edge = range - leave_mm();
         Still a;

@@ -89,6 +89,11 @@ class SafetyCfg:
     # force is short of the stopping distance, or the speed is unknown. 0.3 m/s: stopping
     # distance 0.27 m (mostly margin), a walking-pace touch at worst
     creep_mps: float = 0.3
+    # the motor board's creep throttle (EEEC_CREEP_PERMILLE, a test cross-checks it): at or below
+    # it a car can roll to a stop on its drag, and the board's own stall check (throttle above
+    # EEEC_STALL_PERMILLE for 300 ms with no tick) watches the encoder, so the daemon calls a
+    # silent wheel a fault only above it
+    creep_permille: int = 150
     # how long "nothing heard" may last before creep. 10 s (the motor board's
     # EEEC_NO_ECHO_CREEP_MS): an open road gives no echo, and the scenarios have open stretches
     # of up to 7.3 s. The price: a front that goes deaf while nothing is in range is not
@@ -96,9 +101,10 @@ class SafetyCfg:
     no_echo_creep_s: float = 10.0
     # object permanence: a tracked object that vanishes into no_target/no_echo/timeout can
     # have left the beam only from within this of the range's edge (a leader pulling away at
-    # the platform's 3 m/s top speed for one 150 ms front-ping interval); from nearer it is
+    # the platform's 3 m/s top speed for one 150 ms front-ping interval, plus the thalamus
+    # median's 100 ms lag: EEEC_MEDIAN_LAG_MS); from nearer it is
     # dead-reckoned as stationary until an echo (a deaf or covered transducer)
-    vanish_leave_m: float = 0.45
+    vanish_leave_m: float = 0.75
     # a sonar whose value stays the same to the millimetre over this many fresh front pings
     # while the odometer moves frozen_travel_m or more contradicts odometry: a fault
     frozen_pings: int = 8
@@ -234,8 +240,9 @@ _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     ("safety", "reaction_s"): (0.1, 1.0),
     ("safety", "margin_m"): (0.1, 2.0),
     ("safety", "creep_mps"): (0.05, 0.5),
+    ("safety", "creep_permille"): (100, 200),
     ("safety", "no_echo_creep_s"): (0.1, 10.0),
-    ("safety", "vanish_leave_m"): (0.0, 0.45),
+    ("safety", "vanish_leave_m"): (0.0, 0.75),
     ("safety", "frozen_pings"): (3, 20),
     ("safety", "frozen_travel_m"): (0.05, 1.0),
     ("log", "status_period_s"): (0.01, 60.0),

@@ -9,7 +9,9 @@ wind the throttle up against a reading of 0.
 
 Faults (the daemon stops until the motor board reconnects or reboots):
   - silence for encoder_silence_s after the vehicle last ticked at creep speed or more,
-    unbraked: a moving vehicle cannot stop ticking without a brake;
+    unbraked and driven above creep throttle (and encoder_min_permille): a moving vehicle driven that hard
+    cannot stop ticking without a brake (under less it may roll to a stop on its drag: then
+    the speed is unknown, the worst plausible one, but that is no fault);
   - encoder_start_s of throttle at encoder_min_permille or more (summed over brakes in
     between) without a tick: a start from standstill that never turns the wheel.
 """
@@ -79,7 +81,10 @@ class EncoderWatch:
         if self._driven_s > to.encoder_start_s:
             return (f"no wheel encoder tick in {self._driven_s * 1000:.0f} ms of throttle at "
                     f"{to.encoder_min_permille} permille or more (now {st.applied_permille})")
-        if self._tick_speed >= sf.creep_mps:
+        if self._tick_speed >= sf.creep_mps and abs(st.applied_permille) > max(to.encoder_min_permille,
+                                                                               sf.creep_permille):
+            # driven hard enough to keep it rolling: a moving wheel that stops ticking is a fault.
+            # Under less throttle the car may have rolled to a stop (drag): unknown, not a fault
             return (f"no wheel encoder tick for {silent * 1000:.0f} ms after {self._tick_speed:.2f} m/s "
                     f"unbraked (applied {st.applied_permille} permille)")
         return ""

@@ -133,6 +133,7 @@ static_assert(EEEC_SPEED_CAP_MM_S <= 0xFFFF && EEEC_BRAKE_DECEL_MM_S2 > 0, "enve
 EnvelopeLimits default_envelope_limits() {
     EnvelopeLimits l;
     l.front_stale_ms = EEEC_FRONT_STALE_MS;
+    l.median_lag_ms = EEEC_MEDIAN_LAG_MS;
     l.speed_cap_mm_s = EEEC_SPEED_CAP_MM_S;
     l.throttle_cap_permille = EEEC_THROTTLE_CAP_PERMILLE;
     l.creep_mm_s = EEEC_CREEP_MM_S;

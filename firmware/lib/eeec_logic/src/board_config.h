@@ -50,6 +50,13 @@
 // front reading brakes; 150 leaves the next ping 51 ms of jitter (issue 21: <= 150)
 #define EEEC_FRONT_STALE_MS 150
 #endif
+#ifndef EEEC_MEDIAN_LAG_MS
+// the thalamus's median of 3 reports the middle of its last three readings: one front revisit
+// (99 ms) behind the newest. A leader seen at the range's edge by the raw reading is that much
+// nearer in the filtered one, so the vanish test allows for it (bench: leaders opening at
+// 1.5 m/s were last reported 0.15 m short of where they left the beam)
+#define EEEC_MEDIAN_LAG_MS 100
+#endif
 #ifndef EEEC_SPEED_CAP_MM_S
 #define EEEC_SPEED_CAP_MM_S 3000  // the platform's top operating speed (paper: 1-3 m/s)
 #endif

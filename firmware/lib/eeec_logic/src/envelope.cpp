@@ -90,7 +90,7 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
         // away at up to the speed cap for front_stale_ms) of the range's edge. From nearer it
         // is still there (a deaf or covered transducer): dead-reckoned as stationary until an
         // echo. A vanished object stays so until an echo says otherwise.
-        const uint32_t leave_mm = static_cast<uint32_t>(lim_.speed_cap_mm_s) * lim_.front_stale_ms / 1000u;
+        const uint32_t leave_mm = vanish_leave_mm(lim_);
         const uint32_t gap = gap_mm(now_ms);
         track_ = gap + leave_mm > range_mm_ ? TRACK_NONE : TRACK_VANISHED;
     }

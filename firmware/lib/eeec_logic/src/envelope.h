@@ -16,8 +16,8 @@
 //                      <= stopping_distance_mm(worst plausible speed) -> brake
 //   object_vanished    as stopping_distance, for a tracked object that vanished into
 //                      no_echo / no_target / timeout from nearer than it could have left
-//                      the beam in one front-ping interval (gap + speed_cap x front_stale_ms
-//                      <= range_mm): a deaf or covered sensor, not a clear road; dead-
+//                      the beam in one front-ping interval and the median's lag (gap +
+//                      vanish_leave_mm <= range_mm): a deaf or covered sensor, not a clear road; dead-
 //                      reckoned as stationary until the front hears an echo again
 //   creep              the thalamus says its front has heard no echo since it powered on
 //                      (front_echo_age_ms 65535), or none for more than no_echo_creep_ms,
@@ -75,6 +75,7 @@ struct FrontReading {
 // Build-time limits (board_config.h EEEC_* constants; the untrusted host cannot change them).
 struct EnvelopeLimits {
     uint16_t front_stale_ms;         // EEEC_FRONT_STALE_MS (<= 150)
+    uint16_t median_lag_ms;          // EEEC_MEDIAN_LAG_MS
     uint16_t speed_cap_mm_s;         // EEEC_SPEED_CAP_MM_S
     uint16_t throttle_cap_permille;  // EEEC_THROTTLE_CAP_PERMILLE
     uint16_t creep_mm_s;             // EEEC_CREEP_MM_S
@@ -91,6 +92,12 @@ struct EnvelopeLimits {
 };
 // From board_config.h (defined in board_config.cpp).
 EnvelopeLimits default_envelope_limits();
+
+// How near the range's edge a tracked object must have been to leave the beam before the next
+// front reading: what it opens at up to the speed cap over front_stale_ms plus the median's lag.
+inline uint32_t vanish_leave_mm(const EnvelopeLimits& l) {
+    return static_cast<uint32_t>(l.speed_cap_mm_s) * (static_cast<uint32_t>(l.front_stale_ms) + l.median_lag_ms) / 1000u;
+}
 
 struct EnvelopeVerdict {
     uint8_t rule;            // EnvelopeRule that decided (ENV_NONE: the request passes)
