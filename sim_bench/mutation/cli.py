@@ -1,0 +1,85 @@
+"""python -m sim_bench.mutation {cpp,py,all,report}: mutation runs over the safety code."""
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from . import cpp_run, py_run, report
+
+REPO = Path(__file__).resolve().parents[2]
+OUT = REPO / "build" / "mutation"
+DOC = REPO / "docs" / "safety-mutation.md"
+
+
+def _commit() -> str:
+    p = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True)
+    dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True).stdout.strip()
+    return (p.stdout.strip() or "unknown") + ("+dirty" if dirty else "")
+
+
+def _meta(tool: str, tests: str, jobs: int, seconds: float) -> dict:
+    return {"commit": _commit(), "when": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "tool": tool, "tests": tests, "jobs": jobs, "seconds": round(seconds, 1)}
+
+
+def run_cpp(jobs: int, files: list[str] | None) -> dict:
+    srcs = [REPO / f for f in files] if files else None
+    selected = cpp_run.list_mutants(srcs)
+    t0 = time.monotonic()
+
+    def progress(r, i, n):
+        print(f"[{i}/{n}] {r.status:8s} {r.mutant.id}", flush=True)
+
+    results = cpp_run.run(selected, jobs=jobs, progress=progress)
+    res = _meta("own driver (sim_bench/mutation/cpp_mutants.py)", "native doctest suite firmware/test/test_logic (-O0)",
+                jobs, time.monotonic() - t0)
+    res["mutants"] = [r.as_dict() for r in results]
+    return res
+
+
+def run_py(jobs: int) -> dict:
+    t0 = time.monotonic()
+    recs = py_run.run(jobs=jobs)
+    import importlib.metadata as md
+    res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.monotonic() - t0)
+    res["mutants"] = recs
+    return res
+
+
+def _save(name: str, res: dict) -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / f"{name}.json").write_text(json.dumps(res, indent=1, ensure_ascii=False))
+    k, s, o, sc = report.score(res["mutants"])
+    print(f"{name}: {k} killed, {s} survived, {o} invalid/other, score {sc:.1%} -> {OUT / (name + '.json')}")
+
+
+def _load(name: str) -> dict | None:
+    p = OUT / f"{name}.json"
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m sim_bench.mutation", description=__doc__)
+    ap.add_argument("what", choices=["cpp", "py", "all", "report"])
+    ap.add_argument("--jobs", "-j", type=int, default=2, help="mutants run in parallel (default 2)")
+    ap.add_argument("--files", nargs="*", help="C++ sources to mutate (default: the safety modules)")
+    ap.add_argument("--doc", type=Path, default=DOC, help=f"report written by all/report (default {DOC})")
+    a = ap.parse_args(argv)
+    if a.what in ("cpp", "all"):
+        _save("cpp", run_cpp(a.jobs, a.files))
+    if a.what in ("py", "all"):
+        _save("py", run_py(a.jobs))
+    if a.what in ("all", "report"):
+        a.doc.write_text(report.render(_load("cpp"), _load("py")))
+        print(f"report -> {a.doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
