@@ -52,6 +52,15 @@ def run_py(jobs: int) -> dict:
     return res
 
 
+def collect_py(jobs: int) -> dict:
+    """The results of a mutmut run already in the scratch directory (finished or stopped early)."""
+    import importlib.metadata as md
+    started = (py_run.SCRATCH / "pyproject.toml").stat().st_mtime
+    res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.time() - started)
+    res["mutants"] = py_run.collect(py_run.default_patterns())
+    return res
+
+
 def _save(name: str, res: dict) -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / f"{name}.json").write_text(json.dumps(res, indent=1, ensure_ascii=False))
@@ -66,7 +75,8 @@ def _load(name: str) -> dict | None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sim_bench.mutation", description=__doc__)
-    ap.add_argument("what", choices=["cpp", "py", "all", "report"])
+    ap.add_argument("what", choices=["cpp", "py", "py-collect", "all", "report"],
+                    help="py-collect: save the results of a mutmut run stopped early (build/mutation/py)")
     ap.add_argument("--jobs", "-j", type=int, default=2, help="mutants run in parallel (default 2)")
     ap.add_argument("--files", nargs="*", help="C++ sources to mutate (default: the safety modules)")
     ap.add_argument("--doc", type=Path, default=DOC, help=f"report written by all/report (default {DOC})")
@@ -75,8 +85,11 @@ def main(argv: list[str] | None = None) -> int:
         _save("cpp", run_cpp(a.jobs, a.files))
     if a.what in ("py", "all"):
         _save("py", run_py(a.jobs))
+    if a.what == "py-collect":
+        _save("py", collect_py(a.jobs))
     if a.what in ("all", "report"):
-        a.doc.write_text(report.render(_load("cpp"), _load("py")))
+        notes = Path(__file__).with_name("notes.md")
+        a.doc.write_text(report.render(_load("cpp"), _load("py"), notes.read_text() if notes.exists() else ""))
         print(f"report -> {a.doc}")
     return 0
 
