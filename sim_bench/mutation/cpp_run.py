@@ -12,6 +12,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -74,8 +75,14 @@ class Suite:
 
     def compile(self, src: Path, obj: Path) -> subprocess.CompletedProcess:
         obj.parent.mkdir(parents=True, exist_ok=True)
-        return subprocess.run([CXX, *CXXFLAGS, *INCLUDES, "-c", str(src), "-o", str(obj)],
+        tmp = obj.with_name(f"{obj.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+        proc = subprocess.run([CXX, *CXXFLAGS, *INCLUDES, "-c", str(src), "-o", str(tmp)],
                               capture_output=True, text=True)
+        if proc.returncode == 0:
+            os.replace(tmp, obj)   # atomic: a concurrent run never links a half-written object
+        else:
+            tmp.unlink(missing_ok=True)
+        return proc
 
     def prepare(self, jobs: int = 1) -> None:
         """Compiles every translation unit once and checks the unmutated suite passes."""
