@@ -1,0 +1,96 @@
+"""LinkSupervisor's rules, one at a time (tests written to kill its surviving mutants,
+docs/safety-mutation.md): a drop counts once and backs off, a dropped or closed port is really
+closed, a read error is reported with its connection, reads never block, and an Identify is
+"unasked" only past 0.5 s after our request. Lockstep: no inbox, no reader thread."""
+from __future__ import annotations
+
+from eeec.daemon.config import DaemonConfig
+from eeec.daemon.ports import LinkCounts
+from eeec.daemon.supervisor import DOWN, LinkSupervisor
+
+
+class FakePort:
+    name = "fake"
+    resets_on_open = False
+
+    def __init__(self, recv_error: Exception | None = None) -> None:
+        self.closed = False
+        self.recv_error = recv_error
+        self.recv_timeouts: list = []
+        self.sent: list = []
+
+    def open(self) -> None:
+        pass
+
+    def close(self) -> None:
+        self.closed = True
+
+    def recv(self, timeout):
+        self.recv_timeouts.append(timeout)
+        if self.recv_error is not None:
+            raise self.recv_error
+        return None
+
+    def send(self, msg) -> None:
+        self.sent.append(msg)
+
+    def counters(self) -> LinkCounts:
+        return LinkCounts()
+
+
+def opened(port: FakePort, now: float = 0.0, clock=lambda: 0.0) -> LinkSupervisor:
+    sup = LinkSupervisor("motor", "/dev/fake", lambda: port, None, DaemonConfig(), clock)
+    notes = sup.maintain(now)
+    assert [n.name for n in notes] == ["connect"] and sup.port is port
+    return sup
+
+
+def test_a_drop_counts_once_and_the_backoff_doubles_up_to_its_cap():
+    cfg = DaemonConfig().reconnect
+    sup = opened(FakePort())
+    notes = sup.drop(1.0, "test")
+    assert sup.state == DOWN and sup.disconnects == 1
+    assert [(n.name, n.role) for n in notes] == [("disconnect", "motor")]
+    assert sup.next_attempt == 1.0 + cfg.backoff_initial_s
+    assert sup.backoff == min(cfg.backoff_initial_s * 2, cfg.backoff_max_s)
+    assert sup.drop(1.5, "again") == [] and sup.disconnects == 1    # already down: no second count
+    backoffs = []
+    for i in range(8):
+        sup.state, sup.port = "up", FakePort()
+        sup.drop(2.0 + i, "test")
+        backoffs.append(sup.backoff)
+    assert backoffs[-1] == cfg.backoff_max_s and backoffs == sorted(backoffs)
+    assert sup.disconnects == 9
+
+
+def test_a_dropped_port_is_closed_by_reap_and_a_closed_supervisor_closes_its_port():
+    port = FakePort()
+    sup = opened(port)
+    sup.drop(1.0, "test")
+    assert not port.closed           # the caller reacts first
+    sup.reap()
+    assert port.closed
+    other = FakePort()
+    sup2 = opened(other)
+    sup2.close()
+    assert other.closed and sup2.state == DOWN
+
+
+def test_poll_reads_without_blocking_and_reports_a_read_error_with_its_connection():
+    port = FakePort()
+    sup = opened(port)
+    assert sup.poll(3.0) == [] and port.recv_timeouts == [0.0]
+    port.recv_error = OSError("device vanished")
+    (item,) = sup.poll(4.0)
+    assert (item.role, item.generation, item.t_rx, item.error) == ("motor", sup.generation, 4.0, "device vanished")
+    port.recv_error = EOFError()
+    (item,) = sup.poll(5.0)
+    assert item.error == "EOFError"      # an empty message still names the error
+
+
+def test_an_identify_is_unasked_only_past_half_a_second_after_our_request():
+    t = [10.0]
+    sup = opened(FakePort(), now=10.0, clock=lambda: t[0])   # no boot wait: Identify requested now
+    assert sup.last_identify_request == 10.0
+    assert not sup.unsolicited(10.5)
+    assert sup.unsolicited(10.5001)
