@@ -40,6 +40,13 @@ def run_cpp(jobs: int, files: list[str] | None) -> dict:
     res = _meta("own driver (sim_bench/mutation/cpp_mutants.py)", "native doctest suite firmware/test/test_logic (-O0)",
                 jobs, time.monotonic() - t0)
     res["mutants"] = [r.as_dict() for r in results]
+    old = _load("cpp")
+    if files and old is not None:
+        # a partial run replaces the results of its files only; the rest keep their commit
+        done = {m["path"] for m in res["mutants"]}
+        res["mutants"] = [m for m in old["mutants"] if m["path"] not in done] + res["mutants"]
+        res["commit"] = f"{old['commit']} ({', '.join(sorted(p.rsplit('/', 1)[-1] for p in done))} at {res['commit']})"
+        res["seconds"] = old["seconds"]
     return res
 
 

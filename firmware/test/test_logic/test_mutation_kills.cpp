@@ -146,6 +146,17 @@ TEST_CASE("a dropout stays a dropout unless more than half the window holds echo
     CHECK(five.push(reading(SONAR_NO_ECHO, 0)).status == SONAR_NO_ECHO);  // 2 of 5
 }
 
+TEST_CASE("after a reset, more than half of the readings so far is enough to bridge a dropout") {
+    MedianFilter f(5);
+    for (int i = 0; i < 5; ++i) { f.push(reading(SONAR_OK, 300)); }
+    f.reset();
+    f.push(reading(SONAR_OK, 100));
+    f.push(reading(SONAR_OK, 100));
+    const SonarReading out = f.push(reading(SONAR_NO_ECHO, 0));   // 2 echoes of 3 readings
+    CHECK(out.status == SONAR_OK);
+    CHECK(out.distance_mm == 100);
+}
+
 // ---- wheel speed
 TEST_CASE("the first encoder reading only sets the origin, whatever the count") {
     WheelSpeed w(10000);
