@@ -23,13 +23,14 @@ def _commit() -> str:
     return (p.stdout.strip() or "unknown") + ("+dirty" if dirty else "")
 
 
-def _meta(tool: str, tests: str, jobs: int, seconds: float) -> dict:
-    return {"commit": _commit(), "when": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+def _meta(tool: str, tests: str, jobs: int, seconds: float, commit: str | None = None) -> dict:
+    return {"commit": commit or _commit(), "when": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             "tool": tool, "tests": tests, "jobs": jobs, "seconds": round(seconds, 1)}
 
 
 def run_cpp(jobs: int, files: list[str] | None) -> dict:
     srcs = [REPO / f for f in files] if files else None
+    commit = _commit()   # the tree the mutants are listed from
     selected = cpp_run.list_mutants(srcs)
     t0 = time.monotonic()
 
@@ -38,7 +39,7 @@ def run_cpp(jobs: int, files: list[str] | None) -> dict:
 
     results = cpp_run.run(selected, jobs=jobs, progress=progress)
     res = _meta("own driver (sim_bench/mutation/cpp_mutants.py)", "native doctest suite firmware/test/test_logic (-O0)",
-                jobs, time.monotonic() - t0)
+                jobs, time.monotonic() - t0, commit)
     res["mutants"] = [r.as_dict() for r in results]
     old = _load("cpp")
     if files and old is not None:
@@ -52,9 +53,10 @@ def run_cpp(jobs: int, files: list[str] | None) -> dict:
 
 def run_py(jobs: int) -> dict:
     t0 = time.monotonic()
+    commit = _commit()
     recs = py_run.run(jobs=jobs)
     import importlib.metadata as md
-    res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.monotonic() - t0)
+    res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.monotonic() - t0, commit)
     res["mutants"] = recs
     return res
 
