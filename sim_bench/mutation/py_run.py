@@ -17,10 +17,19 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 SCRATCH = REPO / "build" / "mutation" / "py"
-FILES = ("supervisor", "percept", "core")
-# core.py: the functions that decide brake / failsafe / freshness (not logging, V2V, fear display)
+# whole modules of safety code (front.py: front freshness and permanence, encoder.py: the silent
+# encoder; both arrive with issue 21): those that exist in the tree are mutated
+WHOLE = ("supervisor", "percept", "front", "encoder")
+# core.py: the functions that decide brake / failsafe / freshness (not logging, V2V, fear display);
+# names that do not exist in the tree match nothing
 CORE_SAFETY = ("_echo_m", "_on_sonar", "_on_motor_status", "_board_fresh", "_check_encoder", "_periodic",
-               "_maybe_arm", "_safety_brake", "_hold_brake", "_link_lost", "_to_waiting", "_actuation")
+               "_maybe_arm", "_safety_brake", "_hold_brake", "_link_lost", "_to_waiting", "_actuation",
+               "_permanence_brakes", "_update_creep", "_odometer_at")
+DAEMON_DIR = REPO / "host" / "eeec" / "daemon"
+
+
+def files() -> tuple[str, ...]:
+    return tuple(f for f in WHOLE if (DAEMON_DIR / f"{f}.py").exists()) + ("core",)
 TESTS = "tests/daemon"
 # these start `eeec` as a subprocess from the real tree: they never see a mutant (and are slow)
 SUBPROCESS_TESTS = ("test_cli.py",)
@@ -32,8 +41,11 @@ _STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no_tests", 33: "no_tests
 
 
 def default_patterns() -> list[str]:
-    pats = ["eeec.daemon.supervisor.*", "eeec.daemon.percept.*"]
+    pats = [f"eeec.daemon.{f}.*" for f in files() if f != "core"]
+    core = (DAEMON_DIR / "core.py").read_text()
     for fn in CORE_SAFETY:
+        if f"def {fn}(" not in core:
+            continue
         if fn.startswith("_echo"):
             pats.append(f"eeec.daemon.core.x_{fn}__mutmut_*")
         else:
@@ -42,7 +54,7 @@ def default_patterns() -> list[str]:
 
 
 def _pyproject() -> str:
-    only = ", ".join(f'"src/eeec/daemon/{f}.py"' for f in FILES)
+    only = ", ".join(f'"src/eeec/daemon/{f}.py"' for f in files())
     return f"""[tool.pytest.ini_options]
 testpaths = ["tests"]
 timeout = 300
@@ -92,7 +104,7 @@ def collect(patterns: list[str]) -> list[dict]:
     import fnmatch
 
     records: list[dict] = []
-    for f in FILES:
+    for f in files():
         meta = SCRATCH / "mutants" / "src" / "eeec" / "daemon" / f"{f}.py.meta"
         if not meta.exists():
             continue
