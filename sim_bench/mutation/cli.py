@@ -67,6 +67,10 @@ def collect_py(jobs: int) -> dict:
     started = (py_run.SCRATCH / "pyproject.toml").stat().st_mtime
     res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.time() - started)
     res["mutants"] = py_run.collect(py_run.default_patterns())
+    done = sum(1 for m in res["mutants"] if m["status"] != "not_checked")
+    if done < len(res["mutants"]):
+        res["note"] = (f"stopped early: {done} of {len(res['mutants'])} mutants run in {res['seconds'] / 60:.0f} min "
+                       "(the rest are counted under 'not run')")
     return res
 
 

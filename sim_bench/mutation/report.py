@@ -81,7 +81,7 @@ def render(cpp: dict | None, py: dict | None, extra: str = "") -> str:
             continue
         recs = res["mutants"]
         out += [f"Commit `{res['commit']}`, {res['when']}, {res['seconds']:.0f} s with {res['jobs']} job(s). "
-                f"Tool: {res['tool']}. Tests: {res['tests']}.", ""]
+                f"Tool: {res['tool']}. Tests: {res['tests']}." + (f" **{res['note']}**." if res.get("note") else ""), ""]
         out += _table(recs, kind, reasons) + [""]
         surv = [r for r in recs if r["status"] == "survived"]
         if surv:
