@@ -54,6 +54,8 @@ def run_cpp(jobs: int, files: list[str] | None) -> dict:
 def run_py(jobs: int) -> dict:
     t0 = time.monotonic()
     commit = _commit()
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "py-commit.txt").write_text(commit)   # for py-collect, if this run is stopped
     recs = py_run.run(jobs=jobs)
     import importlib.metadata as md
     res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.monotonic() - t0, commit)
@@ -65,7 +67,9 @@ def collect_py(jobs: int) -> dict:
     """The results of a mutmut run already in the scratch directory (finished or stopped early)."""
     import importlib.metadata as md
     started = (py_run.SCRATCH / "pyproject.toml").stat().st_mtime
-    res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.time() - started)
+    marker = OUT / "py-commit.txt"
+    commit = marker.read_text().strip() if marker.exists() else None
+    res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.time() - started, commit)
     res["mutants"] = py_run.collect(py_run.default_patterns())
     done = sum(1 for m in res["mutants"] if m["status"] != "not_checked")
     if done < len(res["mutants"]):
