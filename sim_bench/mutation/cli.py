@@ -51,15 +51,23 @@ def run_cpp(jobs: int, files: list[str] | None) -> dict:
     return res
 
 
-def run_py(jobs: int) -> dict:
+def run_py(jobs: int, patterns: list[str] | None = None) -> dict:
     t0 = time.monotonic()
     commit = _commit()
+    old = _load("py") if patterns else None
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "py-commit.txt").write_text(commit)   # for py-collect, if this run is stopped
-    recs = py_run.run(jobs=jobs)
+    recs = py_run.run(patterns=patterns, jobs=jobs)
     import importlib.metadata as md
     res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.monotonic() - t0, commit)
     res["mutants"] = recs
+    if old is not None:
+        # a selective run replaces the results of its mutants only
+        done = {m["id"] for m in recs}
+        res["mutants"] = [m for m in old["mutants"] if m["id"] not in done] + recs
+        res["commit"], res["seconds"] = old["commit"], old["seconds"]
+        res["note"] = "; ".join(x for x in (old.get("note"), f"{len(recs)} mutants ({' '.join(patterns)}) "
+                                            f"re-run at {commit}") if x)
     return res
 
 
@@ -96,12 +104,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="py-collect: save the results of a mutmut run stopped early (build/mutation/py)")
     ap.add_argument("--jobs", "-j", type=int, default=2, help="mutants run in parallel (default 2)")
     ap.add_argument("--files", nargs="*", help="C++ sources to mutate (default: the safety modules)")
+    ap.add_argument("--patterns", nargs="*", help="py: mutmut mutant-name globs to re-run (merged into py.json)")
     ap.add_argument("--doc", type=Path, default=DOC, help=f"report written by all/report (default {DOC})")
     a = ap.parse_args(argv)
     if a.what in ("cpp", "all"):
         _save("cpp", run_cpp(a.jobs, a.files))
     if a.what in ("py", "all"):
-        _save("py", run_py(a.jobs))
+        _save("py", run_py(a.jobs, a.patterns if a.what == "py" else None))
     if a.what == "py-collect":
         _save("py", collect_py(a.jobs))
     if a.what in ("all", "report"):
