@@ -1,0 +1,124 @@
+"""python -m sim_bench.mutation {cpp,py,all,report}: mutation runs over the safety code."""
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from . import cpp_run, py_run, report
+
+REPO = Path(__file__).resolve().parents[2]
+OUT = REPO / "build" / "mutation"
+DOC = REPO / "docs" / "safety-mutation.md"
+
+
+def _commit() -> str:
+    p = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True)
+    dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True).stdout.strip()
+    return (p.stdout.strip() or "unknown") + ("+dirty" if dirty else "")
+
+
+def _meta(tool: str, tests: str, jobs: int, seconds: float, commit: str | None = None) -> dict:
+    return {"commit": commit or _commit(), "when": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "tool": tool, "tests": tests, "jobs": jobs, "seconds": round(seconds, 1)}
+
+
+def run_cpp(jobs: int, files: list[str] | None) -> dict:
+    srcs = [REPO / f for f in files] if files else None
+    commit = _commit()   # the tree the mutants are listed from
+    selected = cpp_run.list_mutants(srcs)
+    t0 = time.monotonic()
+
+    def progress(r, i, n):
+        print(f"[{i}/{n}] {r.status:8s} {r.mutant.id}", flush=True)
+
+    results = cpp_run.run(selected, jobs=jobs, progress=progress)
+    res = _meta("own driver (sim_bench/mutation/cpp_mutants.py)", "native doctest suite firmware/test/test_logic (-O0)",
+                jobs, time.monotonic() - t0, commit)
+    res["mutants"] = [r.as_dict() for r in results]
+    old = _load("cpp")
+    if files and old is not None:
+        # a partial run replaces the results of its files only; the rest keep their commit
+        done = {m["path"] for m in res["mutants"]}
+        res["mutants"] = [m for m in old["mutants"] if m["path"] not in done] + res["mutants"]
+        res["commit"] = f"{old['commit']} ({', '.join(sorted(p.rsplit('/', 1)[-1] for p in done))} at {res['commit']})"
+        res["seconds"] = old["seconds"]
+    return res
+
+
+def run_py(jobs: int, patterns: list[str] | None = None) -> dict:
+    t0 = time.monotonic()
+    commit = _commit()
+    old = _load("py") if patterns else None
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "py-commit.txt").write_text(commit)   # for py-collect, if this run is stopped
+    recs = py_run.run(patterns=patterns, jobs=jobs)
+    import importlib.metadata as md
+    res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.monotonic() - t0, commit)
+    res["mutants"] = recs
+    if old is not None:
+        # a selective run replaces the results of its mutants only
+        done = {m["id"] for m in recs}
+        res["mutants"] = [m for m in old["mutants"] if m["id"] not in done] + recs
+        res["commit"], res["seconds"] = old["commit"], old["seconds"]
+        res["note"] = "; ".join(x for x in (old.get("note"), f"{len(recs)} mutants ({' '.join(patterns)}) "
+                                            f"re-run at {commit}") if x)
+    return res
+
+
+def collect_py(jobs: int) -> dict:
+    """The results of a mutmut run already in the scratch directory (finished or stopped early)."""
+    import importlib.metadata as md
+    started = (py_run.SCRATCH / "pyproject.toml").stat().st_mtime
+    marker = OUT / "py-commit.txt"
+    commit = marker.read_text().strip() if marker.exists() else None
+    res = _meta(f"mutmut {md.version('mutmut')}", py_run.TESTS, jobs, time.time() - started, commit)
+    res["mutants"] = py_run.collect(py_run.default_patterns())
+    done = sum(1 for m in res["mutants"] if m["status"] != "not_checked")
+    if done < len(res["mutants"]):
+        res["note"] = (f"stopped early: {done} of {len(res['mutants'])} mutants run in {res['seconds'] / 60:.0f} min "
+                       "(the rest are counted under 'not run')")
+    return res
+
+
+def _save(name: str, res: dict) -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / f"{name}.json").write_text(json.dumps(res, indent=1, ensure_ascii=False))
+    k, s, o, sc = report.score(res["mutants"])
+    print(f"{name}: {k} killed, {s} survived, {o} invalid/other, score {sc:.1%} -> {OUT / (name + '.json')}")
+
+
+def _load(name: str) -> dict | None:
+    p = OUT / f"{name}.json"
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m sim_bench.mutation", description=__doc__)
+    ap.add_argument("what", choices=["cpp", "py", "py-collect", "all", "report"],
+                    help="py-collect: save the results of a mutmut run stopped early (build/mutation/py)")
+    ap.add_argument("--jobs", "-j", type=int, default=2, help="mutants run in parallel (default 2)")
+    ap.add_argument("--files", nargs="*", help="C++ sources to mutate (default: the safety modules)")
+    ap.add_argument("--patterns", nargs="*", help="py: mutmut mutant-name globs to re-run (merged into py.json)")
+    ap.add_argument("--doc", type=Path, default=DOC, help=f"report written by all/report (default {DOC})")
+    a = ap.parse_args(argv)
+    if a.what in ("cpp", "all"):
+        _save("cpp", run_cpp(a.jobs, a.files))
+    if a.what in ("py", "all"):
+        _save("py", run_py(a.jobs, a.patterns if a.what == "py" else None))
+    if a.what == "py-collect":
+        _save("py", collect_py(a.jobs))
+    if a.what in ("all", "report"):
+        notes = Path(__file__).with_name("notes.md")
+        a.doc.write_text(report.render(_load("cpp"), _load("py"), notes.read_text() if notes.exists() else ""))
+        print(f"report -> {a.doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
