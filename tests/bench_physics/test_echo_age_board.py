@@ -79,7 +79,7 @@ def run_rogue(hazard_m: float, seconds: float, front_fault=None, on_tick=None) -
             echo_ages.append((now, int(frame.message.front_echo_age_ms)))
         heard(frame, now)
     rig.motor._handle_link1 = spy
-    loop = BenchLoop(world, rig, seconds)
+    loop = BenchLoop(world, rig, seconds, pre_drive_check=False)   # what the front hears is the test's
     port = HostPort(cables, "motor")
     port.open()
     statuses: list = []

@@ -83,7 +83,7 @@ def test_board_settings_are_checked_against_the_protocol(tmp_path):
     ({"percept": {"max_range_m": 1.0}}, ["max_range_m", "1.0", "stopping distance"]),
     ({"safety": {"creep_mps": 0.8}}, ["creep_mps", "0.8"]),
     ({"safety": {"no_echo_creep_s": 10.5}}, ["no_echo_creep_s", "10.5"]),
-    ({"safety": {"vanish_leave_m": 0.5}}, ["vanish_leave_m", "0.5"]),
+    ({"safety": {"vanish_leave_m": 0.9}}, ["vanish_leave_m", "0.9"]),
     ({"safety": {"brake_decel_mps2": 9.81}}, ["brake_decel_mps2", "9.81"]),
     ({"boards": {"thalamus": {"sonar_max_range_mm": 300}}}, ["sonar_max_range_mm", "300", "range"]),
     ({"safety": {"reaction_s": 1.0}, "boards": {"thalamus": {"sonar_max_range_mm": 3000}}},

@@ -358,9 +358,9 @@ def _watch_seen_then_gone(gap_m: float, gone: str, range_m: float = 5.0):
 @pytest.mark.parametrize("gone", ["no_target", "no_echo", "timeout"])
 @pytest.mark.parametrize("range_m", [5.0, 3.0])
 def test_an_object_vanishing_from_nearer_than_it_could_leave_the_beam_is_kept(gone, range_m):
-    # it can leave the beam in one front ping only from within vanish_leave_m (0.75 m) of the edge
+    # it can leave the beam in one front ping only from within vanish_leave_m (0.825 m) of the edge
     leave = SafetyCfg().vanish_leave_m
-    assert leave == pytest.approx(0.45)
+    assert leave == pytest.approx(0.825)
     kept = _watch_seen_then_gone(range_m - leave - 0.01, gone, range_m)
     assert kept.track is not None and kept.track.vanished
     assert kept.dead_reckoned_gap(10.5) == pytest.approx(range_m - leave - 0.01 - 0.5)

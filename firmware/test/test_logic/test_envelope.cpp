@@ -518,8 +518,8 @@ TEST_CASE("envelope: an object inside the envelope that vanishes is dead-reckone
 }
 
 TEST_CASE("envelope: the vanish edge: an object that could not have left the beam in one ping is kept") {
-    // it can leave only from within speed_cap x (front_stale_ms + the median's lag) (750 mm) of the edge
-    CHECK(leave_mm() == 750u);
+    // it can leave only from within speed_cap x (front_stale_ms + the median's lag) (825 mm) of the edge
+    CHECK(leave_mm() == 825u);
     for (uint16_t range : {5000, 3000}) {
         const uint32_t edge = range - leave_mm();
         Still a;

@@ -146,15 +146,18 @@ TEST_CASE("a dropout stays a dropout unless more than half the window holds echo
     CHECK(five.push(reading(SONAR_NO_ECHO, 0)).status == SONAR_NO_ECHO);  // 2 of 5
 }
 
-TEST_CASE("after a reset, more than half of the readings so far is enough to bridge a dropout") {
+TEST_CASE("after a reset, a ping that heard nothing passes through, whatever came before") {
+    // the median never turns a ping that heard nothing into a distance (issue 21: unknown is
+    // unknown); the reset forgets the old readings, and the new ones do not bridge the dropout
     MedianFilter f(5);
     for (int i = 0; i < 5; ++i) { f.push(reading(SONAR_OK, 300)); }
     f.reset();
     f.push(reading(SONAR_OK, 100));
     f.push(reading(SONAR_OK, 100));
     const SonarReading out = f.push(reading(SONAR_NO_ECHO, 0));   // 2 echoes of 3 readings
-    CHECK(out.status == SONAR_OK);
-    CHECK(out.distance_mm == 100);
+    CHECK(out.status == SONAR_NO_ECHO);
+    CHECK(out.distance_mm == 0);
+    CHECK(f.push(reading(SONAR_OK, 120)).status == SONAR_OK);     // and the next echo is news again
 }
 
 // ---- wheel speed

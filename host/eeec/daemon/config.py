@@ -101,10 +101,10 @@ class SafetyCfg:
     no_echo_creep_s: float = 10.0
     # object permanence: a tracked object that vanishes into no_target/no_echo/timeout can
     # have left the beam only from within this of the range's edge (a leader pulling away at
-    # the platform's 3 m/s top speed for one 150 ms front-ping interval, plus the thalamus
+    # the board's 3.3 m/s speed cap for one 150 ms front-ping interval, plus the thalamus
     # median's 100 ms lag: EEEC_MEDIAN_LAG_MS); from nearer it is
     # dead-reckoned as stationary until an echo (a deaf or covered transducer)
-    vanish_leave_m: float = 0.75
+    vanish_leave_m: float = 0.825
     # a sonar whose value stays the same to the millimetre over this many fresh front pings
     # while the odometer moves frozen_travel_m or more contradicts odometry: a fault
     frozen_pings: int = 8
@@ -242,7 +242,7 @@ _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     ("safety", "creep_mps"): (0.05, 0.5),
     ("safety", "creep_permille"): (100, 200),
     ("safety", "no_echo_creep_s"): (0.1, 10.0),
-    ("safety", "vanish_leave_m"): (0.0, 0.75),
+    ("safety", "vanish_leave_m"): (0.0, 0.825),
     ("safety", "frozen_pings"): (3, 20),
     ("safety", "frozen_travel_m"): (0.05, 1.0),
     ("log", "status_period_s"): (0.01, 60.0),

@@ -58,7 +58,11 @@
 #define EEEC_MEDIAN_LAG_MS 100
 #endif
 #ifndef EEEC_SPEED_CAP_MM_S
-#define EEEC_SPEED_CAP_MM_S 3000  // the platform's top operating speed (paper: 1-3 m/s)
+// a limit, not a set point: 10 % above the 3 m/s the host drives at (paper: 1-3 m/s), because the
+// board's speed is an upper bound (edges timed at 1 ms passes, plus what full throttle can add
+// since the last edge: +0.15 m/s at 3 m/s). At 3000 the cap cut normal driving at a true
+// 2.85 m/s, and a leader at 3 m/s was lost (bench leader_calm)
+#define EEEC_SPEED_CAP_MM_S 3300
 #endif
 #ifndef EEEC_THROTTLE_CAP_PERMILLE
 // 80 % holds 3 m/s, 90 % 3.4 m/s: room to reach the speed cap, not the 3.8 m/s of 100 %
