@@ -37,6 +37,9 @@ CHANNELS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
      ("tick", "controller", "target_accel_mps2", "brake_request", "target_speed_mps",
       "throttle_permille", "brake_permille", "mode", "fear_level_sent")),
     ("/eeec/daemon", "eeec.DaemonState", ("daemon_state", "motor_failsafe", "latency_ms")),
+    # the motor board's safety envelope and the daemon's own guards (docs/daemon-safety.md)
+    ("/eeec/safety", "eeec.Safety",
+     ("envelope_rule", "envelope_gap_mm", "guard", "creep", "speed_unknown", "permanence_gap_m")),
     ("/eeec/link", "eeec.LinkCounters", tuple(runlog.LINK_COLUMNS)),
 )
 CONTROLLER_TOPIC = "/eeec/controller"   # every other tick column

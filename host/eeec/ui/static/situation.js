@@ -4,7 +4,8 @@
 // to its current reading and coloured by what the reading says (an echo, nothing heard, too
 // close, stale); the tracked object at the front gap; the stopping distance of the appraisal
 // (eq. 2, SSD = v t_r + v^2 / 2a, from the run's metadata) and the required gap (SSD + margin);
-// the motor board's safety envelope gap when the log has it; the bench's true gap when there is
+// the motor board's safety envelope gap and rule (envelope_gap_mm, envelope_rule); an object the
+// daemon keeps after it vanished (permanence_gap_m); the bench's true gap when there is
 // truth. The lane is tinted by the fear level. Everything is drawn from one frame `f`, so the
 // replay's slider moves it.
 "use strict";
@@ -114,17 +115,24 @@ function drawSituation(f, meta) {
     if (sd.required !== null) vline(sd.required, "#f6d04d", [6, 4], "required gap", Y(lane / 2 + 0.5));
   }
   // the motor board's safety envelope, when the log carries it
-  const envMm = sitNum(row.motor_envelope_gap_mm);
-  const envRule = row.motor_envelope_rule;
+  const envMm = sitNum(row.envelope_gap_mm);
+  const envRule = row.envelope_rule;
   if (envMm !== null && envMm < 65535) {
     vline(envMm / 1000, "#ff6b8b", [2, 3], "envelope" + (envRule && envRule !== "none" ? ": " + envRule : ""),
           Y(-lane / 2 - 0.45));
   }
-  // the tracked object at the front gap (a prediction standing in: outlined only)
+  // the tracked object at the front gap; one that vanished while close (the daemon keeps it,
+  // dead-reckoned with odometry: unknown, not a clear road) outlined at its dead-reckoned gap
   const gap = sitNum(row.front_m);
+  const kept = sitNum(row.permanence_gap_m);
   if (gap !== null && gap <= SIT.rangeM) {
     ctx.fillStyle = "#4fb3ff";
     ctx.fillRect(X(gap), Y(SIT.egoWidM / 2), Math.max(4, 0.12 * scale), SIT.egoWidM * scale);
+  } else if (kept !== null && kept <= SIT.rangeM) {
+    ctx.strokeStyle = "#4fb3ff"; ctx.lineWidth = 3; ctx.setLineDash([6, 4]);
+    ctx.strokeRect(X(kept), Y(SIT.egoWidM / 2), Math.max(4, 0.12 * scale), SIT.egoWidM * scale);
+    ctx.setLineDash([]);
+    labels.push(`kept: ${kept.toFixed(2)} m (vanished, dead-reckoned)`);
   }
   // the bench's true gap
   const tn = f && f.truthNow;
