@@ -47,7 +47,7 @@ from sim_bench.scenario import Scenario, load_scenario
 from sim_bench.sonar import SonarArray, corner_mounts
 from sim_bench.summary import TruthSample, TruthStream, summarise
 from sim_bench.vehicle import BRAKE as BRAKE_PINS, Actuation
-from sim_bench.world import PRE_DRIVE_CHECK_PINGS, World
+from sim_bench.world import PRE_DRIVE_CHECK_S, World
 
 START_TIMEOUT_S = 20.0                   # daemon start + identify + arm + ramp
 LOCKSTEP_START_S = 10.0                  # the same in virtual time (no process start-up to wait for)
@@ -209,7 +209,9 @@ class BenchLoop:
         self.world, self.rig, self.duration_s = world, rig, duration_s
         # the operator's check before driving (world.PRE_DRIVE_CHECK_M): the front hears a board
         # held ahead while the boards start; it is gone when the scenario clock starts
-        world.pre_drive_check = PRE_DRIVE_CHECK_PINGS if pre_drive_check else 0
+        self._check = pre_drive_check
+        self._t0: float | None = None              # the first tick's time (the boards' power-on)
+        world.pre_drive_check = pre_drive_check
         self.v0 = world.ego.v
         self.truth: list[TruthSample] = []
         self.started: float | None = None
@@ -292,6 +294,9 @@ class BenchLoop:
                 self.monitor(now, pins)
             return
         # held: the vehicle "rolls" at v0 as far as the encoder can tell
+        if self._t0 is None:
+            self._t0 = now
+        self.world.pre_drive_check = self._check and now - self._t0 < PRE_DRIVE_CHECK_S
         self._hold_ticks += self.v0 * dt / self._tick_len
         self.rig.feed(now, self.world, int(self._hold_ticks), self.v0)
         self.pins = pins = self.rig.poll(now, self.world)
@@ -299,7 +304,7 @@ class BenchLoop:
             self.monitor(now, pins)
         if self._ready(now, pins):
             self.started = now
-            self.world.pre_drive_check = 0
+            self.world.pre_drive_check = False
             self._held_ticks = int(self._hold_ticks)    # the count the scenario starts from
             self.world.sonar_rng = self._scenario_sonar_rng
 

@@ -52,6 +52,9 @@ class Suite:
     scenarios: tuple[SuiteScenario, ...]
     source: str = ""
     target: tuple[int, float] | None = None    # (runs, minutes): the wall-time goal the page checks
+    # the motor board's safety envelope (issue 21): off unless the suite says `envelope = true`, so
+    # that controllers are compared on their own decisions; the envelope would clip them all alike
+    envelope: bool = False
 
     def narrowed(self, controllers: Iterable[str] | None = None, seeds: Iterable[int] | None = None,
                  scenarios: Iterable[str] | None = None, sonar: Iterable[str] | None = None) -> "Suite":
@@ -73,7 +76,7 @@ class Suite:
         return Suite(self.name, self.description, ctrls,
                      tuple(seeds) if seeds is not None else self.seeds,
                      {k: self.sonar[k] for k in pick(list(self.sonar), sonar, "sonar condition")},
-                     pick(self.scenarios, scenarios, "scenario"), self.source, self.target)
+                     pick(self.scenarios, scenarios, "scenario"), self.source, self.target, self.envelope)
 
 
 def _check_controllers(names: Iterable[str], where: str) -> None:
@@ -105,7 +108,7 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
     except tomllib.TOMLDecodeError as exc:
         raise CompareError(f"{path.name}: not valid TOML: {exc}") from None
     where = path.name
-    known = {"description", "controllers", "seeds", "sonar", "scenarios", "target"}
+    known = {"description", "controllers", "seeds", "sonar", "scenarios", "target", "envelope"}
     for key in raw:
         if key not in known:
             raise CompareError(f"{where}: unknown key {key!r} (known: {', '.join(sorted(known))})")
@@ -162,8 +165,11 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
         if not ok:
             raise CompareError(f"{where}: target = {target!r}: must be {{ runs = N > 0, minutes = M > 0 }}")
         target = (int(target["runs"]), float(target["minutes"]))
+    envelope = raw.get("envelope", False)
+    if not isinstance(envelope, bool):
+        raise CompareError(f"{where}: envelope = {envelope!r}: must be true or false")
     return Suite(path.stem, str(raw.get("description", "")), tuple(controllers), seeds, sonar,
-                 tuple(scenarios), str(path), target)
+                 tuple(scenarios), str(path), target, envelope)
 
 
 def scenario_for(item: SuiteScenario, sonar: dict[str, Any]):
@@ -190,11 +196,11 @@ def _key(row: dict[str, Any]) -> tuple[str, str, str, int]:
     return (str(row["scenario"]), str(row["sonar"]), str(row["controller"]), int(float(row["seed"])))
 
 
-def run_one(task: tuple[SuiteScenario, str, dict[str, Any], str, int, bool], work_dir: str) -> dict[str, Any]:
+def run_one(task: tuple[SuiteScenario, str, dict[str, Any], str, int, bool, bool], work_dir: str) -> dict[str, Any]:
     """One run -> its CSV row (+ "_trace" for an example run). Never raises: errors are rows."""
     from sim_bench.bench import BenchOptions, run_bench
 
-    item, cond, sonar, controller, seed, keep_trace = task
+    item, cond, sonar, controller, seed, keep_trace, envelope = task
     row: dict[str, Any] = {"scenario": item.id, "sonar": cond, "controller": controller, "seed": seed}
     try:
         ck = (item, cond, tuple(sorted(sonar.items())))
@@ -203,7 +209,7 @@ def run_one(task: tuple[SuiteScenario, str, dict[str, Any], str, int, bool], wor
         sc = _SCENARIO_CACHE[ck]
         out = pathlib.Path(work_dir) / f"run-{os.getpid()}"
         res = run_bench(BenchOptions(sc, seed=seed, out_dir=out, plots=False, truth_csv=False,
-                                     controller=controller))
+                                     controller=controller, envelope=envelope))
         row.update(run_metrics(res.truth, res.summary), status="ok", error=None)
         if keep_trace:
             step = max(1, int(round(EXAMPLE_STEP_S / 0.001)))
@@ -312,7 +318,8 @@ def run_compare(suite: Suite, out_dir: str | os.PathLike, jobs: int = 1, progres
     if traces_path.exists():
         traces = {tuple(k.split("|", 1)): v for k, v in json.loads(traces_path.read_text()).items()}
     first_seed = suite.seeds[0]
-    tasks = [(item, cond, suite.sonar[cond], c, seed, seed == first_seed and cond == next(iter(suite.sonar)))
+    tasks = [(item, cond, suite.sonar[cond], c, seed, seed == first_seed and cond == next(iter(suite.sonar)),
+              suite.envelope)
              for item in suite.scenarios for cond in suite.sonar for c in suite.controllers for seed in suite.seeds
              if (item.id, cond, c, seed) not in done]
     res = CompareResult(suite, csv_path, rows, traces, resumed=len(rows), jobs=jobs)

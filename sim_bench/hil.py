@@ -30,6 +30,7 @@ import tty
 from typing import Any
 
 from eeec import protocol as P
+from sim_bench import fwlogic
 from sim_bench.avr import SENSORS, AvrBoard
 from sim_bench.sonar import SonarStatus
 from sim_bench.vehicle import Actuation
@@ -38,7 +39,10 @@ from sim_bench.world import World
 from eeec import paths
 
 DEFAULT_ELVES = {b: paths.firmware_build_dir() / f"{b}.elf" for b in ("thalamus", "motor")}
-NOTHING_AHEAD_M = 20.0     # an echo from beyond any sonar's range: still high at the echo timeout, no_target
+# nothing ahead: the HC-SR04's own no-target pulse (EEEC_SONAR_NO_TARGET_PULSE_US, 38 ms), still high
+# at the echo timeout (no_target) and over before the sensor's next ping (99 ms later). A longer
+# "echo" (20 m: 117 ms) was still high at the next trigger, which then read no_echo every other ping
+NOTHING_AHEAD_M = fwlogic.build_constant("EEEC_SONAR_NO_TARGET_PULSE_US") * 1e-6 * 343.0 / 2.0
 FEED_PERIOD_S = 0.005      # how often distances and the encoder rate are updated
 
 
@@ -365,5 +369,7 @@ def _echo_mm(world: World, sensor: int) -> int | None:
         return r.distance_mm
     if r.status == SonarStatus.NO_ECHO:
         return None                                   # a lost echo: the line never rises
-    far = r.true_range_m if r.true_range_m is not None else NOTHING_AHEAD_M
-    return int(round(min(max(far, NOTHING_AHEAD_M), 100.0) * 1000))
+    if r.status in (SonarStatus.TOO_CLOSE, SonarStatus.OUT_OF_RANGE) and r.true_range_m is not None:
+        # an echo the firmware classifies itself: inside the blind zone, or just past the range
+        return max(1, int(round(min(r.true_range_m, NOTHING_AHEAD_M) * 1000)))
+    return int(round(NOTHING_AHEAD_M * 1000))         # nothing heard: the sensor's no-target pulse

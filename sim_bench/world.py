@@ -49,7 +49,11 @@ class WorldState:   # built every step: slots, not frozen (3x cheaper to make)
 # start "rolls" the encoder at v0 (0.24 m per front ping at 2.4 m/s), and an object dead-reckoned
 # nearer than range - 0.45 m when it vanishes is kept (envelope.cpp, daemon front.py).
 PRE_DRIVE_CHECK_M = 4.95
-PRE_DRIVE_CHECK_PINGS = 3     # front pings that hear it
+# how long it is held there: from the first bench tick (the boards' power-on) while the scenario
+# clock is held, 0.25 s: two or three front pings (one every 99 ms). Timed, not counted in pings:
+# the HIL rigs ask the model for the echo distance at their own rate. Short on purpose: a board
+# that stays put while the held start "rolls" the encoder would read as a frozen sonar (8 pings)
+PRE_DRIVE_CHECK_S = 0.25
 
 
 class World:
@@ -65,7 +69,7 @@ class World:
         self.sonar_rng = sonar_rng if sonar_rng is not None else np.random.default_rng(0)
         self.dt = dt
         self.auto_sonar = auto_sonar
-        self.pre_drive_check = 0      # front pings left that hear the check board (BenchLoop sets it)
+        self.pre_drive_check = False  # the front hears the check board now (BenchLoop sets it)
         self.t = 0.0
         self.collision_t: float | None = None
         self.impact_speed: float | None = None   # ego speed relative to the object at first contact
@@ -111,9 +115,8 @@ class World:
     def ping(self, sensor: int) -> SonarReading:
         """One ping of sensor `sensor` now (for a board emulation that keeps its own schedule)."""
         r = self.sonars.ping(sensor, self.t, self.ego.x, self.boxes(), self.sonar_rng)
-        if sensor == 0 and self.pre_drive_check > 0:
+        if sensor == 0 and self.pre_drive_check:
             # the draws above happened as usual: the check changes no noise stream
-            self.pre_drive_check -= 1
             echo_us = int(round(2.0 * PRE_DRIVE_CHECK_M / self.sonars.params.sound_speed_mps * 1e6))
             return replace(r, status=SonarStatus.OK, distance_m=PRE_DRIVE_CHECK_M, true_range_m=PRE_DRIVE_CHECK_M,
                            echo_us=echo_us)

@@ -72,13 +72,18 @@ def test_side_intrusion_builds_corner_sonars_and_stops_for_the_issue_s_pedestria
     def on_start(loop, daemon):
         seen["headings"] = [s.mount.heading_deg for s in loop.world.sonars.sonars]
 
+    # the controllers' own decisions: the motor board's envelope (issue 21) stops the paper's agent too
     plain = run_bench(BenchOptions("pedestrian", seed=9106, out_dir=tmp_path / "plain", plots=False,
-                                   controller="eeec")).summary
+                                   controller="eeec", envelope=False)).summary
     side = run_bench(BenchOptions("pedestrian", seed=9106, out_dir=tmp_path / "side", plots=False,
-                                  controller="eeec-side"), on_start=on_start).summary
+                                  controller="eeec-side", envelope=False), on_start=on_start).summary
     assert plain["collision"] and plain["impact_object"] == "pedestrian"
     assert not side["collision"] and side["min_gap_m"] > 0.2
     assert seen["headings"] == [0, 30.0, -30.0]
+    # and the motor board's envelope alone keeps the paper's agent off that pedestrian
+    guarded = run_bench(BenchOptions("pedestrian", seed=9106, out_dir=tmp_path / "guarded", plots=False,
+                                     controller="eeec")).summary
+    assert not guarded["collision"]
 
 
 def test_the_physical_oracle_does_not_step_over_a_grazing_contact(tmp_path):

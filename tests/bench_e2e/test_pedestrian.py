@@ -17,7 +17,12 @@ def sonar_cycle_s(rows) -> float:
 
 def check_pedestrian_run(run) -> None:
     assert not run.summary["collision"], run.describe()
-    rows = run.rows
+    from sim_bench.world import PRE_DRIVE_CHECK_M
+
+    # the operator's pre-drive check board (sim_bench/world.py) can still be the front's last
+    # reading in the first rows: it is not the pedestrian
+    rows = [r for r in run.rows
+            if not (r["front_status"] == "ok" and abs(r["front_m"] - PRE_DRIVE_CHECK_M) < 0.015)]
     # the first frame that sees the pedestrian: nothing ahead before it
     first = next((i for i, r in enumerate(rows) if r["front_status"] == "ok"), None)
     assert first is not None and first > 0, "the pedestrian was never seen\n" + run.describe()

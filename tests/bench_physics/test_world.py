@@ -116,39 +116,52 @@ def test_a_scripted_collision_reports_the_true_impact_speed_in_the_summary():
 
 
 def test_the_pre_drive_check_is_heard_while_the_boards_start_and_changes_no_noise_stream():
-    """The operator's check before driving: the front hears a board at the range's edge for a few
-    pings while the scenario clock is held, then only the scenario; the noise draws are the ones
-    a run without the check makes, so the scenario's sonar stream is unchanged."""
-    from sim_bench.world import PRE_DRIVE_CHECK_M, PRE_DRIVE_CHECK_PINGS
+    """The operator's check before driving: while it is on, the front hears a board at the range's
+    edge; the noise draws are the ones a run without the check makes, so the scenario's sonar
+    stream is unchanged."""
+    from sim_bench.world import PRE_DRIVE_CHECK_M
 
     checked, plain = hazard_world(20.0, 0.0), hazard_world(20.0, 0.0)
-    checked.pre_drive_check = PRE_DRIVE_CHECK_PINGS
-    front = [checked.ping(0) for _ in range(PRE_DRIVE_CHECK_PINGS + 2)]
-    assert [r.status for r in front] == [SonarStatus.OK] * PRE_DRIVE_CHECK_PINGS + [SonarStatus.NO_TARGET] * 2
-    assert all(r.distance_m == PRE_DRIVE_CHECK_M for r in front[:PRE_DRIVE_CHECK_PINGS])
+    checked.pre_drive_check = True
+    front = [checked.ping(0) for _ in range(3)]
+    assert all(r.status == SonarStatus.OK and r.distance_m == PRE_DRIVE_CHECK_M for r in front)
     checked.ping(1)   # a side sensor: never the check board
-    for _ in range(PRE_DRIVE_CHECK_PINGS + 2):
+    checked.pre_drive_check = False
+    assert checked.ping(0).status == SonarStatus.NO_TARGET
+    for _ in range(4):
         plain.ping(0)
     assert plain.ping(1).status == SonarStatus.NO_TARGET
     assert checked.sonar_rng.random() == plain.sonar_rng.random()    # the same draws were made
 
 
-def test_the_bench_loop_holds_the_check_until_the_scenario_starts():
+def test_the_bench_loop_holds_the_check_from_power_on_until_the_scenario_starts():
     from sim_bench.bench import BenchLoop, MotorPins
     from sim_bench.vehicle import BRAKE
+    from sim_bench.world import PRE_DRIVE_CHECK_S
 
     class Rig:
+        def __init__(self, arm_at):
+            self.arm_at = arm_at
+
         def feed(self, *a):
             pass
 
         def poll(self, now, world):
-            return MotorPins(BRAKE, now > 0.5)
+            return MotorPins(BRAKE, now > self.arm_at)
 
     world = hazard_world(20.0, 0.0)
-    loop = BenchLoop(world, Rig(), duration_s=1.0)
-    assert world.pre_drive_check > 0
+    loop = BenchLoop(world, Rig(0.5), duration_s=1.0)
+    loop.tick(0.0, 0.0)
     loop.tick(0.1, 0.001)
-    assert loop.started is None and world.pre_drive_check > 0    # held: still there
+    assert loop.started is None and world.pre_drive_check      # held: still there
     loop.tick(0.6, 0.001)
-    assert loop.started is not None and world.pre_drive_check == 0   # gone when the clock starts
-    assert BenchLoop(hazard_world(20.0, 0.0), Rig(), 1.0, pre_drive_check=False).world.pre_drive_check == 0
+    assert loop.started is not None and not world.pre_drive_check   # gone when the clock starts
+    # a long hold (a real-time daemon's boot wait): the check ends after PRE_DRIVE_CHECK_S
+    world = hazard_world(20.0, 0.0)
+    loop = BenchLoop(world, Rig(100.0), duration_s=1.0)
+    loop.tick(10.0, 0.0)                                         # the clock's origin is the first tick
+    loop.tick(10.0 + PRE_DRIVE_CHECK_S - 0.01, 0.001)
+    assert world.pre_drive_check
+    loop.tick(10.0 + PRE_DRIVE_CHECK_S + 0.01, 0.001)
+    assert loop.started is None and not world.pre_drive_check
+    assert not BenchLoop(hazard_world(20.0, 0.0), Rig(0.5), 1.0, pre_drive_check=False).world.pre_drive_check

@@ -114,7 +114,10 @@ def bench_run(spec: RunSpec) -> dict[str, Any]:
         result = run_bench(BenchOptions(scenario=p["scenario"], seed=spec.seed, duration_s=p["duration_s"],
                                         hil=p["hil"], realtime=p.get("realtime", False), out_dir=out_dir,
                                         plots=False, controller=p.get("controller", "eeec"),
-                                        daemon_config=p.get("daemon_config")))
+                                        daemon_config=p.get("daemon_config"),
+                                        # the paper's agent as the paper ran it: the motor board's
+                                        # safety envelope (issue 21), which would clip it, is off
+                                        envelope=p.get("envelope", False)))
         log = read_log(result.log_path)
         drawn = load_scenario(p["scenario"]).draw(spec.seed)
     finally:

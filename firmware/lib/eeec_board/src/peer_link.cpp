@@ -9,6 +9,7 @@ PeerLink::PeerLink(HardwareSerial& port, P::BoardRole self, P::BoardRole peer, u
       self_(self),
       peer_(peer),
       accepted_id_(accepted_id),
+      tx_(),
       seq_(0),
       accepted_(0),
       refused_(0),
