@@ -174,7 +174,7 @@ class McapRunLog:
         for cells in rows:
             if len(cells) != len(header):
                 continue   # a torn last row of a killed run
-            values = {h: _cell(v) for h, v in zip(header, cells)}
+            values = {h: runlog._loose(v) for h, v in zip(header, cells)}
             self._add(self._truth, _ns(float(cells[time_col]) - offset_s), values)
 
     def close(self) -> None:
@@ -182,15 +182,6 @@ class McapRunLog:
             self.closed = True
             self._w.finish()
             self._fh.close()
-
-
-def _cell(text: str) -> Any:
-    if text == "":
-        return None
-    try:
-        return float(text)
-    except ValueError:
-        return text
 
 
 def read_truth_rows(path: str | os.PathLike[str]) -> tuple[list[str], list[list[str]]]:

@@ -9,7 +9,8 @@ wind the throttle up against a reading of 0.
 
 Faults (the daemon stops until the motor board reconnects or reboots):
   - silence for encoder_silence_s after the vehicle last ticked at creep speed or more,
-    unbraked and driven above creep throttle (and encoder_min_permille): a moving vehicle driven that hard
+    unbraked and driven above creep throttle (and encoder_min_permille) at some time since the last
+    tick (the creep the unknown speed brings cuts the throttle): a moving vehicle driven that hard
     cannot stop ticking without a brake (under less it may roll to a stop on its drag: then
     the speed is unknown, the worst plausible one, but that is no fault);
   - encoder_start_s of throttle at encoder_min_permille or more (summed over brakes in
@@ -34,6 +35,7 @@ class EncoderWatch:
         self._tick_speed = 0.0            # the worst plausible speed since the last tick
         self._last_t: float | None = None
         self._driven_s = 0.0              # time at encoder_min_permille or more since the last tick
+        self._peak_permille = 0           # the most throttle applied since the last tick
         self._interval = math.inf         # between the last two ticks (inf: not moving before)
         self.unknown = False
         self.speed_mps = 0.0              # the speed to use (= the estimate unless unknown)
@@ -49,9 +51,12 @@ class EncoderWatch:
             self._odo, self._tick_t = st.odometer_m, t_rx
             self._tick_speed = abs(estimate_mps)
             self._driven_s = 0.0
+            self._peak_permille = 0
             self.unknown = False
             self.speed_mps = estimate_mps
             return ""
+        if driven:
+            self._peak_permille = max(self._peak_permille, abs(st.applied_permille))
         if driven and abs(st.applied_permille) >= to.encoder_min_permille:
             # summed, not reset by a brake: a start that keeps being braked still has to tick
             self._driven_s += dt
@@ -81,8 +86,8 @@ class EncoderWatch:
         if self._driven_s > to.encoder_start_s:
             return (f"no wheel encoder tick in {self._driven_s * 1000:.0f} ms of throttle at "
                     f"{to.encoder_min_permille} permille or more (now {st.applied_permille})")
-        if self._tick_speed >= sf.creep_mps and abs(st.applied_permille) > max(to.encoder_min_permille,
-                                                                               sf.creep_permille):
+        if self._tick_speed >= sf.creep_mps and self._peak_permille > max(to.encoder_min_permille,
+                                                                          sf.creep_permille):
             # driven hard enough to keep it rolling: a moving wheel that stops ticking is a fault.
             # Under less throttle the car may have rolled to a stop (drag): unknown, not a fault
             return (f"no wheel encoder tick for {silent * 1000:.0f} ms after {self._tick_speed:.2f} m/s "
