@@ -919,7 +919,7 @@ class MotorBoard(EmulatedBoard):
             # the command timeout trips the failsafe at a known moment; from a millisecond
             # before it on, every step
             if self._timeout_ms is None:
-                self._timeout_ms = self.logic.config_get("command_timeout_ms")
+                self._timeout_ms = self.logic.command_timeout_ms()
             timeout_ms = self._timeout_ms
             if out.command_age_ms >= timeout_ms:
                 return None

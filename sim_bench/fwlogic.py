@@ -25,7 +25,7 @@ from eeec import paths
 # the sources: a checkout or the copy an installed eeec ships; the build: in place or in the user's cache
 HEADER = paths.source_root() / "firmware" / "lib" / "eeec_logic" / "eeec_logic_capi.h"
 DEFAULT_LIB = paths.firmware_build_dir() / "native" / "libeeec_fw_logic.so"
-CAPI_VERSION_EXPECTED = 7
+CAPI_VERSION_EXPECTED = 8
 
 
 class FwLogicError(RuntimeError):
@@ -142,6 +142,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "eeec_motor_boot": (None, [vp, u32, u8]),
         "eeec_motor_config_set": (i, [vp, i, i32]),
         "eeec_motor_config_get": (i32, [vp, i]),
+        "eeec_motor_command_timeout_ms": (u16, [vp]),
         "eeec_motor_command": (i, [vp, u32, i, i16, i, u16]),
         "eeec_motor_front": (None, [vp, u32, i, u16, u16, u16, i, u16]),
         "eeec_motor_encoder": (None, [vp, u32, i32]),
@@ -325,6 +326,11 @@ class MotorLogic(_Handle):
     def encoder(self, now_ms: int, ticks: int) -> None:
         """The running signed encoder count (before step())."""
         self._lib.eeec_motor_encoder(self._h, _u32(now_ms), int(ticks))
+
+    def command_timeout_ms(self) -> int:
+        """The command age at which the failsafe trips (command_timeout_ms less the board's
+        EEEC_COMMAND_AGE_GUARD_MS)."""
+        return self._lib.eeec_motor_command_timeout_ms(self._h)
 
     def last_command_seq(self) -> int:
         """MotorStatus.last_command_seq: the newest seq obeyed, as of now."""

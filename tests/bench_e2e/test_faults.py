@@ -55,6 +55,12 @@ def check_sigkill(run) -> None:
         assert edge - kill_board <= timeout + SLACK_S, (edge - kill_board, timeout, run.describe())
     else:
         assert braking.t_s - t_kill <= timeout + SLACK_S, (braking.t_s - t_kill, timeout, run.describe())
+    # from the wire's view too: never driven with the last command that reached the board older than
+    # the timeout (the board's clock and its stamping of a command lag the wire by a few ms)
+    # (the virtual-time runs: real time has no watch on the wire)
+    watch = run.summary["board_counters"].get("safety_watch")
+    assert watch is not None or run.summary["clock"] != "virtual", run.summary["board_counters"]
+    assert watch is None or watch["unsafe_steps"] == 0, watch
     # the wheels were driven until the kill, and stay braked after it
     before = [s for s in run.truth if t_kill - 0.05 <= s.t_s < t_kill]
     assert before and all(s.brake == 0.0 for s in before), run.describe()

@@ -34,8 +34,11 @@ def test_hil_pedestrian(hil):
     check_pedestrian_run(hil("pedestrian", 1, 12.0))
 
 
-def test_hil_sigkill_of_the_daemon_lets_the_motor_firmware_brake(hil):
-    check_sigkill(hil("stationary_hazard_10m", 3, 4.0, faults=(Fault("sigkill_daemon", 1.5, when_driving=True),)))
+@pytest.mark.parametrize("seed, t_kill", [(3, 1.5), (1, 1.276)])
+def test_hil_sigkill_of_the_daemon_lets_the_motor_firmware_brake(hil, seed, t_kill):
+    # seed 1 at 1.276 s: the fault campaign's run where the motor ELF, tripping at 250 ms by its own
+    # clock, still drove 253 ms after the last command's last byte (EEEC_COMMAND_AGE_GUARD_MS)
+    check_sigkill(hil("stationary_hazard_10m", seed, 4.0, faults=(Fault("sigkill_daemon", t_kill, when_driving=True),)))
 
 
 def test_hil_real_time_sigkill_of_the_daemon_lets_the_motor_firmware_brake(hil):

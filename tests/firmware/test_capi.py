@@ -7,6 +7,7 @@ import pytest
 
 from .fw_util import readme_table
 from eeec.protocol import CONFIG_KEYS, FailsafeReason, MotorMode, SonarStatus
+from sim_bench.fwlogic import build_constant
 
 
 class MotorOutput(ctypes.Structure):
@@ -85,8 +86,11 @@ def test_failsafe_trips_after_the_command_timeout_and_stays_braked(lib, motor, c
         out = _step(lib, motor, t)
     assert out.armed == 1 and out.pwm_permille == 400 and out.brake == 0
     last = t
-    assert _step(lib, motor, last + timeout - 1).armed == 1
-    out = _step(lib, motor, last + timeout)
+    # the board trips its guard early, so the PWM is off by the setting as the wire measures it
+    trip = timeout - build_constant("EEEC_COMMAND_AGE_GUARD_MS")
+    assert 0 < trip < timeout
+    assert _step(lib, motor, last + trip - 1).armed == 1
+    out = _step(lib, motor, last + trip)
     assert out.armed == 0 and out.brake == 1 and out.pwm_permille == 0
     assert out.failsafe_reason == capi["FS_COMMAND_TIMEOUT"] == FailsafeReason.COMMAND_TIMEOUT
     # commands resume: still braked until an explicit rearm

@@ -52,8 +52,10 @@ extern "C" {
  * 6: the safety envelope (eeec_motor_front/encoder/set_envelope, EEEC_ENV_*), command seq,
  *    refused commands, EEEC_FS_ENCODER_STALL, envelope fields in the output.
  * 7: SonarReadings.front_echo_age_ms: eeec_motor_front takes it, eeec_thalamus_front_echo_age_ms
- *    gives it. */
-#define EEEC_CAPI_VERSION 7
+ *    gives it.
+ * 8: eeec_motor_command_timeout_ms (the failsafe's own bound: the setting less
+ *    EEEC_COMMAND_AGE_GUARD_MS). */
+#define EEEC_CAPI_VERSION 8
 EEEC_API int eeec_capi_version(void);
 
 /* ---- enums (wire values) ---- */
@@ -172,6 +174,8 @@ EEEC_API void eeec_motor_boot(eeec_motor* m, uint32_t now_ms, uint8_t reason);
 EEEC_API int eeec_motor_config_set(eeec_motor* m, int key, int32_t value);
 /* Value of a motor config key (0 for an unknown key). */
 EEEC_API int32_t eeec_motor_config_get(const eeec_motor* m, int key);
+/* The command age at which the failsafe trips: command_timeout_ms less EEEC_COMMAND_AGE_GUARD_MS. */
+EEEC_API uint16_t eeec_motor_command_timeout_ms(const eeec_motor* m);
 /* A valid MotorCommand arrived (mode EEEC_MODE_*, brake_level 0..255, its command_seq): EEEC_CMD_*. */
 EEEC_API int eeec_motor_command(eeec_motor* m, uint32_t now_ms, int mode, int16_t throttle_permille,
                        int brake_level, uint16_t seq);

@@ -9,8 +9,11 @@ TEST_CASE("capi: motor failsafe trips after the command timeout and stays braked
     eeec_motor* m = eeec_motor_create();
     REQUIRE(m != 0);
     eeec_motor_set_envelope(m, 0);  // the failsafe alone (the envelope: test_envelope.cpp)
-    const int timeout = eeec_motor_config_get(m, eeec_config_key_lookup(EEEC_BOARD_MOTOR, "command_timeout_ms"));
+    const int setting = eeec_motor_config_get(m, eeec_config_key_lookup(EEEC_BOARD_MOTOR, "command_timeout_ms"));
+    // the board trips its guard before the setting, so the PWM is off by the setting on the wire
+    const int timeout = eeec_motor_command_timeout_ms(m);
     REQUIRE(timeout > 0);
+    CHECK(timeout < setting);
     eeec_motor_output o;
     eeec_motor_step(m, 0, &o);
     CHECK(o.armed == 0);

@@ -34,7 +34,9 @@ TEST_CASE("motor owns the drive keys, with the protocol's defaults") {
     CHECK(c.key_count() == 4);
     CHECK_FALSE(c.has(key(P::ConfigKey::median_window)));
     const MotorParams p = motor_params(c);
-    CHECK(p.command_timeout_ms == proto_default(P::ConfigKey::command_timeout_ms));
+    // the failsafe's own bound: the setting less the clock and stamp latency of the board
+    CHECK(p.command_timeout_ms == proto_default(P::ConfigKey::command_timeout_ms) - EEEC_COMMAND_AGE_GUARD_MS);
+    CHECK(EEEC_COMMAND_AGE_GUARD_MS >= 3);   // the motor ELF in simavr drove on to 253-254 ms at 250
     CHECK(p.ramp_up_permille_per_s == proto_default(P::ConfigKey::ramp_up_permille_per_s));
     CHECK(p.ramp_down_permille_per_s == proto_default(P::ConfigKey::ramp_down_permille_per_s));
     CHECK(motor_status_interval_ms(c) == proto_default(P::ConfigKey::status_interval_ms));
@@ -68,7 +70,7 @@ TEST_CASE("every key's whole range survives the conversion into the parameter st
         REQUIRE(m.set(m.key_at(i), s.max) == CFG_OK);
     }
     MotorParams q = motor_params(m);
-    CHECK(q.command_timeout_ms == m.get(key(P::ConfigKey::command_timeout_ms)));
+    CHECK(q.command_timeout_ms == m.get(key(P::ConfigKey::command_timeout_ms)) - EEEC_COMMAND_AGE_GUARD_MS);
     CHECK(q.ramp_up_permille_per_s == m.get(key(P::ConfigKey::ramp_up_permille_per_s)));
     CHECK(q.ramp_down_permille_per_s == m.get(key(P::ConfigKey::ramp_down_permille_per_s)));
     CHECK(motor_status_interval_ms(m) == m.get(key(P::ConfigKey::status_interval_ms)));

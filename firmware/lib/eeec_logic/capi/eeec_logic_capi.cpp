@@ -236,6 +236,8 @@ int32_t eeec_motor_config_get(const eeec_motor* m, int key) {
     return (key < 0 || key > 255) ? 0 : m->config.get(static_cast<uint8_t>(key));
 }
 
+uint16_t eeec_motor_command_timeout_ms(const eeec_motor* m) { return m->logic.failsafe().command_timeout(); }
+
 int eeec_motor_command(eeec_motor* m, uint32_t now_ms, int mode, int16_t throttle_permille,
                        int brake_level, uint16_t seq) {
     if (mode < 0 || mode > 255) { return CMD_INVALID; }

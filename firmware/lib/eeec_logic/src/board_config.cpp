@@ -110,7 +110,8 @@ uint8_t thalamus_median_window(const ConfigStore& c) {
 
 MotorParams motor_params(const ConfigStore& c) {
     MotorParams p;
-    p.command_timeout_ms = static_cast<uint16_t>(c.get(k(K::command_timeout_ms)));
+    // the failsafe's own bound: the setting (50-250 ms) less the board's clock and stamp latency
+    p.command_timeout_ms = static_cast<uint16_t>(c.get(k(K::command_timeout_ms)) - EEEC_COMMAND_AGE_GUARD_MS);
     p.rearm_min_commands = EEEC_REARM_MIN_COMMANDS;
     p.ramp_up_permille_per_s = static_cast<uint16_t>(c.get(k(K::ramp_up_permille_per_s)));
     p.ramp_down_permille_per_s = static_cast<uint16_t>(c.get(k(K::ramp_down_permille_per_s)));
@@ -120,6 +121,8 @@ MotorParams motor_params(const ConfigStore& c) {
     return p;
 }
 
+static_assert(EEEC_COMMAND_AGE_GUARD_MS >= 0 && EEEC_COMMAND_AGE_GUARD_MS < 20,
+              "EEEC_COMMAND_AGE_GUARD_MS must stay well below the 50 ms minimum command timeout");
 // issue 21: the front must be fresher than 150 ms; the stall check is the issue's 300 ms
 static_assert(EEEC_FRONT_STALE_MS <= 150, "EEEC_FRONT_STALE_MS must be <= 150 (issue 21)");
 // front_echo_age_ms 65535 (nothing heard since the thalamus powered on) and 65534 (saturated)

@@ -108,6 +108,14 @@
 // while tracked is kept (object_vanished), so only a sensor deaf on an empty road is blind.
 #define EEEC_NO_ECHO_CREEP_MS 10000
 #endif
+#ifndef EEEC_COMMAND_AGE_GUARD_MS
+// The failsafe trips this much before command_timeout_ms by the board's own clock, so the
+// PWM is off by the timeout as the wire measures it (from the last byte of the last command):
+// the sketch stamps a command when a loop pass decodes it (up to a pass after its last byte),
+// millis() moves in 1.024 ms steps, and the trip is seen at the next pass. Without it the
+// motor ELF in simavr drove on until 253-254 ms after the last command at a 250 ms timeout.
+#define EEEC_COMMAND_AGE_GUARD_MS 4
+#endif
 #ifndef EEEC_ENVELOPE_RELEASE_MS
 #define EEEC_ENVELOPE_RELEASE_MS 100  // a brake rule holds this long after it clears (no chatter)
 #endif
