@@ -20,6 +20,7 @@ from eeec.protocol import (ConfigGet, ConfigKey, ConfigValue, FailsafeReason, Fa
                            MotorMode, MotorStatus, Request, encode)
 
 from sim_bench.avr import STOCK_BOOTLOADER, AvrBoard
+from sim_bench.fwlogic import build_constant
 
 from .test_hardening import MotorHost
 from .test_lockstep import MS, motor  # noqa: F401 - the lockstep motor fixture
@@ -121,8 +122,11 @@ def test_a_flood_of_requests_does_not_delay_the_command_timeout_brake(motor, ask
     _flood(motor, host, data)
     brakes = [e for e in motor.events("pin") if e.is_pin("brake", 1) and e.t_us > last_at]
     assert brakes, "no brake after the commands stopped"
-    # the command's 10 bytes take ~1 ms to arrive; then the timeout, then one step
-    assert timeout_us <= brakes[0].t_us - last_at <= timeout_us + 5 * MS, brakes[0].t_us - last_at - timeout_us
+    # the command's 10 bytes take ~1 ms to arrive; the board trips EEEC_COMMAND_AGE_GUARD_MS early by
+    # its own clock, so the brake is on by the timeout from the last byte, flood or not
+    guard_us = build_constant("EEEC_COMMAND_AGE_GUARD_MS") * MS
+    dt = brakes[0].t_us - last_at
+    assert timeout_us - guard_us <= dt <= timeout_us + 1 * MS, dt - timeout_us
 
 
 def test_outputs_float_through_reset_and_the_boot_loader_window(firmware_elves, avr_harness):
