@@ -3,9 +3,11 @@
 A sonar sees the nearest point of any object box inside its beam cone; the reading
 is that range plus Gaussian noise, quantised to the resolution, or a status:
   ok            echo within [min_range, max_range]
-  no_echo       a random dropout (the echo was lost: soft target, bad angle, crosstalk)
-  no_target     nothing in the beam within max_range: the sensor hears nothing (an HC-SR04
-                answers its ~38 ms nothing-heard pulse; a deaf transducer looks the same)
+  no_echo       the echo line never rose: a dead sensor or a cut wire (fault models only;
+                a working HC-SR04 always raises its echo line after the burst)
+  no_target     nothing heard within max_range: nothing in the beam, or a random dropout (the
+                echo was lost: soft target, bad angle, crosstalk). Either way the HC-SR04
+                answers its ~38 ms nothing-heard pulse; a deaf transducer looks the same
   out_of_range  an echo heard from beyond max_range (the measured range, noise included, is
                 past it; the echo pulse is still put out)
   too_close     the target is in the blind zone (its short echo still comes back)
@@ -15,7 +17,7 @@ firmware/lib/eeec_logic/src/sonar.h, `SonarStatus` in protocol/messages.toml).
 Defaults: max range 10 m, the paper's "high range" sonars (MaxBotix XL-MaxSonar class,
 ~10 m; an HC-SR04 is 4 m: set max_range_m = 4). The paper's tests start 5-17 m from a
 hazard, so 4 m would hide the approach. Beam half-angle 15 deg (HC-SR04's effective
-cone), 1 mm resolution, 5 mm + 0.2 % noise, 1 % dropouts.
+cone), 1 mm resolution, 5 mm + 0.2 % noise, 1 % dropouts (heard as no_target).
 
 Geometry: objects are axis-aligned boxes in road coordinates (x along the road, y to
 the left, metres); sonar mounts are relative to the ego's front-bumper centre and face
@@ -71,7 +73,8 @@ class SonarParams:
     resolution_m: float = bounded(0.001, 0.0, 0.1, doc="quantisation step (0 = none)")
     noise_sd_m: float = bounded(0.005, 0.0, 1.0, doc="constant part of the Gaussian noise")
     noise_rel: float = bounded(0.002, 0.0, 0.5, doc="noise part proportional to range")
-    dropout_prob: float = bounded(0.01, 0.0, 1.0, doc="chance a ping with a target hears nothing")
+    dropout_prob: float = bounded(0.01, 0.0, 1.0, doc="chance a ping with a target hears nothing "
+                                                     "(no_target: the no-target pulse)")
     ghost_prob: float = bounded(0.0, 0.0, 1.0, doc="chance a ping hears a false echo nearer than any object "
                                                    "(crosstalk, multipath)")
     interval_s: float = bounded(FIRMWARE_PING_INTERVAL_S, 0.0, 10.0, lo_open=True,
@@ -239,7 +242,8 @@ class Sonar:
         if true is None or true > p.max_range_m:
             return SonarReading(i, name, t, SonarStatus.NO_TARGET, None, true, 0)
         if u_drop < p.dropout_prob:
-            return SonarReading(i, name, t, SonarStatus.NO_ECHO, None, true, 0)
+            # a lost echo: the sensor heard nothing and answers its nothing-heard pulse
+            return SonarReading(i, name, t, SonarStatus.NO_TARGET, None, true, 0)
         measured = true + z * (p.noise_sd_m + p.noise_rel * true)
         if p.resolution_m > 0.0:
             measured = round(measured / p.resolution_m) * p.resolution_m

@@ -17,6 +17,7 @@ from eeec import protocol as P
 from sim_bench import fwlogic
 from sim_bench.bench import EmulatedRig, Physics
 from sim_bench.boards import MotorBoard, ThalamusBoard
+from sim_bench.fault_models import SonarFault
 from sim_bench.road_users import StationaryHazard
 from sim_bench.sonar import SonarArray, SonarParams
 from sim_bench.vehicle import Vehicle, VehicleParams
@@ -109,7 +110,8 @@ def test_thalamus_cannot_hear_a_far_echo_in_time_and_says_no_target(clock, open_
     assert set(front_statuses(clock, open_link, drain, max_m + 0.5)) == {P.SonarStatus.NO_TARGET}
 
 
-def test_thalamus_lost_echoes_become_no_echo(clock, open_link, drain):
+def test_thalamus_lost_echoes_become_no_target_not_a_sensor_fault(clock, open_link, drain):
+    # the model's dropouts: the HC-SR04 heard nothing and answers its no-target pulse
     world = hazard_world(2.0)
     world.sonars = SonarArray(SonarParams(dropout_prob=1.0))
     board = ThalamusBoard(world.ping, clock=clock)
@@ -119,8 +121,22 @@ def test_thalamus_lost_echoes_become_no_echo(clock, open_link, drain):
     settle()
     msgs = drain(link)
     fronts = [r for r in of(msgs, P.SonarReadings) if r.fresh_mask == P.SonarMask.FRONT]
+    assert fronts and all(r.front_status == P.SonarStatus.NO_TARGET for r in fronts)
+    assert not [e for e in of(msgs, P.Event) if e.code == P.EventCode.SENSOR_FAULT]
+
+
+def test_thalamus_dead_echo_line_becomes_no_echo_and_a_sensor_fault(clock, open_link, drain):
+    # the echo line never rises (a dead sensor, a cut wire): no_echo, and after five in a row the
+    # sensor is reported faulty, once
+    board = ThalamusBoard(hazard_world(2.0).ping, clock=clock)
+    board.sense_fault = SonarFault("dead", 0)
+    link = open_link(board.path)
+    board.logic.config_set("median_window", 1)
+    run(board, clock, 2.0)
+    settle()
+    msgs = drain(link)
+    fronts = [r for r in of(msgs, P.SonarReadings) if r.fresh_mask == P.SonarMask.FRONT]
     assert fronts and all(r.front_status == P.SonarStatus.NO_ECHO for r in fronts)
-    # five lost echoes in a row: the sensor is reported faulty, once
     faults = [e for e in of(msgs, P.Event) if e.code == P.EventCode.SENSOR_FAULT]
     assert [e.detail for e in faults] == [int(P.SonarMask.FRONT)]
 

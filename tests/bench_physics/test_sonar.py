@@ -75,11 +75,14 @@ def test_default_range_covers_the_paper_approach():
     assert r.status is SonarStatus.OK
 
 
-def test_dropouts_happen_at_the_configured_rate():
+def test_dropouts_happen_at_the_configured_rate_and_sound_like_nothing_heard():
+    # a lost echo is the HC-SR04's nothing-heard pulse (no_target), never a line that does not
+    # rise (no_echo: a dead sensor, a fault)
     readings = pings(Sonar(FRONT, SonarParams(dropout_prob=0.1)), [wall(2.0)], 5000)
-    lost = sum(r.status is SonarStatus.NO_ECHO for r in readings) / len(readings)
+    lost = sum(r.status is SonarStatus.NO_TARGET for r in readings) / len(readings)
     assert lost == pytest.approx(0.1, abs=0.015)
-    assert all(r.distance_m is None for r in readings if r.status is SonarStatus.NO_ECHO)
+    assert all(r.distance_m is None and r.echo_us == 0 for r in readings if r.status is SonarStatus.NO_TARGET)
+    assert not any(r.status is SonarStatus.NO_ECHO for r in readings)
 
 
 def test_beam_width_limits_what_is_seen():

@@ -43,6 +43,46 @@ def test_dropouts_on_the_front_are_not_valid_front_data(scripted):
             assert t_brake is not None and t_brake <= 2.0 + rig.cfg.timeouts.sonar_loss_s + 0.01, status
 
 
+def test_a_failed_front_ping_brakes_at_the_first_one_no_grace(scripted):
+    # no_echo (the line never rose) / timeout (stuck high): a working HC-SR04 that hears nothing
+    # answers its no-target pulse, so the first failed ping is a fault, not sonar_loss_s later
+    for status in ("no_echo", "timeout"):
+        failed: list[float] = []
+
+        def front(t, odo, s=status):
+            if t < 2.0:
+                return OPEN
+            failed.append(t)
+            return (s, 0.0)
+        rig = scripted(front)
+        rig.core.telemetry = events = _Events()
+        rig.run(2.0)
+        assert rig.core.state == RUNNING and rig.driving(), status
+        rig.run(0.3)
+        t_brake = rig.first_brake_after(2.0)
+        # within one bench step (frame transit) of the first failed ping
+        assert failed and t_brake is not None and t_brake <= failed[0] + 0.005, status
+        assert rig.core.state == WAITING, status
+        assert any(f"front sonar failed: {status}" in d for d in events.stops), status
+
+
+class _Events:
+    """The telemetry hub as the core sees it: the stop reasons."""
+
+    def __init__(self) -> None:
+        self.stops: list[str] = []
+
+    def event(self, t, name, detail) -> None:
+        if name == "stop":
+            self.stops.append(detail)
+
+    def tick(self, row) -> None:
+        pass
+
+    def periodic(self, now, core) -> None:
+        pass
+
+
 def test_no_target_after_an_echo_is_a_dropout_not_a_clear_road_for_the_controller(scripted, fakes):
     # the percept holds the tracked object through "nothing heard" (mutant: no_target read as
     # out_of_range, i.e. a clear road, and the object vanishes from the controller's view)

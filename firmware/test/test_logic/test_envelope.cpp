@@ -370,29 +370,43 @@ TEST_CASE("envelope: front stale brakes a moving car that is asked for nothing")
     CHECK(c.e.clip(0, 0, t + 160).rule == ENV_FRONT_STALE);
 }
 
-TEST_CASE("envelope: one lost echo answers for the sensor, a second in a row does not; stale frames never") {
+TEST_CASE("envelope: a no_echo / timeout front reading brakes at once, the first one; no_target does not") {
     for (uint8_t lost : {NO_ECHO, TIMEOUT}) {
-        Still s;
-        s.e.front(reading(OUT_OF_RANGE), s.t);
-        s.e.front(reading(lost), s.t + 99);   // one dropout: the front stays fresh
-        CHECK(s.e.front_age_ms(s.t + 99) == 0);
-        const uint32_t last = s.t + 99;
-        s.e.front(reading(lost), s.t + 198);  // the second in a row: not an answer
-        s.e.front(reading(lost, 0, false, 5000, 0, 32), s.t + 230);  // a side frame repeating it: not news
-        CHECK(s.e.clip(500, 0, last + L.front_stale_ms).rule == ENV_NONE);
-        CHECK(s.e.clip(500, 0, last + L.front_stale_ms + 1).rule == ENV_FRONT_STALE);
-        // a dead sensor after boot: its first no_echo is no answer (none came before)
+        for (uint32_t t0 : {0u, WRAP}) {
+            Still s(t0);
+            s.e.front(reading(OUT_OF_RANGE), s.t);
+            CHECK(s.e.clip(500, 0, s.t + 98).rule == ENV_NONE);
+            s.e.front(reading(lost), s.t + 99);   // the first failed ping: no grace
+            const EnvelopeVerdict v = s.e.clip(500, 0, s.t + 99);
+            CHECK(v.brake);
+            CHECK(v.rule == ENV_FRONT_STALE);
+            CHECK(s.e.front_age_ms(s.t + 99) == 99);  // the age is the last answer's
+            // a side frame repeating the failed measurement changes nothing
+            s.e.front(reading(lost, 0, false, 5000, 0, 32), s.t + 131);
+            CHECK(s.e.clip(500, 0, s.t + 131).rule == ENV_FRONT_STALE);
+            // the next answer clears it (the brake rule's release hold aside)
+            s.e.front(reading(OUT_OF_RANGE), s.t + 198);
+            CHECK(s.e.clip(500, 0, s.t + 198 + L.release_ms).rule == ENV_NONE);
+        }
+        // a dead sensor after boot: its first no_echo is no answer
         Still d;
         d.e.front(reading(lost), d.t);
         CHECK(d.e.front_age_ms(d.t) == Envelope::NONE);
+        CHECK(d.e.clip(500, 0, d.t).rule == ENV_FRONT_STALE);
+        // a car at rest asked for nothing is not braked for it
+        Still r;
+        r.e.front(reading(OUT_OF_RANGE), r.t);
+        r.e.front(reading(lost), r.t + 99);
+        CHECK_FALSE(r.e.clip(0, 0, r.t + 99).brake);
     }
+    // no_target (nothing heard, a lost echo too) is a working sensor: fresh, no brake
     Still s;
     s.e.front(reading(OUT_OF_RANGE), s.t);
-    s.e.front(reading(NO_ECHO), s.t + 99);
-    s.e.front(reading(NO_TARGET), s.t + 198);  // nothing heard: a working sensor, fresh
-    s.e.front(reading(NO_ECHO), s.t + 297);    // a lost echo again, after an answer: one
-    CHECK(s.e.front_age_ms(s.t + 297) == 0);
-    CHECK_FALSE(s.e.clip(500, 0, s.t + 297).brake);
+    s.e.front(reading(NO_TARGET), s.t + 99);
+    CHECK(s.e.front_age_ms(s.t + 99) == 0);
+    CHECK_FALSE(s.e.clip(500, 0, s.t + 99).brake);
+    s.e.front(reading(NO_TARGET), s.t + 198);
+    CHECK(s.e.clip(500, 0, s.t + 198 + L.front_stale_ms).rule == ENV_NONE);
 }
 
 TEST_CASE("envelope: no front reading since boot: stale, age 65535") {
@@ -415,12 +429,15 @@ TEST_CASE("envelope: a brake rule holds EEEC_ENVELOPE_RELEASE_MS after it clears
 
 TEST_CASE("envelope: creep until the thalamus's front has heard an echo since it powered on") {
     Still s;
-    for (uint8_t st : {NO_TARGET, NO_ECHO, TIMEOUT}) {
-        s.e.front(reading(st, 0, true, 5000, NEVER), s.t);
-        const EnvelopeVerdict v = s.e.clip(800, 0, s.t);
-        CHECK(v.rule == ENV_CREEP);
-        CHECK(v.limit_permille == L.creep_permille);
-        CHECK_FALSE(v.brake);
+    s.e.front(reading(NO_TARGET, 0, true, 5000, NEVER), s.t);
+    const EnvelopeVerdict v = s.e.clip(800, 0, s.t);
+    CHECK(v.rule == ENV_CREEP);
+    CHECK(v.limit_permille == L.creep_permille);
+    CHECK_FALSE(v.brake);
+    for (uint8_t st : {NO_ECHO, TIMEOUT}) {   // a failed sensor: worse than creep, the brake
+        Still f;
+        f.e.front(reading(st, 0, true, 5000, NEVER), f.t);
+        CHECK(f.e.clip(800, 0, f.t).rule == ENV_FRONT_STALE);
     }
     // a request within creep passes unclipped
     CHECK(s.e.clip(static_cast<int16_t>(L.creep_permille), 0, s.t).rule == ENV_NONE);
@@ -504,7 +521,12 @@ TEST_CASE("envelope: an object inside the envelope that vanishes is dead-reckone
         s.t += 50;
         const uint16_t g = s.e.gap_mm(s.t);
         CHECK(g == 1000 - one_tick_mm());
-        CHECK_FALSE(s.e.clip(300, 0, s.t).brake);
+        if (gone == NO_TARGET) {
+            CHECK_FALSE(s.e.clip(300, 0, s.t).brake);
+        } else {
+            CHECK(s.e.clip(300, 0, s.t).rule == ENV_FRONT_STALE);  // a failed sensor brakes at once
+            s.e.reset_hold();
+        }
         // the car creeps toward it: the gap shrinks with odometry, the brake comes at the distance
         int32_t ticks = 0;
         uint8_t rule = ENV_NONE;
@@ -1121,7 +1143,8 @@ TEST_CASE("envelope: a front that stops answering stays stale however many readi
         t += 99;
         s.e.front(reading(NO_ECHO), t);
     }
-    CHECK(s.e.front_age_ms(t) == t - (s.t + 99));   // the first lost echo was the last answer
+    CHECK(s.e.front_age_ms(t) == t - s.t);   // the last answer was the echo before them
+    CHECK(s.e.clip(500, 0, t).rule == ENV_FRONT_STALE);
 }
 
 TEST_CASE("envelope: the front age saturates at 65534: 65535 means none since boot") {
@@ -1361,15 +1384,16 @@ TEST_CASE("envelope: a side frame brings in a front measurement whose own frame 
     CHECK(c.e.gap_mm(c.t + 73) == gap);
 }
 
-TEST_CASE("envelope: a duplicated fresh frame is one measurement (one lost echo stays one)") {
+TEST_CASE("envelope: a duplicated fresh frame is one measurement") {
     Still s;
     s.e.front(reading(OUT_OF_RANGE, 0, true, 5000, 0, 25), s.t);
-    s.e.front(reading(NO_ECHO, 0, true, 5000, 0, 30), s.t + 100);   // one lost echo: bridged
-    s.e.front(reading(NO_ECHO, 0, true, 5000, 0, 30), s.t + 100);   // the same frame again
-    CHECK(s.e.front_age_ms(s.t + 100) == 0);
+    s.e.front(reading(NO_TARGET, 0, true, 5000, 0, 30), s.t + 100);   // nothing heard: an answer
+    s.e.front(reading(NO_ECHO, 0, true, 5000, 0, 30), s.t + 100);     // same trigger, other status: news
+    CHECK(s.e.clip(500, 0, s.t + 100).rule == ENV_FRONT_STALE);
+    s.e.front(reading(NO_ECHO, 0, true, 5000, 0, 30), s.t + 101);     // the same frame again: no news
     s.e.front(reading(OUT_OF_RANGE, 0, true, 5000, 0, 25), s.t + 200);
     CHECK(s.e.front_age_ms(s.t + 200) == 0);
-    CHECK_FALSE(s.e.clip(500, 0, s.t + 200).brake);
+    CHECK_FALSE(s.e.clip(500, 0, s.t + 200 + L.release_ms).brake);
 }
 
 TEST_CASE("envelope: a frame with no front measurement since the thalamus booted is no measurement") {

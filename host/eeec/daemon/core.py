@@ -9,8 +9,8 @@ Drive states (the motor board is only ever driven in RUNNING):
   RUNNING  every sonar frame produces a drive or brake command from the controller
 
 Anything that makes the data stale (no fresh front measurement for sonar_loss_s,
-a disconnect, motor status lost, a failsafe the host did not ask for, a dead wheel
-encoder, a front reading that contradicts odometry) sends a brake at once, logs why
+a front measurement that failed: no_echo or timeout, at the first one; a disconnect,
+motor status lost, a failsafe the host did not ask for, a dead wheel encoder, a front reading that contradicts odometry) sends a brake at once, logs why
 and drops back to WAITING; the links reconnect with backoff on their own, and driving
 resumes only after `front_pings_to_rearm` fresh front pings and a successful re-arm.
 Freshness is judged per front measurement (daemon/front.py): side frames never
@@ -357,6 +357,9 @@ class DaemonCore:
         ego = self.ego_speed if self.motor_status is not None else 0.0
         odometer = self._odometer_at(t_rx)
         fresh = self.front.frame(s, t_rx, odometer, board_t, ego)   # a new front measurement in this frame
+        if self.front.failed and self.state in (RUNNING, ARMING):
+            # no_echo / timeout: the sensor failed (a working one answers its no-target pulse)
+            self._to_waiting(f"front sonar failed: {self.front.failed}", sensors_stale=True)
         valid = fresh and s.front_status in ALIVE
         if valid:
             self.last_valid_sonar = self.front.last_alive_t

@@ -13,7 +13,9 @@ What a fresh front status says:
   out_of_range       an echo heard beyond range_mm: nothing within range_mm, and the sensor hears
   no_target          nothing heard (the sensor answered its ~38 ms pulse): alive, but a clear
                      road and a deaf or covered transducer look the same
-  no_echo, timeout   the sensor failed: no measurement at all
+  no_echo, timeout   the sensor failed: no measurement at all. A working HC-SR04 that hears
+                     nothing (a lost echo too) answers its no-target pulse, so the first one is
+                     a fault (`failed`): the daemon brakes at once, no grace
 
 `alive` (ok, too_close, out_of_range, no_target) runs the sonar-loss timer and counts toward
 re-arming. Whether the sensor hears is the thalamus's judgement, not ours: every frame carries
@@ -75,6 +77,7 @@ class FrontWatch:
         self._same_count = 0
         self._same_odo = 0.0
         self.fault = ""                   # why the front contradicts odometry ("" = it does not)
+        self.failed = ""                  # the newest front measurement's status if it failed (no_echo/timeout)
 
     # ------------------------------------------------------------------ per frame
     def frame(self, s: Sonar, t_rx: float, odometer_m: float | None, board_t: float | None = None,
@@ -98,6 +101,7 @@ class FrontWatch:
         lag_m = 0.0 if s.front_fresh else max(0.0, ego_mps) * s.front_age_s
         self.range_m = s.range_m
         status = s.front_status
+        self.failed = "" if status in ALIVE else status
         if status not in ALIVE:
             self.alive_pings = 0
             self._vanish(odometer_m)

@@ -37,7 +37,7 @@ Envelope::Envelope(const EnvelopeLimits& l) : lim_(l) { boot(0); }
 void Envelope::boot(uint32_t now_ms) {
     have_answer_ = false;
     answer_ms_ = now_ms;
-    lost_streak_ = 0;
+    failed_ = false;
     have_trigger_ = false;
     trigger_ms_ = now_ms;
     taken_status_ = 0;
@@ -99,11 +99,10 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
     have_trigger_ = true;
     trigger_ms_ = trigger_ms;
     const uint32_t taken_ms = r.fresh ? now_ms : trigger_ms;
-    // one lost echo is what an HC-SR04 does now and then (a soft target, a bad angle): it
-    // answers for the sensor like "nothing heard"; a second in a row is a sensor that does not
-    const bool lost = !answered(r.status);
-    lost_streak_ = lost ? (lost_streak_ < 0xFFu ? static_cast<uint8_t>(lost_streak_ + 1u) : lost_streak_) : 0;
-    if (!lost || (lost_streak_ == 1 && have_answer_)) {
+    // no_echo (the line never rose) and timeout (stuck high) are the sensor failing, from the
+    // first one: a working HC-SR04 that hears nothing answers its no-target pulse (no_target)
+    failed_ = !answered(r.status);
+    if (!failed_) {
         have_answer_ = true;
         answer_ms_ = taken_ms;
     }
@@ -274,7 +273,7 @@ uint8_t Envelope::brake_rule(int16_t request, int16_t applied, uint32_t now_ms) 
     // standstill: less than one tick in a quarter second
     const bool moving = v > lim_.um_per_tick * 4u / 1000u || applied != 0;
     if ((asked || moving) &&
-        (!have_answer_ || elapsed(now_ms, answer_ms_) > lim_.front_stale_ms)) {
+        (!have_answer_ || failed_ || elapsed(now_ms, answer_ms_) > lim_.front_stale_ms)) {
         return ENV_FRONT_STALE;
     }
     // the gap rules guard forward motion: a reverse request at standstill backs away

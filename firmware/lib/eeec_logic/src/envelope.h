@@ -12,8 +12,9 @@
 // whether to brake at once or how far |throttle| may go, and which rule decided.
 //
 // Rules (EnvelopeRule wire values; the most severe one in force is reported):
-//   front_stale        no valid front reading for more than front_stale_ms while
-//                      moving or asked to move -> brake
+//   front_stale        no valid front reading for more than front_stale_ms, or a front
+//                      measurement that failed (no_echo / timeout), while moving or asked
+//                      to move -> brake
 //   stopping_distance  front gap (dead-reckoned with odometry since the reading)
 //                      <= stopping_distance_mm(worst plausible speed) -> brake
 //   object_vanished    as stopping_distance, for a tracked object that vanished into
@@ -29,9 +30,10 @@
 //   speed_cap          worst plausible speed >= speed cap: throttle cut to 0
 //   throttle_cap       |throttle| clipped to the hard throttle cap
 // Front fresh (front_stale): a working sensor answered: ok, too_close, out_of_range, no_target
-// (nothing heard), or a single no_echo / timeout after an answer (one lost echo); a second
-// no_echo / timeout in a row is a sensor that does not answer. (The bench's sonar model loses
-// 1 % of its echoes as no_echo, after no_target too: a leader at the range's edge.) Heard (creep): ok, too_close,
+// (nothing heard: an HC-SR04 that hears nothing still answers its ~38 ms pulse, a lost echo
+// too). no_echo (the line never rose) and timeout (stuck high) are a sensor that does not
+// answer: from the first one until the next answer, front_stale brakes at once while moving or
+// asked to move (no grace: the sensor is known to have failed). Heard (creep): ok, too_close,
 // out_of_range (an echo beyond range_mm: nothing within it). no_target never proves a clear
 // road: a clear road and a deaf transducer both give it.
 //
@@ -159,8 +161,8 @@ private:
     EnvelopeLimits lim_;
     // front sensor
     bool have_answer_;       // a reading from a working front sensor since boot
-    uint32_t answer_ms_;     // newest of them (ok, too_close, out_of_range, no_target, one lost echo)
-    uint8_t lost_streak_;    // no_echo / timeout readings in a row
+    uint32_t answer_ms_;     // newest of them (ok, too_close, out_of_range, no_target)
+    bool failed_;            // the newest front measurement is no_echo / timeout: the sensor failed
     bool have_trigger_;      // a front measurement taken since boot
     uint32_t trigger_ms_;    // its trigger time on our clock (frame arrival less its age)
     uint8_t taken_status_;   // its status and distance (a duplicated fresh frame is no news)
