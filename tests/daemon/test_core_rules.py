@@ -91,7 +91,9 @@ def test_an_echo_is_the_gap_it_measured(scripted):
 # ---------------------------------------------------------------- what a brake carries
 def busy_run(scripted, cfg=None):
     """Arming, driving, a sonar loss, re-arming, a thalamus reset, a motor link loss."""
-    rig = rig_with(scripted, lambda t, odo: OPEN if not 2.0 <= t < 2.6 else ("no_echo", 0.0), cfg=cfg)
+    # the sonar loss: the front is not measured (a failed no_echo ping would stop it at once, with
+    # its own reason)
+    rig = rig_with(scripted, lambda t, odo: OPEN if not 2.0 <= t < 2.6 else None, cfg=cfg)
     rig.ports["motor"].late_identify = True   # commands go out between a reconnect and its Identify
     rig.run(3.5)
     rig.reboot_thalamus()
