@@ -33,6 +33,14 @@ FrontReading reading(uint8_t status, uint16_t mm = 0, bool fresh = true, uint16_
     return r;
 }
 
+// The limits with the driven wheel's motion bound off (no drive, the wheel stops at once): the
+// other silent-wheel rules alone.
+EnvelopeLimits without_motion_bound(EnvelopeLimits l = default_envelope_limits()) {
+    l.min_drive_accel_mm_s2 = 0;
+    l.resist_decel_mm_s2 = 60000;
+    return l;
+}
+
 // what the thalamus's front can have moved away between two front pings (the vanish edge)
 uint32_t leave_mm() { return vanish_leave_mm(L); }
 
@@ -91,7 +99,8 @@ struct Board {
     int32_t ticks;
     bool heard;        // the thalamus heard a front echo (drive() keeps its front_echo_age_ms)
     uint32_t heard_t;
-    explicit Board(uint32_t t0 = 0) : m(params(), L), t(t0), seq(100), ticks(0), heard(false), heard_t(t0) {
+    explicit Board(uint32_t t0 = 0, const EnvelopeLimits& l = L)
+        : m(params(), l), t(t0), seq(100), ticks(0), heard(false), heard_t(t0) {
         m.boot(t);
     }
     uint8_t cmd(uint8_t mode, int16_t throttle = 0, uint8_t brake = 0) {
@@ -649,7 +658,7 @@ TEST_CASE("envelope: an encoder edge restarts the stall time; a pause in the dut
 
 TEST_CASE("motor: stall trips failsafe(encoder_stall) on the board's own, at the step it is due") {
     for (uint32_t t0 : {0u, WRAP}) {
-        Board b(t0);
+        Board b(t0, without_motion_bound());   // the stall time alone
         b.arm();
         b.drive(500, 600, 40);  // healthy: ticks every 40 ms (0.26 m/s: below the silent-wheel check)
         REQUIRE(b.m.failsafe().armed());
@@ -690,17 +699,20 @@ TEST_CASE("motor: a wheel driven at 1 m/s that stops ticking trips within 3 tick
         REQUIRE(tripped != 0);
         CHECK(b.m.failsafe().reason() == FS_ENCODER_STALL);
         // lower bound at the last edge: 10.21 mm in 11 ms less 30 mm/s -> 898 mm/s; due 3 ticks
-        // at that speed (34 ms) + 1 after it; the last edge was up to 10 ms before `dead`
+        // at that speed (34 ms) + 1 after it; the last edge was up to 10 ms before `dead`. The
+        // motion bound (from ~0.9 m/s under 600 permille) may trip first, but never before the
+        // wheel at its true speed would have ticked twice
         CHECK(tripped - dead <= 36);
-        CHECK(tripped - dead >= 25);
+        CHECK(tripped - dead >= 10);
         CHECK(b.m.output().brake);
     }
 }
 
 TEST_CASE("envelope: the silent-wheel check needs a drive since the edge and 0.5 m/s at it") {
+    // the 0.5 m/s check alone (the motion bound off)
     const int16_t drive = 100;   // below the stall level: only the silent-wheel check can trip
     // ticks every 10 ms: 1 m/s; then silence while driven -> trips once 3 ticks' time passed
-    Envelope e(L);
+    Envelope e(without_motion_bound());
     e.boot(0);
     e.encoder(0, 0);
     for (int32_t k = 1; k <= 10; ++k) { e.encoder(k, static_cast<uint32_t>(10 * k)); }
@@ -710,24 +722,147 @@ TEST_CASE("envelope: the silent-wheel check needs a drive since the edge and 0.5
     CHECK_FALSE(e.stalled(drive, last + due));
     CHECK(e.stalled(drive, last + due + 1));
     // a pause in the drive since the edge (coasting, braked: a wheel may lock): no verdict
-    Envelope c(L);
+    Envelope c(without_motion_bound());
     c.boot(0);
     c.encoder(0, 0);
     for (int32_t k = 1; k <= 10; ++k) { c.encoder(k, static_cast<uint32_t>(10 * k)); }
     CHECK_FALSE(c.stalled(0, 101));
     CHECK_FALSE(c.stalled(drive, last + 200));
     // below 0.5 m/s at the edge (a tick every 25 ms: 0.41 m/s): the stall rule's business
-    Envelope s(L);
+    Envelope s(without_motion_bound());
     s.boot(0);
     s.encoder(0, 0);
     for (int32_t k = 1; k <= 10; ++k) { s.encoder(k, static_cast<uint32_t>(25 * k)); }
     CHECK_FALSE(s.stalled(drive, 250 + 250));
     // the first edge after boot spans a partial tick: no lower bound from it
-    Envelope f(L);
+    Envelope f(without_motion_bound());
     f.boot(0);
     f.encoder(0, 0);
     f.encoder(1, 5);
     CHECK_FALSE(f.stalled(drive, 5 + 200));
+}
+
+namespace {
+// The bench's platform (sim_bench/vehicle.py) at 1 ms steps: the true wheel the board's
+// motion bound must never outrun. Duty follows the output with 5 ms dead time and a 50 ms lag;
+// force 20 N x (duty - v / 4 m/s), rolling 0.015 x 5 kg x g, drag 0.0192 v^2, brake 7.85 m/s^2.
+struct Plant {
+    double v, x, lagged;
+    int16_t delay[5];
+    explicit Plant(double v0 = 0.0) : v(v0), x(0.0), lagged(0.0) {
+        for (int i = 0; i < 5; ++i) { delay[i] = 0; }
+    }
+    int32_t ticks() const { return static_cast<int32_t>(x * 1e6 / L.um_per_tick); }
+    void step(int16_t duty, bool brake) {
+        const double d = delay[0] / 1000.0;
+        for (int i = 0; i < 4; ++i) { delay[i] = delay[i + 1]; }
+        delay[4] = duty;
+        lagged += (d - lagged) * 0.001 / 0.05;
+        const double rolling = 0.015 * 5.0 * 9.81;
+        double f = 20.0 * (lagged - v / 4.0);
+        if (brake) { f -= 7.85 * 5.0; }
+        if (v <= 0.0 && f <= rolling) { v = 0.0; return; }
+        v += (f - rolling - 0.0192 * v * v) / 5.0 * 0.001;
+        if (v < 0.0) { v = 0.0; }
+        x += v * 0.001;
+    }
+};
+
+// Runs a duty profile on the plant with a live encoder: the first ms the envelope says stalled
+// (0: never).
+template <typename Duty>
+uint32_t first_stall(Duty duty, uint32_t ms, double v0 = 0.0) {
+    Envelope e(L);
+    e.boot(0);
+    Plant p(v0);
+    for (uint32_t t = 1; t <= ms; ++t) {
+        const int16_t d = duty(t);
+        p.step(d < 0 ? 0 : d, d < 0);   // a negative duty here means: braked
+        e.encoder(p.ticks(), t);
+        if (e.stalled(d < 0 ? 0 : d, t)) { return t; }
+    }
+    return 0;
+}
+}  // namespace
+
+TEST_CASE("envelope: the driven wheel's motion bound never trips on the platform's true wheel") {
+    // steps from standstill at every level from the dead band up, held 8 s
+    for (int16_t d : {38, 40, 45, 50, 60, 75, 100, 150, 200, 300, 600, 900}) {
+        CHECK(first_stall([d](uint32_t) { return d; }, 8000) == 0);
+    }
+    // cruising, then the duty falls to just above the dead band (the car slows under drive), then
+    // brakes to a stop and starts again
+    for (int16_t low : {0, 38, 50, 100}) {
+        auto profile = [low](uint32_t t) -> int16_t {
+            if (t < 3000) { return 700; }
+            if (t < 6000) { return low; }
+            if (t < 6500) { return -1; }
+            return 120;
+        };
+        CHECK(first_stall(profile, 9000) == 0);
+    }
+    // a car already rolling at 2 m/s given a creep duty: it slows under back-EMF, never stalls
+    CHECK(first_stall([](uint32_t) { return static_cast<int16_t>(60); }, 8000, 2.0) == 0);
+    // a duty that pulses on and off around the dead band (a speed loop holding creep)
+    CHECK(first_stall([](uint32_t t) { return static_cast<int16_t>((t / 50) % 2 ? 80 : 30); }, 8000) == 0);
+}
+
+TEST_CASE("motor: a wheel creeping at 0.15 m/s under a low duty that stops ticking trips, within 0.4 s") {
+    for (uint32_t t0 : {0u, WRAP}) {
+        Board b(t0);
+        b.arm();
+        b.drive(1000, 75, 68);  // a tick every 68 ms: 0.15 m/s, below the 0.5 m/s check and the stall level
+        REQUIRE(b.m.failsafe().armed());
+        const uint32_t dead = b.t;
+        uint32_t tripped = 0;
+        for (uint32_t i = 0; i < 3000 && !tripped; ++i) {
+            if (i % 20 == 0) { b.cmd(MODE_DRIVE, 75); }
+            if (i % 99 == 0) { b.m.front(reading(OUT_OF_RANGE), b.t); }
+            b.step();
+            if (!b.m.failsafe().armed()) { tripped = b.t - 1; }
+        }
+        REQUIRE(tripped != 0);
+        CHECK(b.m.failsafe().reason() == FS_ENCODER_STALL);
+        CHECK(tripped - dead <= 400);
+        CHECK(tripped - dead >= 68);   // never before the wheel would have ticked at its speed
+        CHECK(b.m.output().brake);
+        // the same silence with the bound off: nothing trips (the rule above is what caught it)
+        Board o(t0, without_motion_bound());
+        o.arm();
+        o.drive(1000, 75, 68);
+        o.drive(3000, 75, 0);
+        CHECK(o.m.failsafe().armed());
+    }
+}
+
+TEST_CASE("envelope: from standstill, a low duty with a silent encoder trips once the weakest drive covered 3 ticks") {
+    // 100 permille: the bound's push 300 mm/s^2 less 200 of resistance, lagged: 3 ticks after ~1.2 s
+    // (the true wheel ticks first after ~0.3 s); below the dead band of the bound, never
+    Envelope e(L);
+    e.boot(0);
+    e.encoder(0, 0);
+    uint32_t first = 0;
+    for (uint32_t t = 1; t <= 5000 && !first; ++t) {
+        e.encoder(0, t);
+        if (e.stalled(100, t)) { first = t; }
+    }
+    REQUIRE(first != 0);
+    CHECK(first > 600);
+    CHECK(first < 2000);
+    Envelope n(L);
+    n.boot(0);
+    n.encoder(0, 0);
+    bool any = false;
+    for (uint32_t t = 1; t <= 20000; ++t) { any = any || n.stalled(66, t); }   // 198 mm/s^2 < 200
+    CHECK_FALSE(any);
+    // an edge starts the bound again; a reversal starts its travel again (a wheel can rock in a slot)
+    Envelope r(L);
+    r.boot(0);
+    r.encoder(0, 0);
+    uint32_t t = 1;
+    for (; t < first - 50; ++t) { CHECK_FALSE(r.stalled(100, t)); }
+    for (uint32_t k = 0; k < 200; ++k, ++t) { CHECK_FALSE(r.stalled(-100, t)); }
+    CHECK_FALSE(r.stalled(-100, t));
 }
 
 TEST_CASE("motor: host-only (set_envelope(false)) drives without a front and without a stall check") {
@@ -1461,7 +1596,7 @@ TEST_CASE("envelope: the speed window reads back only edges seen since boot, not
 }
 
 TEST_CASE("envelope: the silent-encoder check starts at a lower bound of 500 mm/s, not above it") {
-    EnvelopeLimits l = L;
+    EnvelopeLimits l = without_motion_bound();
     l.um_per_tick = 5000;        // 5 mm a tick, and no braking allowance: the bound is the mean
     l.brake_mm_s2 = 0;
     Envelope e(l);

@@ -147,6 +147,10 @@ EnvelopeLimits default_envelope_limits() {
     l.um_per_tick = EEEC_WHEEL_UM_PER_TICK;
     l.stall_permille = EEEC_STALL_PERMILLE;
     l.stall_ms = EEEC_STALL_MS;
+    l.min_drive_accel_mm_s2 = EEEC_MIN_DRIVE_ACCEL_MM_S2;
+    l.motor_slowing_per_ks = EEEC_MOTOR_SLOWING_PER_KS;
+    l.resist_decel_mm_s2 = EEEC_RESIST_DECEL_MM_S2;
+    l.motor_lag_ms = EEEC_MOTOR_LAG_MS;
     return l;
 }
 

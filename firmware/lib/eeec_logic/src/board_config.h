@@ -123,6 +123,27 @@
 #ifndef EEEC_STALL_MS
 #define EEEC_STALL_MS 300
 #endif
+// The weakest the platform can be while driven (brake released), for the silent-wheel bound: a
+// lower bound of the wheel's motion since its last edge; when it has covered 3 ticks with no
+// edge the encoder is silent (sim_bench/vehicle.py: 20 N stall force, 4 m/s no-load speed, 5 kg,
+// c_rr 0.015, drag 0.0192 N/(m/s)^2, motor lag 50 ms + 5 ms dead time)
+#ifndef EEEC_MIN_DRIVE_ACCEL_MM_S2
+// the least the motor accelerates the car per full duty at standstill: 20 N / 5 kg = 4 m/s^2, -25 %
+#define EEEC_MIN_DRIVE_ACCEL_MM_S2 3000
+#endif
+#ifndef EEEC_MOTOR_SLOWING_PER_KS
+// the motor's back-EMF: its force falls by 20 N per 4 m/s, 1 m/s^2 per m/s on 5 kg, +25 %
+// (per 1000 s: 1250 = 1.25 /s)
+#define EEEC_MOTOR_SLOWING_PER_KS 1250
+#endif
+#ifndef EEEC_RESIST_DECEL_MM_S2
+// rolling resistance (0.147 m/s^2) and drag at the speed cap (0.042 m/s^2), +5 %
+#define EEEC_RESIST_DECEL_MM_S2 200
+#endif
+#ifndef EEEC_MOTOR_LAG_MS
+// the duty's first-order lag in the bound: the motor's 50 ms and its 5 ms dead time, doubled
+#define EEEC_MOTOR_LAG_MS 100
+#endif
 #ifndef EEEC_MIN_COMMAND_INTERVAL_MS
 // a DRIVE this soon after the last obeyed command is refused (brake, emergency_stop and
 // rearm never are). The daemon sends one DRIVE per SonarReadings frame, and a frame comes

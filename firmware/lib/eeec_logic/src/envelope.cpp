@@ -70,6 +70,11 @@ void Envelope::boot(uint32_t now_ms) {
     stall_sum_ms_ = 0;
     low_mm_s_ = 0;
     driven_since_edge_ = false;
+    drive_sign_ = 0;
+    drive_dir_ = 0;
+    bound_duty_ = 0;
+    bound_um_s_ = 0;
+    bound_um_ = 0;
     stepped_ = false;
     last_clip_ms_ = now_ms;
     rule_ = ENV_NONE;
@@ -150,8 +155,17 @@ void Envelope::encoder(int32_t ticks, uint32_t now_ms) {
         uint32_t whole = static_cast<uint32_t>(d1 < 0 ? -d1 : d1);
         if (edges_ == 0 && whole > 0) { --whole; }
         const uint32_t mean = whole > 0xFFFFu ? 0u : whole * lim_.um_per_tick / (gap_ms + 1u);
-        const uint32_t lost = static_cast<uint32_t>(lim_.brake_mm_s2) * gap_ms / 2000u;
+        const uint32_t span = gap_ms > 0xFFFFu ? 0xFFFFu : gap_ms;
+        const uint32_t lost = static_cast<uint32_t>(lim_.brake_mm_s2) * span / 2000u;
         low_mm_s_ = mean > lost ? mean - lost : 0u;
+        // the motion bound starts from the speed at this edge: driven in one direction all along,
+        // the wheel slowed at most by back-EMF, rolling and drag (else the brake may have acted)
+        const uint32_t fast = mean > 0xFFFFu ? 0xFFFFu : mean;
+        // (over 10 s the bound is nothing anyway)
+        const uint32_t slowed = span > 10000u ? fast : driven_slowing_mm_s2(fast) * span / 2000u;
+        const uint32_t start = driven_since_edge_ ? (fast > slowed ? fast - slowed : 0u) : (low_mm_s_ > 0xFFFFu ? 0xFFFFu : low_mm_s_);
+        bound_um_s_ = start * 1000u;
+        bound_um_ = 0;
         driven_since_edge_ = true;
     }
     // the mean speed since the oldest edge within the window (or the previous edge),
@@ -247,13 +261,61 @@ uint16_t Envelope::front_age_ms(uint32_t now_ms) const {
     return have_answer_ ? sat16(elapsed(now_ms, answer_ms_)) : NONE;
 }
 
+uint32_t Envelope::driven_slowing_mm_s2(uint32_t mm_s) const {
+    const uint32_t v = mm_s > 0xFFFFu ? 0xFFFFu : mm_s;
+    return lim_.resist_decel_mm_s2 + v * lim_.motor_slowing_per_ks / 1000u;
+}
+
+bool Envelope::bound_moved(uint16_t duty, uint32_t dt) {
+    // a long pause between calls counts as 10 ms: less travel, never more
+    const uint32_t step = dt > 10u ? 10u : dt;
+    if (step == 0u) { return false; }
+    // the motor's duty follows the output with a lag: the bound's rises with it, falls at once
+    // (in 1/1000 permille)
+    const uint32_t want = static_cast<uint32_t>(duty) * 1000u;
+    if (want <= bound_duty_ || lim_.motor_lag_ms <= step) {
+        bound_duty_ = want;
+    } else {
+        bound_duty_ = bound_duty_ + (want - bound_duty_) * step / lim_.motor_lag_ms;
+    }
+    // mm/s^2 x ms = um/s
+    const uint32_t push = static_cast<uint32_t>(lim_.min_drive_accel_mm_s2) * (bound_duty_ / 1000u) / 1000u;
+    const uint32_t slow = driven_slowing_mm_s2(bound_um_s_ / 1000u);
+    const uint32_t v0 = bound_um_s_;
+    uint32_t v1 = v0;
+    if (push >= slow) {
+        v1 = v0 + (push - slow) * step;
+    } else {
+        const uint32_t down = (slow - push) * step;
+        v1 = v0 > down ? v0 - down : 0u;
+    }
+    bound_um_s_ = v1;
+    // um/s x ms / 1000 = um (the mean of the step's ends)
+    const uint32_t moved = (v0 / 2u + v1 / 2u) / 1000u * step;
+    const uint32_t due = SILENT_TICKS * lim_.um_per_tick;
+    bound_um_ = bound_um_ + moved > due ? due : bound_um_ + moved;
+    return bound_um_ >= due;
+}
+
 bool Envelope::stalled(int16_t applied, uint32_t now_ms) {
     // the time above the level since the last edge, summed: a throttle that the speed
     // cap or the host pulses on and off is no excuse for a wheel that never turns
     const uint32_t dt = above_ ? elapsed(now_ms, above_ms_) : 0;
     above_ms_ = now_ms;
     above_ = true;
-    if (applied == 0) { driven_since_edge_ = false; }  // coasting or braked: a wheel may lock
+    const int8_t sign = applied > 0 ? 1 : (applied < 0 ? -1 : 0);
+    if (applied == 0 || sign == -drive_sign_) {
+        // coasting or braked (a wheel may lock), or reversed: no bound of its motion
+        driven_since_edge_ = false;
+        bound_duty_ = 0;
+        bound_um_s_ = 0;
+    }
+    drive_sign_ = sign;
+    if (sign != 0 && sign != drive_dir_) {
+        bound_um_ = 0;  // a reversal: the wheel may have rocked within one slot
+        drive_dir_ = sign;
+    }
+    if (applied != 0 && bound_moved(abs16(applied), dt)) { return true; }
     if (driven_since_edge_ && low_mm_s_ >= SILENT_CHECK_MM_S) {
         // um / (mm/s) = ms; one loop pass of slack
         const uint32_t due_ms = SILENT_TICKS * lim_.um_per_tick / low_mm_s_ + 1u;

@@ -94,6 +94,10 @@ struct EnvelopeLimits {
     uint32_t um_per_tick;            // EEEC_WHEEL_UM_PER_TICK
     uint16_t stall_permille;         // EEEC_STALL_PERMILLE
     uint16_t stall_ms;               // EEEC_STALL_MS
+    uint16_t min_drive_accel_mm_s2;  // EEEC_MIN_DRIVE_ACCEL_MM_S2: the least per full duty (silent-wheel bound)
+    uint16_t motor_slowing_per_ks;   // EEEC_MOTOR_SLOWING_PER_KS: back-EMF slowing per speed (1/1000 s)
+    uint16_t resist_decel_mm_s2;     // EEEC_RESIST_DECEL_MM_S2: rolling resistance and drag, the most
+    uint16_t motor_lag_ms;           // EEEC_MOTOR_LAG_MS: the duty's lag in the bound
 };
 // From board_config.h (defined in board_config.cpp).
 EnvelopeLimits default_envelope_limits();
@@ -133,7 +137,10 @@ public:
     void reset_hold() { held_rule_ = ENV_NONE; }
     // Throttle above stall_permille for stall_ms (summed) with no encoder edge, or a wheel driven
     // at 0.5 m/s or more (a lower bound at its last edge) whose next edge is overdue: it cannot
-    // slow faster than the brake does (3 ticks at that speed); call every step.
+    // slow faster than the brake does (3 ticks at that speed), or a wheel driven (any duty, one
+    // direction, since its last edge) whose lower bound of motion has covered 3 ticks: from the
+    // speed bound at the edge, the weakest drive the duty gives (lagged) less the strongest
+    // slowing (back-EMF, rolling, drag). Undriven, the wheel may stop: no bound. Call every step.
     bool stalled(int16_t applied, uint32_t now_ms);
 
     // Reaction + braking distance + margin at a speed (mm, mm/s).
@@ -156,6 +163,10 @@ private:
     uint32_t travelled_mm() const;         // since the tracked reading, rounded up a tick
     bool deaf(uint32_t now_ms) const;      // no echo heard since the thalamus booted, or too long ago
     uint32_t measured_mm_s(uint32_t now_ms) const;
+    // The most a wheel driven in one direction slows at a speed (mm/s^2): back-EMF, rolling, drag.
+    uint32_t driven_slowing_mm_s2(uint32_t mm_s) const;
+    // Steps the lower bound of the driven wheel's motion by dt ms; true once it covered SILENT_TICKS.
+    bool bound_moved(uint16_t duty, uint32_t dt);
     uint8_t brake_rule(int16_t request, int16_t applied, uint32_t now_ms);
 
     EnvelopeLimits lim_;
@@ -192,7 +203,12 @@ private:
     uint32_t above_ms_;
     uint32_t stall_sum_ms_;  // time above stall_permille since the last edge
     uint32_t low_mm_s_;      // lower bound of the speed at the last edge
-    bool driven_since_edge_; // the duty was not 0 at any stalled() call since the last edge
+    bool driven_since_edge_; // the duty was not 0 (nor reversed) at any stalled() call since the last edge
+    int8_t drive_sign_;      // the sign of the duty at the last stalled() call
+    int8_t drive_dir_;       // the sign of the last duty that was not 0
+    uint32_t bound_duty_;    // the lagged |duty| of the motion bound (1/1000 permille)
+    uint32_t bound_um_s_;    // the lower bound of the wheel's speed now (um/s)
+    uint32_t bound_um_;      // the lower bound of its travel since the last edge (um)
     // verdicts
     bool stepped_;
     uint32_t last_clip_ms_;
