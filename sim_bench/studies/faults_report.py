@@ -283,11 +283,11 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
             w(f"- {g}: p99 {_ms(s['p99'])} ms ({'within' if s['p99'] <= F.GOAL_P99_S else 'over'} the goal)")
         w("")
         if any(g == "sensor" for g, _ in over):
-            w("- sensor: a dead or stuck front sonar cannot be told from ordinary dropouts at once. The "
-              "thalamus's median of 3 bridges a single lost echo, so the host first sees the loss after the "
-              "second lost front ping (the front is pinged every 100 ms), and then waits `sonar_loss_s` (0.3 s) "
-              "without valid data before it brakes. The `quick_sensor_loss` variant below shows what a shorter "
-              "`sonar_loss_s` buys and costs.")
+            w("- sensor: a dead front sonar (`no_echo`: the echo line never rises) is a fault at its first "
+              "ping, on the board and in the daemon; a stuck one (the line high) reads at its first ping as the "
+              "HC-SR04's no-target pulse (still high at the echo timeout) and is a fault from the next front "
+              "ping (no rising edge), about 100 ms later. The `quick_sensor_loss` variant below shows what a "
+              "shorter `sonar_loss_s` buys and costs.")
         if any(g == "encoder" for g, _ in over):
             e = h["groups"]["encoder"]
             w(f"- encoder: a silent wheel encoder is only visible once the motor is driven hard enough to turn "
