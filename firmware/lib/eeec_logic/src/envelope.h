@@ -12,8 +12,9 @@
 // whether to brake at once or how far |throttle| may go, and which rule decided.
 //
 // Rules (EnvelopeRule wire values; the most severe one in force is reported):
-//   front_stale        no valid front reading for more than front_stale_ms while
-//                      moving or asked to move -> brake
+//   front_stale        no valid front reading for more than front_stale_ms, or a front
+//                      measurement that failed (no_echo / timeout), while moving or asked
+//                      to move -> brake
 //   stopping_distance  front gap (dead-reckoned with odometry since the reading)
 //                      <= stopping_distance_mm(worst plausible speed) -> brake
 //   object_vanished    as stopping_distance, for a tracked object that vanished into
@@ -29,9 +30,10 @@
 //   speed_cap          worst plausible speed >= speed cap: throttle cut to 0
 //   throttle_cap       |throttle| clipped to the hard throttle cap
 // Front fresh (front_stale): a working sensor answered: ok, too_close, out_of_range, no_target
-// (nothing heard), or a single no_echo / timeout after an answer (one lost echo); a second
-// no_echo / timeout in a row is a sensor that does not answer. (The bench's sonar model loses
-// 1 % of its echoes as no_echo, after no_target too: a leader at the range's edge.) Heard (creep): ok, too_close,
+// (nothing heard: an HC-SR04 that hears nothing still answers its ~38 ms pulse, a lost echo
+// too). no_echo (the line never rose) and timeout (stuck high) are a sensor that does not
+// answer: from the first one until the next answer, front_stale brakes at once while moving or
+// asked to move (no grace: the sensor is known to have failed). Heard (creep): ok, too_close,
 // out_of_range (an echo beyond range_mm: nothing within it). no_target never proves a clear
 // road: a clear road and a deaf transducer both give it.
 //
@@ -92,6 +94,10 @@ struct EnvelopeLimits {
     uint32_t um_per_tick;            // EEEC_WHEEL_UM_PER_TICK
     uint16_t stall_permille;         // EEEC_STALL_PERMILLE
     uint16_t stall_ms;               // EEEC_STALL_MS
+    uint16_t min_drive_accel_mm_s2;  // EEEC_MIN_DRIVE_ACCEL_MM_S2: the least per full duty (silent-wheel bound)
+    uint16_t motor_slowing_per_ks;   // EEEC_MOTOR_SLOWING_PER_KS: back-EMF slowing per speed (1/1000 s)
+    uint16_t resist_decel_mm_s2;     // EEEC_RESIST_DECEL_MM_S2: rolling resistance and drag, the most
+    uint16_t motor_lag_ms;           // EEEC_MOTOR_LAG_MS: the duty's lag in the bound
 };
 // From board_config.h (defined in board_config.cpp).
 EnvelopeLimits default_envelope_limits();
@@ -131,7 +137,10 @@ public:
     void reset_hold() { held_rule_ = ENV_NONE; }
     // Throttle above stall_permille for stall_ms (summed) with no encoder edge, or a wheel driven
     // at 0.5 m/s or more (a lower bound at its last edge) whose next edge is overdue: it cannot
-    // slow faster than the brake does (3 ticks at that speed); call every step.
+    // slow faster than the brake does (3 ticks at that speed), or a wheel driven (any duty, one
+    // direction, since its last edge) whose lower bound of motion has covered 3 ticks: from the
+    // speed bound at the edge, the weakest drive the duty gives (lagged) less the strongest
+    // slowing (back-EMF, rolling, drag). Undriven, the wheel may stop: no bound. Call every step.
     bool stalled(int16_t applied, uint32_t now_ms);
 
     // Reaction + braking distance + margin at a speed (mm, mm/s).
@@ -154,13 +163,17 @@ private:
     uint32_t travelled_mm() const;         // since the tracked reading, rounded up a tick
     bool deaf(uint32_t now_ms) const;      // no echo heard since the thalamus booted, or too long ago
     uint32_t measured_mm_s(uint32_t now_ms) const;
+    // The most a wheel driven in one direction slows at a speed (mm/s^2): back-EMF, rolling, drag.
+    uint32_t driven_slowing_mm_s2(uint32_t mm_s) const;
+    // Steps the lower bound of the driven wheel's motion by dt ms; true once it covered SILENT_TICKS.
+    bool bound_moved(uint16_t duty, uint32_t dt);
     uint8_t brake_rule(int16_t request, int16_t applied, uint32_t now_ms);
 
     EnvelopeLimits lim_;
     // front sensor
     bool have_answer_;       // a reading from a working front sensor since boot
-    uint32_t answer_ms_;     // newest of them (ok, too_close, out_of_range, no_target, one lost echo)
-    uint8_t lost_streak_;    // no_echo / timeout readings in a row
+    uint32_t answer_ms_;     // newest of them (ok, too_close, out_of_range, no_target)
+    bool failed_;            // the newest front measurement is no_echo / timeout: the sensor failed
     bool have_trigger_;      // a front measurement taken since boot
     uint32_t trigger_ms_;    // its trigger time on our clock (frame arrival less its age)
     uint8_t taken_status_;   // its status and distance (a duplicated fresh frame is no news)
@@ -190,7 +203,12 @@ private:
     uint32_t above_ms_;
     uint32_t stall_sum_ms_;  // time above stall_permille since the last edge
     uint32_t low_mm_s_;      // lower bound of the speed at the last edge
-    bool driven_since_edge_; // the duty was not 0 at any stalled() call since the last edge
+    bool driven_since_edge_; // the duty was not 0 (nor reversed) at any stalled() call since the last edge
+    int8_t drive_sign_;      // the sign of the duty at the last stalled() call
+    int8_t drive_dir_;       // the sign of the last duty that was not 0
+    uint32_t bound_duty_;    // the lagged |duty| of the motion bound (1/1000 permille)
+    uint32_t bound_um_s_;    // the lower bound of the wheel's speed now (um/s)
+    uint32_t bound_um_;      // the lower bound of its travel since the last edge (um)
     // verdicts
     bool stepped_;
     uint32_t last_clip_ms_;
