@@ -193,6 +193,7 @@ class BenchResult:
 # ------------------------------------------------------------------ one bench step
 
 OVERRUN_S = 0.05   # real time: a physics step this late counts as an overrun (the summary's physics_overruns)
+CATCH_UP_STEPS = 100   # real time: a late tick catches up in at most this many steps
 STILL_MPS = 0.02   # end_when_stopped_s: the ego counts as standing still below this
 
 
@@ -349,13 +350,22 @@ class Physics(threading.Thread):
         try:
             while not self.stop_flag.is_set() and not self.loop.done:
                 now = self.clock()
-                # a late tick steps the whole gap (the boards held their outputs meanwhile), so
-                # world time stays on the wall clock; only absurd stalls are cut short
+                # a late tick (this thread was descheduled) catches up in steps of about a period:
+                # the World and the boards go on together as the plant and the boards' loops would
+                # have, so world time stays on the wall clock and no board sees a stall's encoder
+                # edges at once (its envelope bounds the speed from edges seen within its 1 ms
+                # loop pass). Only absurd stalls are cut short.
                 dt = min(now - last, 0.5)
                 if now - last > OVERRUN_S:
                     self.overruns += 1
+                steps = min(max(1, round(dt / self.period_s)), CATCH_UP_STEPS)
+                for k in range(1, steps):
+                    self.loop.tick(now - dt * (steps - k) / steps, dt / steps)
+                    if self.loop.done:
+                        break
                 last = now
-                self.loop.tick(now, dt)
+                if not self.loop.done:
+                    self.loop.tick(now, dt / steps)
                 nxt += self.period_s
                 delay = nxt - self.clock()
                 if delay > 0:
