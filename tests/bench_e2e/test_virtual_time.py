@@ -121,10 +121,15 @@ DAEMON_STARTS_S = (0.0, 0.033, 0.066)
 MOTOR_STARTS_S = (0.0, 0.033, 0.066)
 
 
-@pytest.mark.xfail(strict=False, reason="open defect (session 8): in full-suite runs one real-time rep of "
-                   "leader_calm seed 2 keeps a 3.7-3.9 m min gap against virtual time's 1.85-2.35 m; alone "
-                   "it passes. Suspected: the motor board's new silent-wheel check tripping on the real-time "
-                   "emulation's thread stalls (an edge seen late); to be found and fixed, then this mark removed")
+def host_stalled(run) -> bool:
+    """The daemon process went without a tick during the scenario for longer than the motor
+    board's command timeout (the machine was busy): the board stops the car, as it must, and
+    the run is no reference."""
+    times = [r["t_s"] for r in run.rows]
+    timeout = run.summary["motor_command_timeout_s"]
+    return any(b - a > timeout for a, b in zip(times, times[1:]))
+
+
 def test_real_time_outcomes_are_outcomes_of_virtual_time(bench_run, tmp_path):
     """Every real-time run of a seed ends as one of the virtual-time runs of that seed does.
 
@@ -136,7 +141,10 @@ def test_real_time_outcomes_are_outcomes_of_virtual_time(bench_run, tmp_path):
     ensemble's range widened by the tolerance: the same collision outcome, the min gap within
     0.1 m (or half the ensemble's own spread, if wider), the gap at each level's first tick within 0.15 m, for each level that both reach
     (whether fear touches a level at all can flip in the same way). A real-time run whose
-    physics stalled (the machine was busy) is no reference and is run again. docs/virtual-time.md."""
+    physics or daemon stalled (the machine was busy) is no reference and is run again. A late
+    physics tick catches up a period at a time (bench.Physics): stepped at once, the motor board
+    saw a stall's encoder edges together and its encoder check stopped the car (leader_calm seed
+    2 kept a 3.7-4.5 m min gap under load). docs/virtual-time.md."""
     for scenario, seed, duration in AGREEMENT_RUNS:
         virt = []
         for k, step in enumerate(STEPS_S):
@@ -150,10 +158,12 @@ def test_real_time_outcomes_are_outcomes_of_virtual_time(bench_run, tmp_path):
         for i in range(2 * REALTIME_REPS):
             if len(clean) == REALTIME_REPS:
                 break
-            real = bench_run(scenario, seed, duration, realtime=True, rep=i).summary
-            # a run whose physics thread stalled (a step later than 50 ms: the machine was busy)
-            # is not real time any more; it is run again
-            if not real["physics_overruns"]:
+            run = bench_run(scenario, seed, duration, realtime=True, rep=i)
+            real = run.summary
+            # a run whose physics thread stalled (a step later than 50 ms) or whose daemon did
+            # (the board's command timeout: a failsafe stop) is not real time any more: the
+            # machine was busy; it is run again
+            if not real["physics_overruns"] and not host_stalled(run):
                 clean.append((i, real))
         assert len(clean) >= 2, f"{scenario}: the real-time runs kept stalling"
         for i, real in clean:

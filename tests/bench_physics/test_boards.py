@@ -15,7 +15,7 @@ import pytest
 
 from eeec import protocol as P
 from sim_bench import fwlogic
-from sim_bench.bench import EmulatedRig, Physics
+from sim_bench.bench import CATCH_UP_STEPS, EmulatedRig, Physics
 from sim_bench.boards import MotorBoard, ThalamusBoard
 from sim_bench.road_users import StationaryHazard
 from sim_bench.sonar import SonarArray, SonarParams
@@ -445,6 +445,41 @@ def test_the_real_time_bench_loop_closes_the_loop_over_ptys(open_link, drain, tm
         bench.join(5)
         rig.close()
     assert bench.error is None
+
+
+def test_a_late_real_time_tick_catches_up_a_period_at_a_time():
+    """The physics thread descheduled for 40 ms: the World and the boards then step through those
+    40 ms about a period at a time, as the plant and the boards' loops went on meanwhile. Stepped
+    at once, the motor board saw the stall's encoder edges together, read a faster wheel whose
+    next edge was overdue and stopped the car (a false encoder_stall, loaded real-time runs)."""
+    wall = [0.0]
+    gaps = [0.001] * 5 + [0.040] + [0.001] * 3 + [0.7]      # the last: an absurd stall, cut short
+    ticks: list[tuple[float, float]] = []
+
+    class Loop:
+        done = False
+
+        def tick(self, now: float, dt: float) -> None:
+            ticks.append((now, dt))
+            if now == wall[0]:              # the tick at the wall time: the thread's next wake-up
+                if gaps:
+                    wall[0] += gaps.pop(0)
+                else:
+                    self.done = True
+
+    world = hazard_world()
+    bench = Physics(world, None, duration_s=60.0, clock=lambda: wall[0])
+    bench.loop = Loop()
+    bench.run()                                             # in this thread: the clock is the test's
+    assert bench.error is None and bench.overruns == 1     # the 0.7 s stall
+    times = [t for t, _ in ticks]
+    assert times == sorted(times) and times[-1] == wall[0]
+    before_cut = [dt for t, dt in ticks if t <= 0.048 + 1e-9]
+    assert max(before_cut) <= 0.00105 and len(before_cut) == 1 + 8 + 40     # 40 steps for the 40 ms
+    assert sum(before_cut) == pytest.approx(0.048)                  # world time on the wall clock
+    # the absurd stall steps its 0.5 s cap in CATCH_UP_STEPS steps
+    assert len(ticks) - len(before_cut) == CATCH_UP_STEPS
+    assert sum(dt for _, dt in ticks) == pytest.approx(0.048 + 0.5)
 
 
 def test_the_emulated_motor_keeps_the_firmware_link_policy(clock, open_link, drain):
