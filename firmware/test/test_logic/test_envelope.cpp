@@ -1464,3 +1464,99 @@ TEST_CASE("envelope: a fresh frame that repeats the last measurement within 20 m
         }
     }
 }
+
+// ---- a frozen front reading (EEEC_FROZEN_PINGS)
+
+namespace {
+// `n` front measurements 100 ms apart, all ok at `mm`, the wheel 10 ticks on before each one after
+// the first; returns the count then
+int32_t same_readings(Still& s, uint8_t n, uint16_t mm, int32_t ticks = 0) {
+    for (uint8_t i = 0; i < n; ++i) {
+        if (i > 0) {
+            ticks += 10;
+            s.t += 100;
+            s.e.encoder(ticks, s.t);
+        }
+        s.e.front(reading(OK, mm), s.t);
+    }
+    return ticks;
+}
+const uint32_t TEN_TICKS_MM = (10u * L.um_per_tick + 999u) / 1000u;  // 103: travelled 10 ticks, rounded up
+}  // namespace
+
+TEST_CASE("envelope: EEEC_FROZEN_PINGS is 4, the daemon's frozen_pings (test_safe_settings)") {
+    CHECK(L.frozen_pings == EEEC_FROZEN_PINGS);
+    CHECK(EEEC_FROZEN_PINGS == 4);
+}
+
+TEST_CASE("envelope: the same mm over EEEC_FROZEN_PINGS measurements is dead-reckoned from the first, not one fewer") {
+    const uint16_t mm = 3000;
+    {
+        Still s;
+        same_readings(s, static_cast<uint8_t>(L.frozen_pings - 1), mm);
+        // one fewer: the newest reading is the gap (one tick of allowance)
+        CHECK(s.e.gap_mm(s.t) == mm - one_tick_mm());
+    }
+    Still s;
+    const int32_t ticks = same_readings(s, L.frozen_pings, mm);
+    // the car travelled since the first of them: the gap is the first's less all of that
+    const uint32_t travelled = ((static_cast<uint32_t>(ticks) + 1u) * L.um_per_tick + 999u) / 1000u;
+    CHECK(s.e.gap_mm(s.t) == mm - travelled);
+    // and it is no longer trusted: a vanished object (the rule says so when it brakes)
+    s.e.encoder(ticks + 10, s.t + 1);
+    s.e.front(reading(OK, mm), s.t + 100);
+    CHECK(s.e.gap_mm(s.t + 100) == mm - (((static_cast<uint32_t>(ticks) + 11u) * L.um_per_tick + 999u) / 1000u));
+}
+
+TEST_CASE("envelope: a frozen reading stops trusting when the value moves by one mm, or after any other status") {
+    for (int variant = 0; variant < 3; ++variant) {
+        Still s;
+        int32_t ticks = same_readings(s, static_cast<uint8_t>(L.frozen_pings - 1), 2000);
+        ticks += 10;
+        s.t += 100;
+        s.e.encoder(ticks, s.t);
+        if (variant == 0) {
+            s.e.front(reading(OK, 2001), s.t);  // a new value: the count starts again
+        } else if (variant == 1) {
+            s.e.front(reading(TOO_CLOSE), s.t);
+            s.t += 100;
+            s.e.front(reading(OK, 2000), s.t);  // too_close between: not the same run
+        } else {
+            s.e.front(reading(OUT_OF_RANGE), s.t);
+            s.t += 100;
+            s.e.front(reading(OK, 2000), s.t);  // beyond range between: not the same run
+        }
+        for (uint8_t i = 0; i + 2 < L.frozen_pings; ++i) {
+            s.t += 100;
+            s.e.front(reading(OK, variant == 0 ? 2001 : 2000), s.t);
+        }
+        // frozen_pings - 1 of the new run: the newest reading is the gap
+        CHECK(s.e.gap_mm(s.t) == (variant == 0 ? 2001 : 2000) - one_tick_mm());
+    }
+}
+
+TEST_CASE("envelope: a front frozen at a plausible gap while driving brakes before the true stopping distance") {
+    // cruising at 2.5 m/s toward a stationary object at 4.5 m whose reading freezes at once
+    Envelope e(L);
+    uint32_t t = 1000;
+    e.boot(t);
+    e.encoder(0, t);
+    uint64_t um = 0;
+    const uint32_t v = 2500;
+    const uint32_t start_mm = 4500;
+    uint8_t rule = ENV_NONE;
+    uint32_t true_gap = start_mm;
+    for (uint32_t i = 0; i < 3000 && rule == ENV_NONE; ++i) {
+        ++t;
+        um += v;
+        e.encoder(static_cast<int32_t>(um / L.um_per_tick), t);
+        true_gap = start_mm - static_cast<uint32_t>(um / 1000u);
+        if (i % 99 == 0) { e.front(reading(OK, static_cast<uint16_t>(start_mm)), t); }
+        const EnvelopeVerdict out = e.clip(600, 600, t);
+        if (out.brake) { rule = out.rule; }
+    }
+    CHECK(rule == ENV_OBJECT_VANISHED);
+    // the brake comes at the stopping distance of the true gap, not at 0
+    CHECK(true_gap >= e.stopping_distance_mm(v) - 150u);
+    CHECK(true_gap > 1000u);
+}

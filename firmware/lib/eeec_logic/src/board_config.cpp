@@ -124,6 +124,7 @@ MotorParams motor_params(const ConfigStore& c) {
 static_assert(EEEC_FRONT_STALE_MS <= 150, "EEEC_FRONT_STALE_MS must be <= 150 (issue 21)");
 // front_echo_age_ms 65535 (nothing heard since the thalamus powered on) and 65534 (saturated)
 // must always be beyond the bound: the envelope creeps on them without a special case
+static_assert(EEEC_FROZEN_PINGS >= 2 && EEEC_FROZEN_PINGS <= 255, "EEEC_FROZEN_PINGS must be 2-255");
 static_assert(EEEC_NO_ECHO_CREEP_MS < 0xFFFE, "EEEC_NO_ECHO_CREEP_MS must be below 65534 ms");
 static_assert(EEEC_STALL_MS <= 300, "EEEC_STALL_MS must be <= 300 (issue 21)");
 static_assert(EEEC_CREEP_PERMILLE <= EEEC_THROTTLE_CAP_PERMILLE && EEEC_CREEP_MM_S <= EEEC_SPEED_CAP_MM_S,
@@ -147,6 +148,7 @@ EnvelopeLimits default_envelope_limits() {
     l.um_per_tick = EEEC_WHEEL_UM_PER_TICK;
     l.stall_permille = EEEC_STALL_PERMILLE;
     l.stall_ms = EEEC_STALL_MS;
+    l.frozen_pings = EEEC_FROZEN_PINGS;
     return l;
 }
 

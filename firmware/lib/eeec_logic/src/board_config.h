@@ -108,6 +108,19 @@
 // while tracked is kept (object_vanished), so only a sensor deaf on an empty road is blind.
 #define EEEC_NO_ECHO_CREEP_MS 10000
 #endif
+#ifndef EEEC_FROZEN_PINGS
+// A front reading that stays the same to the millimetre over this many measurements in a row is
+// not trusted (a frozen sensor or filter): the gap is dead-reckoned from the first of them, as
+// for a vanished object (stationary: the worst case), until the value changes. Real echoes carry
+// millimetres of noise, but the thalamus's median of 3 repeats its middle value: on the bench's
+// noise model (5 mm + 0.2 %, 1 mm steps) 37 % of its outputs repeat the one before at a constant
+// gap, and runs of 11-12 come up in 200,000 pings (a leader at our speed); on an approaching
+// object (10 mm per ping) runs of up to 6. Dead-reckoning costs nothing while the gap is larger
+// than the stopping distance plus what the run travels, so a short run is cheap: see
+// docs/daemon-safety.md, "A frozen front reading", for the measured choice. The daemon's
+// safety.frozen_pings is the same number (a test checks it).
+#define EEEC_FROZEN_PINGS 4
+#endif
 #ifndef EEEC_ENVELOPE_RELEASE_MS
 #define EEEC_ENVELOPE_RELEASE_MS 100  // a brake rule holds this long after it clears (no chatter)
 #endif

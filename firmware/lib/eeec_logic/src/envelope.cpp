@@ -49,6 +49,10 @@ void Envelope::boot(uint32_t now_ms) {
     track_ = TRACK_NONE;
     track_gap_mm_ = 0;
     track_ticks_ = 0;
+    same_count_ = 0;
+    same_mm_ = 0;
+    same_gap_mm_ = 0;
+    same_ticks_ = 0;
     have_ticks_ = false;
     ticks_ = 0;
     edges_ = 0;
@@ -107,6 +111,7 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
         have_answer_ = true;
         answer_ms_ = taken_ms;
     }
+    if (r.status != SONAR_OK && r.status != SONAR_TOO_CLOSE) { same_count_ = 0; }
     if (r.status == SONAR_OK || r.status == SONAR_TOO_CLOSE) {
         track_ = TRACK_OBJECT;
         uint32_t gap = r.status == SONAR_OK ? r.distance_mm : 0u;
@@ -117,6 +122,24 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
         }
         track_gap_mm_ = static_cast<uint16_t>(gap);
         track_ticks_ = ticks_;
+        // the same millimetre again: a real echo carries millimetres of noise, a frozen sensor or
+        // filter none. From frozen_pings in a row on the reading is not trusted: dead-reckoned
+        // (as a vanished object, stationary) from the first of them until the value changes
+        if (r.status == SONAR_OK && same_count_ > 0 && r.distance_mm == same_mm_) {
+            if (same_count_ < 0xFFu) { ++same_count_; }
+        } else if (r.status == SONAR_OK) {
+            same_count_ = 1;
+            same_mm_ = r.distance_mm;
+            same_gap_mm_ = track_gap_mm_;
+            same_ticks_ = ticks_;
+        } else {
+            same_count_ = 0;  // too_close
+        }
+        if (same_count_ >= lim_.frozen_pings) {
+            track_ = TRACK_VANISHED;
+            track_gap_mm_ = same_gap_mm_;
+            track_ticks_ = same_ticks_;
+        }
     } else if (r.status == SONAR_OUT_OF_RANGE) {
         track_ = TRACK_NONE;  // heard beyond the range: nothing within it
     } else if (track_ == TRACK_OBJECT) {

@@ -20,7 +20,11 @@
 //                      no_echo / no_target / timeout from nearer than it could have left
 //                      the beam in one front-ping interval and the median's lag (gap +
 //                      vanish_leave_mm <= range_mm): a deaf or covered sensor, not a clear road; dead-
-//                      reckoned as stationary until the front hears an echo again
+//                      reckoned as stationary until the front hears an echo again.
+//                      Also a frozen reading: frozen_pings front measurements in a row reading ok at
+//                      the same millimetre are one measurement, not news (the thalamus's median
+//                      repeats a value now and then, a frozen sensor or filter forever): the gap is
+//                      dead-reckoned from the first of them until the value changes
 //   creep              the thalamus says its front has heard no echo since it powered on
 //                      (front_echo_age_ms 65535), or none for more than no_echo_creep_ms,
 //                      or no SonarReadings since this board booted,
@@ -92,6 +96,7 @@ struct EnvelopeLimits {
     uint32_t um_per_tick;            // EEEC_WHEEL_UM_PER_TICK
     uint16_t stall_permille;         // EEEC_STALL_PERMILLE
     uint16_t stall_ms;               // EEEC_STALL_MS
+    uint8_t frozen_pings;            // EEEC_FROZEN_PINGS
 };
 // From board_config.h (defined in board_config.cpp).
 EnvelopeLimits default_envelope_limits();
@@ -172,6 +177,10 @@ private:
     uint8_t track_;          // Track
     uint16_t track_gap_mm_;  // gap of the tracked object at its reading
     int32_t track_ticks_;    // encoder count at that reading
+    uint8_t same_count_;     // front measurements in a row reading ok at same_mm_ (0: the last was not ok)
+    uint16_t same_mm_;
+    uint16_t same_gap_mm_;   // the gap and encoder count at the first of them
+    int32_t same_ticks_;
     // encoder
     bool have_ticks_;
     int32_t ticks_;
