@@ -104,6 +104,7 @@ def test_the_daemons_creep_numbers_are_the_motor_boards():
     assert sf.creep_permille == fwlogic.build_constant("EEEC_CREEP_PERMILLE")
     assert round(sf.creep_mps * 1000) == fwlogic.build_constant("EEEC_CREEP_MM_S")
     assert round(sf.no_echo_creep_s * 1000) == fwlogic.build_constant("EEEC_NO_ECHO_CREEP_MS")
+    assert sf.frozen_reckon_pings == fwlogic.build_constant("EEEC_FROZEN_PINGS")
     # the vanish margin: the speed cap over the front-stale bound and the median's lag
     leave_mm = fwlogic.build_constant("EEEC_SPEED_CAP_MM_S") * (
         fwlogic.build_constant("EEEC_FRONT_STALE_MS") + fwlogic.build_constant("EEEC_MEDIAN_LAG_MS")) // 1000

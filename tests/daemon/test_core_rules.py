@@ -81,11 +81,18 @@ def test_too_close_is_an_object_at_a_gap_of_0(scripted):
 
 
 def test_an_echo_is_the_gap_it_measured(scripted):
+    # a millimetre of ping-to-ping noise, as real echoes have: the same mm over and over while the
+    # car drives is a frozen reading, dead-reckoned (the test below)
     ctl = Seeing()
-    rig = rig_with(scripted, lambda t, odo: ("ok", 3.25), controller=ctl)
+    n = [0]
+
+    def front(t, odo):
+        n[0] += 1
+        return ("ok", 3.25 + 0.001 * (n[0] % 2))
+    rig = rig_with(scripted, front, controller=ctl)
     rig.run(1.0)
-    assert {r["front_m"] for r in rig.rec.rows} == {3.25}
-    assert ctl.percepts[-1][1].front_m == 3.25
+    assert {r["front_m"] for r in rig.rec.rows} == {3.25, 3.251}
+    assert ctl.percepts[-1][1].front_m in (3.25, 3.251)
 
 
 # ---------------------------------------------------------------- what a brake carries
@@ -175,6 +182,25 @@ def hazard_at(x_m: float):
         gap = x_m - odo
         return ("ok", max(gap, 0.03) + 0.001 * (n[0] % 3)) if gap < 5.0 else OPEN
     return front
+
+
+def test_a_front_frozen_at_a_plausible_gap_is_dead_reckoned_and_braked_for_before_the_object(scripted):
+    """A stationary object 2 m ahead whose echo freezes at that distance (the same mm every ping)
+    while the car drives at it: dead-reckoned from the first of the repeats, the permanence rule
+    brakes; the odometry fault (frozen_pings, set out of reach here) is not what stops it."""
+    import dataclasses
+
+    from eeec.daemon.config import DaemonConfig
+
+    base = DaemonConfig()
+    cfg = dataclasses.replace(base, safety=dataclasses.replace(base.safety, frozen_pings=20, frozen_travel_m=1.0))
+    rig = rig_with(scripted, lambda t, odo: ("ok", 2.0), cfg=cfg)
+    rig.run(6.0)
+    first = {}
+    for t, name, _ in rig.rec.events:
+        first.setdefault(name, t)
+    assert "permanence" in first and first["permanence"] < first.get("front_fault", float("inf"))
+    assert rig.speed == 0.0 and rig.odometer < 2.0 - cfg.safety.margin_m / 2
 
 
 def test_permanence_is_logged_when_it_starts_to_brake_not_on_every_tick(scripted):

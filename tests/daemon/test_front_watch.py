@@ -158,6 +158,34 @@ def test_an_out_of_range_echo_restarts_the_frozen_count():
     assert frozen_run(w, [2000] * 3, 0.1, t0=1.4, odo0=0.4)[-1] == ""   # 3 pings since: not yet
 
 
+def test_the_same_millimetre_over_frozen_reckon_pings_is_dead_reckoned_from_the_first_not_one_fewer():
+    cfg = SafetyCfg()                                            # the shipped 4 (the board's EEEC_FROZEN_PINGS)
+    n = cfg.frozen_reckon_pings
+    w = FrontWatch(cfg)
+    frozen_run(w, [3000] * (n - 1), 0.3)                         # one fewer: the newest reading is the gap
+    assert w.dead_reckoned_gap((n - 2) * 0.3) is None
+    assert w.track is not None and not w.track.vanished and w.track.gap_m == 3.0
+    w = FrontWatch(cfg)
+    frozen_run(w, [3000] * n, 0.3)                               # n: the first of them less all the travel
+    odo = (n - 1) * 0.3
+    assert w.dead_reckoned_gap(odo) == pytest.approx(3.0 - odo)
+    w.frame(sonar("ok", 3.0), 1.0 + n * 0.1, odo + 0.3)          # it stays so while the value holds
+    assert w.dead_reckoned_gap(odo + 0.3) == pytest.approx(3.0 - odo - 0.3)
+    w.frame(sonar("ok", 2.999), 1.0 + (n + 1) * 0.1, odo + 0.6)  # one mm off: a new reading, trusted
+    assert w.dead_reckoned_gap(odo + 0.6) is None and w.track.gap_m == 2.999
+
+
+def test_a_failed_ping_or_a_far_echo_ends_a_run_of_the_same_reading():
+    cfg = SafetyCfg()
+    n = cfg.frozen_reckon_pings
+    for between in ("no_echo", "out_of_range", "no_target"):
+        w = FrontWatch(cfg)
+        frozen_run(w, [1000] * (n - 1), 0.0)
+        w.frame(sonar(between, 0.0), 1.0 + (n - 1) * 0.1, 0.0)
+        frozen_run(w, [1000] * (n - 1), 0.0, t0=1.0 + n * 0.1)
+        assert w.track is not None and not w.track.vanished, between
+
+
 # ---------------------------------------------------------------- creep
 def test_why_the_speed_is_held_to_creep():
     w = FrontWatch(CFG)

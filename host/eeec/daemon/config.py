@@ -111,6 +111,13 @@ class SafetyCfg:
     # while the odometer moves frozen_travel_m or more contradicts odometry: a fault
     frozen_pings: int = 8
     frozen_travel_m: float = 0.2
+    # a front reading the same to the millimetre over this many fresh pings in a row is not
+    # trusted before that: its gap is dead-reckoned with the odometer from the first of them (as
+    # a vanished object, stationary) until the value changes. The motor board's
+    # EEEC_FROZEN_PINGS (a test cross-checks it). 4: the thalamus's median of 3 repeats its middle
+    # value (37 % of its outputs at a constant gap on the bench's noise model), so the brake comes
+    # only when the gap, less what the run travelled, reaches the stopping distance
+    frozen_reckon_pings: int = 4
 
     def stopping_distance_m(self, speed_mps: float) -> float:
         """Reaction + braking distance + margin at `speed_mps`."""
@@ -252,6 +259,7 @@ _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     ("safety", "vanish_leave_m"): (0.0, 0.825),
     ("safety", "frozen_pings"): (3, 20),
     ("safety", "frozen_travel_m"): (0.05, 1.0),
+    ("safety", "frozen_reckon_pings"): (2, 8),
     ("log", "status_period_s"): (0.01, 60.0),
     ("v2v", "port"): (1, 65535),
     ("v2v", "ttl"): (0, 255),

@@ -28,9 +28,12 @@ nearer (a deaf or covered transducer) its gap is dead-reckoned with the motor bo
 odometer (a stationary object: the worst case for one that was ahead) until an echo or an
 out_of_range says otherwise, and the daemon brakes when it reaches the stopping distance.
 
-A reading that contradicts odometry is a fault: the same distance to the millimetre over
-`frozen_pings` fresh pings while the odometer moved `frozen_travel_m` (a frozen sensor or
-filter; real echoes carry millimetres of noise).
+A repeated reading is not news: from `frozen_reckon_pings` fresh pings in a row at the same
+millimetre on (the motor board's EEEC_FROZEN_PINGS), the gap is dead-reckoned with the odometer
+from the first of them, as for a vanished object, until the value changes (the thalamus's median
+repeats a value now and then; a frozen sensor or filter forever). A reading that contradicts
+odometry is a fault: the same distance to the millimetre over `frozen_pings` fresh pings while the
+odometer moved `frozen_travel_m` (real echoes carry millimetres of noise).
 """
 from __future__ import annotations
 
@@ -74,6 +77,7 @@ class FrontWatch:
         self._same_mm: int | None = None
         self._same_count = 0
         self._same_odo = 0.0
+        self._same_gap = 0.0                     # the gap at the first of the run
         self.fault = ""                   # why the front contradicts odometry ("" = it does not)
 
     # ------------------------------------------------------------------ per frame
@@ -100,6 +104,7 @@ class FrontWatch:
         status = s.front_status
         if status not in ALIVE:
             self.alive_pings = 0
+            self._same_mm = None      # a failed ping ends a run of the same reading
             self._vanish(odometer_m)
             return s.front_fresh
         self.alive_pings += 1
@@ -109,10 +114,14 @@ class FrontWatch:
             if odometer_m is not None:
                 self.track = Track(gap, odometer_m)
                 self._check_frozen(gap, odometer_m)
+                if self._same_count >= self.cfg.frozen_reckon_pings:
+                    # a repeated reading is not trusted: dead-reckoned from the first of the run
+                    self.track = Track(self._same_gap, self._same_odo, vanished=True)
         elif status == "out_of_range":
             self.track = None         # an echo from beyond range: the object is gone
             self._same_mm = None
         else:
+            self._same_mm = None
             self._vanish(odometer_m)
         return s.front_fresh
 
@@ -129,7 +138,7 @@ class FrontWatch:
     def _check_frozen(self, gap_m: float, odometer_m: float) -> None:
         mm = round(gap_m * 1000.0)
         if mm != self._same_mm:
-            self._same_mm, self._same_count, self._same_odo = mm, 1, odometer_m
+            self._same_mm, self._same_count, self._same_odo, self._same_gap = mm, 1, odometer_m, gap_m
             if self.fault:
                 self.fault = ""       # the reading moves again
             return
