@@ -176,7 +176,12 @@ ahead. So with the three HC-SR04s alone:
   dead-reckoned with odometry, not taken as a clear road. Both are limits on the harm, not
   detection: an object that appears while the sensor is deaf is met at creep speed.
 - **undetectable while standing still**: a frozen reading. Moving, the gap must shrink by
-  what the odometer says; standing still, a frozen value and a still world look the same.
+  what the odometer says: a reading the same to the millimetre over 4 front pings
+  (`EEEC_FROZEN_PINGS`, the daemon's `safety.frozen_reckon_pings`) is not trusted by the
+  envelope or the daemon, its gap is dead-reckoned from the first of them (as a stationary
+  object) until the value changes; standing still, a frozen value and a still world look the
+  same. A front frozen at "beyond range" (an echo heard farther than `range_mm`, repeated) is
+  an open road with a working sensor to all three HC-SR04s: undetectable.
 - **detectable**: a stuck echo line (timeout), no answer at all (no echo), a dead thalamus, a
   silent encoder against the throttle, and every link and board fault above.
 

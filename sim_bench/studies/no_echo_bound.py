@@ -31,6 +31,9 @@ FAULT_SCENARIOS = ("stationary_hazard_10m", "leader_aggressive", "comparison/ccr
 CLEAN_SCENARIOS = ("comparison/cpna_50", "comparison/cpfa_25", "comparison/ccrb_12m", "stationary_hazard_10m",
                    "leader_aggressive", "comparison/stop_and_go")
 KINDS = (("sonar_deaf", 0.0), ("sonar_frozen", 0.0))
+# Event(envelope_clip) details of the envelope's braking rules (EnvelopeRule 1-3: front_stale,
+# stopping_distance, object_vanished); the caps and creep only limit the throttle
+BRAKING_CLIPS = frozenset(f"envelope_clip detail={n}" for n in (1, 2, 3))
 
 
 def build_lib(bound_ms: int, out: pathlib.Path) -> pathlib.Path:
@@ -64,12 +67,22 @@ def run_one(kind: str, value: float, scenario: str, seed: int, bound_s: float) -
                             truth_csv=False, faults=faults, daemon_config=cfg)
         res = run_bench(opts)
         truth = res.truth
+        events: dict[str, int] = {}
+        try:
+            from eeec.runlog import read_log
+            for e in read_log(res.log_path).events:
+                if e.name in ("permanence", "front_fault", "creep", "stop") or \
+                        (e.name == "board_event" and "envelope_clip" in e.detail):
+                    key = e.name if e.name != "board_event" else f"envelope_clip {e.detail.split()[-1]}"
+                    events[key] = events.get(key, 0) + 1
+        except Exception:  # noqa: BLE001 - the counts are extra; a run without a log still counts
+            events["log_unreadable"] = 1
         speeds = [s.ego_speed_mps for s in truth]
         return {"bound_s": bound_s, "kind": kind, "scenario": scenario, "seed": seed,
                 "collision": int(bool(res.summary["collision"])),
                 "mean_speed_mps": round(sum(speeds) / max(1, len(speeds)), 4),
                 "distance_m": round(truth[-1].ego_x_m - truth[0].ego_x_m, 3) if truth else 0.0,
-                "duration_s": round(truth[-1].t_s, 3) if truth else 0.0}
+                "duration_s": round(truth[-1].t_s, 3) if truth else 0.0, "events": events}
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -93,10 +106,11 @@ def worker(bound_s: float, seeds: list[int], rows_path: pathlib.Path) -> None:
 
 def table(rows: list[dict[str, Any]]) -> str:
     """Markdown: per bound, the faults' new collisions and the clean runs' cost."""
+    rows = list({(r["bound_s"], r["kind"], r["scenario"], r["seed"]): r for r in rows}.values())  # one per run
     clean = {(r["bound_s"], r["scenario"], r["seed"]): r for r in rows if r["kind"] == "none"}
     bounds = sorted({r["bound_s"] for r in rows}, reverse=True)
     head = ["bound", "sonar_deaf mid-run: new collisions", "sonar_frozen: new collisions",
-            "clean: collisions"] + [f"clean {sc.split('/')[-1]}: mean speed m/s" for sc in CLEAN_SCENARIOS]
+            "clean: collisions, safety brakes"] + [f"clean {sc.split('/')[-1]}: mean speed m/s" for sc in CLEAN_SCENARIOS]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for b in bounds:
         cells = [f"{b:g} s"]
@@ -105,7 +119,9 @@ def table(rows: list[dict[str, Any]]) -> str:
             new = sum(1 for r in fr if r["collision"] and not clean.get((b, r["scenario"], r["seed"]), {}).get("collision"))
             cells.append(f"{new} / {len(fr)}")
         cr = [r for r in rows if r["bound_s"] == b and r["kind"] == "none"]
-        cells.append(f"{sum(r['collision'] for r in cr)} / {len(cr)}")
+        brakes = sum(n for r in cr for k, n in r.get("events", {}).items()
+                     if k in ("permanence", "front_fault", "stop") or k in BRAKING_CLIPS)
+        cells.append(f"{sum(r['collision'] for r in cr)} / {len(cr)}, {brakes}")
         for sc in CLEAN_SCENARIOS:
             v = [r["mean_speed_mps"] for r in cr if r["scenario"] == sc]
             cells.append(f"{sum(v) / len(v):.2f}" if v else "-")

@@ -175,6 +175,15 @@ def test_the_same_millimetre_over_frozen_reckon_pings_is_dead_reckoned_from_the_
     assert w.dead_reckoned_gap(odo + 0.6) is None and w.track.gap_m == 2.999
 
 
+def test_at_rest_a_repeated_reading_is_trusted_a_still_scene_contradicts_nothing():
+    cfg = SafetyCfg()
+    w = FrontWatch(cfg)
+    frozen_run(w, [1500] * (2 * cfg.frozen_reckon_pings), 0.0)
+    assert w.dead_reckoned_gap(0.0) is None and not w.track.vanished
+    w.frame(sonar("ok", 1.5), 9.0, 0.001)                       # a mm of travel: now it contradicts
+    assert w.dead_reckoned_gap(0.001) == pytest.approx(1.5 - 0.001)
+
+
 def test_a_failed_ping_or_a_far_echo_ends_a_run_of_the_same_reading():
     cfg = SafetyCfg()
     n = cfg.frozen_reckon_pings

@@ -1560,3 +1560,20 @@ TEST_CASE("envelope: a front frozen at a plausible gap while driving brakes befo
     CHECK(true_gap >= e.stopping_distance_mm(v) - 150u);
     CHECK(true_gap > 1000u);
 }
+
+TEST_CASE("envelope: at rest a repeated reading is the gap it reads: a still scene contradicts nothing") {
+    Still s;
+    for (uint8_t i = 0; i < 2 * L.frozen_pings; ++i) {
+        s.t += 100;
+        s.e.front(reading(OK, 1500), s.t);
+    }
+    CHECK(s.e.gap_mm(s.t) == 1500 - one_tick_mm());
+    // a forward request brakes only at the stopping distance, as for any object (not as vanished)
+    const EnvelopeVerdict v = s.e.clip(100, 0, s.t);
+    CHECK_FALSE(v.brake);
+    // one tick of travel during the run makes it a frozen reading
+    s.e.encoder(1, s.t + 1);
+    s.t += 100;
+    s.e.front(reading(OK, 1500), s.t);
+    CHECK(s.e.gap_mm(s.t) == 1500 - (2u * L.um_per_tick + 999u) / 1000u);  // from the first: 1 tick + 1
+}

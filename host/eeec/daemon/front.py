@@ -114,8 +114,9 @@ class FrontWatch:
             if odometer_m is not None:
                 self.track = Track(gap, odometer_m)
                 self._check_frozen(gap, odometer_m)
-                if self._same_count >= self.cfg.frozen_reckon_pings:
-                    # a repeated reading is not trusted: dead-reckoned from the first of the run
+                if self._same_count >= self.cfg.frozen_reckon_pings and odometer_m != self._same_odo:
+                    # a repeated reading while the car moved is not trusted: dead-reckoned from the
+                    # first of the run (at rest a still scene repeats itself: nothing contradicts it)
                     self.track = Track(self._same_gap, self._same_odo, vanished=True)
         elif status == "out_of_range":
             self.track = None         # an echo from beyond range: the object is gone

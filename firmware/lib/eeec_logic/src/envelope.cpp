@@ -123,8 +123,9 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
         track_gap_mm_ = static_cast<uint16_t>(gap);
         track_ticks_ = ticks_;
         // the same millimetre again: a real echo carries millimetres of noise, a frozen sensor or
-        // filter none. From frozen_pings in a row on the reading is not trusted: dead-reckoned
-        // (as a vanished object, stationary) from the first of them until the value changes
+        // filter none. From frozen_pings in a row on, if the wheel turned since the first of them, the
+        // reading is not trusted: dead-reckoned (as a vanished object, stationary) from the first
+        // until the value changes (at rest a still scene repeats itself: nothing contradicts it)
         if (r.status == SONAR_OK && same_count_ > 0 && r.distance_mm == same_mm_) {
             if (same_count_ < 0xFFu) { ++same_count_; }
         } else if (r.status == SONAR_OK) {
@@ -135,7 +136,7 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
         } else {
             same_count_ = 0;  // too_close
         }
-        if (same_count_ >= lim_.frozen_pings) {
+        if (same_count_ >= lim_.frozen_pings && ticks_ != same_ticks_) {
             track_ = TRACK_VANISHED;
             track_gap_mm_ = same_gap_mm_;
             track_ticks_ = same_ticks_;

@@ -22,9 +22,10 @@
 //                      vanish_leave_mm <= range_mm): a deaf or covered sensor, not a clear road; dead-
 //                      reckoned as stationary until the front hears an echo again.
 //                      Also a frozen reading: frozen_pings front measurements in a row reading ok at
-//                      the same millimetre are one measurement, not news (the thalamus's median
-//                      repeats a value now and then, a frozen sensor or filter forever): the gap is
-//                      dead-reckoned from the first of them until the value changes
+//                      the same millimetre while the wheel turned are one measurement, not news
+//                      (the thalamus's median repeats a value now and then, a frozen sensor or
+//                      filter forever): the gap is dead-reckoned from the first of them until the
+//                      value changes
 //   creep              the thalamus says its front has heard no echo since it powered on
 //                      (front_echo_age_ms 65535), or none for more than no_echo_creep_ms,
 //                      or no SonarReadings since this board booted,
