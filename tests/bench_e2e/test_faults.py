@@ -183,7 +183,10 @@ def test_a_frozen_front_sonar_repeats_its_last_distance_while_the_gap_shrinks(be
     gaps = [s.gap_m for s in run.truth if s.t_s > t + 0.35 and s.gap_m is not None]
     assert len(ok) > 5 and gaps, run.describe()
     assert max(r["front_m"] for r in ok) - min(r["front_m"] for r in ok) < 0.002, [r["front_m"] for r in ok]
-    assert max(gaps) - min(gaps) > 0.5           # the world moved on; the reading did not
+    # the world moved on; the reading did not. The frozen reading is dead-reckoned from its first
+    # repeat (EEEC_FROZEN_PINGS), so the car brakes for it instead of driving on (was > 0.5 m)
+    assert max(gaps) - min(gaps) > 0.1
+    assert not run.summary["collision"] and run.truth[-1].ego_speed_mps < 0.05
 
 
 def check_rogue_host(run):
