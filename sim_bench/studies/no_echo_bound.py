@@ -25,6 +25,11 @@ import sys
 import tempfile
 from typing import Any
 
+from eeec.runlog import read_log
+from sim_bench.bench import BenchOptions, Fault, run_bench
+from sim_bench.scenario import load_scenario
+from sim_bench.studies.faults import MAX_RUN_S, fault_time
+
 HERE = pathlib.Path(__file__).resolve().parents[2]
 FAULT_SCENARIOS = ("stationary_hazard_10m", "leader_aggressive", "comparison/ccrb_12m", "comparison/stop_and_go",
                    "comparison/cpna_50")
@@ -52,11 +57,8 @@ def build_lib(bound_ms: int, out: pathlib.Path) -> pathlib.Path:
 
 
 def run_one(kind: str, value: float, scenario: str, seed: int, bound_s: float) -> dict[str, Any]:
-    """One bench run (in a worker whose EEEC_FW_LOGIC_LIB has the bound built in)."""
-    from sim_bench.bench import BenchOptions, Fault, run_bench
-    from sim_bench.scenario import load_scenario
-    from sim_bench.studies.faults import MAX_RUN_S, fault_time
-
+    """One bench run (in a worker process started with EEEC_FW_LOGIC_LIB = the bound's library: the
+    board logic is loaded when sim_bench.fwlogic is first used)."""
     work = pathlib.Path(tempfile.mkdtemp(prefix="eeec-bound-"))
     try:
         cfg = work / "daemon.toml"
@@ -69,7 +71,6 @@ def run_one(kind: str, value: float, scenario: str, seed: int, bound_s: float) -
         truth = res.truth
         events: dict[str, int] = {}
         try:
-            from eeec.runlog import read_log
             for e in read_log(res.log_path).events:
                 if e.name in ("permanence", "front_fault", "creep", "stop") or \
                         (e.name == "board_event" and "envelope_clip" in e.detail):
