@@ -127,6 +127,7 @@ static_assert(EEEC_COMMAND_AGE_GUARD_MS >= 0 && EEEC_COMMAND_AGE_GUARD_MS < 20,
 static_assert(EEEC_FRONT_STALE_MS <= 150, "EEEC_FRONT_STALE_MS must be <= 150 (issue 21)");
 // front_echo_age_ms 65535 (nothing heard since the thalamus powered on) and 65534 (saturated)
 // must always be beyond the bound: the envelope creeps on them without a special case
+static_assert(EEEC_FROZEN_PINGS >= 2 && EEEC_FROZEN_PINGS <= 255, "EEEC_FROZEN_PINGS must be 2-255");
 static_assert(EEEC_NO_ECHO_CREEP_MS < 0xFFFE, "EEEC_NO_ECHO_CREEP_MS must be below 65534 ms");
 static_assert(EEEC_STALL_MS <= 300, "EEEC_STALL_MS must be <= 300 (issue 21)");
 static_assert(EEEC_CREEP_PERMILLE <= EEEC_THROTTLE_CAP_PERMILLE && EEEC_CREEP_MM_S <= EEEC_SPEED_CAP_MM_S,
@@ -154,6 +155,7 @@ EnvelopeLimits default_envelope_limits() {
     l.motor_slowing_per_ks = EEEC_MOTOR_SLOWING_PER_KS;
     l.resist_decel_mm_s2 = EEEC_RESIST_DECEL_MM_S2;
     l.motor_lag_ms = EEEC_MOTOR_LAG_MS;
+    l.frozen_pings = EEEC_FROZEN_PINGS;
     return l;
 }
 
