@@ -85,6 +85,9 @@ void isr_encoder() {
 // what the idle sleep checks (work_waiting): the clock and count this pass's step saw
 uint32_t pass_ms;
 int32_t pass_ticks;
+// host bytes were waiting when this pass began: while the host talks the passes run back to
+// back, as a loop that never sleeps runs them (the step of a long reply pass is not delayed)
+bool host_talked;
 
 int32_t ticks_now() {
     noInterrupts();
@@ -289,7 +292,7 @@ void track_envelope() {
 // is there work for a pass now?
 bool work_waiting() {
     if (Serial.available() > 0 || Serial1.available() > 0) { return true; }  // bytes left over
-    if (peer_status_pending) { return true; }
+    if (peer_status_pending || host_talked) { return true; }
     if (millis() != pass_ms) { return true; }  // a tick came after the step: step for it
     return enc_ticks != pass_ticks;            // an edge after the step read the count
 }
@@ -334,6 +337,7 @@ void setup() {
 
 void loop() {
     uint32_t now_ms = millis();
+    host_talked = Serial.available() > 0;
     core.tick(now_ms);
     // bounded (BoardCore: bytes, frames and reply room per pass): the logic below steps
     // every pass, about every millisecond, whatever the host port carries
