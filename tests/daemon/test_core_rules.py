@@ -601,3 +601,29 @@ def test_while_waiting_every_frame_sends_the_configured_loss_brake_and_logs_no_g
     assert rows and all(r["guard"] == "" and r["daemon_state"] == WAITING for r in rows)
     board = [r["board_time_s"] for r in rig.rec.rows]
     assert all(b is not None for b in board) and board == sorted(board) and board[-1] > 2.5
+
+
+def test_after_a_front_sonar_fault_clears_driving_waits_for_new_front_pings(scripted):
+    # the fault's stop counts the front pings from 0 again: a front that moves again at the very
+    # next ping is one ping, not the pings it gave while it lied
+    x = 8.0
+    seen = hazard_at(x)
+    holder = {}
+    frozen = [None]
+    after: list[float] = []    # front pings since the daemon raised the fault
+
+    def front(t, odo):
+        if t < 3.0:
+            return seen(t, odo)
+        if after or holder["rig"].core.front_fault:
+            after.append(t)
+            return seen(t, odo)
+        frozen[0] = frozen[0] or round(x - odo, 3)
+        return ("ok", frozen[0])
+    rig = holder["rig"] = rig_with(scripted, front)
+    rig.run(6.0)
+    assert rig.rec.named("front_fault") and after
+    rearms = [t for t, m in rig.commands if proto.MotorMode(m.mode) == REARM and t >= after[0]]
+    assert rearms, "the daemon re-arms once the front moves again"
+    need = rig.cfg.timeouts.front_pings_to_rearm
+    assert sum(1 for p in after if p <= rearms[0]) >= need
