@@ -116,6 +116,18 @@ TEST_CASE("a silent encoder under drive gains accel x duty x time of speed, coun
     }
 }
 
+TEST_CASE("right after boot a silent encoder under drive gains from zero") {
+    // no edge since boot (an edge would reset the gain): 1999 um/s after 1 ms is 1 mm/s
+    Envelope e(limits(10000, 1999));
+    e.boot(0);
+    e.encoder(0, 0);
+    const uint32_t base = e.speed_mm_s(10000);   // 10000 um / 10000 ms
+    REQUIRE(base == 1);
+    e.clip(1000, 1000, 10000);
+    e.clip(1000, 1000, 10001);
+    CHECK(e.speed_mm_s(10001) == base + 1);
+}
+
 TEST_CASE("the worst-case gain rounds down: 666 permille for 1 ms is 1.998 mm/s") {
     Envelope e(limits(10000, 3000));
     e.boot(0);
