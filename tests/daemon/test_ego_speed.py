@@ -130,3 +130,30 @@ def test_a_board_clock_that_goes_back_is_a_reboot_and_restarts_the_estimate(back
     assert est.update(t, 0.0, 0.0) == 0.0            # rebooted: the board's own speed, not the old 2 m/s
     assert est.update(t + 0.05, 0.0, 0.0) == 0.0
     assert est.update(t + 0.1, 0.0, 0.0) == 0.0
+
+
+def test_after_a_restart_the_window_holds_the_three_reports_that_showed_the_jump():
+    # 2.5 m/s, then a brake to 1.2 m/s easing off at 2 m/s^2: the window restarts from the last
+    # three reports, and the next estimate is the slope of those three and the new one
+    est = EgoSpeed()
+    t, odo, v, reports, seen = 0.5, 0.0, 2.5, [], {}
+    while t < 1.2:
+        reports.append((round(t, 3), odo))
+        seen[round(t, 3)] = est.update(t, odo, v)
+        if t >= 1.0:
+            v = max(0.2, 1.2 - 2.0 * (t - 1.0))
+        odo += v * 0.05
+        t += 0.05
+    at = {tt: i for i, (tt, _) in enumerate(reports)}
+    assert seen[1.15] == pytest.approx(lsq_slope(reports[at[1.0]:at[1.15] + 1]), abs=1e-9)
+
+
+@pytest.mark.parametrize("odo0", [0.0, 100.0])      # the span is in seconds, whatever the odometer reads
+def test_three_reports_within_80_ms_do_not_restart_the_window_at_any_odometer(odo0):
+    est = EgoSpeed()
+    for i in range(6):
+        v = est.update(1.0 + 0.05 * i, odo0 + 0.05 * i, 1.0)
+    assert v == pytest.approx(1.0)
+    est.update(1.265, odo0 + 0.265, 1.0)
+    v = est.update(1.28, odo0 + 0.28 + 0.016, 1.0)   # 15 ms later, a tick ahead of the line
+    assert abs(v - 1.0) < 0.1
