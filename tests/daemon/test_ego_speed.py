@@ -157,3 +157,17 @@ def test_three_reports_within_80_ms_do_not_restart_the_window_at_any_odometer(od
     est.update(1.265, odo0 + 0.265, 1.0)
     v = est.update(1.28, odo0 + 0.28 + 0.016, 1.0)   # 15 ms later, a tick ahead of the line
     assert abs(v - 1.0) < 0.1
+
+
+def test_with_the_daemons_defaults_a_creeping_car_that_stops_reads_0_within_150_ms():
+    est = EgoSpeed()                                 # what the daemon uses
+    t, odo = 1.0, 0.0
+    for _ in range(10):                              # creeping at 0.25 m/s, a report every 50 ms
+        est.update(t, odo, 0.25)
+        t += 0.05
+        odo += 0.25 * 0.05
+    stop_t = t
+    while t <= stop_t + 0.15 + 1e-9:
+        v = est.update(t, odo, 0.0)
+        t += 0.05
+    assert v == 0.0
