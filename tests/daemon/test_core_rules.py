@@ -627,3 +627,33 @@ def test_after_a_front_sonar_fault_clears_driving_waits_for_new_front_pings(scri
     assert rearms, "the daemon re-arms once the front moves again"
     need = rig.cfg.timeouts.front_pings_to_rearm
     assert sum(1 for p in after if p <= rearms[0]) >= need
+
+
+class StopsOnceItBrakes(Seeing):
+    """Drives gently; an emergency stop (no brake level of its own) once `stop()` says so."""
+
+    def __init__(self, stop) -> None:
+        super().__init__()
+        self.stop = stop
+
+    def step(self, percept, t):
+        self.percepts.append((t, percept))
+        return Decision(Command(accel_mps2=-9.0, emergency=True) if self.stop() else Command(accel_mps2=0.5))
+
+
+def test_an_emergency_stop_from_the_controller_stays_one_while_permanence_brakes(scripted):
+    # permanence brakes when a vanished object is at the stopping distance, unless the
+    # controller already brakes: its emergency stop is not turned into a plain brake
+    x = 6.0
+    seen = hazard_at(x)
+    holder = {}
+    ctl = StopsOnceItBrakes(lambda: bool(holder["rig"].rec.named("permanence")))
+    rig = holder["rig"] = rig_with(scripted, lambda t, odo: seen(t, odo) if x - odo > 2.5 else ("no_target", 0.0),
+                                   controller=ctl)
+    while not rig.rec.named("permanence"):
+        rig.run(0.01)
+        assert rig.t < 8.0
+    t0 = rig.t
+    rig.run(0.2)
+    after = [proto.MotorMode(m.mode) for t, m in rig.commands if t >= t0]
+    assert EMERGENCY in after and DRIVE not in after
