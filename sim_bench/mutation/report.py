@@ -44,6 +44,18 @@ def score(records: list[dict]) -> tuple[int, int, int, float]:
     return killed, survived, other, (killed / valid if valid else 1.0)
 
 
+def headline(records: list[dict], kind: str, reasons: dict) -> str:
+    """The section's score: killed / (run - equivalent), the raw score beside it, what was not run."""
+    k, s, o, sc = score(records)
+    eq = sum(1 for r in records if r["status"] == "survived" and reason_for(kind, r, reasons).startswith("equivalent"))
+    not_run = sum(1 for r in records if r["status"] == "not_checked")
+    net = k / (k + s - eq) if k + s - eq else 1.0
+    mark = "meets" if net >= GOAL else "**misses**"
+    return (f"**Score {net:.1%}** = {k} killed / ({k + s} run - {eq} equivalent) ({mark} the {GOAL:.0%} goal); "
+            f"raw {sc:.1%} = {k} / {k + s}; {s - eq} survivors that are not equivalent (listed below with "
+            f"the reason); {not_run} mutants not run, {o - not_run} invalid or other.")
+
+
 def _table(records: list[dict], kind: str, reasons: dict) -> list[str]:
     by = defaultdict(list)
     for r in records:
@@ -71,7 +83,9 @@ def render(cpp: dict | None, py: dict | None, extra: str = "") -> str:
            "A mutant is one small change to the safety code (a flipped comparison, a dropped rule, a "
            "constant off by one). The fast suite must notice it: a mutant is *killed* when a test "
            "fails (or the suite times out), *survived* when every test still passes, *invalid* when it "
-           "does not compile. Score = killed / (killed + survived); the goal is "
+           "does not compile. The score is killed / (killed + survived - equivalent), the raw score "
+           "killed / (killed + survived) beside it; a survivor is *equivalent* only when no input can "
+           "tell it from the original (the argument is on its row). The goal is "
            f"{GOAL:.0%} (issue 21).", ""]
     for kind, res, title in (("cpp", cpp, "Firmware logic (C++, `firmware/lib/eeec_logic/src`)"),
                              ("py", py, "Daemon (Python, mutmut)")):
@@ -82,6 +96,7 @@ def render(cpp: dict | None, py: dict | None, extra: str = "") -> str:
         recs = res["mutants"]
         out += [f"Commit `{res['commit']}`, {res['when']}, {res['seconds']:.0f} s with {res['jobs']} job(s). "
                 f"Tool: {res['tool']}. Tests: {res['tests']}." + (f" **{res['note']}**." if res.get("note") else ""), ""]
+        out += [headline(recs, kind, reasons), ""]
         out += _table(recs, kind, reasons) + [""]
         surv = [r for r in recs if r["status"] == "survived"]
         if surv:

@@ -45,3 +45,13 @@ def test_cpp_survivors_rerun_keeps_the_killed_and_takes_only_matching_survivors(
     assert [m.id for m in ran] == [ms[1].id]             # the changed one (mutated_line) is not re-run
     assert [m["status"] for m in res["mutants"]] == ["killed", "killed", "survived"]
     assert res["commit"].startswith("abc (its survivors re-run at ")
+
+
+def test_the_headline_score_leaves_out_only_the_equivalent_survivors():
+    ramp = "firmware/lib/eeec_logic/src/ramp.cpp"
+    recs = ([_rec(ramp, "killed")] * 8 + [_rec(ramp, "survived", "if (tmag >= mag) {", ">", ">="),
+                                          _rec(ramp, "survived", "unexplained", ">", ">="),
+                                          _rec(ramp, "not_checked")])
+    line = report.headline(recs, "cpp", report._reasons())
+    assert line.startswith("**Score 88.9%** = 8 killed / (10 run - 1 equivalent) (**misses** the 90% goal)")
+    assert "raw 80.0% = 8 / 10" in line and "1 mutants not run" in line
