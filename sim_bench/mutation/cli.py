@@ -117,6 +117,36 @@ def collect_py(jobs: int) -> dict:
     return res
 
 
+def merge_py(base_path: Path, run_paths: list[Path], jobs: int) -> dict:
+    """BASE (a py.json) with the runs in RUN files (py.json or lists of records, oldest first) and
+    the mutmut run in the scratch directory (newest), merged per function (py_merge)."""
+    import importlib.metadata as md
+
+    from . import py_merge
+    base = json.loads(base_path.read_text())
+    runs = []
+    for p in run_paths:
+        d = json.loads(p.read_text())
+        runs.append(d["mutants"] if isinstance(d, dict) else d)
+    current = py_run.collect(py_run.default_patterns())
+    runs.append([r for r in current if r["status"] != "not_checked"])
+    base_commit = base["commit"].split()[0]
+    changed = py_merge.changed_since(base_commit)
+    recs, kept = py_merge.merge(base["mutants"], runs, current, changed)
+    marker = OUT / "py-commit.txt"
+    commit = marker.read_text().strip() if marker.exists() else _commit()
+    res = _meta(f"mutmut {md.version('mutmut')}", py_run.tests_label(), jobs, base["seconds"], commit)
+    res["mutants"] = recs
+    n_new = sum(len(r) for r in runs)
+    res["commit"] = f"{base['commit']} (merged with {n_new} mutants run at {commit})"
+    res["note"] = "; ".join(x for x in (
+        base.get("note"),
+        f"merged per function with {n_new} mutant results of later runs (sim_bench/mutation/py_merge.py)",
+        ("functions changed since whose results are still those at " + base_commit + ": " +
+         ", ".join(f.split(".")[-1].replace("ǁ", ".").lstrip("x.") for f in kept)) if kept else "") if x)
+    return res
+
+
 def _save(name: str, res: dict) -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / f"{name}.json").write_text(json.dumps(res, indent=1, ensure_ascii=False))
@@ -131,8 +161,12 @@ def _load(name: str) -> dict | None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sim_bench.mutation", description=__doc__)
-    ap.add_argument("what", choices=["cpp", "py", "py-collect", "all", "report"],
-                    help="py-collect: save the results of a mutmut run stopped early (build/mutation/py)")
+    ap.add_argument("what", choices=["cpp", "py", "py-collect", "py-merge", "all", "report"],
+                    help="py-collect: save the results of a mutmut run stopped early (build/mutation/py); "
+                         "py-merge: merge that run into --base with --runs (per function)")
+    ap.add_argument("--base", type=Path, help="py-merge: the py.json the runs are merged into")
+    ap.add_argument("--runs", type=Path, nargs="*", default=[],
+                    help="py-merge: earlier partial runs (py.json or record lists), oldest first")
     ap.add_argument("--jobs", "-j", type=int, default=2, help="mutants run in parallel (default 2)")
     ap.add_argument("--files", nargs="*", help="C++ sources to mutate (default: the safety modules)")
     ap.add_argument("--survivors", action="store_true",
@@ -148,6 +182,10 @@ def main(argv: list[str] | None = None) -> int:
         _save("py", run_py(a.jobs, a.patterns if a.what == "py" else None))
     if a.what == "py-collect":
         _save("py", collect_py(a.jobs))
+    if a.what == "py-merge":
+        if a.base is None:
+            raise SystemExit("py-merge needs --base PY_JSON")
+        _save("py", merge_py(a.base, a.runs, a.jobs))
     if a.what in ("all", "report"):
         notes = Path(__file__).with_name("notes.md")
         a.doc.write_text(report.render(_load("cpp"), _load("py"), notes.read_text() if notes.exists() else ""))
