@@ -64,3 +64,16 @@ TEST_CASE("configured rates take effect") {
     CHECK(r.step(1000, 1000) == 100);
     CHECK(r.step(0, 250) == 50);
 }
+
+TEST_CASE("after an emergency stop the ramp starts again from exactly 0, either way") {
+    // 499 permille/s for 1 ms is 0.499 permille: rounds to 0 from 0, to 1 from anything above 0
+    RampLimiter r(499, 1000);
+    r.reset(800);
+    r.emergency_stop();
+    CHECK(r.output() == 0);
+    CHECK(r.step(1000, 1) == 0);
+    RampLimiter back(500, 1000);
+    back.reset(800);
+    back.emergency_stop();
+    CHECK(back.step(-1000, 1) == -1);   // reverse at once: nothing forward left to shrink first
+}
