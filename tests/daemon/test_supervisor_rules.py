@@ -299,3 +299,17 @@ def test_a_reconnect_is_named_so_and_an_unasked_identify_on_a_live_link_is_a_res
     assert sup.state == UP
     assert sup.on_identity(ident(), 1.5) == []                 # the answer to our own request
     assert [n.name for n in sup.on_identity(ident(), 2.0)] == ["board_reset"]
+
+
+def test_a_write_that_fails_drops_the_link_says_why_and_backs_off():
+    class RefusingPort(FakePort):
+        def send(self, msg) -> None:
+            raise OSError("[Errno 5] Input/output error")
+
+    cfg = DaemonConfig().reconnect
+    sup = opened(RefusingPort())
+    assert sup.writable
+    (note,) = sup.send(b"x", 2.0)
+    assert sup.state == DOWN and sup.disconnects == 1
+    assert (note.name, note.detail) == ("disconnect", "motor /dev/fake: write failed: [Errno 5] Input/output error")
+    assert sup.next_attempt == 2.0 + cfg.backoff_initial_s
