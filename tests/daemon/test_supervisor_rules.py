@@ -313,3 +313,32 @@ def test_a_write_that_fails_drops_the_link_says_why_and_backs_off():
     assert sup.state == DOWN and sup.disconnects == 1
     assert (note.name, note.detail) == ("disconnect", "motor /dev/fake: write failed: [Errno 5] Input/output error")
     assert sup.next_attempt == 2.0 + cfg.backoff_initial_s
+
+
+def test_the_real_time_daemon_closes_a_dropped_port_on_a_daemon_thread_of_its_own():
+    # a close that hangs on a pulled cable must stall neither the loop nor the exit
+    import threading
+
+    entered, release = threading.Event(), threading.Event()
+    seen = {}
+
+    class HangingPort(FakePort):
+        def close(self) -> None:
+            t = threading.current_thread()
+            seen["thread"] = (t.name, t.daemon, t is threading.main_thread())
+            entered.set()
+            release.wait(5.0)
+            super().close()
+
+    port = HangingPort()
+    sup = opened(port)
+    sup.close_in_thread = True
+    sup.drop(1.0, "test")
+    sup.reap()                        # returns while the close still hangs
+    assert entered.wait(5.0), "the port was never closed"
+    assert seen["thread"] == ("eeec-close-motor", True, False)
+    assert not port.closed
+    release.set()
+    closer = next(t for t in threading.enumerate() if t.name == "eeec-close-motor")
+    closer.join(5.0)
+    assert port.closed
