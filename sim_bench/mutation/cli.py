@@ -132,6 +132,13 @@ def merge_py(base_path: Path, run_paths: list[Path], jobs: int) -> dict:
     runs.append([r for r in current if r["status"] != "not_checked"])
     base_commit = base["commit"].split()[0]
     changed = py_merge.changed_since(base_commit)
+    # a re-run mutant of a changed function finds its old twin by its diff: killed ones too
+    scratch = runs[-1]
+    need = [r["id"] for r in scratch if not r.get("diff") and py_merge.function_of(r["id"]) in changed]
+    diffs = py_run.diffs_of(need)
+    for r in scratch:
+        if diffs.get(r["id"]):
+            r["diff"] = diffs[r["id"]]
     recs, kept = py_merge.merge(base["mutants"], runs, current, changed)
     marker = OUT / "py-commit.txt"
     commit = marker.read_text().strip() if marker.exists() else _commit()
