@@ -685,3 +685,34 @@ def test_an_emergency_stop_from_the_controller_stays_one_while_permanence_brakes
     rig.run(0.2)
     after = [proto.MotorMode(m.mode) for t, m in rig.commands if t >= t0]
     assert EMERGENCY in after and DRIVE not in after
+
+
+class BrakesSoftlyOnceItBrakes(Seeing):
+    """Drives gently; a soft brake (brake 0.1) once `soft()` says so."""
+
+    def __init__(self, soft) -> None:
+        super().__init__()
+        self.soft = soft
+
+    def step(self, percept, t):
+        self.percepts.append((t, percept))
+        return Decision(Command(accel_mps2=-0.5, brake=0.1) if self.soft() else Command(accel_mps2=0.5))
+
+
+def test_a_soft_controller_brake_becomes_the_full_brake_while_permanence_brakes(scripted):
+    # a vanished object dead-reckoned to the stopping distance: a controller that only brakes
+    # softly does not lower the permanence brake (a brake of 0.1 is not the full brake needed)
+    x = 6.0
+    seen = hazard_at(x)
+    holder = {}
+    ctl = BrakesSoftlyOnceItBrakes(lambda: bool(holder["rig"].rec.named("permanence")))
+    rig = holder["rig"] = rig_with(scripted, lambda t, odo: seen(t, odo) if x - odo > 2.5 else ("no_target", 0.0),
+                                   controller=ctl)
+    while not rig.rec.named("permanence"):
+        rig.run(0.01)
+        assert rig.t < 8.0
+    t0 = rig.t
+    rig.run(0.2)
+    after = [m for t, m in rig.commands if t >= t0]
+    assert after and all(proto.MotorMode(m.mode) != DRIVE for m in after)
+    assert all(m.brake_level == 255 for m in after if proto.MotorMode(m.mode) == BRAKE), after

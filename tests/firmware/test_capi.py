@@ -142,8 +142,8 @@ def test_the_envelope_brakes_without_a_front_and_lets_a_fresh_one_drive(lib, cap
         assert out.envelope_rule == capi["ENV_FRONT_STALE"] and out.front_age_ms == 0xFFFF
         ticks = 0
         for t in range(t + 1, t + 1500):
-            if t % 33 == 0:   # an echo 3 m ahead, fresh, range 5 m
-                lib.eeec_motor_front(m, t, capi["SONAR_OK"], 3000, 0, 5000, 1)
+            if t % 33 == 0:   # an echo 3 m ahead with a few mm of noise (a constant one is frozen), fresh, range 5 m
+                lib.eeec_motor_front(m, t, capi["SONAR_OK"], 3000 + (t // 33) % 5, 0, 5000, 1)
             if t % 20 == 0:
                 _command(lib, m, t, capi["MODE_DRIVE"], 400, 0)
             if t % 10 == 0:
@@ -152,7 +152,7 @@ def test_the_envelope_brakes_without_a_front_and_lets_a_fresh_one_drive(lib, cap
             out = _step(lib, m, t)
         assert out.brake == 0 and out.pwm_permille == 400
         assert out.envelope_rule == capi["ENV_NONE"] and out.front_age_ms < 40
-        assert 2900 <= out.envelope_gap_mm <= 3000
+        assert 2900 <= out.envelope_gap_mm <= 3005
         assert out.last_command_seq == _seq[0]
         # a command whose seq is not newer is refused, and says so
         assert lib.eeec_motor_command(m, t + 5, capi["MODE_DRIVE"], 900, 0, _seq[0]) == capi["CMD_REFUSED_STALE"]

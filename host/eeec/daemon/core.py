@@ -402,7 +402,9 @@ class DaemonCore:
             self.emergency_latched = False
             return self._hold_brake()
         sf = self.cfg.safety
-        if self._permanence_brakes(ego) and not (cmd.brake > 0 or cmd.emergency):
+        if self._permanence_brakes(ego) and not (cmd.brake >= 1.0 or cmd.emergency):
+            # a controller's soft brake is not enough once the vanished object is at the stopping
+            # distance: full brake (its emergency stop or full brake already is one)
             return self.speed.brake(Command(0.0, brake=1.0), ego)
         cap = sf.creep_mps if self.creep else None
         act = self.speed.actuate(cmd, ego, t, cap)
