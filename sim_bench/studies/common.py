@@ -11,6 +11,8 @@ class Context:
     out: pathlib.Path          # this experiment's own directory, <out>/<name>
     seed: int = 1
     jobs: int = 1
+    dask: str | None = None    # the runs on Dask distributed (local:N, tcp://HOST:PORT) instead of --jobs
+    code_change: str = "refuse"   # "resume": resume a runs journal written by other code (--resume-other-code)
     reps: int | None = None    # None = the paper's repetitions
     hil: bool = False
     realtime: bool = False     # type3: wall-clock bench runs (default: virtual time, lockstep)

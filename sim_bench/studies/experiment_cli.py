@@ -5,6 +5,10 @@
 
 Each experiment writes <out>/<name>/{ticks.csv, summary.csv, *.png, report.md};
 `all` also writes <out>/index.md and <out>.md (the page beside the folder).
+The runs are tasks of the campaign runner (sim_bench.campaign): on --jobs N local processes or
+--dask local:N / tcp://HOST:PORT, the same results either way. While an experiment runs, each
+finished run is in <out>/<name>/<experiment>.runs.jsonl: Ctrl-C or a failed run keeps them and
+the same command resumes (the journal is removed once every run has finished).
 """
 from __future__ import annotations
 
@@ -17,6 +21,7 @@ import time
 from eeec.argtypes import whole_number
 from eeec.controller_registry import controller_arg, controller_help, is_eeec
 from sim_bench import commands
+from sim_bench.campaign.options import add_executor_arguments
 
 from .common import Context
 from .jobs import default_jobs
@@ -33,8 +38,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("name", choices=(*EXPERIMENTS, "all"), help="which experiment")
     p.add_argument("--reps", type=int, default=None,
                    help="repetitions per setup (default: the paper's: 50 for type2, 5/5/10 for type3)")
-    p.add_argument("--jobs", type=int, default=None,
-                   help=f"worker processes (default: all cores, here {default_jobs()})")
+    add_executor_arguments(p, jobs_help=f"worker processes (default: all cores, here {default_jobs()})")
     p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     p.add_argument("--seed", type=int, default=1, help="base seed; run i uses a seed derived from it and i")
     p.add_argument("--hil", action="store_true",
@@ -82,7 +86,8 @@ _wide_seeds = whole_number("--wide-seeds", 0)
 
 def run_one(name: str, args: argparse.Namespace, jobs: int) -> "object":
     out = pathlib.Path(args.out)
-    ctx = Context(out=out / name, seed=args.seed, jobs=jobs, reps=args.reps, hil=args.hil,
+    ctx = Context(out=out / name, seed=args.seed, jobs=jobs, dask=args.dask, code_change=args.code_change,
+                  reps=args.reps, hil=args.hil,
                   realtime=args.realtime, controller=args.controller, wide_seeds=args.wide_seeds,
                   progress=not args.no_progress, keep_runs=args.keep_runs, command=command_line(args, name))
     t0 = time.monotonic()
@@ -93,9 +98,13 @@ def run_one(name: str, args: argparse.Namespace, jobs: int) -> "object":
 
 
 def main(args: argparse.Namespace) -> int:
-    jobs = args.jobs if args.jobs and args.jobs > 0 else default_jobs()
+    jobs = args.jobs or default_jobs()
     if args.reps is not None and args.reps < 1:
         print(f"eeec experiment: --reps {args.reps}: must be at least 1", file=sys.stderr)
+        return 2
+    if args.realtime and args.dask:
+        print("eeec experiment: --realtime --dask: a real-time bench run needs about a core of its own; "
+              "run it on --jobs local processes (at most one bench per two cores)", file=sys.stderr)
         return 2
     names = EXPERIMENTS if args.name == "all" else (args.name,)
     if not is_eeec(args.controller):

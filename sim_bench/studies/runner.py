@@ -1,23 +1,24 @@
-"""Runs an experiment's independent runs over worker processes.
+"""Runs an experiment's independent runs as tasks of the campaign runner (sim_bench.campaign).
 
-Every run gets its own seed derived from (base seed, experiment name, run
-index), never from the worker that happens to execute it, and results are put
-back in run-index order, so the output does not depend on `--jobs`.
+Every run gets its own seed derived from (base seed, experiment name, run index), never from
+the worker that happens to execute it, and results come back in run-index order, so the output
+does not depend on `--jobs` (or `--dask`). A run's result goes to the experiment's journal, the
+campaign runner's JSONL with the commit and code fingerprint in its header, as it finishes: a
+killed or failed experiment keeps what it had and the same command resumes from it (a journal
+written by other code is refused). A run that raises is its error row; the others go on.
 """
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import pathlib
-import pickle
+import tempfile
 import zlib
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from sim_bench.campaign.progress import Progress
+from sim_bench.campaign import CampaignError, Task, run_tasks
 
 
 def derive_seed(base_seed: int, name: str, index: int) -> int:
@@ -25,9 +26,6 @@ def derive_seed(base_seed: int, name: str, index: int) -> int:
     seq = np.random.SeedSequence([int(base_seed) & 0xFFFFFFFF,
                                   zlib.crc32(name.encode("utf-8")), int(index)])
     return int(seq.generate_state(1, dtype=np.uint32)[0])
-
-
-
 
 
 @dataclass(frozen=True)
@@ -53,88 +51,43 @@ class RunsFailed(RuntimeError):
         super().__init__(f"{label}: {len(failures)} run(s) failed (run {first[0]}: {first[1]}){kept}")
 
 
-def _journal_key(spec: RunSpec) -> str:
+def task_key(spec: RunSpec) -> str:
+    """The run's key in the journal: its index, seed and parameters (changed parameters: another run)."""
     return json.dumps([spec.index, spec.seed, spec.params], sort_keys=True, default=str)
 
 
-def _load_journal(path: pathlib.Path) -> dict[str, Any]:
-    done: dict[str, Any] = {}
-    try:
-        with open(path, "rb") as fh:
-            while True:
-                try:
-                    key, result = pickle.load(fh)
-                except EOFError:
-                    break
-                except (pickle.UnpicklingError, ValueError, TypeError):
-                    break          # a record cut short by a kill: everything before it stands
-                done[key] = result
-    except FileNotFoundError:
-        pass
-    return done
-
-
 def run_specs(func: Callable[[RunSpec], Any], specs: Sequence[RunSpec], jobs: int,
-              label: str, progress: bool = True, journal: pathlib.Path | None = None) -> list[Any]:
-    """Calls `func(spec)` for every spec; returns the results in spec order.
+              label: str, progress: bool = True, journal: pathlib.Path | None = None,
+              dask: str | None = None, code_change: str = "refuse") -> list[Any]:
+    """Calls `func(spec)` for every spec on `jobs` local processes (or the Dask cluster `dask`);
+    returns the results in spec order, each as the journal stores it (JSON: a tuple reads back as
+    a list, a numpy array as a list).
 
-    `func` must be a module-level function (it is pickled to the workers). With a
-    `journal`, every finished result is appended to it at once (and flushed), so a killed
-    or failed experiment keeps what it had; a rerun with the same specs takes those from it
-    and runs only the rest. The journal is deleted once every run has finished. A run that raises does not stop the others: once all are done,
-    RunsFailed names the failures (the finished ones are in the journal).
+    `func` must be a module-level function (it is pickled to the workers). With a `journal`
+    (a .jsonl campaign journal), a rerun with the same specs takes the finished runs from it and
+    runs only the rest; the journal is deleted once every run has finished, as the results are
+    then in the experiment's outputs. Without one, the runs go through a journal in a temporary
+    folder. Once all are done, RunsFailed names the runs that raised (the finished ones stay in
+    the journal; the rerun runs the failed ones again).
     """
-    results: list[Any] = [None] * len(specs)
-    done = _load_journal(journal) if journal is not None else {}
-    todo = []
-    for i, spec in enumerate(specs):
-        key = _journal_key(spec)
-        if key in done:
-            results[i] = done[key]
-        else:
-            todo.append(i)
-    failures: dict[int, str] = {}
-    fh = None
-    if journal is not None:
-        journal.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(journal, "ab")
+    tasks = [Task(task_key(s), func, (s,)) for s in specs]
+    if journal is None:
+        with tempfile.TemporaryDirectory(prefix="eeec-runs-") as tmp:
+            return _run(tasks, pathlib.Path(tmp) / "runs.jsonl", None, jobs, label, progress, dask, code_change)
+    return _run(tasks, journal, journal, jobs, label, progress, dask, code_change)
 
-    def finished(i: int, result: Any) -> None:
-        results[i] = result
-        if fh is not None:
-            pickle.dump((_journal_key(specs[i]), result), fh)
-            fh.flush()
 
-    bar = Progress(label, len(todo), enabled=progress)
-    try:
-        if jobs <= 1 or len(todo) <= 1:
-            for i in todo:
-                try:
-                    finished(i, func(specs[i]))
-                except Exception as exc:  # noqa: BLE001 - recorded, raised once all are done
-                    failures[i] = f"{type(exc).__name__}: {exc}"
-                bar.update()
-        else:
-            # fork keeps start-up cheap (the fuzzy engine is built once per worker
-            # on first use); nothing here runs threads before the pool starts.
-            ctx = mp.get_context("fork")
-            with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx) as pool:
-                futures = {pool.submit(func, specs[i]): i for i in todo}
-                for fut in as_completed(futures):
-                    i = futures[fut]
-                    try:
-                        finished(i, fut.result())
-                    except Exception as exc:  # noqa: BLE001
-                        failures[i] = f"{type(exc).__name__}: {exc}"
-                    bar.update()
-    finally:
-        bar.close()
-        if fh is not None:
-            fh.close()
+def _run(tasks: list[Task], path: pathlib.Path, shown: pathlib.Path | None, jobs: int, label: str,
+         progress: bool, dask: str | None, code_change: str) -> list[Any]:
+    res = run_tasks(tasks, path, label, {"experiment": label}, jobs=max(1, jobs), dask=dask,
+                    progress=label if progress else None, code_change=code_change)
+    if res.interrupted:
+        raise KeyboardInterrupt
+    index = {t.key: i for i, t in enumerate(tasks)}
+    failures = {index[o.key]: o.error or "?" for o in res.errors}
     if failures:
-        raise RunsFailed(label, failures, journal)
-    if journal is not None:
-        # complete: the results go into the experiment's outputs; a journal left behind would
-        # hand a later run (of changed code) results it did not compute
-        journal.unlink(missing_ok=True)
-    return results
+        raise RunsFailed(label, dict(sorted(failures.items())), shown)
+    if res.missing:      # cannot happen without an interruption; never hand back a short list
+        raise CampaignError(f"{label}: {res.missing} run(s) have no result in {path}")
+    path.unlink(missing_ok=True)
+    return res.rows

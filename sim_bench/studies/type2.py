@@ -82,7 +82,8 @@ def simulate_all(ctx: Context, ticks: int = paper.TICKS) -> tuple[list[dict], li
             for rep in range(1, reps + 1):
                 specs.append(RunSpec(len(specs), derive_seed(ctx.seed, f"{NAME}/setup{setup.setup}", rep),
                                      dict(setup=setup.__dict__, rule=rule, rep=rep, ticks=ticks)))
-    results = run_specs(one_run, specs, ctx.jobs, NAME, ctx.progress, journal=ctx.out / f"{NAME}.runs.journal")
+    results = run_specs(one_run, specs, ctx.jobs, NAME, ctx.progress, journal=ctx.out / f"{NAME}.runs.jsonl",
+                        dask=ctx.dask, code_change=ctx.code_change)
     ticks_rows = [r for rows, _ in results for r in rows]
     summaries = [s for _, s in results]
     return ticks_rows, summaries

@@ -106,6 +106,9 @@ def _rates(rule: float | None) -> tuple[float | None, float | None]:
     return 0.0, r.brake_decel_mps2
 
 
+TRUTH_ARRAYS = ("t_truth", "gap_truth", "speed_truth", "brake_truth", "x_truth")
+
+
 def bench_run(spec: RunSpec) -> dict[str, Any]:
     """Runs one scenario on the bench; returns tidy tick rows, the bench summary and truth extracts."""
     p = spec.params
@@ -333,7 +336,10 @@ def run_study(ctx: Context, study: Study) -> tuple[list[dict], list[dict], list[
                                       hil=ctx.hil, realtime=ctx.realtime, keep_dir=keep,
                                       controller=ctx.controller, daemon_config=ctx.daemon_config)))
     runs = run_specs(bench_run, specs, bench_jobs(ctx.jobs, ctx.realtime), study.name, ctx.progress,
-                     journal=ctx.out / f"{study.name}.runs.journal")
+                     journal=ctx.out / f"{study.name}.runs.jsonl", dask=ctx.dask, code_change=ctx.code_change)
+    for run in runs:       # the journal keeps them as lists (JSON); the analyses take arrays
+        for k in TRUTH_ARRAYS:
+            run[k] = np.asarray(run[k])
     ticks = [r for run in runs for r in run["rows"]]
     summaries = [ANALYSE[study.name](run) for run in runs]
     return runs, ticks, summaries
@@ -611,7 +617,8 @@ def wide_sweep(ctx: Context, study: Study):
             if done == todo or done % 100 == 0:
                 print(f"\r{study.name} wide: {done}/{todo} runs", end="\n" if done == todo else "",
                       file=sys.stderr, flush=True)
-    return run_compare(suite, ctx.out / "wide", jobs=max(1, ctx.jobs), progress=progress)
+    return run_compare(suite, ctx.out / "wide", jobs=max(1, ctx.jobs), progress=progress, dask=ctx.dask,
+                       code_change=ctx.code_change)
 
 
 def report_3c(ctx: Context, study: Study, runs, summaries, files) -> tuple[Callable[[str], str], dict]:

@@ -81,3 +81,62 @@ def test_a_failed_run_loses_no_finished_run_and_a_rerun_resumes(tmp_path):
     got = run_specs(counting, specs, jobs=1, label="t", progress=False, journal=journal)
     assert got == [0, 10, 20, 30, 40] and calls == [2]
     assert not journal.exists()      # complete: nothing left to resume
+
+
+def _tuple(spec):
+    return spec.index, [spec.seed]
+
+
+def test_the_runs_journal_is_the_campaign_journal_with_the_code_in_its_header(tmp_path):
+    from sim_bench.campaign import code_fingerprint, read_header, read_outcomes
+    from sim_bench.studies.runner import RunsFailed, task_key
+
+    journal = tmp_path / "t.runs.jsonl"
+    specs = make_specs("t", 1, [{"fail": i == 1} for i in range(3)])
+    try:
+        run_specs(_flaky, specs, jobs=2, label="t", progress=False, journal=journal)
+    except RunsFailed as exc:
+        assert exc.failures == {1: "RuntimeError: run 1 broke"}
+    else:
+        raise AssertionError("a run that raises must fail the experiment")
+    head = read_header(journal)
+    assert head["campaign"] == "t" and head["fingerprint"] == code_fingerprint() and head["commit"]
+    rows = read_outcomes(journal)
+    # the failed run is an error row with its traceback; the others are ok rows, on 2 processes too
+    assert rows[task_key(specs[1])].status == "error"
+    assert "RuntimeError: run 1 broke" in rows[task_key(specs[1])].traceback
+    assert [rows[task_key(s)].row for s in (specs[0], specs[2])] == [0, 20]
+
+
+def test_a_runs_journal_of_other_code_is_refused_unless_asked(tmp_path):
+    import json
+
+    import pytest
+
+    from sim_bench.campaign import CampaignError
+    from sim_bench.studies.runner import RunsFailed
+
+    journal = tmp_path / "t.runs.jsonl"
+    specs = make_specs("t", 1, [{"fail": i == 0} for i in range(2)])
+    with pytest.raises(RunsFailed):
+        run_specs(_flaky, specs, jobs=1, label="t", progress=False, journal=journal)
+    lines = journal.read_text().splitlines()
+    head = json.loads(lines[0])
+    head["fingerprint"] = "sha256:" + "0" * 64
+    # as if another version of the code had written it (its session's start record too)
+    text = "\n".join([json.dumps(head)] + [ln.replace(json.loads(lines[0])["fingerprint"], head["fingerprint"])
+                                           for ln in lines[1:]]) + "\n"
+    journal.write_text(text)
+    fixed = [type(s)(s.index, s.seed, s.params) for s in specs]
+    with pytest.raises(CampaignError, match="other code"):
+        run_specs(_flaky, fixed, jobs=1, label="t", progress=False, journal=journal)
+    with pytest.raises(RunsFailed):       # resumed as asked: run 0 is run again (and fails again)
+        run_specs(_flaky, fixed, jobs=1, label="t", progress=False, journal=journal, code_change="resume")
+
+
+def test_results_come_back_as_the_journal_stores_them_with_or_without_a_journal(tmp_path):
+    specs = make_specs("t", 3, [{} for _ in range(3)])
+    fresh = run_specs(_tuple, specs, jobs=1, label="t", progress=False)
+    kept = run_specs(_tuple, specs, jobs=2, label="t", progress=False, journal=tmp_path / "t.runs.jsonl")
+    assert fresh == kept == [[i, [s.seed]] for i, s in enumerate(specs)]
+    assert not (tmp_path / "t.runs.jsonl").exists()
