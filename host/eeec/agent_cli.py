@@ -1,7 +1,7 @@
 """`eeec approach`: run EEEC_Agent on a built-in approach to a stationary hazard.
 
 A vehicle starts `--from` metres before a stationary hazard at `--speed` m/s and
-applies the agent's commands with simple kinematics: the brake decelerates at
+applies the agent's commands with simple kinematics (eeec/approach.py): the brake decelerates at
 `--brake-decel` at once; a commanded acceleration is reached with a first-order
 lag of `--lag` seconds (the motor board's throttle ramps and the daemon's speed
 loop: about 0.5 s on the bench). Prints a table
@@ -13,13 +13,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
-from typing import Iterator
 
 from eeec.amygdala import EEECAgent
 from eeec.controller_registry import ControllerError, controller_arg, controller_help, is_eeec, make_controller
 
-from .controller import Percept
+from .approach import Row, simulate
 
 
 def _positive(text: str) -> float:
@@ -63,45 +61,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--max-time", type=_positive, default=60.0, help="give up after this many seconds (default 60)")
     p.set_defaults(func=run)
     return p
-
-
-@dataclass(frozen=True)
-class Row:
-    t: float
-    gap_m: float
-    speed_mps: float
-    fear_intensity: float | None    # None: not an EEEC controller
-    level_name: str | None
-    rule: int | None
-    brake: bool
-
-
-def simulate(agent, speed: float, start: float, hz: float = 30.0, brake_decel: float = 3.0,
-             max_time: float = 60.0, lag: float = 0.5) -> Iterator[Row]:
-    """Yields one Row per tick until the vehicle has stood still for 1 s, hits the
-    hazard (gap 0), or `max_time` passes."""
-    dt = 1.0 / hz
-    gap, v, t, still = start, speed, 0.0, 0.0
-    accel = 0.0   # what the drive delivers now
-    agent.reset()
-    while t <= max_time:
-        d = agent.step(Percept(front_m=gap, ego_speed_mps=v, closing_speed_mps=v), t)
-        c = d.command
-        yield Row(t, gap, v, d.details.get("fear_intensity"), d.details.get("level_name"),
-                  d.details.get("rule", d.details.get("ctrl_state")), c.brake > 0)
-        if gap <= 0.0:
-            return
-        if c.brake > 0:
-            accel = -brake_decel
-        else:
-            accel += (c.accel_mps2 - accel) * (min(1.0, dt / lag) if lag > 0 else 1.0)
-        v_next = max(0.0, v + accel * dt)
-        gap = max(0.0, gap - 0.5 * (v + v_next) * dt)
-        v = v_next
-        t += dt
-        still = still + dt if v == 0.0 else 0.0
-        if still >= 1.0:
-            return
 
 
 def run(args: argparse.Namespace) -> int:

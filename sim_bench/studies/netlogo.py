@@ -46,6 +46,8 @@ from typing import Callable
 
 import numpy as np
 
+from eeec.plant import closed_loop
+
 WORLD_PATCHES = 51          # pxcor -25 .. 25
 MIN_PXCOR = -25
 PATCH_FT = 100.0            # section 4.2.1: each patch represents 100 feet
@@ -113,59 +115,110 @@ FearFn = Callable[[float, float, float, int], tuple[float, str]]
 RULES = ("netlogo", "ssd")
 
 
+@dataclass(frozen=True)
+class TorusState:
+    """The NetLogo world after a tick's move (tick 0: the start)."""
+
+    tick: int
+    bullet_speed: float       # the speeds both moved at this tick (patches/tick)
+    target_speed: float
+    bullet_after: float       # the bullet's speed after a contact ("ssd": it takes the target's)
+    distance: float           # what the bullet perceives: the torus distance, or the forward gap
+    gap: float                # x_target - x_bullet, unwrapped
+    collided: bool
+    collisions: int
+
+
+class NetLogoTorus:
+    """A plant (eeec.plant): the two turtles on NetLogo's torus. A step is one tick: the bullet
+    moves `fd speed` at the speed commanded, the target at the speed its fair coin chose last
+    tick; then the target flips the coin for the next tick."""
+
+    def __init__(self, setup: Setup, seed: int, rule: str = "netlogo") -> None:
+        if rule not in RULES:
+            raise ValueError(f"unknown bullet rule {rule!r} (choose from: {', '.join(RULES)})")
+        self.setup = setup
+        self.rule = rule
+        self.rng = np.random.default_rng(seed)
+        self.x_b = -0.5 * setup.separation          # centred in the world; positions kept unwrapped
+        self.x_t = self.x_b + setup.separation
+        self.v_t = setup.min_velocity
+        self.collisions = 0
+        self.t = 0.0                                 # in ticks
+        self._state = TorusState(0, setup.min_velocity, setup.min_velocity, setup.min_velocity,
+                                 float(setup.separation), self.x_t - self.x_b, False, 0)
+
+    @property
+    def state(self) -> TorusState:
+        return self._state
+
+    def step(self, dt: float, bullet_speed: float) -> TorusState:
+        """One tick (dt = 1) with the bullet at `bullet_speed`."""
+        s = self.setup
+        v_b = v_b_used = bullet_speed
+        v_t_used = self.v_t
+        self.x_b += v_b
+        self.x_t += v_t_used
+        collided = False
+        if self.rule == "ssd":
+            if self.x_t - self.x_b <= 0.0:
+                collided = True
+                self.collisions += 1
+                self.x_b = self.x_t
+                v_b = min(v_b, v_t_used)
+            dist = self.x_t - self.x_b
+        else:
+            if (self.x_t - self.x_b) * (self.x_t - self.x_b - v_t_used + v_b_used) < 0.0:
+                collided = True      # passed through the target this tick (NetLogo allows it)
+                self.collisions += 1
+            dist = netlogo_distance(self.x_b, self.x_t)
+        v_t = v_t_used + s.accel_target if self.rng.random() < 0.5 else v_t_used - s.decel_target
+        self.v_t = min(s.max_velocity, max(s.min_velocity, v_t))
+        self.t += dt
+        self._state = TorusState(self._state.tick + 1, v_b_used, v_t_used, v_b, dist, self.x_t - self.x_b,
+                                 collided, self.collisions)
+        return self._state
+
+
 def simulate(setup: Setup, seed: int, fear: FearFn, ticks: int = 100, rule: str = "netlogo",
              reaction_time_s: float = REACTION_TIME_S) -> list[dict]:
-    """One BehaviorSpace run: a row per tick (tick 1 .. ticks)."""
-    if rule not in RULES:
-        raise ValueError(f"unknown bullet rule {rule!r} (choose from: {', '.join(RULES)})")
-    rng = np.random.default_rng(seed)
+    """One BehaviorSpace run: a row per tick (tick 1 .. ticks). Per tick: both AVs move, the
+    bullet perceives the distance and appraises it (its fear), and chooses its next speed."""
+    plant = NetLogoTorus(setup, seed, rule)
     lo, hi = setup.min_velocity, setup.max_velocity
-    x_b = -0.5 * setup.separation          # centred in the world; positions kept unwrapped
-    x_t = x_b + setup.separation
-    v_b = v_t = lo
     prev = float(setup.separation)
-    collisions = 0
-    rows: list[dict] = []
-    for tick in range(1, ticks + 1):
-        # 1. move (fd speed), both at the speed chosen last tick
-        v_b_used, v_t_used = v_b, v_t
-        x_b += v_b
-        x_t += v_t
-        collided = False
+    seen: dict = {}
+
+    def bullet(st: TorusState) -> float:
+        nonlocal prev
+        if st.tick == 0:
+            return lo                  # it starts at Min_velocity, like the target
+        ssd = ssd_patches(st.bullet_speed, reaction_time_s)
+        closing = prev - st.distance
+        prev = st.distance
+        f, level = fear(st.distance, st.bullet_speed, closing, st.tick)
         if rule == "ssd":
-            if x_t - x_b <= 0.0:
-                collided = True
-                collisions += 1
-                x_b = x_t
-                v_b = min(v_b, v_t)
-            dist = x_t - x_b
-        else:
-            if (x_t - x_b) * (x_t - x_b - v_t_used + v_b_used) < 0.0:
-                collided = True      # passed through the target this tick (NetLogo allows it)
-                collisions += 1
-            dist = netlogo_distance(x_b, x_t)
-        # 2. perceive and appraise
-        ssd = ssd_patches(v_b_used, reaction_time_s)
-        closing = prev - dist
-        prev = dist
-        f, level = fear(dist, v_b_used, closing, tick)
-        # 3. choose the speeds for the next tick
-        if rule == "ssd":
-            accelerate = dist > ssd
-            v_b = v_b + setup.accel_bullet if accelerate else v_b - setup.decel_bullet
+            accelerate = st.distance > ssd
+            v_b = st.bullet_after + setup.accel_bullet if accelerate else st.bullet_after - setup.decel_bullet
             action = "accelerate" if accelerate else "decelerate"
         else:
-            v_b = v_b + setup.accel_bullet - setup.decel_bullet
+            v_b = st.bullet_after + setup.accel_bullet - setup.decel_bullet
             net = setup.accel_bullet - setup.decel_bullet
             action = "accelerate" if net > 0 else "decelerate" if net < 0 else "hold"
-        v_b = min(hi, max(lo, v_b))
-        v_t = v_t + setup.accel_target if rng.random() < 0.5 else v_t - setup.decel_target
-        v_t = min(hi, max(lo, v_t))
+        seen.update(ssd=ssd, fear=f, level=level, action=action)
+        return min(hi, max(lo, v_b))
+
+    rows: list[dict] = []
+    for st, _ in closed_loop(plant, bullet, 1.0, running=lambda st: st.tick <= ticks,
+                             final=lambda st: st.tick == ticks):
+        if st.tick == 0:
+            continue
+        f = seen["fear"]
         rows.append(dict(
-            tick=tick, rule=rule,
-            bullet_speed=v_b_used, bullet_mph=MPH_PER_SPEED * v_b_used,
-            target_speed=v_t_used, target_mph=MPH_PER_SPEED * v_t_used,
-            ssd=ssd, distance=dist, gap=x_t - x_b, fear=f, fear_x100=100.0 * f, level=level,
-            action=action, collision=collided, collisions=collisions,
+            tick=st.tick, rule=rule,
+            bullet_speed=st.bullet_speed, bullet_mph=MPH_PER_SPEED * st.bullet_speed,
+            target_speed=st.target_speed, target_mph=MPH_PER_SPEED * st.target_speed,
+            ssd=seen["ssd"], distance=st.distance, gap=st.gap, fear=f, fear_x100=100.0 * f, level=seen["level"],
+            action=seen["action"], collision=st.collided, collisions=st.collisions,
         ))
     return rows

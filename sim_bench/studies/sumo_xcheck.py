@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from eeec.baselines.acc import ACCModel, ACCParams
 from eeec.baselines.idm import IDMParams, idm_accel
 from eeec.baselines.params import load_params
+from eeec.plant import closed_loop
 
 STEP_S = 0.1
 DURATION_S = 60.0
@@ -144,25 +145,60 @@ def _our_model(model: str):
     return v_next
 
 
+@dataclass(frozen=True)
+class FollowerState:
+    k: int                  # the trace's step
+    x_m: float              # our follower's front on the lane
+    speed_mps: float
+    gap_m: float            # bumper to bumper to SUMO's leader at step k
+    lead_speed_mps: float
+
+
+class Replay:
+    """A plant (eeec.plant): our follower on SUMO's lane behind the leader SUMO recorded; a step
+    takes the speed the model wants and applies SUMO's vehicle limits (MSCFModel::finalizeSpeed,
+    Euler update)."""
+
+    def __init__(self, tr: Trace, follower: dict) -> None:
+        self.trace = tr
+        self.follower = follower
+        self.k = 0
+        self.x = tr.x_follow[0]
+        self.v = tr.v_follow[0]
+        self.t = tr.t[0]
+
+    @property
+    def state(self) -> FollowerState:
+        tr = self.trace
+        return FollowerState(self.k, self.x, self.v, tr.x_lead[self.k] - LEADER_TYPE["length"] - self.x,
+                             tr.v_lead[self.k])
+
+    def step(self, dt: float, wanted_mps: float) -> FollowerState:
+        f = self.follower
+        v_max = min(self.v + f["accel"] * dt, f["maxSpeed"])
+        v_min = max(0.0, self.v - f["emergencyDecel"] * dt)
+        self.v = min(max(wanted_mps, v_min), v_max)
+        self.x += self.v * dt
+        self.k += 1
+        self.t = self.trace.t[self.k]
+        return self.state
+
+
 def replay(model: str, tr: Trace) -> tuple[list[float], int]:
     """Our follower through SUMO's leader states; returns its speeds (aligned with tr) and how
     often the model's emergency override fired."""
-    f = FOLLOWER_TYPES[model]
     step = _our_model(model)
-    x, v = tr.x_follow[0], tr.v_follow[0]
-    speeds = [v]
+    plant = Replay(tr, FOLLOWER_TYPES[model])
     overrides = 0
-    for k in range(1, len(tr.t)):
-        gap = tr.x_lead[k - 1] - LEADER_TYPE["length"] - x    # bumper to bumper, before this step
-        vp, over = step(gap, v, tr.v_lead[k - 1], STEP_S)
+
+    def decide(s: FollowerState) -> float:
+        nonlocal overrides
+        vp, over = step(s.gap_m, s.speed_mps, s.lead_speed_mps, STEP_S)
         overrides += int(over)
-        # SUMO's vehicle limits (MSCFModel::finalizeSpeed, Euler update)
-        v_max = min(v + f["accel"] * STEP_S, f["maxSpeed"])
-        v_min = max(0.0, v - f["emergencyDecel"] * STEP_S)
-        v = min(max(vp, v_min), v_max)
-        x += v * STEP_S
-        speeds.append(v)
-    return speeds, overrides
+        return vp
+
+    speeds = [s.speed_mps for s, _ in closed_loop(plant, decide, STEP_S, running=lambda s: s.k < len(tr.t) - 1)]
+    return speeds + [plant.v], overrides
 
 
 def rms(a: list[float], b: list[float]) -> float:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from eeec.agent_cli import simulate
+from eeec.approach import simulate
 from eeec.amygdala import Config, FearLevel, Rule, command_for, select_rule
 
 R = Config().rules
