@@ -140,3 +140,12 @@ def test_results_come_back_as_the_journal_stores_them_with_or_without_a_journal(
     kept = run_specs(_tuple, specs, jobs=2, label="t", progress=False, journal=tmp_path / "t.runs.jsonl")
     assert fresh == kept == [[i, [s.seed]] for i, s in enumerate(specs)]
     assert not (tmp_path / "t.runs.jsonl").exists()
+
+
+def test_a_real_time_experiment_is_refused_on_dask():
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "eeec.cli", "experiment", "type3a", "--realtime", "--dask", "local:2"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "--realtime --dask" in p.stderr, p.stderr
