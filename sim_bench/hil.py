@@ -126,7 +126,7 @@ class _HilBoards:
                 raise BenchError(f"fault {kind}: the thalamus ELF is not running")
             ev = board.hang()
             return f"{kind[len('hang_'):]} ELF main loop hung at t_us={ev.t_us} (only its watchdog ends it)"
-        # rogue_host and byte_flood act on the cables (sim_bench.fault_plan.FaultPlan), so the lockstep HIL
+        # rogue_host and byte_flood act on the cables (sim_bench.bench._FaultPlan), so the lockstep HIL
         # rig takes them as the emulated rig does
         raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults, board resets, main-loop hangs, "
                          f"rogue_host and byte_flood only (sensor, encoder and watchdog faults act on the "

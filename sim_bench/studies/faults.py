@@ -45,8 +45,7 @@ from eeec import paths, protocol as P
 from eeec.runlog import RunLogError, read_log
 from sim_bench import fwlogic
 from sim_bench.avr import HARNESS, AvrBoard
-from sim_bench.bench import run_bench
-from sim_bench.bench_options import BenchOptions, Fault
+from sim_bench.bench import BenchOptions, Fault, run_bench
 from sim_bench.campaign import Task as CampaignTask, read_outcomes, run_tasks
 from sim_bench.campaign.stats import quantile
 from sim_bench.driven_blind import blind_after
