@@ -213,6 +213,9 @@ def load(path: Path = DEFINITION) -> Schema:
         for k in ("default", "min", "max"):
             if k not in v.extra:
                 raise DefinitionError(f"ConfigKey.{v.name}: missing {k}")
+        if v.extra.get("board") not in ("thalamus", "motor"):
+            raise DefinitionError(f"ConfigKey.{v.name}: board = {v.extra.get('board')!r}: expected \"thalamus\" or \"motor\" "
+                                  "(the board that takes the key)")
         if not v.extra["min"] <= v.extra["default"] <= v.extra["max"]:
             raise DefinitionError(f"ConfigKey.{v.name}: default {v.extra['default']} outside [{v.extra['min']}, {v.extra['max']}]")
 
@@ -991,13 +994,14 @@ def gen_py(s: Schema) -> str:
     w("    max: int")
     w("    unit: str")
     w("    doc: str")
+    w("    board: str  # the board that takes the key: \"thalamus\" or \"motor\" (the other answers unknown_key)")
     w("")
     w("")
     w("CONFIG_KEYS: dict[ConfigKey, ConfigKeyInfo] = {")
     for v in s.enums["ConfigKey"].values:
         x = v.extra
         w(f"    ConfigKey.{py_enum_member(v.name)}: ConfigKeyInfo(ConfigKey.{py_enum_member(v.name)}, {x['default']}, "
-          f"{x['min']}, {x['max']}, {x.get('unit', '')!r}, {v.doc!r}),")
+          f"{x['min']}, {x['max']}, {x.get('unit', '')!r}, {v.doc!r}, {x['board']!r}),")
     w("}")
     w("")
     for m in s.messages:

@@ -25,8 +25,8 @@
 namespace eeec {
 namespace proto {
 
-static const uint32_t SCHEMA_HASH = 0xD731400BUL;  ///< full hash of the definition (Identify)
-static const uint16_t SCHEMA_HASH16 = 0x400Bu;  ///< low 16 bits, in every frame header
+static const uint32_t SCHEMA_HASH = 0x26A51E95UL;  ///< full hash of the definition (Identify)
+static const uint16_t SCHEMA_HASH16 = 0x1E95u;  ///< low 16 bits, in every frame header
 static const uint8_t PROTOCOL_VERSION = 1;
 static const uint8_t HEADER_SIZE = 6;
 static const uint8_t MAX_PAYLOAD = 64;
@@ -315,7 +315,7 @@ inline const char* to_string(EnvelopeRule v) {
 }
 #endif
 
-/// Runtime-tunable settings. default/min/max are the firmware's accepted range; unit is documentation.
+/// Runtime-tunable settings. board: the one board that takes the key (the other answers unknown_key); default/min/max are the firmware's accepted range; unit is documentation.
 enum class ConfigKey : uint8_t {
     sonar_interval_ms = 1,  ///< time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next). Each sensor is read every 3 intervals: at most 38 ms, so the front is measured at least every 3 x 38 + 30 (the echo timeout at 5 m) = 144 ms, inside the motor board's front-stale bound (150 ms). Must leave room for the echo timeout of sonar_max_range_mm (its round trip + 1 ms; conflict otherwise)
     sonar_max_range_mm = 2,  ///< echoes that end beyond this (before the echo timeout, its round trip + 1 ms) are out_of_range; a pulse still high at the timeout is no_target. At least 2 m: the stopping distance at the 3 m/s speed cap (reaction 0.30 s: front revisit 144 ms + median delay 114 ms + link 5 ms + actuator 35 ms, i.e. 0.90 m; braking 9 / (2 x 7.85) = 0.57 m) plus 0.5 m margin. At most 5 m: the echo timeout (30 ms) must end before an HC-SR04's ~38 ms nothing-heard pulse, or that pulse would read as an echo at 6.5 m, and the front must be measured every 150 ms
@@ -1486,7 +1486,7 @@ inline const char* message_name(uint8_t msg_id) {
 
 struct Schema {
     enum : uint8_t { HEADER_SIZE = 6, MAX_PAYLOAD = 64 };
-    enum : uint16_t { HASH16 = 0x400Bu };
+    enum : uint16_t { HASH16 = 0x1E95u };
     static FrameError check(uint8_t id, const uint8_t* p, uint8_t len) { return check_payload(id, p, len); }
 };
 

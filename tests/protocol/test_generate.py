@@ -52,6 +52,8 @@ def test_schema_hash_ignores_docs_but_not_units(tmp_path, protocol_dir, generato
     (('id = 0x02\nname = "Heartbeat"', 'id = 0x01\nname = "Heartbeat"'), "duplicate"),
     (('type = "SonarStatus" },\n  { name = "left_status"', 'type = "SonarStatuz" },\n  { name = "left_status"'), "SonarStatuz"),
     (('level = 3, intensity_permille = 640 }', 'level = 7, intensity_permille = 640 }'), "level=7"),
+    (('name = "median_window",            value = 3, board = "thalamus"',
+      'name = "median_window",            value = 3, board = "thalamos"'), "ConfigKey.median_window: board = 'thalamos'"),
 ])
 def test_bad_definition_is_refused_with_the_place_named(tmp_path, edit, needle, protocol_dir, run_generator):
     PROTOCOL = protocol_dir

@@ -8,8 +8,8 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0xD731400B
-SCHEMA_HASH16 = 0x400B
+SCHEMA_HASH = 0x26A51E95
+SCHEMA_HASH16 = 0x1E95
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
@@ -112,7 +112,7 @@ class EnvelopeRule(enum.IntEnum):
 
 
 class ConfigKey(enum.IntEnum):
-    """Runtime-tunable settings. default/min/max are the firmware's accepted range; unit is documentation."""
+    """Runtime-tunable settings. board: the one board that takes the key (the other answers unknown_key); default/min/max are the firmware's accepted range; unit is documentation."""
 
     SONAR_INTERVAL_MS = 1  # time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next). Each sensor is read every 3 intervals: at most 38 ms, so the front is measured at least every 3 x 38 + 30 (the echo timeout at 5 m) = 144 ms, inside the motor board's front-stale bound (150 ms). Must leave room for the echo timeout of sonar_max_range_mm (its round trip + 1 ms; conflict otherwise)
     SONAR_MAX_RANGE_MM = 2  # echoes that end beyond this (before the echo timeout, its round trip + 1 ms) are out_of_range; a pulse still high at the timeout is no_target. At least 2 m: the stopping distance at the 3 m/s speed cap (reaction 0.30 s: front revisit 144 ms + median delay 114 ms + link 5 ms + actuator 35 ms, i.e. 0.90 m; braking 9 / (2 x 7.85) = 0.57 m) plus 0.5 m margin. At most 5 m: the echo timeout (30 ms) must end before an HC-SR04's ~38 ms nothing-heard pulse, or that pulse would read as an echo at 6.5 m, and the front must be measured every 150 ms
@@ -178,16 +178,17 @@ class ConfigKeyInfo:
     max: int
     unit: str
     doc: str
+    board: str  # the board that takes the key: "thalamus" or "motor" (the other answers unknown_key)
 
 
 CONFIG_KEYS: dict[ConfigKey, ConfigKeyInfo] = {
-    ConfigKey.SONAR_INTERVAL_MS: ConfigKeyInfo(ConfigKey.SONAR_INTERVAL_MS, 33, 20, 38, 'ms', "time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next). Each sensor is read every 3 intervals: at most 38 ms, so the front is measured at least every 3 x 38 + 30 (the echo timeout at 5 m) = 144 ms, inside the motor board's front-stale bound (150 ms). Must leave room for the echo timeout of sonar_max_range_mm (its round trip + 1 ms; conflict otherwise)"),
-    ConfigKey.SONAR_MAX_RANGE_MM: ConfigKeyInfo(ConfigKey.SONAR_MAX_RANGE_MM, 5000, 2000, 5000, 'mm', "echoes that end beyond this (before the echo timeout, its round trip + 1 ms) are out_of_range; a pulse still high at the timeout is no_target. At least 2 m: the stopping distance at the 3 m/s speed cap (reaction 0.30 s: front revisit 144 ms + median delay 114 ms + link 5 ms + actuator 35 ms, i.e. 0.90 m; braking 9 / (2 x 7.85) = 0.57 m) plus 0.5 m margin. At most 5 m: the echo timeout (30 ms) must end before an HC-SR04's ~38 ms nothing-heard pulse, or that pulse would read as an echo at 6.5 m, and the front must be measured every 150 ms"),
-    ConfigKey.MEDIAN_WINDOW: ConfigKeyInfo(ConfigKey.MEDIAN_WINDOW, 3, 1, 3, 'samples', "length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading, 3 x sonar_interval_ms, of delay: at most 114 ms, inside the stopping budget of sonar_max_range_mm's minimum; longer windows delay a nearing object beyond it). A ping that heard nothing (no_echo, no_target, timeout) is never filtered into a distance"),
-    ConfigKey.RAMP_UP_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_UP_PERMILLE_PER_S, 500, 1, 10000, 'permille/s', 'largest throttle increase rate'),
-    ConfigKey.RAMP_DOWN_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_DOWN_PERMILLE_PER_S, 2000, 2000, 20000, 'permille/s', 'largest throttle decrease rate (brake and emergency_stop do not wait for it): at least 2000, full throttle to 0 within 0.5 s'),
-    ConfigKey.COMMAND_TIMEOUT_MS: ConfigKeyInfo(ConfigKey.COMMAND_TIMEOUT_MS, 250, 50, 250, 'ms', 'failsafe after this long without a valid MotorCommand: at most 250 ms (0.75 m at the 3 m/s speed cap)'),
-    ConfigKey.STATUS_INTERVAL_MS: ConfigKeyInfo(ConfigKey.STATUS_INTERVAL_MS, 50, 10, 100, 'ms', "period of MotorStatus / Heartbeat-driven reports: at most 100 ms, so that the host's odometer window (ego_window_s, 0.25 s) holds at least two and its motor_status_loss_s (0.3 s) three (at 150 ms and more the bench measured the host's speed stuck at 0 while the car drove into a pedestrian), and the thalamus hears five within its settings lock's silence bound (EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms)"),
+    ConfigKey.SONAR_INTERVAL_MS: ConfigKeyInfo(ConfigKey.SONAR_INTERVAL_MS, 33, 20, 38, 'ms', "time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next). Each sensor is read every 3 intervals: at most 38 ms, so the front is measured at least every 3 x 38 + 30 (the echo timeout at 5 m) = 144 ms, inside the motor board's front-stale bound (150 ms). Must leave room for the echo timeout of sonar_max_range_mm (its round trip + 1 ms; conflict otherwise)", 'thalamus'),
+    ConfigKey.SONAR_MAX_RANGE_MM: ConfigKeyInfo(ConfigKey.SONAR_MAX_RANGE_MM, 5000, 2000, 5000, 'mm', "echoes that end beyond this (before the echo timeout, its round trip + 1 ms) are out_of_range; a pulse still high at the timeout is no_target. At least 2 m: the stopping distance at the 3 m/s speed cap (reaction 0.30 s: front revisit 144 ms + median delay 114 ms + link 5 ms + actuator 35 ms, i.e. 0.90 m; braking 9 / (2 x 7.85) = 0.57 m) plus 0.5 m margin. At most 5 m: the echo timeout (30 ms) must end before an HC-SR04's ~38 ms nothing-heard pulse, or that pulse would read as an echo at 6.5 m, and the front must be measured every 150 ms", 'thalamus'),
+    ConfigKey.MEDIAN_WINDOW: ConfigKeyInfo(ConfigKey.MEDIAN_WINDOW, 3, 1, 3, 'samples', "length of the per-sensor median filter (1 = off; 3 rejects single-ping spikes for one extra reading, 3 x sonar_interval_ms, of delay: at most 114 ms, inside the stopping budget of sonar_max_range_mm's minimum; longer windows delay a nearing object beyond it). A ping that heard nothing (no_echo, no_target, timeout) is never filtered into a distance", 'thalamus'),
+    ConfigKey.RAMP_UP_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_UP_PERMILLE_PER_S, 500, 1, 10000, 'permille/s', 'largest throttle increase rate', 'motor'),
+    ConfigKey.RAMP_DOWN_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_DOWN_PERMILLE_PER_S, 2000, 2000, 20000, 'permille/s', 'largest throttle decrease rate (brake and emergency_stop do not wait for it): at least 2000, full throttle to 0 within 0.5 s', 'motor'),
+    ConfigKey.COMMAND_TIMEOUT_MS: ConfigKeyInfo(ConfigKey.COMMAND_TIMEOUT_MS, 250, 50, 250, 'ms', 'failsafe after this long without a valid MotorCommand: at most 250 ms (0.75 m at the 3 m/s speed cap)', 'motor'),
+    ConfigKey.STATUS_INTERVAL_MS: ConfigKeyInfo(ConfigKey.STATUS_INTERVAL_MS, 50, 10, 100, 'ms', "period of MotorStatus / Heartbeat-driven reports: at most 100 ms, so that the host's odometer window (ego_window_s, 0.25 s) holds at least two and its motor_status_loss_s (0.3 s) three (at 150 ms and more the bench measured the host's speed stuck at 0 while the car drove into a pedestrian), and the thalamus hears five within its settings lock's silence bound (EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms)", 'motor'),
 }
 
 
