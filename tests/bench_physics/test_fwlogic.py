@@ -30,6 +30,16 @@ def test_board_config_keys_are_protocol_keys_with_its_ranges(board):
         assert (spec.key, spec.min, spec.max, spec.default) == (info.key, info.min, info.max, info.default)
 
 
+def test_each_config_key_is_taken_by_the_board_messages_toml_names():
+    # protocol/messages.toml states the owner (the daemon's config checks [boards.*] with it);
+    # the firmware keeps its own key list per board: they must agree, key for key
+    names = {"thalamus": fwlogic.BOARD_THALAMUS, "motor": fwlogic.BOARD_MOTOR}
+    firmware = {role: set(fwlogic.config_keys(board)) for role, board in names.items()}
+    stated = {role: {k.name.lower() for k, info in P.CONFIG_KEYS.items() if info.board == role} for role in names}
+    assert firmware == stated
+    assert set().union(*stated.values()) == {k.name.lower() for k in P.CONFIG_KEYS}
+
+
 def test_the_sonar_model_pings_at_the_firmware_interval():
     spec = fwlogic.config_keys(fwlogic.BOARD_THALAMUS)["sonar_interval_ms"]
     assert SonarParams().interval_s == pytest.approx(spec.default / 1000.0)

@@ -68,6 +68,20 @@ def test_board_settings_are_checked_against_the_protocol(tmp_path):
         load_config(write(tmp_path, "[boards.motor]\nturbo = 1\n"))
 
 
+def test_each_board_takes_the_keys_messages_toml_gives_it(tmp_path):
+    # the owner of every key comes from protocol/messages.toml (ConfigKeyInfo.board)
+    from eeec.protocol import CONFIG_KEYS
+
+    for key, info in CONFIG_KEYS.items():
+        name = key.name.lower()
+        cfg = load_config(write(tmp_path, f"[boards.{info.board}]\n{name} = {info.default}\n"))
+        assert getattr(cfg.boards, info.board) == ((name, info.default),)
+        other = "motor" if info.board == "thalamus" else "thalamus"
+        with pytest.raises(ConfigError, match=rf"\[boards.{other}\] {name} = {info.default}: not a {other} board "
+                                              rf"setting \(the {info.board} board takes it\)"):
+            load_config(write(tmp_path, f"[boards.{other}]\n{name} = {info.default}\n"))
+
+
 # ---------------------------------------------------------------- settings cannot make it unsafe (issue 21)
 @pytest.mark.parametrize("data, words", [
     ({"timeouts": {"sonar_loss_s": 0.31}}, ["sonar_loss_s", "0.31", "[0.02, 0.3]"]),

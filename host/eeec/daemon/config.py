@@ -318,9 +318,6 @@ def _check_v2v(v: V2VCfg) -> None:
 def _boards(table: Any) -> BoardSettings:
     if not isinstance(table, dict):
         raise ConfigError(f"boards = {table!r}: expected tables [boards.thalamus] / [boards.motor]")
-    # which board takes which key: the protocol documents it per key; the firmware
-    # answers unknown_key for the other board's keys, so the split is by name here
-    motor_keys = {"ramp_up_permille_per_s", "ramp_down_permille_per_s", "command_timeout_ms", "status_interval_ms"}
     out: dict[str, tuple[tuple[str, int], ...]] = {}
     for role, settings in table.items():
         if role not in ("thalamus", "motor"):
@@ -335,8 +332,10 @@ def _boards(table: Any) -> BoardSettings:
             except KeyError:
                 known = ", ".join(k.name.lower() for k in CONFIG_KEYS)
                 raise ConfigError(f"{where}: unknown setting (known: {known})") from None
-            if (key in motor_keys) != (role == "motor"):
-                raise ConfigError(f"{where}: not a {role} board setting")
+            # the board that takes each key is stated in protocol/messages.toml (the other
+            # board answers unknown_key)
+            if info.board != role:
+                raise ConfigError(f"{where}: not a {role} board setting (the {info.board} board takes it)")
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f"{where}: expected an integer ({info.unit})")
             if not info.min <= value <= info.max:
