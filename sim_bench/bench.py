@@ -42,6 +42,7 @@ from typing import Any, Callable, ClassVar, Protocol
 
 from eeec import paths
 from eeec.daemon.supervisor import IdentityMismatch
+from sim_bench import fault_kinds
 from sim_bench.fault_kinds import FAULT_KINDS
 from sim_bench.rig import BenchError, MotorPins
 from sim_bench.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
@@ -129,17 +130,12 @@ class Fault:
     KINDS: ClassVar[tuple[str, ...]] = FAULT_KINDS
 
     def __post_init__(self) -> None:
-        if self.kind not in self.KINDS:
-            raise ValueError(f"fault kind {self.kind!r}: must be one of {', '.join(self.KINDS)}")
-        if self.kind == "misconfig":
-            case(self.value)       # a clear error for an index that is not a case
-        if self.kind == "sonar_deaf" and self.value not in (0.0, 1.0):
-            raise ValueError(f"sonar_deaf={self.value:g}: VALUE must be 1 (deaf from power-on) or 0 (from S on)")
+        fault_kinds.kind(self.kind).check(self.value)
 
     @property
     def at_power_on(self) -> bool:
         """Injected before the boards boot (not at scenario time `at_s`)."""
-        return self.kind == "sonar_deaf" and self.value == 1.0
+        return fault_kinds.kind(self.kind).at_power_on(self.value)
 
 
 @dataclass
@@ -478,49 +474,75 @@ class EmulatedRig:
         with self._lock:
             self.thalamus.disconnect()
 
+    # the board-level injections of sim_bench.fault_kinds this rig does, and the follow-ups
+    # (fault_kinds.FaultKind.follow_up) it takes through fault()
+    FAULT_INJECTIONS: ClassVar[tuple[str, ...]] = ("reset", "watchdog_reset", "close_motor", "hang", "sonar",
+                                                   "encoder_lost")
+    FAULT_FOLLOW_UPS: ClassVar[tuple[str, ...]] = ("reopen_motor", "reenumerate_thalamus")
+
     def fault(self, kind: str, value: float, now: float) -> str:
+        with self._lock:
+            if kind in self.FAULT_FOLLOW_UPS:
+                return getattr(self, "_" + kind)()
+            row = fault_kinds.KINDS.get(kind)
+            if row is not None and row.injection in self.FAULT_INJECTIONS:
+                return getattr(self, "_fault_" + row.injection)(row, value, now)
+        raise BenchError(f"fault {kind!r}: not something the emulated rig can do")
+
+    def _board(self, row: fault_kinds.FaultKind) -> Any:
+        return self.thalamus if row.board == "thalamus" else self.motor
+
+    def _reboot(self, row: fault_kinds.FaultKind, cause: P.ResetCause) -> str:
+        board = self._board(row)
+        board.reboot(cause)
+        return f"{board.role.name.lower()} board reset ({cause.name.lower()})"
+
+    def _fault_reset(self, row: fault_kinds.FaultKind, value: float, now: float) -> str:
+        return self._reboot(row, P.ResetCause.EXTERNAL)
+
+    def _fault_watchdog_reset(self, row: fault_kinds.FaultKind, value: float, now: float) -> str:
+        return self._reboot(row, P.ResetCause.WATCHDOG)
+
+    def _fault_close_motor(self, row: fault_kinds.FaultKind, value: float, now: float) -> str:
+        self.motor.disconnect()
+        return "the motor board's port was closed"
+
+    def _reopen_motor(self) -> str:
+        self.motor.reconnect(reboot=True)
+        return "the motor board is back (board rebooted)"
+
+    def _reenumerate_thalamus(self) -> str:
+        port = self.thalamus.port
+        if not hasattr(port, "next_name"):
+            raise BenchError("reenumerate_thalamus needs the virtual cables (the lockstep bench)")
+        port.next_name = f"{self.thalamus.path}-reenumerated"
+        self.thalamus.reconnect(reboot=True)
+        return f"the thalamus is back as {self.thalamus.port.cables.names['thalamus']}"
+
+    def _fault_hang(self, row: fault_kinds.FaultKind, value: float, now: float) -> str:
+        role = row.board
+        period = watchdog_period_s(role)
+        self.hung_until[role] = now + period
+        return (f"the {role} board's main loop hangs; its watchdog resets it after {period * 1000:.0f} ms "
+                f"(pins hold meanwhile)")
+
+    def _fault_sonar(self, row: fault_kinds.FaultKind, value: float, now: float) -> str:
         import numpy as np
 
-        with self._lock:
-            if kind in ("reset_thalamus", "reset_motor", "watchdog_thalamus", "watchdog_motor"):
-                board = self.thalamus if kind.endswith("thalamus") else self.motor
-                cause = P.ResetCause.WATCHDOG if kind.startswith("watchdog") else P.ResetCause.EXTERNAL
-                board.reboot(cause)
-                return f"{board.role.name.lower()} board reset ({cause.name.lower()})"
-            if kind == "close_motor":
-                self.motor.disconnect()
-                return "the motor board's port was closed"
-            if kind == "reopen_motor":
-                self.motor.reconnect(reboot=True)
-                return "the motor board is back (board rebooted)"
-            if kind == "reenumerate_thalamus":
-                port = self.thalamus.port
-                if not hasattr(port, "next_name"):
-                    raise BenchError("reenumerate_thalamus needs the virtual cables (the lockstep bench)")
-                port.next_name = f"{self.thalamus.path}-reenumerated"
-                self.thalamus.reconnect(reboot=True)
-                return f"the thalamus is back as {self.thalamus.port.cables.names['thalamus']}"
-            if kind in ("hang_motor", "hang_thalamus"):
-                role = kind[len("hang_"):]
-                period = watchdog_period_s(role)
-                self.hung_until[role] = now + period
-                return (f"the {role} board's main loop hangs; its watchdog resets it after {period * 1000:.0f} ms "
-                        f"(pins hold meanwhile)")
-            if kind.startswith("sonar_"):
-                rng = np.random.default_rng(np.random.SeedSequence(self._seed, spawn_key=(13,)))
-                max_m = self.thalamus.logic.config_get("sonar_max_range_mm") / 1000.0
-                name = kind[len("sonar_"):]
-                held = self.thalamus.last_model[0] if name == "frozen" else None
-                self.thalamus.sense_fault = SonarFault(name, 0, value if name in ("ghost", "crosstalk") else 0.0,
-                                                       max_m, rng, held=held)
-                if name == "frozen" and held is not None:
-                    what = f"{held.distance_m:.3f} m" if held.distance_m is not None else held.status.name.lower()
-                    return f"front sonar: frozen at its last reading ({what})"
-                return f"front sonar: {name}" + (f" ({value:.0%} of pings)" if name in ("ghost", "crosstalk") else "")
-            if kind == "encoder_lost":
-                self.encoder_lost = True
-                return "the wheel encoder went silent"
-        raise BenchError(f"fault {kind!r}: not something the emulated rig can do")
+        rng = np.random.default_rng(np.random.SeedSequence(self._seed, spawn_key=(13,)))
+        max_m = self.thalamus.logic.config_get("sonar_max_range_mm") / 1000.0
+        name = row.name[len("sonar_"):]
+        share = row.unit == "share"              # ghost, crosstalk: VALUE is the share of pings
+        held = self.thalamus.last_model[0] if name == "frozen" else None
+        self.thalamus.sense_fault = SonarFault(name, 0, value if share else 0.0, max_m, rng, held=held)
+        if name == "frozen" and held is not None:
+            what = f"{held.distance_m:.3f} m" if held.distance_m is not None else held.status.name.lower()
+            return f"front sonar: frozen at its last reading ({what})"
+        return f"front sonar: {name}" + (f" ({value:.0%} of pings)" if share else "")
+
+    def _fault_encoder_lost(self, row: fault_kinds.FaultKind, value: float, now: float) -> str:
+        self.encoder_lost = True
+        return "the wheel encoder went silent"
 
     def reopen_thalamus(self) -> None:
         with self._lock:
@@ -809,7 +831,7 @@ class _FaultPlan:
                 break        # not yet: the vehicle is braked right now
             f = self.pending.pop(0)
             self.injected.append((f.kind, st))
-            if f.kind in ("rogue_host", "byte_flood"):
+            if fault_kinds.kind(f.kind).injection in STREAM_INJECTIONS:
                 self._stream(f)
                 continue
             follow = _inject(f, self.rig, self.daemon, self.event, self.cables, self.clock)
@@ -835,7 +857,7 @@ class _FaultPlan:
             raise BenchError(f"fault {f.kind}: needs the virtual cables (the lockstep bench)")
         now = self.clock()
         until = now + f.value if f.value > 0 else None
-        if f.kind == "rogue_host":
+        if fault_kinds.kind(f.kind).injection == "rogue_host":
             last = self.commands._seq if self.commands is not None else None
             self.daemon.kill()       # the host's process is the rogue now: the daemon sends nothing more
             rogue = _RogueHost(self.cables, 0 if last is None else last + 1, until)
@@ -903,7 +925,7 @@ def _with_misconfig(opts: BenchOptions, out: pathlib.Path) -> BenchOptions:
     sim_bench.misconfig over the run's own config): written next to the run's files."""
     import dataclasses
 
-    mis = [f for f in opts.faults if f.kind == "misconfig"]
+    mis = [f for f in opts.faults if fault_kinds.kind(f.kind).injection == "daemon_config"]
     if not mis:
         return opts
     if len(mis) > 1:
@@ -1123,46 +1145,66 @@ def _finish(opts: BenchOptions, sc: Scenario, seed: int, out: pathlib.Path, log_
 
 def _inject(f: Fault, rig: Rig, daemon: Any, event: Callable[..., None], cables: Any = None,
             clock: Callable[[], float] = time.monotonic) -> str | None:
-    """Injects `f`; returns the follow-up action due `f.value` s later, if any."""
-    kind = f.kind
-    if kind == "close_thalamus":
-        rig.close_thalamus()
-        event("close_thalamus", "the thalamus port was closed")
-        return "reopen_thalamus" if f.value > 0 else None
-    if kind == "sigkill_daemon":
-        daemon.kill()
-        event("sigkill_daemon", "daemon killed" + (f" (pid {daemon.proc.pid})" if hasattr(daemon, "proc") else ""))
-        return None
-    if kind == "sigstop_daemon":
-        daemon.pause(f.value)
-        event("sigstop_daemon", f"daemon stopped for {f.value:g} s")
-        return None
-    if kind == "corrupt":
-        rig.set_corruption(f.value)
-        event("corrupt", f"bit flips in {f.value:.2%} of the bytes, both ways")
-        return None
-    if kind in ("burst_loss", "duplicate", "reorder", "garbage"):
-        if cables is None:
-            raise BenchError(f"fault {kind}: needs the virtual cables (the lockstep bench)")
-        if kind == "burst_loss":
-            cables.lose(clock() + f.value)
-            event(kind, f"every byte lost for {f.value:g} s, both links, both ways")
-        else:
-            cables.set_fault(kind, f.value)
-            event(kind, f"{kind}: {f.value:.1%}, both links, both ways")
-        return None
-    if kind == "close_motor":
-        event(kind, rig.fault(kind, f.value, clock()))
-        return "reopen_motor" if f.value > 0 else None
-    if kind == "reenumerate_thalamus":
-        rig.close_thalamus()
-        event(kind, "the thalamus's cable was pulled")
-        return "reenumerate_thalamus" if f.value > 0 else None
-    if kind == "misconfig":
-        event(kind, f"case {int(f.value)}: {case(f.value).name}, in force since the start")
-        return None
-    event(kind, rig.fault(kind, f.value, clock()))
-    return None
+    """Injects `f` as its row of `sim_bench.fault_kinds` says; returns the follow-up action due
+    `f.value` s later, if any. The plan's own injections are here, the boards' are the rig's."""
+    row = fault_kinds.kind(f.kind)
+    if row.needs_cables and cables is None:
+        raise BenchError(f"fault {row.name}: needs the virtual cables (the lockstep bench)")
+    plan = _PLAN_INJECTIONS.get(row.injection)
+    if plan is not None:
+        plan(row, f.value, rig, daemon, event, cables, clock)
+    else:
+        event(row.name, rig.fault(row.name, f.value, clock()))
+    return row.follow_up if row.follow_up and f.value > 0 else None
+
+
+def _close_thalamus(row, value, rig, daemon, event, cables, clock) -> None:
+    rig.close_thalamus()
+    event(row.name, "the thalamus port was closed")
+
+
+def _pull_thalamus_cable(row, value, rig, daemon, event, cables, clock) -> None:
+    rig.close_thalamus()
+    event(row.name, "the thalamus's cable was pulled")
+
+
+def _kill_daemon(row, value, rig, daemon, event, cables, clock) -> None:
+    daemon.kill()
+    event(row.name, "daemon killed" + (f" (pid {daemon.proc.pid})" if hasattr(daemon, "proc") else ""))
+
+
+def _pause_daemon(row, value, rig, daemon, event, cables, clock) -> None:
+    daemon.pause(value)
+    event(row.name, f"daemon stopped for {value:g} s")
+
+
+def _corrupt_lines(row, value, rig, daemon, event, cables, clock) -> None:
+    rig.set_corruption(value)
+    event(row.name, f"bit flips in {value:.2%} of the bytes, both ways")
+
+
+def _lose_bytes(row, value, rig, daemon, event, cables, clock) -> None:
+    cables.lose(clock() + value)
+    event(row.name, f"every byte lost for {value:g} s, both links, both ways")
+
+
+def _frame_fault(row, value, rig, daemon, event, cables, clock) -> None:
+    cables.set_fault(row.name, value)
+    event(row.name, f"{row.name}: {value:.1%}, both links, both ways")
+
+
+def _daemon_config(row, value, rig, daemon, event, cables, clock) -> None:
+    # in force since the start (_with_misconfig); the event only marks it
+    event(row.name, f"case {int(value)}: {case(value).name}, in force since the start")
+
+
+# fault_kinds.PLAN_INJECTIONS -> how; rogue_host and byte_flood are per-step streams (_FaultPlan._stream)
+_PLAN_INJECTIONS: dict[str, Callable[..., None]] = {
+    "close_thalamus": _close_thalamus, "pull_thalamus_cable": _pull_thalamus_cable, "kill_daemon": _kill_daemon,
+    "pause_daemon": _pause_daemon, "corrupt_lines": _corrupt_lines, "lose_bytes": _lose_bytes,
+    "frame_fault": _frame_fault, "daemon_config": _daemon_config,
+}
+STREAM_INJECTIONS = ("rogue_host", "byte_flood")
 
 
 class _RogueHost:

@@ -27,10 +27,10 @@ import select
 import tempfile
 import threading
 import tty
-from typing import Any
+from typing import Any, ClassVar
 
 from eeec import paths, protocol as P
-from sim_bench import fwlogic
+from sim_bench import fault_kinds, fwlogic
 from sim_bench.avr import SENSORS, AvrBoard
 from sim_bench.rig import BenchError, MotorPins
 from sim_bench.sonar import SonarStatus
@@ -112,25 +112,26 @@ class _HilBoards:
                 except OSError:
                     pass
 
+    # the board-level injections of sim_bench.fault_kinds a rig of real ELFs does besides the
+    # plan's (the lines, the daemon, the cables: rogue_host and byte_flood act on the cables, so
+    # the lockstep HIL rig takes them as the emulated rig does); no follow-ups
+    FAULT_INJECTIONS: ClassVar[tuple[str, ...]] = ("reset", "hang")
+    FAULT_FOLLOW_UPS: ClassVar[tuple[str, ...]] = ()
+
     def fault(self, kind: str, value: float, now: float) -> str:
-        """The faults a rig of real ELFs can take besides the line's: a reset pin pulse."""
-        if kind in ("reset_thalamus", "reset_motor"):
-            board = self.motor if kind == "reset_motor" else self.thalamus
+        row = fault_kinds.KINDS.get(kind)
+        if row is not None and row.injection in self.FAULT_INJECTIONS:
+            board = self.motor if row.board == "motor" else self.thalamus
             if board is None:
                 raise BenchError(f"fault {kind}: the thalamus ELF is not running")
-            board.reset()
-            return f"{kind[len('reset_'):]} ELF reset (reset pin)"
-        if kind in ("hang_thalamus", "hang_motor"):
-            board = self.motor if kind == "hang_motor" else self.thalamus
-            if board is None:
-                raise BenchError(f"fault {kind}: the thalamus ELF is not running")
+            if row.injection == "reset":
+                board.reset()
+                return f"{row.board} ELF reset (reset pin)"
             ev = board.hang()
-            return f"{kind[len('hang_'):]} ELF main loop hung at t_us={ev.t_us} (only its watchdog ends it)"
-        # rogue_host and byte_flood act on the cables (sim_bench.bench._FaultPlan), so the lockstep HIL
-        # rig takes them as the emulated rig does
-        raise BenchError(f"fault {kind!r}: the HIL rigs take the line faults, board resets, main-loop hangs, "
-                         f"rogue_host and byte_flood only (sensor, encoder and watchdog faults act on the "
-                         f"emulated boards)")
+            return f"{row.board} ELF main loop hung at t_us={ev.t_us} (only its watchdog ends it)"
+        takes = ", ".join(k.name for k in fault_kinds.TABLE if "hil" in k.rigs)
+        raise BenchError(f"fault {kind!r}: the HIL rigs take {takes} only (sensor, encoder and watchdog faults "
+                         f"act on the emulated boards)")
 
     def command_timeout_s(self) -> float:
         # the ELF's setting is not visible from the pins; the protocol's documented default

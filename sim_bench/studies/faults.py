@@ -43,7 +43,7 @@ import numpy as np
 
 from eeec import paths, protocol as P
 from eeec.runlog import RunLogError, read_log
-from sim_bench import fwlogic
+from sim_bench import fault_kinds, fwlogic
 from sim_bench.avr import HARNESS, AvrBoard
 from sim_bench.bench import BenchOptions, Fault, run_bench
 from sim_bench.campaign import Task as CampaignTask, read_outcomes, run_tasks
@@ -51,7 +51,7 @@ from sim_bench.campaign.stats import quantile
 from sim_bench.driven_blind import blind_after
 from sim_bench.fault_kinds import FAULTS
 from sim_bench.hil import DEFAULT_ELVES
-from sim_bench.misconfig import case, cases
+from sim_bench.misconfig import cases
 from sim_bench.scenario import load_scenario
 
 FAULT_WINDOW_S = (1.0, 4.0)     # the fault comes at a seeded time in this window (scenario time)
@@ -74,17 +74,9 @@ class FaultSpec:
 
     @property
     def label(self) -> str:
-        v = self.value
-        if self.kind in ("corrupt", "duplicate", "reorder", "garbage", "sonar_ghost", "sonar_crosstalk"):
-            return f"{self.kind} {v * 100:g} %"
-        if self.kind in ("burst_loss", "sigstop_daemon", "close_thalamus", "close_motor", "reenumerate_thalamus",
-                         "byte_flood") or (self.kind == "rogue_host" and v > 0):
-            return f"{self.kind} {v:g} s"
-        if self.kind == "sonar_deaf":
-            return "sonar_deaf from power-on" if v == 1.0 else "sonar_deaf mid-run"
-        if self.kind == "misconfig":
-            return f"misconfig {case(v).name}"
-        return self.kind
+        if self.kind == "none":          # CLEAN: the runs without a fault
+            return self.kind
+        return fault_kinds.kind(self.kind).label(self.value)
 
 
 CAMPAIGN: tuple[FaultSpec, ...] = (
@@ -153,8 +145,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "no_envelope": {},
 }
 NO_ENVELOPE = "no_envelope"
-HIL_SPECS = ("corrupt", "garbage", "burst_loss", "reset_motor", "reset_thalamus", "sigkill_daemon", "rogue_host",
-             "byte_flood")
+HIL_SPECS = fault_kinds.HIL_KINDS     # the kinds the "hil" variant runs (fault_kinds.FaultKind.in_hil_campaign)
 HIL_SCENARIOS = ("stationary_hazard_10m", "leader_aggressive")
 
 
