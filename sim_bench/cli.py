@@ -39,6 +39,7 @@ import os
 import sys
 import time
 
+from eeec.argtypes import number
 from eeec.controller_registry import ControllerError, controller_arg, controller_help, make_controller
 from eeec.mcap_log import McapUnavailable, check_available
 from eeec.paths import runs_dir
@@ -70,16 +71,6 @@ def _fault(text: str):
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"--fault {text!r}: {exc} (form KIND@SECONDS[=VALUE], kinds: "
                                          f"{', '.join(FAULT_KINDS)})") from None
-
-
-def _duration(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--duration {text!r}: must be a number of seconds") from None
-    if not v > 0 or v != v or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"--duration {text!r}: must be > 0 s")
-    return v
 
 
 def _conflicts(args: argparse.Namespace) -> str | None:
@@ -302,7 +293,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, help="scenario seed (default: the file's)")
     p.add_argument("--seeds", metavar="A-B[,C...]", help="sweep these seeds (e.g. 1-1000): one CSV row each")
     add_executor_arguments(p, jobs_help="worker processes of a sweep (default 1)")
-    p.add_argument("--duration", type=_duration, metavar="S", help="scenario seconds (default: the file's)")
+    p.add_argument("--duration", type=number("--duration", 0.0, lo_open=True), metavar="S", help="scenario seconds (default: the file's)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--out", metavar="PATH", help="output directory (log, truth, summary.json, plots); "
                                                  "for a sweep, the CSV file")

@@ -17,50 +17,31 @@ from dataclasses import dataclass
 from typing import Iterator
 
 from eeec.amygdala import EEECAgent
+from eeec.argtypes import number
 from eeec.controller_registry import ControllerError, controller_arg, controller_help, is_eeec, make_controller
 
 from .controller import Percept
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
-    return value
-
-
-def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a number >= 0")
-    return value
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "approach", help="run EEEC_Agent approaching a stationary hazard",
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--speed", type=_non_negative, default=2.0, help="initial speed, m/s (default 2)")
-    p.add_argument("--from", dest="start", metavar="METRES", type=_positive, default=12.0,
+    p.add_argument("--speed", type=number("--speed", 0.0), default=2.0, help="initial speed, m/s (default 2)")
+    p.add_argument("--from", dest="start", metavar="METRES", type=number("--from", 0.0, lo_open=True), default=12.0,
                    help="initial gap to the hazard, m (default 12)")
     p.add_argument("--controller", default="eeec", type=controller_arg, metavar="NAME[:FILE]", help=controller_help())
     p.add_argument("--config", metavar="PATH", help="amygdala config TOML (default: shipped defaults)")
     p.add_argument("--model", metavar="PATH", help="fuzzy model TOML (default: shipped model)")
     p.add_argument("--backend", choices=("fast", "skfuzzy"), default="fast", help="fuzzy backend (default fast)")
-    p.add_argument("--hz", type=_positive, default=30.0, help="control tick rate, Hz (default 30)")
-    p.add_argument("--brake-decel", type=_positive, default=3.0,
+    p.add_argument("--hz", type=number("--hz", 0.0, lo_open=True), default=30.0, help="control tick rate, Hz (default 30)")
+    p.add_argument("--brake-decel", type=number("--brake-decel", 0.0, lo_open=True), default=3.0,
                    help="deceleration of the simulated brake, m/s^2 (default 3)")
-    p.add_argument("--lag", type=_non_negative, default=0.5,
+    p.add_argument("--lag", type=number("--lag", 0.0), default=0.5,
                    help="time constant of the drive's response to an acceleration command, s (default 0.5; 0 = instant)")
-    p.add_argument("--every", type=_non_negative, default=0.25,
+    p.add_argument("--every", type=number("--every", 0.0), default=0.25,
                    help="print a row every this many seconds, plus at each level/rule change (default 0.25; 0 = every tick)")
-    p.add_argument("--max-time", type=_positive, default=60.0, help="give up after this many seconds (default 60)")
+    p.add_argument("--max-time", type=number("--max-time", 0.0, lo_open=True), default=60.0, help="give up after this many seconds (default 60)")
     p.set_defaults(func=run)
     return p
 

@@ -7,20 +7,14 @@ from __future__ import annotations
 
 import argparse
 
+from eeec.argtypes import whole_number
+
 from .executors import parse_dask
 from .journal import CampaignError
 
 
 def jobs_type(flag: str = "--jobs"):
-    def parse(text: str) -> int:
-        try:
-            n = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} {text!r}: must be a whole number >= 1") from None
-        if n < 1:
-            raise argparse.ArgumentTypeError(f"{flag} {n}: must be >= 1 (the worker processes)")
-        return n
-    return parse
+    return whole_number(flag, 1, "the worker processes")
 
 
 def dask_type(text: str) -> str:

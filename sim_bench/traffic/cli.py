@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from eeec.argtypes import whole_number
+from eeec.argtypes import number, whole_number
 from sim_bench import commands
 from sim_bench.campaign import CampaignError
 
@@ -33,35 +33,20 @@ from .sumo_backend import SumoFailed, SumoMissing
 DEFAULT_SCENARIO = "ring"
 
 
-def _number(flag: str, lo: float, hi: float | None = None, lo_open: bool = False):
-    """argparse type: a number in [lo, hi] (or (lo, ...) when lo_open); the error names the flag."""
-    rng = f"{'>' if lo_open else '>='} {lo:g}" if hi is None else f"in [{lo:g}, {hi:g}]"
-
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} {text!r}: must be a number {rng}") from None
-        if not (v > lo if lo_open else v >= lo) or (hi is not None and v > hi):
-            raise argparse.ArgumentTypeError(f"{flag} {v:g}: must be {rng}")
-        return v
-    return parse
-
-
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("sumo", help=commands.SUMO.help,
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scenario", nargs="?", help=f"scenario name or TOML file (default: {DEFAULT_SCENARIO})")
     p.add_argument("--controller", default="eeec", metavar="NAME",
                    help=f"what drives the controlled vehicles: {', '.join(controller_names())} (default eeec)")
-    p.add_argument("--penetration", type=_number("--penetration", 0.0, 1.0), metavar="P",
+    p.add_argument("--penetration", type=number("--penetration", 0.0, 1.0), metavar="P",
                    help="share of the vehicles that are ours, 0-1 (default: 0.5 where the scenario sweeps it)")
     p.add_argument("--seed", type=whole_number("--seed", 0), default=1)
-    p.add_argument("--duration", type=_number("--duration", 0.0, lo_open=True), metavar="S", help="seconds (default: the scenario's)")
+    p.add_argument("--duration", type=number("--duration", 0.0, lo_open=True), metavar="S", help="seconds (default: the scenario's)")
     p.add_argument("--v2v", action=argparse.BooleanOptionalAction, default=None,
                    help="fear expression between EEEC vehicles (default: the scenario's [v2v] enabled, off)")
-    p.add_argument("--v2v-latency", type=_number("--v2v-latency", 0.0, lo_open=True), metavar="S")
-    p.add_argument("--v2v-loss", type=_number("--v2v-loss", 0.0, 1.0), metavar="P")
+    p.add_argument("--v2v-latency", type=number("--v2v-latency", 0.0, lo_open=True), metavar="S")
+    p.add_argument("--v2v-loss", type=number("--v2v-loss", 0.0, 1.0), metavar="P")
     p.add_argument("--backend", choices=("auto", "libsumo", "traci"), default="auto",
                    help="libsumo in-process (fast) or TraCI to a SUMO process (default auto: libsumo if installed)")
     p.add_argument("--gui", action="store_true", help="watch it in sumo-gui (needs a display; uses TraCI)")
