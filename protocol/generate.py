@@ -148,9 +148,14 @@ class Schema:
         return self.max_frame + self.max_frame // 254 + 1 + 2
 
 
+# not part of the hash: the text, the examples and which board takes a ConfigKey (a board that
+# does not take a key answers unknown_key, a status the wire carries: no frame's layout changes)
+_NOT_HASHED = ("doc", "example", "board")
+
+
 def _strip_docs(obj):
     if isinstance(obj, dict):
-        return {k: _strip_docs(v) for k, v in obj.items() if k not in ("doc", "example")}
+        return {k: _strip_docs(v) for k, v in obj.items() if k not in _NOT_HASHED}
     if isinstance(obj, list):
         return [_strip_docs(v) for v in obj]
     return obj

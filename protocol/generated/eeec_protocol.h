@@ -25,8 +25,8 @@
 namespace eeec {
 namespace proto {
 
-static const uint32_t SCHEMA_HASH = 0x26A51E95UL;  ///< full hash of the definition (Identify)
-static const uint16_t SCHEMA_HASH16 = 0x1E95u;  ///< low 16 bits, in every frame header
+static const uint32_t SCHEMA_HASH = 0xD731400BUL;  ///< full hash of the definition (Identify)
+static const uint16_t SCHEMA_HASH16 = 0x400Bu;  ///< low 16 bits, in every frame header
 static const uint8_t PROTOCOL_VERSION = 1;
 static const uint8_t HEADER_SIZE = 6;
 static const uint8_t MAX_PAYLOAD = 64;
@@ -1486,7 +1486,7 @@ inline const char* message_name(uint8_t msg_id) {
 
 struct Schema {
     enum : uint8_t { HEADER_SIZE = 6, MAX_PAYLOAD = 64 };
-    enum : uint16_t { HASH16 = 0x1E95u };
+    enum : uint16_t { HASH16 = 0x400Bu };
     static FrameError check(uint8_t id, const uint8_t* p, uint8_t len) { return check_payload(id, p, len); }
 };
 

@@ -41,6 +41,11 @@ def test_schema_hash_ignores_docs_but_not_units(tmp_path, protocol_dir, generato
     assert reworded != text
     (tmp_path / "doc.toml").write_text(reworded)
     assert gen.load(tmp_path / "doc.toml").hash32 == base.hash32
+    # which board takes a key is not on the wire either (the other board answers unknown_key)
+    owner = text.replace('value = 3, board = "thalamus"', 'value = 3, board = "motor"')
+    assert owner != text
+    (tmp_path / "owner.toml").write_text(owner)
+    assert gen.load(tmp_path / "owner.toml").hash32 == base.hash32
     unit = text.replace('unit = "mm/s"', 'unit = "cm/s"')
     (tmp_path / "unit.toml").write_text(unit)
     assert gen.load(tmp_path / "unit.toml").hash32 != base.hash32

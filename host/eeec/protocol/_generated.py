@@ -8,8 +8,8 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0x26A51E95
-SCHEMA_HASH16 = 0x1E95
+SCHEMA_HASH = 0xD731400B
+SCHEMA_HASH16 = 0x400B
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
