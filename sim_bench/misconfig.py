@@ -18,6 +18,7 @@ import functools
 import pathlib
 from dataclasses import dataclass
 from typing import Any
+from eeec import tomlfile
 from eeec.daemon import config as C
 from eeec.daemon.config import ConfigError, config_from_dict
 from eeec.protocol import CONFIG_KEYS
@@ -146,10 +147,8 @@ def to_toml(table: dict[str, Any], prefix: str = "") -> str:
 
 def write_config(index: float, base: str | pathlib.Path | None, path: pathlib.Path) -> pathlib.Path:
     """Case `index` over the daemon config file `base` (None: the defaults), written to `path`."""
-    import tomllib
-
     data: dict[str, Any] = {}
     if base:
-        data = tomllib.loads(pathlib.Path(base).read_text())
+        data = tomlfile.read_toml(pathlib.Path(base), f"config file {str(base)!r}", ConfigError)
     path.write_text(to_toml(merged(data, case(index).table)))
     return path

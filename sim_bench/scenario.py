@@ -37,12 +37,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
-import tomllib
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from eeec import tomlfile
 from sim_bench.road_users import (
     PROFILES, CrossingPedestrian, DriverProfile, HumanDrivenVehicle, Pedestrian, PedestrianParams, ScriptedVehicle,
     StationaryHazard)
@@ -62,23 +62,13 @@ class ScenarioError(ValueError):
 
 
 def list_scenarios() -> list[str]:
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+    return tomlfile.shipped_names(SCENARIO_DIR)
 
 
 def load_scenario(name_or_path: str | pathlib.Path) -> "Scenario":
     """A shipped scenario by name, or a TOML file by path; checked in full before returning."""
-    path = pathlib.Path(name_or_path)
-    if path.suffix != ".toml" and not path.exists():
-        path = SCENARIO_DIR / f"{name_or_path}.toml"
-        if not path.exists():
-            raise ScenarioError(f"scenario {str(name_or_path)!r}: no such file or shipped scenario "
-                                f"(shipped: {', '.join(list_scenarios())})")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(f"scenario {str(path)!r}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path.name}: not valid TOML: {exc}") from None
+    path = tomlfile.resolve(name_or_path, SCENARIO_DIR, "scenario", ScenarioError, recursive=True)
+    raw = tomlfile.read_toml(path, path.name, ScenarioError)
     return Scenario.from_mapping(raw, source=path.name, default_name=path.stem)
 
 

@@ -16,11 +16,11 @@ import dataclasses
 import inspect
 import json
 import sys
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from eeec import tomlfile
 from eeec.baselines.params import shipped_path
 from eeec.controller_registry import (
     ControllerError, controller_arg, controller_help, controllers, make_controller, parse_controller)
@@ -31,7 +31,8 @@ from eeec.protocol import CONFIG_KEYS
 def _toml_keys(path: str | Path | None, text: str | None = None) -> set[str]:
     if path is None and text is None:
         return set()
-    data = tomllib.loads(text) if text is not None else tomllib.loads(Path(path).read_text("utf-8"))
+    data = (tomlfile.parse(text, "the shipped file", ConfigError) if text is not None
+            else tomlfile.read_toml(Path(path), str(path), ConfigError))
     out: set[str] = set()
 
     def walk(d: dict[str, Any], prefix: str) -> None:

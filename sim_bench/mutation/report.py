@@ -1,9 +1,10 @@
 """docs/safety-mutation.md from the results of both runs (build/mutation/*.json)."""
 from __future__ import annotations
 
-import tomllib
 from collections import Counter, defaultdict
 from pathlib import Path
+
+from eeec import tomlfile
 
 REPO = Path(__file__).resolve().parents[2]
 REASONS = Path(__file__).with_name("survivors.toml")
@@ -13,7 +14,7 @@ GOAL = 0.90
 def _reasons() -> dict:
     if not REASONS.exists():
         return {"cpp": [], "py": [], "pending": {}}
-    data = tomllib.loads(REASONS.read_text())
+    data = tomlfile.read_toml(REASONS)
     return {"cpp": data.get("cpp", []), "py": data.get("py", []), "pending": data.get("pending", {})}
 
 

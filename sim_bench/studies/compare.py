@@ -19,11 +19,10 @@ import math
 import os
 import pathlib
 import tempfile
-import tomllib
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
-from eeec import __version__
+from eeec import __version__, tomlfile
 from eeec.controller_registry import ControllerError, parse_controller
 from sim_bench import fwlogic
 from sim_bench.bench import BenchOptions, run_bench
@@ -101,21 +100,11 @@ def _check_controllers(names: Iterable[str], where: str) -> None:
 
 
 def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
-    path = pathlib.Path(name_or_path)
-    if path.suffix != ".toml":
-        path = SUITE_DIR / f"{name_or_path}.toml"
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        have = ", ".join(sorted(p.stem for p in SUITE_DIR.glob("*.toml")))
-        raise CompareError(f"suite {str(name_or_path)!r}: no such file or shipped suite (shipped: {have})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CompareError(f"{path.name}: not valid TOML: {exc}") from None
+    path = tomlfile.resolve(name_or_path, SUITE_DIR, "suite", CompareError)
+    raw = tomlfile.read_toml(path, path.name, CompareError)
     where = path.name
-    known = {"description", "controllers", "seeds", "sonar", "scenarios", "target", "envelope"}
-    for key in raw:
-        if key not in known:
-            raise CompareError(f"{where}: unknown key {key!r} (known: {', '.join(sorted(known))})")
+    tomlfile.check_keys(raw, ("description", "controllers", "seeds", "sonar", "scenarios", "target", "envelope"),
+                        where, CompareError)
     controllers = raw.get("controllers") or []
     if not isinstance(controllers, list) or not all(isinstance(c, str) for c in controllers):
         raise CompareError(f"{where}: controllers = {controllers!r}: must be a list of controller names")

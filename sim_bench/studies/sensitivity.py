@@ -21,12 +21,12 @@ import dataclasses
 import math
 import pathlib
 import time
-import tomllib
 from importlib import resources
 from typing import Any
 
 import numpy as np
 
+from eeec import tomlfile
 from eeec.amygdala.config import load_config
 from eeec.baselines.actuator import load_actuator
 from eeec.protocol import CONFIG_KEYS, ConfigKey
@@ -46,14 +46,15 @@ PAPER_SONAR_M = 10.0
 
 
 def _shipped() -> dict[str, Any]:
-    return tomllib.loads(resources.files("eeec.amygdala").joinpath("default_config.toml").read_text("utf-8"))
+    return tomlfile.read_toml(resources.files("eeec.amygdala").joinpath("default_config.toml"), "default_config.toml")
 
 
 def variants() -> list[tuple[str, str, str, dict[str, Any]]]:
     """(parameter, side, label, config overrides): side is "low" or "high" against the shipped value.
     The key "boards" holds thalamus settings for the daemon config instead of the agent's."""
     cfg = load_config()
-    literal = tomllib.loads(resources.files("eeec.amygdala").joinpath("paper-literal-rates.toml").read_text("utf-8"))
+    literal = tomlfile.read_toml(resources.files("eeec.amygdala").joinpath("paper-literal-rates.toml"),
+                                 "paper-literal-rates.toml")
     b = list(cfg.levels.boundaries)
     th = cfg.fear.threshold
     ln = cfg.learning

@@ -50,7 +50,7 @@ def test_bad_config_is_a_clear_error_and_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "invalid config" in err and "levels.boundaries[2] = 0.5: boundaries must increase" in err
     assert main(["approach", "--config", str(tmp_path / "nope.toml")]) == 2
-    assert "cannot read config" in capsys.readouterr().err
+    assert "nope.toml: no such file" in capsys.readouterr().err
 
 
 def test_bad_model_is_a_clear_error_and_exit_2(tmp_path, capsys):

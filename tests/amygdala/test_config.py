@@ -74,7 +74,7 @@ def test_invalid_file_reports_path_and_reason(tmp_path):
     bad.write_text("[levels\nboundaries = 1")
     with pytest.raises(ConfigError, match="bad.toml: not valid TOML"):
         load_config(bad)
-    with pytest.raises(ConfigError, match="cannot read config .*missing.toml"):
+    with pytest.raises(ConfigError, match="config .*missing.toml: no such file"):
         load_config(tmp_path / "missing.toml")
     wrong = tmp_path / "wrong.toml"
     wrong.write_text("[levels]\nboundaries = [0.2, 0.6, 0.5, 0.9]\n")

@@ -42,9 +42,9 @@ def test_invalid_values_name_the_key_and_value(tmp_path, text, words):
 
 
 def test_broken_toml_and_missing_file_are_clear(tmp_path):
-    with pytest.raises(ConfigError, match="invalid TOML"):
+    with pytest.raises(ConfigError, match="not valid TOML"):
         load_config(write(tmp_path, "[timeouts\n"))
-    with pytest.raises(ConfigError, match="not found"):
+    with pytest.raises(ConfigError, match="nope.toml': no such file"):
         load_config(tmp_path / "nope.toml")
 
 

@@ -73,4 +73,4 @@ def test_eeec_command_runs_fis_without_traceback(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "eeec.cli", "fis", "show", "--model", str(tmp_path / "none.toml")],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2
-    assert "none.toml: cannot read model file" in bad.stderr and "Traceback" not in bad.stderr
+    assert "none.toml: no such file" in bad.stderr and "Traceback" not in bad.stderr

@@ -108,12 +108,12 @@ def test_missing_system_is_refused(tmp_path):
 def test_not_toml_is_refused(tmp_path):
     path = tmp_path / "broken.toml"
     path.write_text("format_version = 1\nname = [unclosed\n")
-    with pytest.raises(ModelError, match=r"broken.toml: not a valid TOML file"):
+    with pytest.raises(ModelError, match=r"model file .*broken.toml: not valid TOML"):
         load_model(path)
 
 
 def test_missing_file_is_refused(tmp_path):
-    with pytest.raises(ModelError, match=r"nowhere.toml: cannot read model file"):
+    with pytest.raises(ModelError, match=r"model file .*nowhere.toml: no such file"):
         load_model(tmp_path / "nowhere.toml")
 
 

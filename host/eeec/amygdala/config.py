@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
+
+from eeec import tomlfile
 
 __all__ = [
     "AppraisalConfig", "FearConfig", "LevelsConfig", "RulesConfig", "LearningConfig", "IntrusionConfig",
@@ -178,18 +179,10 @@ class Config:
 def load_config(path: str | Path | None = None) -> Config:
     """Shipped defaults when `path` is None, else the defaults overridden by the file."""
     if path is None:
-        text = resources.files(__package__).joinpath(DEFAULT_CONFIG_NAME).read_text("utf-8")
-        where = DEFAULT_CONFIG_NAME
+        data = tomlfile.read_toml(resources.files(__package__).joinpath(DEFAULT_CONFIG_NAME), DEFAULT_CONFIG_NAME,
+                                  ConfigError)
     else:
-        try:
-            text = Path(path).read_text("utf-8")
-        except OSError as exc:
-            raise ConfigError(f"cannot read config {path}: {exc.strerror or exc}") from exc
-        where = str(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{where}: not valid TOML: {exc}") from exc
+        data = tomlfile.read_toml(Path(path), f"config {path}", ConfigError)
     return config_from_dict(data)
 
 

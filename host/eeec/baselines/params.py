@@ -13,10 +13,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping, TypeVar
+
+from eeec import tomlfile
 
 T = TypeVar("T")
 
@@ -32,18 +33,12 @@ def param(lo: float | None = None, hi: float | None = None, *, lo_open: bool = F
 
 
 def shipped_path(name: str) -> Path:
-    return Path(str(resources.files("eeec.baselines.data").joinpath(f"{name}.toml")))
+    return Path(str(tomlfile.resolve(name, resources.files("eeec.baselines.data"), "baseline data file",
+                                     ParamsError)))
 
 
 def _read(path: Path) -> dict[str, Any]:
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParamsError(f"{path}: no such parameter file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParamsError(f"{path}: cannot read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParamsError(f"{path}: not valid TOML: {exc}") from None
+    return tomlfile.read_toml(path, str(path), ParamsError)
 
 
 def source_of(name: str) -> dict[str, Any]:

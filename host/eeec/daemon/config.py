@@ -9,10 +9,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Iterator
 
+from eeec import tomlfile
 from eeec.protocol import CONFIG_KEYS, ConfigKey
 
 from . import board_rules
@@ -406,13 +407,7 @@ def load_config(path: str | os.PathLike[str] | None) -> DaemonConfig:
     """Loads and validates a daemon config file; None = defaults."""
     if path is None:
         return DaemonConfig()
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"config file {os.fspath(path)!r} not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {os.fspath(path)!r}: invalid TOML: {exc}") from None
+    data = tomlfile.read_toml(Path(path), f"config file {os.fspath(path)!r}", ConfigError)
     try:
         return config_from_dict(data)
     except ConfigError as exc:

@@ -8,11 +8,12 @@ that names the system, the variable or rule, and the offending value.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
+
+from eeec import tomlfile
 
 FORMAT_VERSION = 1
 # Systems every model must define, in evaluation order, with the paper's input names.
@@ -155,29 +156,18 @@ class Model:
 
 def model_path(name: str = DEFAULT_MODEL) -> Path:
     """Path of a shipped model file by name (e.g. "eeec-table2", "paper-table1")."""
-    path = Path(str(resources.files("eeec.fuzzy.models").joinpath(f"{name}.toml")))
-    if not path.is_file():
-        raise ModelError(f"no shipped model named {name!r} (have: {', '.join(shipped_models())})")
-    return path
+    return Path(str(tomlfile.resolve(name, resources.files("eeec.fuzzy.models"), "model", ModelError)))
 
 
 def shipped_models() -> list[str]:
-    folder = resources.files("eeec.fuzzy.models")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return tomlfile.shipped_names(resources.files("eeec.fuzzy.models"))
 
 
 def load_model(path: str | Path | None = None, system_names: tuple[str, ...] | None = None) -> Model:
     """Load and validate a model file; None = the shipped Table-2-consistent default.
     `system_names`: the systems the file must hold (default: EEEC's three)."""
     path = model_path() if path is None else Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ModelError(f"{path}: cannot read model file: {exc.strerror or exc}") from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ModelError(f"{path}: not a valid TOML file: {exc}") from None
+    data = tomlfile.read_toml(path, f"model file {path}", ModelError)
     return parse_model(data, source=str(path), system_names=system_names)
 
 

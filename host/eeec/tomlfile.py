@@ -1,0 +1,108 @@
+"""The project's TOML files: one reader, one "shipped name or path" resolver, one key check.
+
+Every module that reads a TOML file (the daemon's config, EEEC's config, the fuzzy models, the
+baselines' data files, the bench's scenarios, the comparison suites, the traffic data files...)
+reads it here, so a missing file, a file that cannot be read and a file that is not TOML give the
+same clear error everywhere, raised as the caller's own error class and naming the file.
+
+A name or a path: a value ending in `.toml`, or naming a file that exists, is a path; anything
+else is the name of a shipped file, `<folder>/<name>.toml` (a name may hold a sub-folder:
+`comparison/ccrb_12m`).
+"""
+from __future__ import annotations
+
+import os
+import tomllib
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Protocol
+
+
+class Folder(Protocol):
+    """A folder of shipped files: a pathlib.Path or an importlib.resources Traversable."""
+
+    def joinpath(self, *parts: str) -> Any: ...
+    def iterdir(self) -> Any: ...
+
+
+def shipped_names(folder: Folder, recursive: bool = False) -> list[str]:
+    """The names of the `.toml` files in `folder` (with recursive, those in its sub-folders too,
+    as `sub/name`), sorted."""
+    out: list[str] = []
+
+    def walk(d: Any, prefix: str) -> None:
+        for p in d.iterdir():
+            if p.name.endswith(".toml") and p.is_file():
+                out.append(prefix + p.name[:-5])
+            elif recursive and p.is_dir() and not p.name.startswith(("_", ".")):
+                walk(p, f"{prefix}{p.name}/")
+
+    if folder.is_dir():
+        walk(folder, "")
+    return sorted(out)
+
+
+def is_path(name_or_path: str | os.PathLike[str]) -> bool:
+    """True when the value names a file (ends in .toml or exists), False for a shipped name."""
+    path = Path(name_or_path)
+    return path.suffix == ".toml" or path.exists()
+
+
+def resolve(name_or_path: str | os.PathLike[str], folder: Folder, what: str, error: type[Exception],
+            recursive: bool = False) -> Any:
+    """The file `name_or_path` means: a path as given, or the shipped file `<folder>/<name>.toml`
+    (raises `error` naming the unknown name and the shipped ones)."""
+    if is_path(name_or_path):
+        return Path(name_or_path)
+    name = str(name_or_path)
+    file = folder.joinpath(*f"{name}.toml".split("/"))
+    if not file.is_file():
+        have = ", ".join(shipped_names(folder, recursive))
+        raise error(f"{what} {name!r}: no such file or shipped {what} (shipped: {have})")
+    return file
+
+
+def read_text(file: Any, where: str, error: type[Exception]) -> str:
+    """The text of `file` (a Path or a Traversable); `error` naming `where` if it cannot be read."""
+    try:
+        return file.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{where}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{where}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+
+
+def parse(text: str, where: str, error: type[Exception]) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{where}: not valid TOML: {exc}") from None
+
+
+def read_toml(file: Any, where: str | None = None, error: type[Exception] = ValueError) -> dict[str, Any]:
+    """The tables of the TOML file `file`; `error` naming the file (`where`, default its path) if
+    it is missing, unreadable or not TOML."""
+    where = str(file) if where is None else where
+    return parse(read_text(file, where, error), where, error)
+
+
+def check_keys(table: Mapping[str, Any], known: Iterable[str], where: str, error: type[Exception]) -> None:
+    """`error` naming the first key of `table` not in `known` (and the known ones)."""
+    names = sorted(known)
+    for key in table:
+        if key not in names:
+            raise error(f"{where}: unknown key {key!r} (known: {', '.join(names)})")
+
+
+def number(value: Any, where: str, error: type[Exception], lo: float | None = None, hi: float | None = None,
+           lo_open: bool = False, integer: bool = False) -> Any:
+    """`value` if it is a finite number (an integer when `integer`) in [lo, hi] ((lo, hi] with
+    lo_open); else `error` "WHERE = VALUE: must be ..." naming the key and the value."""
+    kind = "an integer" if integer else "a number"
+    ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok_type or value != value or value in (float("inf"), float("-inf")):
+        raise error(f"{where} = {value!r}: must be {kind}")
+    if lo is not None and (value <= lo if lo_open else value < lo):
+        raise error(f"{where} = {value!r}: must be {'>' if lo_open else '>='} {lo:g}")
+    if hi is not None and value > hi:
+        raise error(f"{where} = {value!r}: must be <= {hi:g}")
+    return value
