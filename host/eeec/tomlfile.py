@@ -11,6 +11,7 @@ else is the name of a shipped file, `<folder>/<name>.toml` (a name may hold a su
 """
 from __future__ import annotations
 
+import math
 import os
 import tomllib
 from pathlib import Path
@@ -94,15 +95,16 @@ def check_keys(table: Mapping[str, Any], known: Iterable[str], where: str, error
 
 
 def number(value: Any, where: str, error: type[Exception], lo: float | None = None, hi: float | None = None,
-           lo_open: bool = False, integer: bool = False) -> Any:
-    """`value` if it is a finite number (an integer when `integer`) in [lo, hi] ((lo, hi] with
-    lo_open); else `error` "WHERE = VALUE: must be ..." naming the key and the value."""
-    kind = "an integer" if integer else "a number"
-    ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
-    if isinstance(value, bool) or not ok_type or value != value or value in (float("inf"), float("-inf")):
-        raise error(f"{where} = {value!r}: must be {kind}")
+           lo_open: bool = False, integer: bool = False) -> float | int:
+    """`value` as a float (an int when `integer`) if it is a finite number (a whole one when
+    `integer`) in [lo, hi] ((lo, hi] with lo_open); else `error` "WHERE = VALUE: must be ...",
+    naming the key and the value."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise error(f"{where} = {value!r}: must be a finite number")
+    if integer and not float(value).is_integer():
+        raise error(f"{where} = {value!r}: must be an integer")
     if lo is not None and (value <= lo if lo_open else value < lo):
         raise error(f"{where} = {value!r}: must be {'>' if lo_open else '>='} {lo:g}")
     if hi is not None and value > hi:
         raise error(f"{where} = {value!r}: must be <= {hi:g}")
-    return value
+    return int(value) if integer else float(value)

@@ -67,10 +67,12 @@ def test_unknown_keys_and_bad_numbers_name_the_key_and_the_value():
         tomlfile.check_keys({"seeds": 1, "sedes": 2}, ("target", "seeds"), "f.toml", Bad)
     tomlfile.check_keys({"seeds": 1}, ("target", "seeds"), "f.toml", Bad)
     assert tomlfile.number(0.5, "[a] b", Bad, 0.0, 1.0) == 0.5
+    assert tomlfile.number(3.0, "n", Bad, 0, integer=True) == 3 and isinstance(tomlfile.number(3.0, "n", Bad, integer=True), int)
     assert tomlfile.number(1.0, "[a] b", Bad, 0.0, 1.0) == 1.0
     for value, message in [(1.5, r"\[a\] b = 1.5: must be <= 1"), (-1, r"\[a\] b = -1: must be >= 0"),
-                           (True, r"\[a\] b = True: must be a number"), ("1", r"\[a\] b = '1': must be a number"),
-                           (float("nan"), r"\[a\] b = nan: must be a number")]:
+                           (True, r"\[a\] b = True: must be a finite number"),
+                           ("1", r"\[a\] b = '1': must be a finite number"),
+                           (float("nan"), r"\[a\] b = nan: must be a finite number")]:
         with pytest.raises(Bad, match=message):
             tomlfile.number(value, "[a] b", Bad, 0.0, 1.0)
     with pytest.raises(Bad, match=r"n = 0: must be > 0"):

@@ -11,7 +11,6 @@ only ranges (`param(lo, hi)`): the numbers live in the data files, nowhere else.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from importlib import resources
 from pathlib import Path
@@ -58,16 +57,8 @@ def _check(cls: type, key: str, value: Any, where: str) -> Any:
         if not isinstance(value, str):
             raise ParamsError(f"{where}: {key} = {value!r}: must be a string")
         return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParamsError(f"{where}: {key} = {value!r}: must be a finite number")
-    if kind is int and not float(value).is_integer():
-        raise ParamsError(f"{where}: {key} = {value!r}: must be an integer")
-    lo, hi = meta.get("lo"), meta.get("hi")
-    if lo is not None and (value <= lo if meta.get("lo_open") else value < lo):
-        raise ParamsError(f"{where}: {key} = {value!r}: must be {'>' if meta.get('lo_open') else '>='} {lo:g}")
-    if hi is not None and value > hi:
-        raise ParamsError(f"{where}: {key} = {value!r}: must be <= {hi:g}")
-    return int(value) if kind is int else float(value)
+    return tomlfile.number(value, f"{where}: {key}", ParamsError, meta.get("lo"), meta.get("hi"),
+                           lo_open=bool(meta.get("lo_open")), integer=kind is int)
 
 
 def _apply(cls: type, values: dict[str, Any], raw: Mapping[str, Any], where: str) -> None:
