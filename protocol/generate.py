@@ -148,9 +148,14 @@ class Schema:
         return self.max_frame + self.max_frame // 254 + 1 + 2
 
 
+# not part of the hash: the text, the examples and which board takes a ConfigKey (a board that
+# does not take a key answers unknown_key, a status the wire carries: no frame's layout changes)
+_NOT_HASHED = ("doc", "example", "board")
+
+
 def _strip_docs(obj):
     if isinstance(obj, dict):
-        return {k: _strip_docs(v) for k, v in obj.items() if k not in ("doc", "example")}
+        return {k: _strip_docs(v) for k, v in obj.items() if k not in _NOT_HASHED}
     if isinstance(obj, list):
         return [_strip_docs(v) for v in obj]
     return obj
@@ -213,6 +218,9 @@ def load(path: Path = DEFINITION) -> Schema:
         for k in ("default", "min", "max"):
             if k not in v.extra:
                 raise DefinitionError(f"ConfigKey.{v.name}: missing {k}")
+        if v.extra.get("board") not in ("thalamus", "motor"):
+            raise DefinitionError(f"ConfigKey.{v.name}: board = {v.extra.get('board')!r}: expected \"thalamus\" or \"motor\" "
+                                  "(the board that takes the key)")
         if not v.extra["min"] <= v.extra["default"] <= v.extra["max"]:
             raise DefinitionError(f"ConfigKey.{v.name}: default {v.extra['default']} outside [{v.extra['min']}, {v.extra['max']}]")
 
@@ -991,13 +999,14 @@ def gen_py(s: Schema) -> str:
     w("    max: int")
     w("    unit: str")
     w("    doc: str")
+    w("    board: str  # the board that takes the key: \"thalamus\" or \"motor\" (the other answers unknown_key)")
     w("")
     w("")
     w("CONFIG_KEYS: dict[ConfigKey, ConfigKeyInfo] = {")
     for v in s.enums["ConfigKey"].values:
         x = v.extra
         w(f"    ConfigKey.{py_enum_member(v.name)}: ConfigKeyInfo(ConfigKey.{py_enum_member(v.name)}, {x['default']}, "
-          f"{x['min']}, {x['max']}, {x.get('unit', '')!r}, {v.doc!r}),")
+          f"{x['min']}, {x['max']}, {x.get('unit', '')!r}, {v.doc!r}, {x['board']!r}),")
     w("}")
     w("")
     for m in s.messages:
