@@ -45,7 +45,9 @@ from eeec.mcap_log import McapUnavailable, check_available
 from eeec.paths import runs_dir
 from eeec.ui.server import UIError, bind, check_remote, is_loopback, new_token, parse_address
 from sim_bench import commands
-from sim_bench.bench import BenchError, BenchOptions, Fault, run_bench, run_seed
+from sim_bench.bench import run_bench, run_seed
+from sim_bench.bench_options import BenchOptions, Fault
+from sim_bench.rig import BenchError
 from sim_bench.campaign.options import add_executor_arguments
 from sim_bench.fault_kinds import FAULTS, FAULT_KINDS
 from sim_bench.scenario import DEFAULT_SCENARIO, SCENARIO_DIR, ScenarioError, list_scenarios, load_scenario

@@ -25,7 +25,8 @@ from typing import Any, Iterable
 from eeec import __version__, tomlfile
 from eeec.controller_registry import ControllerError, parse_controller
 from sim_bench import fwlogic
-from sim_bench.bench import BenchOptions, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions
 from sim_bench.campaign import CampaignError, Task, read_outcomes, run_tasks, sessions
 from sim_bench.campaign.stats import mean as _mean, median as _median, wilson
 from sim_bench.metrics import METRIC_FIELDS, run_metrics

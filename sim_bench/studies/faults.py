@@ -11,7 +11,7 @@ also runs once without a fault: its clean twin. A run's row says what the fault 
   the object; counted against the clean twin as collisions are (blind time after the fault
   time that the twin did not have);
 - unsafe steps: the PWM above 0 while the last fresh host MotorCommand that reached the
-  motor board intact is older than the board's command timeout (`bench._SafetyWatch`);
+  motor board intact is older than the board's command timeout (`safety_watch.SafetyWatch`);
 - fault-to-brake: from the injection to the first step with the brake pin high, for the
   faults after which driving on is unsafe (`expect == "brake"`);
 - false brakes: safety brakes (the daemon stopping the vehicle, or a motor failsafe it did
@@ -45,7 +45,8 @@ from eeec import paths, protocol as P
 from eeec.runlog import RunLogError, read_log
 from sim_bench import fault_kinds, fwlogic
 from sim_bench.avr import HARNESS, AvrBoard
-from sim_bench.bench import BenchOptions, Fault, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions, Fault
 from sim_bench.campaign import Task as CampaignTask, read_outcomes, run_tasks
 from sim_bench.campaign.stats import quantile
 from sim_bench.driven_blind import blind_after

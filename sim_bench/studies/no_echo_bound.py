@@ -26,7 +26,8 @@ import tempfile
 from typing import Any
 
 from eeec.runlog import read_log
-from sim_bench.bench import BenchOptions, Fault, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions, Fault
 from sim_bench.scenario import load_scenario
 from sim_bench.studies.faults import MAX_RUN_S, fault_time
 

@@ -30,7 +30,9 @@ from eeec.amygdala.learning import learner_side
 from eeec.daemon.config import DaemonConfig
 from eeec.protocol import CONFIG_KEYS, ConfigKey
 from eeec.runlog import read_log
-from sim_bench.bench import OVERRUN_S, BenchOptions, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions
+from sim_bench.physics_loop import OVERRUN_S
 from sim_bench.campaign.stats import wilson
 from sim_bench.scenario import load_scenario
 from sim_bench.studies import collision_attribution

@@ -22,7 +22,9 @@ PLANT = ("sim_bench.world", "sim_bench.vehicle", "sim_bench.sonar", "sim_bench.r
          "sim_bench.traffic.scenarios", "sim_bench.traffic.datafiles", "sim_bench.traffic.sensing",
          "sim_bench.traffic.expression")
 # The rigs: what runs a controller in the plant (boards, links, the bench, HIL, SUMO co-simulation).
-RIGS = ("sim_bench.bench", "sim_bench.hil", "sim_bench.avr", "sim_bench.boards", "sim_bench.vlink", "sim_bench.fwlogic",
+RIGS = ("sim_bench.bench", "sim_bench.bench_options", "sim_bench.physics_loop", "sim_bench.emulated_rig",
+        "sim_bench.daemon_process", "sim_bench.lockstep_daemon", "sim_bench.safety_watch", "sim_bench.fault_plan",
+        "sim_bench.hil", "sim_bench.avr", "sim_bench.boards", "sim_bench.vlink", "sim_bench.fwlogic",
         "sim_bench.harness", "sim_bench.rig", "sim_bench.fault_kinds", "sim_bench.fault_models", "sim_bench.misconfig",
         "sim_bench.driven_blind", "sim_bench.summary", "sim_bench.oracles", "sim_bench.metrics",
         "sim_bench.traffic.cosim", "sim_bench.traffic.sumo_backend")

@@ -9,7 +9,8 @@ import sys
 import pytest
 
 from eeec.runlog import EEEC_COLUMNS, read_log
-from sim_bench.bench import BenchOptions, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions
 from sim_bench.summary import EEEC_SUMMARY_KEYS
 
 pytestmark = pytest.mark.slow

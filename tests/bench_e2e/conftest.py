@@ -16,7 +16,8 @@ from typing import Any
 import pytest
 
 from eeec.runlog import RunLog, read_log
-from sim_bench.bench import BenchOptions, BenchResult, Fault, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions, BenchResult, Fault
 from sim_bench.summary import scenario_ticks
 
 LEVELS = ["very_low", "low", "medium", "high", "very_high"]

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from sim_bench.bench import DEFAULT_SCENARIO, BenchOptions, run_bench
+from sim_bench.bench import run_bench
+
+from sim_bench.bench_options import BenchOptions
+
+from sim_bench.scenario import DEFAULT_SCENARIO
 
 pytestmark = pytest.mark.slow
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from sim_bench.bench import Fault
+from sim_bench.bench_options import Fault
 
 pytestmark = pytest.mark.slow
 

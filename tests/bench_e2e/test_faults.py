@@ -8,7 +8,8 @@ from __future__ import annotations
 import pytest
 
 from eeec.daemon.config import DaemonConfig
-from sim_bench.bench import Fault, first_after
+from sim_bench.bench import first_after
+from sim_bench.bench_options import Fault
 
 pytestmark = pytest.mark.slow
 SLACK_S = 0.15          # scheduling slack of a loaded 2-core machine (bench tick, pty latency)

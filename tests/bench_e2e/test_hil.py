@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from sim_bench.bench import Fault
+from sim_bench.bench_options import Fault
 
 from .test_car_following import DURATION as CAR_FOLLOWING_S, check_aggressive_run
 from .test_faults import check_sigkill

@@ -16,7 +16,8 @@ import pytest
 
 from eeec import mcap_log
 from eeec.runlog import COLUMNS, RunLogWriter, read_log
-from sim_bench.bench import BenchOptions, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions
 
 from mcap.reader import make_reader  # the foxglove extra, installed by scripts/setup
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import pytest
 
 from sim_bench import fwlogic
-from sim_bench.bench import BenchError
+from sim_bench.rig import BenchError
 from sim_bench.misconfig import cases, refused, to_toml
 from sim_bench.scenario import load_scenario
 from sim_bench.studies.faults import SCENARIOS

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from eeec.controller_registry import ControllerError, make_controller
-from sim_bench.bench import BenchOptions, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions
 from sim_bench.scenario import load_scenario
 
 pytestmark = pytest.mark.slow

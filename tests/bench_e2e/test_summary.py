@@ -64,7 +64,11 @@ def test_a_killed_run_keeps_its_truth_and_says_it_did_not_finish(tmp_path):
     # the samples it had and a summary.json that says it did not finish
     import pytest
 
-    from sim_bench.bench import BenchLoop, BenchOptions, run_bench
+    from sim_bench.bench import run_bench
+
+    from sim_bench.bench_options import BenchOptions
+
+    from sim_bench.physics_loop import BenchLoop
 
     real_tick = BenchLoop.tick
 

@@ -8,7 +8,9 @@ import sys
 
 import pytest
 
-from sim_bench.bench import BenchOptions, run_bench
+from sim_bench.bench import run_bench
+
+from sim_bench.bench_options import BenchOptions
 
 pytestmark = pytest.mark.slow
 
@@ -48,7 +50,7 @@ def test_the_same_seed_gives_byte_identical_outputs_even_under_load(tmp_path):
 
 
 def test_faults_repeat_exactly_too(tmp_path):
-    from sim_bench.bench import Fault
+    from sim_bench.bench_options import Fault
 
     faults = [Fault("corrupt", 0.0, value=0.01), Fault("close_thalamus", 3.0, value=1.0)]
     a, b = run_twice(tmp_path, "stationary_hazard_10m", 1, 8.0, faults=faults)
@@ -61,7 +63,7 @@ def test_skipping_idle_board_polls_changes_no_byte(tmp_path, monkeypatch):
     """The lockstep bench polls a board only when it is due (EmulatedBoard.due); polling every
     step must give the very same run, faults and all."""
     from sim_bench import boards
-    from sim_bench.bench import Fault
+    from sim_bench.bench_options import Fault
 
     faults = [Fault("corrupt", 0.0, value=0.005), Fault("close_thalamus", 4.0, value=1.0)]
     outs = []
@@ -79,7 +81,7 @@ def test_the_short_paths_change_no_byte_through_board_resets(tmp_path, monkeypat
     an unchanged encoder count, give the very run the full calls give, through a motor board reset
     and a watchdog reset (the logic forgets the count when it boots) and a line fault."""
     from sim_bench import boards
-    from sim_bench.bench import Fault
+    from sim_bench.bench_options import Fault
 
     faults = [Fault("reset_motor", 3.0), Fault("watchdog_motor", 6.0), Fault("watchdog_thalamus", 7.0),
               Fault("burst_loss", 9.0, value=0.3)]

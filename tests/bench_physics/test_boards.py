@@ -1,7 +1,7 @@
 """The pty-mode board emulations, talked to over their ptys with eeec.link as the daemon would.
 
 Most tests drive the boards with a hand-moved clock (exact, repeatable board timing);
-one runs the bench's real-time loop (`sim_bench.bench.Physics` on an `EmulatedRig`).
+one runs the bench's real-time loop (`sim_bench.physics_loop.Physics` on an `EmulatedRig`).
 A lone motor board here is the host's path alone (envelope=False): with its envelope on and
 no thalamus on Serial1 it brakes, which test_envelope_board.py tests.
 """
@@ -15,7 +15,8 @@ import pytest
 
 from eeec import protocol as P
 from sim_bench import fwlogic
-from sim_bench.bench import CATCH_UP_STEPS, EmulatedRig, Physics
+from sim_bench.emulated_rig import EmulatedRig
+from sim_bench.physics_loop import CATCH_UP_STEPS, Physics
 from sim_bench.boards import MotorBoard, ThalamusBoard
 from sim_bench.fault_models import SonarFault
 from sim_bench.road_users import StationaryHazard

@@ -12,7 +12,8 @@ import pytest
 
 from eeec import protocol as P
 from sim_bench import fwlogic
-from sim_bench.bench import BenchLoop, EmulatedRig
+from sim_bench.emulated_rig import EmulatedRig
+from sim_bench.physics_loop import BenchLoop
 from sim_bench.boards import MotorBoard, ThalamusBoard
 from sim_bench.fwlogic import C
 from sim_bench.road_users import StationaryHazard

@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim_bench import bench, fault_kinds as F
-from sim_bench.bench import BenchError, EmulatedRig, Fault
+from sim_bench import fault_kinds as F, fault_plan
+from sim_bench.bench_options import Fault
+from sim_bench.emulated_rig import EmulatedRig
+from sim_bench.rig import BenchError
 from sim_bench.hil import LockstepHilRig, _HilBoards
 from sim_bench.road_users import StationaryHazard
 from sim_bench.sonar import SonarArray, SonarParams
@@ -27,7 +29,7 @@ def test_every_row_is_well_formed():
 
 
 def test_the_plan_handles_every_plan_injection_and_the_rigs_the_rest():
-    plan = set(bench._PLAN_INJECTIONS) | set(bench.STREAM_INJECTIONS)
+    plan = set(fault_plan.PLAN_HANDLERS) | set(fault_plan.STREAM_INJECTIONS)
     assert plan == set(F.PLAN_INJECTIONS)
     board_level = {row.injection for row in F.TABLE} - plan
     for rig, cls in RIG_CLASSES.items():
@@ -124,7 +126,7 @@ def test_the_plan_injects_each_kind_as_its_row_says(kind, value, call, follow):
     parts = {"rig": _Recorder(), "daemon": _Recorder(), "cables": _Recorder()}
     parts["rig"].fault = lambda *a: parts["rig"].calls.append(("fault", *a)) or "done"
     events: list = []
-    got = bench._inject(Fault(kind, 1.0, value), parts["rig"], parts["daemon"], lambda *a: events.append(a),
+    got = fault_plan.inject(Fault(kind, 1.0, value), parts["rig"], parts["daemon"], lambda *a: events.append(a),
                         parts["cables"], clock=lambda: 7.0)
     assert got == follow
     assert parts[call[0]].calls == [call[1:]]
@@ -133,7 +135,7 @@ def test_the_plan_injects_each_kind_as_its_row_says(kind, value, call, follow):
 
 def test_a_cable_kind_without_the_cables_is_a_clear_error():
     with pytest.raises(BenchError, match="fault duplicate: needs the virtual cables"):
-        bench._inject(Fault("duplicate", 1.0, 0.1), _Recorder(), _Recorder(), lambda *a: None, None)
+        fault_plan.inject(Fault("duplicate", 1.0, 0.1), _Recorder(), _Recorder(), lambda *a: None, None)
 
 
 @pytest.mark.parametrize("kind, value, label", [

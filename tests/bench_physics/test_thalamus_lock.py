@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from eeec import protocol as P
-from sim_bench.bench import BenchLoop, EmulatedRig
+from sim_bench.emulated_rig import EmulatedRig
+from sim_bench.physics_loop import BenchLoop
 from sim_bench.road_users import StationaryHazard
 from sim_bench.sonar import SonarArray, SonarParams
 from sim_bench.vehicle import Vehicle, VehicleParams

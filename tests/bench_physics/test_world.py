@@ -83,7 +83,8 @@ def test_objects_outside_the_lane_are_not_in_the_path():
 def test_a_scripted_collision_reports_the_true_impact_speed_in_the_summary():
     """A car held at 2 m/s hits a hazard: the summary gives the speed at contact, not the
     0 m/s of the truth samples after it (the ego is held behind the object from then on)."""
-    from sim_bench.bench import BenchLoop, MotorPins
+    from sim_bench.physics_loop import BenchLoop
+    from sim_bench.rig import MotorPins
     from sim_bench.summary import summarise
 
     params = VehicleParams()
@@ -135,7 +136,8 @@ def test_the_pre_drive_check_is_heard_while_the_boards_start_and_changes_no_nois
 
 
 def test_the_bench_loop_holds_the_check_from_power_on_until_the_scenario_starts():
-    from sim_bench.bench import BenchLoop, MotorPins
+    from sim_bench.physics_loop import BenchLoop
+    from sim_bench.rig import MotorPins
     from sim_bench.vehicle import BRAKE
     from sim_bench.world import PRE_DRIVE_CHECK_S
 

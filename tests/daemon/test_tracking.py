@@ -203,7 +203,8 @@ def test_beats_the_regression_fit_on_the_cut_out_run_of_issue_22(tmp_path):
     import pathlib
 
     import sim_bench
-    from sim_bench.bench import BenchOptions, run_bench
+    from sim_bench.bench import run_bench
+    from sim_bench.bench_options import BenchOptions
 
     sc = pathlib.Path(sim_bench.__file__).parent / "scenarios" / "comparison" / "cut_out.toml"
     run_dir = tmp_path / "run"

@@ -11,7 +11,7 @@ from __future__ import annotations
 import pytest
 from eeec import protocol as P
 
-from sim_bench.bench import BenchLoop
+from sim_bench.physics_loop import BenchLoop
 from sim_bench.fwlogic import build_constant
 from sim_bench.hil import LockstepHilRig
 from sim_bench.vlink import Cables

@@ -15,7 +15,8 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def bench_run(tmp_path_factory):
     """A virtual-time run approaching a stationary hazard: run.csv, truth.csv, summary.json."""
-    from sim_bench.bench import BenchOptions, run_bench
+    from sim_bench.bench import run_bench
+    from sim_bench.bench_options import BenchOptions
 
     out = tmp_path_factory.mktemp("bench")
     run_bench(BenchOptions("stationary_hazard_10m", seed=1, duration_s=12.0, out_dir=out, plots=False))

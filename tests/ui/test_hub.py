@@ -22,7 +22,8 @@ def test_ring_keeps_the_newest_and_a_reader_resumes_where_it_was():
 
 
 def _run(tmp_path, name, on_start=None, faults=()):
-    from sim_bench.bench import BenchOptions, Fault, run_bench
+    from sim_bench.bench import run_bench
+    from sim_bench.bench_options import BenchOptions, Fault
 
     return run_bench(BenchOptions("stationary_hazard_10m", seed=2, duration_s=6.0, out_dir=tmp_path / name,
                                   plots=False, faults=[Fault(*f) for f in faults]), on_start=on_start)

@@ -13,7 +13,8 @@ from .ui_util import eeec
 @pytest.fixture
 def emulated_boards(tmp_path):
     """Both board emulations (the firmware logic) on ptys, paced by the real-time physics thread."""
-    from sim_bench.bench import EmulatedRig, Physics
+    from sim_bench.emulated_rig import EmulatedRig
+    from sim_bench.physics_loop import Physics
     from sim_bench.scenario import load_scenario
 
     world = load_scenario("stationary_hazard_10m").build(1, auto_sonar=False)
@@ -135,7 +136,9 @@ def test_a_bench_run_reports_progress(tmp_path):
     a line per tenth on a pipe once a run has taken a few seconds, nothing with --quiet)."""
     import io
 
-    from sim_bench.bench import BenchOptions, run_bench
+    from sim_bench.bench import run_bench
+
+    from sim_bench.bench_options import BenchOptions
     from sim_bench.cli import _RunProgress
 
     calls: list[tuple[float, float]] = []
