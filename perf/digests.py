@@ -16,7 +16,8 @@ import re
 import sys
 import tempfile
 
-from sim_bench.bench import BenchOptions, Fault, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions, Fault
 
 RUNS = [
     ("leader_aggressive", 1, [], None),

@@ -19,7 +19,8 @@ import tempfile
 
 import numpy as np
 
-from sim_bench.bench import BenchOptions, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -29,7 +29,8 @@ import urllib.request
 
 import numpy as np
 
-from sim_bench.bench import BenchOptions, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions
 
 
 def free_port() -> int:

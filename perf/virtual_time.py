@@ -27,7 +27,8 @@ import sys
 import tempfile
 import time
 
-from sim_bench.bench import BenchOptions, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 SCENARIO = "leader_aggressive"
