@@ -315,7 +315,7 @@ inline const char* to_string(EnvelopeRule v) {
 }
 #endif
 
-/// Runtime-tunable settings. default/min/max are the firmware's accepted range; unit is documentation.
+/// Runtime-tunable settings. board: the one board that takes the key (the other answers unknown_key); default/min/max are the firmware's accepted range; unit is documentation.
 enum class ConfigKey : uint8_t {
     sonar_interval_ms = 1,  ///< time between two pings of the round robin (NewPing: ~33 ms keeps one sensor's echo from reaching the next). Each sensor is read every 3 intervals: at most 38 ms, so the front is measured at least every 3 x 38 + 30 (the echo timeout at 5 m) = 144 ms, inside the motor board's front-stale bound (150 ms). Must leave room for the echo timeout of sonar_max_range_mm (its round trip + 1 ms; conflict otherwise)
     sonar_max_range_mm = 2,  ///< echoes that end beyond this (before the echo timeout, its round trip + 1 ms) are out_of_range; a pulse still high at the timeout is no_target. At least 2 m: the stopping distance at the 3 m/s speed cap (reaction 0.30 s: front revisit 144 ms + median delay 114 ms + link 5 ms + actuator 35 ms, i.e. 0.90 m; braking 9 / (2 x 7.85) = 0.57 m) plus 0.5 m margin. At most 5 m: the echo timeout (30 ms) must end before an HC-SR04's ~38 ms nothing-heard pulse, or that pulse would read as an echo at 6.5 m, and the front must be measured every 150 ms

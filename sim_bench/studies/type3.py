@@ -30,7 +30,9 @@ from eeec.amygdala.learning import learner_side
 from eeec.daemon.config import DaemonConfig
 from eeec.protocol import CONFIG_KEYS, ConfigKey
 from eeec.runlog import read_log
-from sim_bench.bench import OVERRUN_S, BenchOptions, run_bench
+from sim_bench.bench import run_bench
+from sim_bench.bench_options import BenchOptions
+from sim_bench.physics_loop import OVERRUN_S
 from sim_bench.campaign.stats import wilson
 from sim_bench.scenario import load_scenario
 from sim_bench.studies import collision_attribution
@@ -104,6 +106,9 @@ def _rates(rule: float | None) -> tuple[float | None, float | None]:
     if rule == 2:
         return r.accel_low_mps2, r.decel_high_mps2
     return 0.0, r.brake_decel_mps2
+
+
+TRUTH_ARRAYS = ("t_truth", "gap_truth", "speed_truth", "brake_truth", "x_truth")
 
 
 def bench_run(spec: RunSpec) -> dict[str, Any]:
@@ -333,7 +338,10 @@ def run_study(ctx: Context, study: Study) -> tuple[list[dict], list[dict], list[
                                       hil=ctx.hil, realtime=ctx.realtime, keep_dir=keep,
                                       controller=ctx.controller, daemon_config=ctx.daemon_config)))
     runs = run_specs(bench_run, specs, bench_jobs(ctx.jobs, ctx.realtime), study.name, ctx.progress,
-                     journal=ctx.out / f"{study.name}.runs.journal")
+                     journal=ctx.out / f"{study.name}.runs.jsonl", dask=ctx.dask, code_change=ctx.code_change)
+    for run in runs:       # the journal keeps them as lists (JSON); the analyses take arrays
+        for k in TRUTH_ARRAYS:
+            run[k] = np.asarray(run[k])
     ticks = [r for run in runs for r in run["rows"]]
     summaries = [ANALYSE[study.name](run) for run in runs]
     return runs, ticks, summaries
@@ -611,7 +619,8 @@ def wide_sweep(ctx: Context, study: Study):
             if done == todo or done % 100 == 0:
                 print(f"\r{study.name} wide: {done}/{todo} runs", end="\n" if done == todo else "",
                       file=sys.stderr, flush=True)
-    return run_compare(suite, ctx.out / "wide", jobs=max(1, ctx.jobs), progress=progress)
+    return run_compare(suite, ctx.out / "wide", jobs=max(1, ctx.jobs), progress=progress, dask=ctx.dask,
+                       code_change=ctx.code_change)
 
 
 def report_3c(ctx: Context, study: Study, runs, summaries, files) -> tuple[Callable[[str], str], dict]:

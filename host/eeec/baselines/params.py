@@ -11,12 +11,12 @@ only ranges (`param(lo, hi)`): the numbers live in the data files, nowhere else.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping, TypeVar
+
+from eeec import tomlfile
 
 T = TypeVar("T")
 
@@ -32,18 +32,12 @@ def param(lo: float | None = None, hi: float | None = None, *, lo_open: bool = F
 
 
 def shipped_path(name: str) -> Path:
-    return Path(str(resources.files("eeec.baselines.data").joinpath(f"{name}.toml")))
+    return Path(str(tomlfile.resolve(name, resources.files("eeec.baselines.data"), "baseline data file",
+                                     ParamsError)))
 
 
 def _read(path: Path) -> dict[str, Any]:
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParamsError(f"{path}: no such parameter file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParamsError(f"{path}: cannot read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParamsError(f"{path}: not valid TOML: {exc}") from None
+    return tomlfile.read_toml(path, str(path), ParamsError)
 
 
 def source_of(name: str) -> dict[str, Any]:
@@ -63,16 +57,8 @@ def _check(cls: type, key: str, value: Any, where: str) -> Any:
         if not isinstance(value, str):
             raise ParamsError(f"{where}: {key} = {value!r}: must be a string")
         return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParamsError(f"{where}: {key} = {value!r}: must be a finite number")
-    if kind is int and not float(value).is_integer():
-        raise ParamsError(f"{where}: {key} = {value!r}: must be an integer")
-    lo, hi = meta.get("lo"), meta.get("hi")
-    if lo is not None and (value <= lo if meta.get("lo_open") else value < lo):
-        raise ParamsError(f"{where}: {key} = {value!r}: must be {'>' if meta.get('lo_open') else '>='} {lo:g}")
-    if hi is not None and value > hi:
-        raise ParamsError(f"{where}: {key} = {value!r}: must be <= {hi:g}")
-    return int(value) if kind is int else float(value)
+    return tomlfile.number(value, f"{where}: {key}", ParamsError, meta.get("lo"), meta.get("hi"),
+                           lo_open=bool(meta.get("lo_open")), integer=kind is int)
 
 
 def _apply(cls: type, values: dict[str, Any], raw: Mapping[str, Any], where: str) -> None:
