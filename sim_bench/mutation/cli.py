@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from . import cpp_run, py_run, report
+from . import py_merge
 
 REPO = Path(__file__).resolve().parents[2]
 OUT = REPO / "build" / "mutation"
@@ -122,7 +123,6 @@ def merge_py(base_path: Path, run_paths: list[Path], jobs: int) -> dict:
     the mutmut run in the scratch directory (newest), merged per function (py_merge)."""
     import importlib.metadata as md
 
-    from . import py_merge
     base = json.loads(base_path.read_text())
     runs = []
     for p in run_paths:

@@ -12,6 +12,7 @@ unchanged. Per function:
   in its diff), a re-run survivor replacing the old record of the same diff.
 """
 from __future__ import annotations
+from . import py_run
 
 
 def function_of(mutant_id: str) -> str:
@@ -83,7 +84,6 @@ def changed_since(commit: str) -> set[str]:
     """The mutated daemon functions whose source differs between `commit` and this tree."""
     import subprocess
 
-    from . import py_run
     out: set[str] = set()
     for f in py_run.files():
         rel = f"host/eeec/daemon/{f}.py"
