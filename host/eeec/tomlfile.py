@@ -11,9 +11,11 @@ else is the name of a shipped file, `<folder>/<name>.toml` (a name may hold a su
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Protocol
 
@@ -94,17 +96,81 @@ def check_keys(table: Mapping[str, Any], known: Iterable[str], where: str, error
             raise error(f"{where}: unknown key {key!r} (known: {', '.join(names)})")
 
 
+def _bound(x: float) -> str:
+    """A bound as written in the declaration: 15.0 stays 15.0, 2 stays 2."""
+    return repr(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else str(x)
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """A number's allowed range: lo and hi (None: unbounded), each end closed unless `*_open`;
+    `integer`: whole numbers only. One text for every loader (`reason`)."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    integer: bool = False
+
+    def reason(self, value: Any) -> str | None:
+        """Why `value` is refused ("must be ..."), or None when it is a number in range."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return "must be a finite number"
+        if self.integer and not float(value).is_integer():
+            return "must be an integer"
+        if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
+            return f"must be {'>' if self.lo_open else '>='} {_bound(self.lo)}"
+        if self.hi is not None and (value >= self.hi if self.hi_open else value > self.hi):
+            return f"must be {'<' if self.hi_open else '<='} {_bound(self.hi)}"
+        return None
+
+    def check(self, value: Any, where: str, error: type[Exception]) -> float | int:
+        """`value` (an int when `integer`, else a float); `error` "WHERE = VALUE: must be ..."."""
+        why = self.reason(value)
+        if why:
+            raise error(f"{where} = {value!r}: {why}")
+        return int(value) if self.integer else float(value)
+
+    def __str__(self) -> str:
+        lo = "-inf" if self.lo is None else _bound(self.lo)
+        hi = "inf" if self.hi is None else _bound(self.hi)
+        return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}{')' if self.hi_open or self.hi is None else ']'}"
+
+
+def bounded(default: Any = dataclasses.MISSING, lo: float | None = None, hi: float | None = None, *,
+            lo_open: bool = False, hi_open: bool = False, integer: bool = False, doc: str = "",
+            **metadata: Any) -> Any:
+    """A dataclass field whose value `check_fields` checks against Bounds(lo, hi, ...); `doc` and any
+    other `metadata` ride along (a loader's own notes, such as a kind)."""
+    meta = {"bounds": Bounds(lo, hi, lo_open, hi_open, integer), "doc": doc, **metadata}
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def bounds_of(f: dataclasses.Field) -> Bounds | None:
+    """The Bounds declared on a dataclass field with `bounded`, or None."""
+    return f.metadata.get("bounds")
+
+
+def field_reasons(obj: Any) -> Iterable[tuple[str, Any, str]]:
+    """(field name, value, reason) for each `bounded` field of the dataclass instance `obj` out of range."""
+    for f in dataclasses.fields(obj):
+        bounds = bounds_of(f)
+        if bounds is not None:
+            value = getattr(obj, f.name)
+            why = bounds.reason(value)
+            if why:
+                yield f.name, value, why
+
+
+def check_fields(obj: Any, prefix: str, error: type[Exception]) -> None:
+    """`error` "PREFIXNAME = VALUE: must be ..." for the first `bounded` field of `obj` out of range."""
+    for name, value, why in field_reasons(obj):
+        raise error(f"{prefix}{name} = {value!r}: {why}")
+
+
 def number(value: Any, where: str, error: type[Exception], lo: float | None = None, hi: float | None = None,
-           lo_open: bool = False, integer: bool = False) -> float | int:
+           lo_open: bool = False, integer: bool = False, hi_open: bool = False) -> float | int:
     """`value` as a float (an int when `integer`) if it is a finite number (a whole one when
     `integer`) in [lo, hi] ((lo, hi] with lo_open); else `error` "WHERE = VALUE: must be ...",
-    naming the key and the value."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise error(f"{where} = {value!r}: must be a finite number")
-    if integer and not float(value).is_integer():
-        raise error(f"{where} = {value!r}: must be an integer")
-    if lo is not None and (value <= lo if lo_open else value < lo):
-        raise error(f"{where} = {value!r}: must be {'>' if lo_open else '>='} {lo:g}")
-    if hi is not None and value > hi:
-        raise error(f"{where} = {value!r}: must be <= {hi:g}")
-    return int(value) if integer else float(value)
+    naming the key and the value (Bounds.check)."""
+    return Bounds(lo, hi, lo_open, hi_open, integer).check(value, where, error)

@@ -34,12 +34,12 @@ class ConfigError(ValueError):
 
 def _num(default: float, lo: float | None = None, hi: float | None = None,
          lo_open: bool = False, hi_open: bool = False) -> Any:
-    """A float field with an allowed range, checked by the loader."""
-    return field(default=default, metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open})
+    """A float field with an allowed range, checked by the loader (tomlfile.Bounds)."""
+    return tomlfile.bounded(default, lo, hi, lo_open=lo_open, hi_open=hi_open)
 
 
 def _int(default: int, lo: int | None = None, hi: int | None = None) -> Any:
-    return field(default=default, metadata={"lo": lo, "hi": hi})
+    return tomlfile.bounded(default, lo, hi, integer=True)
 
 
 @dataclass(frozen=True)
@@ -245,15 +245,9 @@ def _coerce(f: dataclasses.Field, value: Any, path: str) -> Any:
 def _check_section(section: Any, prefix: str) -> None:
     for f in dataclasses.fields(section):
         value = getattr(section, f.name)
-        path = f"{prefix}.{f.name}"
         if isinstance(value, float) and not math.isfinite(value):
-            raise ConfigError(f"{path} = {value!r}: must be a finite number")
-        lo, hi = f.metadata.get("lo"), f.metadata.get("hi")
-        lo_open, hi_open = f.metadata.get("lo_open", False), f.metadata.get("hi_open", False)
-        if lo is not None and (value <= lo if lo_open else value < lo):
-            raise ConfigError(f"{path} = {value!r}: must be {'>' if lo_open else '>='} {lo}")
-        if hi is not None and (value >= hi if hi_open else value > hi):
-            raise ConfigError(f"{path} = {value!r}: must be {'<' if hi_open else '<='} {hi}")
+            raise ConfigError(f"{prefix}.{f.name} = {value!r}: must be a finite number")
+    tomlfile.check_fields(section, f"{prefix}.", ConfigError)
 
 
 def _check_cross(cfg: Config) -> None:
