@@ -31,8 +31,10 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any
+
+from eeec import tomlfile
 
 G = 9.81  # m/s^2
 
@@ -56,28 +58,16 @@ class ParamError(ValueError):
 
 def bounded(default: Any, lo: float | None = None, hi: float | None = None, *,
             lo_open: bool = False, doc: str = "") -> Any:
-    """A dataclass field with bounds checked by `check_params` (lo_open: value must be > lo)."""
-    return field(default=default, metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "doc": doc})
+    """A dataclass field with bounds checked by `check_params` (lo_open: value must be > lo): the
+    project's one range mechanism, eeec.tomlfile.bounded."""
+    return tomlfile.bounded(default, lo, hi, lo_open=lo_open, doc=doc)
 
 
 def check_params(obj: Any) -> None:
     """Checks every `bounded` field of a dataclass instance; raises ParamError naming it."""
     cls = type(obj).__name__
-    for f in fields(obj):
-        meta = f.metadata
-        if "lo" not in meta:
-            continue
-        value = getattr(obj, f.name)
-        reason = None
-        lo, hi = meta["lo"], meta["hi"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            reason = "must be a finite number"
-        elif lo is not None and (value <= lo if meta["lo_open"] else value < lo):
-            reason = f"must be {'>' if meta['lo_open'] else '>='} {lo}"
-        elif hi is not None and value > hi:
-            reason = f"must be <= {hi}"
-        if reason:
-            raise ParamError(f"{cls}.{f.name} = {value!r}: {reason}", param=f.name, value=value, reason=reason)
+    for name, value, reason in tomlfile.field_reasons(obj):
+        raise ParamError(f"{cls}.{name} = {value!r}: {reason}", param=name, value=value, reason=reason)
 
 
 def surface_mu(surface: str | float) -> float:
