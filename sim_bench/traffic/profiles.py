@@ -9,9 +9,10 @@ normalisation, the driving rules' rates) and the baselines' parameter overrides
 """
 from __future__ import annotations
 
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import MISSING, dataclass, fields
 from typing import Any, Mapping
 
+from eeec import tomlfile
 from eeec.amygdala.config import ConfigError, config_from_dict
 from eeec.baselines.catalogue import BASELINES
 from eeec.baselines.params import ParamsError, load_params
@@ -25,19 +26,20 @@ class ProfileError(ValueError):
     """A bad profile: the message names the file, the key and the value."""
 
 
-def _f(lo: float, hi: float | None = None, lo_open: bool = False) -> dict[str, Any]:
-    return {"lo": lo, "hi": hi, "lo_open": lo_open}
+def _f(lo: float, hi: float | None = None, lo_open: bool = False) -> Any:
+    """A required number field with its range (eeec.tomlfile.Bounds)."""
+    return tomlfile.bounded(lo=lo, hi=hi, lo_open=lo_open)
 
 
 @dataclass(frozen=True)
 class VehicleSpec:
-    length_m: float = field(metadata=_f(0.0, 30.0, True))
-    width_m: float = field(metadata=_f(0.0, 5.0, True))
-    v_max_mps: float = field(metadata=_f(0.0, 80.0, True))
-    accel_max_mps2: float = field(metadata=_f(0.0, 15.0, True))
-    brake_max_mps2: float = field(metadata=_f(0.0, 15.0, True))
-    actuation_delay_s: float = field(metadata=_f(0.0, 5.0))
-    min_gap_m: float = field(metadata=_f(0.0, 20.0))
+    length_m: float = _f(0.0, 30.0, True)
+    width_m: float = _f(0.0, 5.0, True)
+    v_max_mps: float = _f(0.0, 80.0, True)
+    accel_max_mps2: float = _f(0.0, 15.0, True)
+    brake_max_mps2: float = _f(0.0, 15.0, True)
+    actuation_delay_s: float = _f(0.0, 5.0)
+    min_gap_m: float = _f(0.0, 20.0)
 
 
 @dataclass(frozen=True)
@@ -85,15 +87,8 @@ def profile_names() -> list[str]:
     return shipped("profiles")
 
 
-def _number(where: str, key: str, value: Any, meta: Mapping[str, Any]) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ProfileError(f"{where}: {key} = {value!r}: must be a number")
-    lo, hi, lo_open = meta.get("lo"), meta.get("hi"), meta.get("lo_open", False)
-    if lo is not None and (value < lo or (lo_open and value == lo)):
-        raise ProfileError(f"{where}: {key} = {value!r}: must be {'>' if lo_open else '>='} {lo:g}")
-    if hi is not None and value > hi:
-        raise ProfileError(f"{where}: {key} = {value!r}: must be <= {hi:g}")
-    return float(value)
+# a sensor number without a declared range is at least 0
+_SENSOR_BOUNDS = tomlfile.Bounds(0.0)
 
 
 def _section(cls: type, data: Any, where: str, prefix: str) -> Any:
@@ -115,7 +110,8 @@ def _section(cls: type, data: Any, where: str, prefix: str) -> Any:
                 raise ProfileError(f"{where}: {prefix}.{name} = {value!r}: must be a string")
             out[name] = value
         else:
-            out[name] = _number(where, f"{prefix}.{name}", value, f.metadata or _f(0.0))
+            bounds = tomlfile.bounds_of(f) or _SENSOR_BOUNDS
+            out[name] = bounds.check(value, f"{where}: {prefix}.{name}", ProfileError)
     return cls(**out)
 
 
@@ -138,7 +134,7 @@ def load_profile(name_or_path: str) -> Profile:
                            "the period must be > 0 and the range above min_range_m")
     if sensor.dropout_prob > 1.0:
         raise ProfileError(f"{where}: sensor.dropout_prob = {sensor.dropout_prob!r}: must be <= 1")
-    step = _number(where, "step_s", data.get("step_s", 0.1), _f(0.0, 1.0, True))
+    step = tomlfile.Bounds(0.0, 1.0, lo_open=True).check(data.get("step_s", 0.1), f"{where}: step_s", ProfileError)
     agent = data.get("agent", {})
     try:
         config_from_dict(agent)
