@@ -28,7 +28,7 @@ class ParamsError(ValueError):
 def param(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, kind: type = float,
           doc: str = "") -> Any:
     """A field of a parameter dataclass: its range and type (no default: the data file has it)."""
-    return dataclasses.field(metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "kind": kind, "doc": doc})
+    return tomlfile.bounded(lo=lo, hi=hi, lo_open=lo_open, integer=kind is int, doc=doc, kind=kind)
 
 
 def shipped_path(name: str) -> Path:
@@ -57,8 +57,7 @@ def _check(cls: type, key: str, value: Any, where: str) -> Any:
         if not isinstance(value, str):
             raise ParamsError(f"{where}: {key} = {value!r}: must be a string")
         return value
-    return tomlfile.number(value, f"{where}: {key}", ParamsError, meta.get("lo"), meta.get("hi"),
-                           lo_open=bool(meta.get("lo_open")), integer=kind is int)
+    return tomlfile.bounds_of(f).check(value, f"{where}: {key}", ParamsError)
 
 
 def _apply(cls: type, values: dict[str, Any], raw: Mapping[str, Any], where: str) -> None:
