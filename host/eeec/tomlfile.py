@@ -111,6 +111,7 @@ class Bounds:
     lo_open: bool = False
     hi_open: bool = False
     integer: bool = False
+    unit: str = ""     # said after the bound: "must be <= 5000 mm"
 
     def reason(self, value: Any) -> str | None:
         """Why `value` is refused ("must be ..."), or None when it is a number in range."""
@@ -119,10 +120,13 @@ class Bounds:
         if self.integer and not float(value).is_integer():
             return "must be an integer"
         if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
-            return f"must be {'>' if self.lo_open else '>='} {_bound(self.lo)}"
+            return f"must be {'>' if self.lo_open else '>='} {_bound(self.lo)}{self._unit()}"
         if self.hi is not None and (value >= self.hi if self.hi_open else value > self.hi):
-            return f"must be {'<' if self.hi_open else '<='} {_bound(self.hi)}"
+            return f"must be {'<' if self.hi_open else '<='} {_bound(self.hi)}{self._unit()}"
         return None
+
+    def _unit(self) -> str:
+        return f" {self.unit}" if self.unit else ""
 
     def check(self, value: Any, where: str, error: type[Exception]) -> float | int:
         """`value` (an int when `integer`, else a float); `error` "WHERE = VALUE: must be ..."."""
@@ -174,3 +178,28 @@ def number(value: Any, where: str, error: type[Exception], lo: float | None = No
     `integer`) in [lo, hi] ((lo, hi] with lo_open); else `error` "WHERE = VALUE: must be ...",
     naming the key and the value (Bounds.check)."""
     return Bounds(lo, hi, lo_open, hi_open, integer).check(value, where, error)
+
+
+def value(raw: Any, kind: type, where: str, error: type[Exception], bounds: Bounds | None = None,
+          choices: Iterable[str] | None = None) -> Any:
+    """A TOML value of type `kind` (bool, int, float or str) checked against `bounds` or `choices`;
+    else `error` "WHERE = VALUE: must be ...". An int key takes a TOML integer only; a float key an
+    integer or a float (returned as a float)."""
+    if kind is bool:
+        if not isinstance(raw, bool):
+            raise error(f"{where} = {raw!r}: must be true or false")
+        return raw
+    if kind is str:
+        if not isinstance(raw, str):
+            raise error(f"{where} = {raw!r}: must be a string")
+        names = tuple(choices or ())
+        if names and raw not in names:
+            raise error(f"{where} = {raw!r}: must be one of {', '.join(names)}")
+        return raw
+    if kind is int:
+        if isinstance(raw, bool) or not isinstance(raw, int):
+            raise error(f"{where} = {raw!r}: must be an integer")
+        return (bounds or Bounds()).check(raw, where, error) if bounds else raw
+    if kind is float:
+        return (bounds or Bounds()).check(raw, where, error)
+    raise TypeError(f"{where}: no TOML check for values of type {kind.__name__}")  # pragma: no cover

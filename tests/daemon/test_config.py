@@ -24,7 +24,7 @@ def test_a_file_overrides_only_what_it_names(tmp_path):
 
 
 @pytest.mark.parametrize("text, words", [
-    ("[timeouts]\nsonar_loss_s = -1\n", ["sonar_loss_s", "-1", "range"]),
+    ("[timeouts]\nsonar_loss_s = -1\n", ["sonar_loss_s", "-1", "must be >= 0.02"]),
     ("[timeouts]\nsonar_los_s = 0.3\n", ["sonar_los_s", "unknown key"]),
     ("[speed_loop]\nkp_permille_per_mps = \"fast\"\n", ["kp_permille_per_mps", "'fast'", "number"]),
     ("[timeouts]\nfront_pings_to_rearm = 2.5\n", ["front_pings_to_rearm", "2.5", "integer"]),
@@ -60,7 +60,7 @@ def test_the_example_file_documents_exactly_the_defaults():
 def test_board_settings_are_checked_against_the_protocol(tmp_path):
     cfg = load_config(write(tmp_path, "[boards.thalamus]\nsonar_max_range_mm = 4500\n"))
     assert cfg.boards.thalamus == (("sonar_max_range_mm", 4500),)
-    with pytest.raises(ConfigError, match=r"sonar_max_range_mm = 99999.*out of range"):
+    with pytest.raises(ConfigError, match=r"sonar_max_range_mm = 99999: must be <= \d+ mm"):
         load_config(write(tmp_path, "[boards.thalamus]\nsonar_max_range_mm = 99999\n"))
     with pytest.raises(ConfigError, match="not a thalamus board setting"):
         load_config(write(tmp_path, "[boards.thalamus]\ncommand_timeout_ms = 200\n"))
@@ -84,12 +84,12 @@ def test_each_board_takes_the_keys_messages_toml_gives_it(tmp_path):
 
 # ---------------------------------------------------------------- settings cannot make it unsafe (issue 21)
 @pytest.mark.parametrize("data, words", [
-    ({"timeouts": {"sonar_loss_s": 0.31}}, ["sonar_loss_s", "0.31", "[0.02, 0.3]"]),
+    ({"timeouts": {"sonar_loss_s": 0.31}}, ["sonar_loss_s", "0.31", "must be <= 0.3"]),
     ({"timeouts": {"motor_status_loss_s": 0.5}}, ["motor_status_loss_s", "0.5"]),
     ({"timeouts": {"link_silence_s": 0.6}}, ["link_silence_s", "0.6"]),
     ({"timeouts": {"encoder_silence_s": 0.35}}, ["encoder_silence_s", "0.35"]),
     ({"timeouts": {"encoder_start_s": 1.5}}, ["encoder_start_s", "1.5"]),
-    ({"timeouts": {"encoder_min_permille": 0}}, ["encoder_min_permille", "0", "range"]),
+    ({"timeouts": {"encoder_min_permille": 0}}, ["encoder_min_permille", "0", "must be >= 1"]),
     ({"timeouts": {"encoder_min_permille": 200}}, ["encoder_min_permille", "200", "creep"]),
     ({"timeouts": {"front_pings_to_rearm": 2}}, ["front_pings_to_rearm", "2"]),
     ({"timeouts": {"fresh_frames_to_rearm": 3}}, ["fresh_frames_to_rearm", "renamed", "front_pings_to_rearm"]),
@@ -99,11 +99,11 @@ def test_each_board_takes_the_keys_messages_toml_gives_it(tmp_path):
     ({"safety": {"no_echo_creep_s": 10.5}}, ["no_echo_creep_s", "10.5"]),
     ({"safety": {"vanish_leave_m": 0.9}}, ["vanish_leave_m", "0.9"]),
     ({"safety": {"brake_decel_mps2": 9.81}}, ["brake_decel_mps2", "9.81"]),
-    ({"boards": {"thalamus": {"sonar_max_range_mm": 300}}}, ["sonar_max_range_mm", "300", "range"]),
+    ({"boards": {"thalamus": {"sonar_max_range_mm": 300}}}, ["sonar_max_range_mm", "300", "must be >= "]),
     ({"safety": {"reaction_s": 1.0}, "boards": {"thalamus": {"sonar_max_range_mm": 3000}}},
      ["sonar_max_range_mm", "3000", "stopping distance"]),
-    ({"boards": {"motor": {"ramp_down_permille_per_s": 1}}}, ["ramp_down_permille_per_s", "1", "2000"]),
-    ({"boards": {"motor": {"command_timeout_ms": 3000}}}, ["command_timeout_ms", "3000", "250"]),
+    ({"boards": {"motor": {"ramp_down_permille_per_s": 1}}}, ["ramp_down_permille_per_s", "1", "must be >= 2000"]),
+    ({"boards": {"motor": {"command_timeout_ms": 3000}}}, ["command_timeout_ms", "3000", "must be <= 250"]),
 ])
 def test_settings_that_would_make_the_vehicle_unsafe_are_refused(data, words):
     from eeec.daemon.config import config_from_dict

@@ -18,18 +18,18 @@ def test_v2v_is_off_by_default_and_takes_valid_settings():
 @pytest.mark.parametrize("table, needle", [
     ({"group": "10.0.0.1"}, "[v2v] group = '10.0.0.1': expected an IPv4 multicast address"),
     ({"group": "not-an-address"}, "[v2v] group = 'not-an-address'"),
-    ({"group": 239}, "[v2v] group = 239: expected a string"),
-    ({"port": 0}, "[v2v] port = 0: out of range [1, 65535]"),
-    ({"port": 70000}, "[v2v] port = 70000: out of range"),
-    ({"port": "47070"}, "[v2v] port = '47070': expected an integer"),
-    ({"ttl": 256}, "[v2v] ttl = 256: out of range [0, 255]"),
+    ({"group": 239}, "[v2v] group = 239: must be a string"),
+    ({"port": 0}, "[v2v] port = 0: must be >= 1"),
+    ({"port": 70000}, "[v2v] port = 70000: must be <= 65535"),
+    ({"port": "47070"}, "[v2v] port = '47070': must be an integer"),
+    ({"ttl": 256}, "[v2v] ttl = 256: must be <= 255"),
     ({"ttl": -1}, "[v2v] ttl = -1"),
     ({"interface": "eth 0; rm"}, "[v2v] interface = 'eth 0; rm': expected"),
-    ({"vehicle_id": -1}, "[v2v] vehicle_id = -1: out of range"),
-    ({"vehicle_id": 2**32}, "[v2v] vehicle_id = 4294967296: out of range"),
-    ({"rate_hz": 0}, "[v2v] rate_hz = 0: out of range [0.1, 50.0]"),
-    ({"rate_hz": 100.0}, "[v2v] rate_hz = 100.0: out of range"),
-    ({"enabled": "yes"}, "[v2v] enabled = 'yes': expected true or false"),
+    ({"vehicle_id": -1}, "[v2v] vehicle_id = -1: must be >= 0"),
+    ({"vehicle_id": 2**32}, "[v2v] vehicle_id = 4294967296: must be <= 4294967295"),
+    ({"rate_hz": 0}, "[v2v] rate_hz = 0: must be >= 0.1"),
+    ({"rate_hz": 100.0}, "[v2v] rate_hz = 100.0: must be <= 50.0"),
+    ({"enabled": "yes"}, "[v2v] enabled = 'yes': must be true or false"),
     ({"enabled": True}, "[v2v] vehicle_id = 0: set this vehicle's id"),
     ({"vehicle": 3}, "[v2v] vehicle = 3: unknown key"),
 ])
@@ -40,5 +40,5 @@ def test_bad_v2v_values_are_refused_naming_key_and_value(table, needle):
 
 
 def test_fear_state_period_stays_below_the_firmwares_stale_timeout():
-    with pytest.raises(ConfigError, match=r"\[timeouts\] fear_state_period_s = 1.0: out of range"):
+    with pytest.raises(ConfigError, match=r"\[timeouts\] fear_state_period_s = 1.0: must be <= 0.9"):
         config_from_dict({"timeouts": {"fear_state_period_s": 1.0}})

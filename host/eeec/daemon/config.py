@@ -7,7 +7,6 @@ and the value named), so a typo never silently falls back to a default.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -215,7 +214,7 @@ _CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("percept", "closing_estimator"): ("controller", "regression", "tracker"),
 }
 
-# (section, key) -> (minimum, maximum) inclusive; None = unbounded
+# (section, key) -> (minimum, maximum) inclusive; None = unbounded (checked as tomlfile.Bounds)
 _RANGES: dict[tuple[str, str], tuple[float | None, float | None]] = {
     # safety timeouts: at most what the platform's stopping distance allows (issue 21 part 4)
     ("timeouts", "sonar_loss_s"): (0.02, 0.3),
@@ -273,32 +272,15 @@ _RENAMED = {("timeouts", "fresh_frames_to_rearm"): "front_pings_to_rearm (it cou
                                                    "not frames: one front ping is three frames)"}
 
 
+_BOUNDS: dict[tuple[str, str], tomlfile.Bounds] = {
+    key: tomlfile.Bounds(lo, hi, integer=isinstance(lo, int) and isinstance(hi, int)) for key, (lo, hi) in _RANGES.items()}
+
+
 def _check_value(section: str, key: str, value: Any, default: Any) -> Any:
-    where = f"[{section}] {key} = {value!r}"
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: expected an integer")
-    elif isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number")
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(f"{where}: expected a finite number")
-    elif isinstance(default, str):
-        if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string")
-        choices = _CHOICES.get((section, key))
-        if choices and value not in choices:
-            raise ConfigError(f"{where}: expected one of {', '.join(choices)}")
-        return value
-    lo, hi = _RANGES.get((section, key), (None, None))
-    if lo is not None and value < lo or hi is not None and value > hi:
-        raise ConfigError(f"{where}: out of range [{lo}, {hi}]")
-    return value
+    """`value` of the type of its default, in its range or one of its choices (the one text of
+    eeec.tomlfile: "[section] key = VALUE: must be ...")."""
+    return tomlfile.value(value, type(default), f"[{section}] {key}", ConfigError,
+                          _BOUNDS.get((section, key)), _CHOICES.get((section, key)))
 
 
 def _check_v2v(v: V2VCfg) -> None:
@@ -345,10 +327,9 @@ def _boards(table: Any) -> BoardSettings:
             # board answers unknown_key)
             if info.board != role:
                 raise ConfigError(f"{where}: not a {role} board setting (the {info.board} board takes it)")
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ConfigError(f"{where}: expected an integer ({info.unit})")
-            if not info.min <= value <= info.max:
-                raise ConfigError(f"{where}: out of range [{info.min}, {info.max}] {info.unit}")
+            # the range stated in protocol/messages.toml, in its unit
+            value = tomlfile.value(value, int, f"[boards.{role}] {key}", ConfigError,
+                                   tomlfile.Bounds(info.min, info.max, integer=True, unit=info.unit))
             pairs.append((key, value))
         out[role] = tuple(pairs)
     problem = board_rules.thalamus_conflict(dict(out.get("thalamus", ())))
