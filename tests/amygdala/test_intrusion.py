@@ -91,7 +91,7 @@ def test_a_cleared_side_ends_the_intrusion_after_the_hold():
 @pytest.mark.parametrize("key,value,msg", [
     ("side_heading_deg", 5.0, "intrusion.side_heading_deg = 5.0: must be >= 15.0"),
     ("min_samples", 1, "intrusion.min_samples = 1: must be >= 2"),
-    ("enabled", "yes", "intrusion.enabled = 'yes': expected true or false"),
+    ("enabled", "yes", "intrusion.enabled = 'yes': must be true or false"),
 ])
 def test_bad_intrusion_config_names_the_key(key, value, msg):
     with pytest.raises(ConfigError, match=msg.replace(".", r"\.").replace("(", r"\(")):

@@ -216,27 +216,13 @@ def _build_section(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
 def _coerce(f: dataclasses.Field, value: Any, path: str) -> Any:
     """Type-check one TOML value against its field; ints are accepted for floats."""
     kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ConfigError(f"{path} = {value!r}: expected true or false")
-        return value
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{path} = {value!r}: expected an integer")
-        return value
-    if kind == "float":
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{path} = {value!r}: expected a number")
-        return float(value)
+    kinds = {"bool": bool, "int": int, "float": float}
+    if kind in kinds:
+        return tomlfile.value(value, kinds[kind], path, ConfigError, tomlfile.bounds_of(f))
     if kind.startswith("tuple"):
         if not isinstance(value, list):
-            raise ConfigError(f"{path} = {value!r}: expected a list of numbers")
-        out = []
-        for i, item in enumerate(value):
-            if isinstance(item, bool) or not isinstance(item, (int, float)):
-                raise ConfigError(f"{path}[{i}] = {item!r}: expected a number")
-            out.append(float(item))
-        return tuple(out)
+            raise ConfigError(f"{path} = {value!r}: must be a list of numbers")
+        return tuple(tomlfile.value(item, float, f"{path}[{i}]", ConfigError) for i, item in enumerate(value))
     raise AssertionError(f"unsupported config field type {kind} at {path}")  # pragma: no cover
 
 
