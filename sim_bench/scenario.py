@@ -135,91 +135,88 @@ class _Key:
     types: tuple[type, ...]
     default: Any = None
     required: bool = False
-    check: Callable[[Any], str | None] | None = None   # -> reason or None
+    bounds: tomlfile.Bounds | None = None   # a number's range (the one text of eeec.tomlfile)
+    choices: tuple[str, ...] = ()          # a string's allowed values
     randomisable: bool = True
 
 
-def _positive(v: Any) -> str | None:
-    return None if v > 0 else "must be > 0"
-
-
-def _non_negative(v: Any) -> str | None:
-    return None if v >= 0 else "must be >= 0"
+_POSITIVE = tomlfile.Bounds(0, lo_open=True)
+_NON_NEGATIVE = tomlfile.Bounds(0)
 
 
 _TOP = {
     "name": _Key((str,), randomisable=False),
     "description": _Key((str,), "", randomisable=False),
-    "seed": _Key((int,), 0, check=_non_negative, randomisable=False),
-    "duration_s": _Key(_NUM, 30.0, check=_positive, randomisable=False),
-    "dt_s": _Key(_NUM, 0.001, check=lambda v: None if 0 < v <= 0.1 else "must be in (0, 0.1]", randomisable=False),
+    "seed": _Key((int,), 0, bounds=_NON_NEGATIVE, randomisable=False),
+    "duration_s": _Key(_NUM, 30.0, bounds=_POSITIVE, randomisable=False),
+    "dt_s": _Key(_NUM, 0.001, bounds=tomlfile.Bounds(0, 0.1, lo_open=True), randomisable=False),
     "surface": _Key((str, int, float), "dry"),
     # end early once the ego and every road user have stood still this long (None: never)
-    "end_when_stopped_s": _Key(_NUM, None, check=_positive, randomisable=False),
+    "end_when_stopped_s": _Key(_NUM, None, bounds=_POSITIVE, randomisable=False),
     "ego": _Key((dict,), None),
     "sonar": _Key((dict,), None, randomisable=False),
     "road_users": _Key((list,), None, randomisable=False),
 }
 _EGO = {
-    "speed_mps": _Key(_NUM, 0.0, check=_non_negative),
+    "speed_mps": _Key(_NUM, 0.0, bounds=_NON_NEGATIVE),
     "position_m": _Key(_NUM, 0.0),
     "vehicle": _Key((dict,), None, randomisable=False),
 }
 _HUMAN = {
     "profile": _Key((str, dict), "calm"),
     "speed_mps": _Key(_NUM + (str,), 2.0),    # a number, or "ego" for the ego's initial speed
-    "v_max_mps": _Key(_NUM, 3.0, check=_positive),
-    "cruise_mps": _Key(_NUM, None, check=_non_negative),
-    "length_m": _Key(_NUM, 0.5, check=_positive),
-    "width_m": _Key(_NUM, 0.3, check=_positive),
+    "v_max_mps": _Key(_NUM, 3.0, bounds=_POSITIVE),
+    "cruise_mps": _Key(_NUM, None, bounds=_NON_NEGATIVE),
+    "length_m": _Key(_NUM, 0.5, bounds=_POSITIVE),
+    "width_m": _Key(_NUM, 0.3, bounds=_POSITIVE),
     "name": _Key((str,), None, randomisable=False),
 }
 _KINDS: dict[str, dict[str, _Key]] = {
     "stationary_hazard": {
-        "distance_m": _Key(_NUM, required=True, check=_positive),    # ego front -> hazard
-        "length_m": _Key(_NUM, 0.3, check=_positive),
-        "width_m": _Key(_NUM, 0.5, check=_positive),
+        "distance_m": _Key(_NUM, required=True, bounds=_POSITIVE),    # ego front -> hazard
+        "length_m": _Key(_NUM, 0.3, bounds=_POSITIVE),
+        "width_m": _Key(_NUM, 0.5, bounds=_POSITIVE),
         "lane_offset_m": _Key(_NUM, 0.0),
         "name": _Key((str,), None, randomisable=False),
     },
     "leader": {
         **_HUMAN,
-        "gap_m": _Key(_NUM, required=True, check=_positive),         # ego front -> leader rear
+        "gap_m": _Key(_NUM, required=True, bounds=_POSITIVE),         # ego front -> leader rear
         "lane_offset_m": _Key(_NUM, 0.0),
     },
     "neighbour": {
         **_HUMAN,
-        "side": _Key((str,), "left", check=lambda v: None if v in ("left", "right") else "must be 'left' or 'right'"),
-        "lane_offset_m": _Key(_NUM, 0.7, check=_positive),           # centre-to-centre, sign from side
+        "side": _Key((str,), "left", choices=("left", "right")),
+        "lane_offset_m": _Key(_NUM, 0.7, bounds=_POSITIVE),           # centre-to-centre, sign from side
         "offset_m": _Key(_NUM, 0.0),     # neighbour front - ego front (> 0: ahead)
     },
     "target": {   # a scripted test target (Euro NCAP CCR targets, cut-out, stop-and-go)
-        "gap_m": _Key(_NUM, None, check=_positive),                  # ego front -> target rear ...
-        "start_ttc_s": _Key(_NUM, None, check=_positive),            # ... or from the TTC at the start
-        "speed_mps": _Key(_NUM, 0.0, check=_non_negative),
-        "v_max_mps": _Key(_NUM, 3.0, check=_positive),
-        "length_m": _Key(_NUM, 0.5, check=_positive),
-        "width_m": _Key(_NUM, 0.3, check=_positive),
+        "gap_m": _Key(_NUM, None, bounds=_POSITIVE),                  # ego front -> target rear ...
+        "start_ttc_s": _Key(_NUM, None, bounds=_POSITIVE),            # ... or from the TTC at the start
+        "speed_mps": _Key(_NUM, 0.0, bounds=_NON_NEGATIVE),
+        "v_max_mps": _Key(_NUM, 3.0, bounds=_POSITIVE),
+        "length_m": _Key(_NUM, 0.5, bounds=_POSITIVE),
+        "width_m": _Key(_NUM, 0.3, bounds=_POSITIVE),
         "lane_offset_m": _Key(_NUM, 0.0),
         "segments": _Key((list,), None, randomisable=False),         # [[duration_s, accel_mps2], ...]
         "repeat": _Key((bool,), False, randomisable=False),
-        "time_scale": _Key(_NUM, 1.0, check=_positive),
-        "brake_at_s": _Key(_NUM, None, check=_non_negative),
-        "decel_mps2": _Key(_NUM, 0.0, check=_non_negative),
-        "cut_out_at_s": _Key(_NUM, None, check=_non_negative),
-        "cut_out_lateral_mps": _Key(_NUM, 1.0, check=_positive),
+        "time_scale": _Key(_NUM, 1.0, bounds=_POSITIVE),
+        "brake_at_s": _Key(_NUM, None, bounds=_NON_NEGATIVE),
+        "decel_mps2": _Key(_NUM, 0.0, bounds=_NON_NEGATIVE),
+        "cut_out_at_s": _Key(_NUM, None, bounds=_NON_NEGATIVE),
+        "cut_out_lateral_mps": _Key(_NUM, 1.0, bounds=_POSITIVE),
         "cut_out_to_m": _Key(_NUM, 0.7),
         "name": _Key((str,), None, randomisable=False),
     },
     "crossing_pedestrian": {   # Euro NCAP CPNA / CPFA (sim_bench/ncap.py writes the shipped ones)
-        "side": _Key((str,), "near", check=lambda v: None if v in ("near", "far") else "must be 'near' or 'far'"),
-        "impact_fraction": _Key(_NUM, 0.5, check=lambda v: None if 0.0 <= v <= 1.0 else "must be in [0, 1]"),
-        "impact_ttc_s": _Key(_NUM, 4.0, check=_positive),        # the ego at its start speed meets the line then
-        "start_lateral_m": _Key(_NUM, 0.7, check=_positive),     # start, from the ego's centre line
-        "walk_speed_mps": _Key(_NUM, 0.278, check=_positive),
-        "accel_distance_m": _Key(_NUM, 0.2, check=_non_negative),
-        "width_m": _Key(_NUM, 0.1, check=_positive),
-        "depth_m": _Key(_NUM, 0.06, check=_positive),
+        "side": _Key((str,), "near", choices=("near", "far")),
+        "impact_fraction": _Key(_NUM, 0.5, bounds=tomlfile.Bounds(0.0, 1.0)),
+        "impact_ttc_s": _Key(_NUM, 4.0, bounds=_POSITIVE),        # the ego at its start speed meets the line then
+        "start_lateral_m": _Key(_NUM, 0.7, bounds=_POSITIVE),     # start, from the ego's centre line
+        "walk_speed_mps": _Key(_NUM, 0.278, bounds=_POSITIVE),
+        "accel_distance_m": _Key(_NUM, 0.2, bounds=_NON_NEGATIVE),
+        "width_m": _Key(_NUM, 0.1, bounds=_POSITIVE),
+        "depth_m": _Key(_NUM, 0.06, bounds=_POSITIVE),
         "name": _Key((str,), None, randomisable=False),
     },
     "pedestrian": {
@@ -250,10 +247,10 @@ def _resolve(table: Any, schema: Mapping[str, _Key], where: str, draw: _Draw) ->
         value = draw(path, raw) if randomised else raw
         if (isinstance(value, bool) and bool not in spec.types) or not isinstance(value, spec.types):
             raise ScenarioError(f"{draw.where(path)} = {raw!r}: must be {_type_names(spec.types)}")
-        if spec.check is not None and not isinstance(value, (str, bool)):
-            reason = spec.check(value)
-            if reason:
-                raise ScenarioError(f"{draw.where(path)} = {value!r}: {reason}")
+        if spec.bounds is not None and not isinstance(value, (str, bool)):
+            spec.bounds.check(value, draw.where(path), ScenarioError)
+        if spec.choices and isinstance(value, str) and value not in spec.choices:
+            raise ScenarioError(f"{draw.where(path)} = {value!r}: must be one of {', '.join(spec.choices)}")
         out[key] = float(value) if isinstance(value, int) and float in spec.types else value
     return out
 
