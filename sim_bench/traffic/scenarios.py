@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from eeec import tomlfile
+
 from .datafiles import read_toml, shipped
 from .expression import ChannelError, ChannelParams
 from .networks import NETWORKS, network_path
@@ -71,12 +73,7 @@ def _fail(where: str, key: str, value: Any, why: str) -> ScenarioError:
 
 
 def _num(where: str, key: str, value: Any, lo: float, hi: float | None = None, lo_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(where, key, value, "must be a number")
-    if value < lo or (lo_open and value == lo) or (hi is not None and value > hi):
-        rng = f"{'>' if lo_open else '>='} {lo:g}" + (f" and <= {hi:g}" if hi is not None else "")
-        raise _fail(where, key, value, f"must be {rng}")
-    return float(value)
+    return tomlfile.Bounds(lo, hi, lo_open).check(value, f"{where}: {key}", ScenarioError)
 
 
 def load_scenario(name_or_path: str) -> Scenario:
@@ -114,10 +111,8 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "scenario", label: 
             out[key] = _num(where, key, data[key], lo, hi, lo_open)
     for key, lo in (("vehicles", 1), ("followers", 1), ("seeds", 1), ("reps", 1)):
         if key in data:
-            v = data[key]
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise _fail(where, key, v, f"must be a whole number >= {lo}")
-            out[key] = v
+            out[key] = tomlfile.value(data[key], int, f"{where}: {key}", ScenarioError,
+                                      tomlfile.Bounds(lo, integer=True))
     if "penetrations" in data:
         ps = data["penetrations"]
         if not isinstance(ps, list) or not ps:
@@ -136,8 +131,8 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "scenario", label: 
             for k, v in table.items():
                 if allowed is not None and k not in allowed:
                     raise ScenarioError(f"{where}: unknown key {key}.{k} (known: {', '.join(sorted(allowed))})")
-                if k != "carFollowModel" and (isinstance(v, bool) or not isinstance(v, (int, float))):
-                    raise _fail(where, f"{key}.{k}", v, "must be a number")
+                if k != "carFollowModel":
+                    tomlfile.value(v, float, f"{where}: {key}.{k}", ScenarioError)
             out[key] = dict(table)
     if "share" in out.get("aggressive", {}):
         _num(where, "aggressive.share", out["aggressive"]["share"], 0.0, 1.0)
