@@ -141,8 +141,8 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
         ids.add(s["id"])
         for key in ("duration_s", "end_when_stopped_s"):
             v = s.get(key)
-            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0):
-                raise CompareError(f"{w}.{key} = {v!r}: must be a number > 0")
+            if v is not None:
+                tomlfile.Bounds(0, lo_open=True).check(v, f"{w}.{key}", CompareError)
         item = SuiteScenario(s["id"], s["scenario"], s.get("duration_s"), s.get("end_when_stopped_s"))
         for cond in sonar:
             try:

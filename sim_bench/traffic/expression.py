@@ -18,6 +18,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 import numpy as np
+from eeec import tomlfile
 from eeec.v2v import FearMessage, Receiver, encode
 
 __all__ = ["ChannelParams", "ChannelError", "V2VMedium"]
@@ -38,8 +39,9 @@ class ChannelParams:
     corrupt_prob: float = 0.0     # share of delivered datagrams with one bit flipped
     rogue_per_s: float = 0.0      # datagrams per second from an unknown sender, per receiver
 
-    _RANGES = {"latency_s": (0.0, 10.0), "loss": (0.0, 1.0), "max_age_s": (0.0, 60.0),
-               "corrupt_prob": (0.0, 1.0), "rogue_per_s": (0.0, 1000.0)}
+    _RANGES = {"latency_s": tomlfile.Bounds(0.0, 10.0), "loss": tomlfile.Bounds(0.0, 1.0),
+               "max_age_s": tomlfile.Bounds(0.0, 60.0), "corrupt_prob": tomlfile.Bounds(0.0, 1.0),
+               "rogue_per_s": tomlfile.Bounds(0.0, 1000.0)}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "ChannelParams":
@@ -53,10 +55,7 @@ class ChannelParams:
                     raise ChannelError(f"v2v.enabled = {v!r}: must be true or false")
                 out[k] = bool(v)
                 continue
-            lo, hi = cls._RANGES[k]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
-                raise ChannelError(f"v2v.{k} = {v!r}: must be a number in [{lo:g}, {hi:g}]")
-            out[k] = float(v)
+            out[k] = cls._RANGES[k].check(v, f"v2v.{k}", ChannelError)
         return cls(**out)
 
 
