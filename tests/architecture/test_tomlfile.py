@@ -15,6 +15,7 @@ from eeec.fuzzy.model import ModelError, load_model, model_path
 from sim_bench.scenario import ScenarioError, load_scenario
 from sim_bench.studies.compare import CompareError, load_suite
 from sim_bench.traffic.datafiles import read_toml as traffic_toml
+from sim_bench.traffic.expression import ChannelError, ChannelParams
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
@@ -102,3 +103,81 @@ def test_every_loader_gives_the_same_errors_as_its_own_class(load, error, tmp_pa
 def test_every_shipped_name_is_resolved_alike(load, error, what):
     with pytest.raises(error, match=rf"^{what} 'no_such_name': no such file or shipped {what} \(shipped: "):
         load("no_such_name")
+
+
+# ---------------------------------------------------------------- one range check (issue 24 part 4)
+
+def test_bounds_take_their_ends_closed_unless_declared_open():
+    closed, opened = tomlfile.Bounds(0.0, 1.0), tomlfile.Bounds(0.0, 1.0, lo_open=True, hi_open=True)
+    assert closed.check(0.0, "k", Bad) == 0.0 and closed.check(1, "k", Bad) == 1.0
+    assert opened.check(0.5, "k", Bad) == 0.5
+    for value, message in [(0.0, r"^k = 0.0: must be > 0.0$"), (1.0, r"^k = 1.0: must be < 1.0$")]:
+        with pytest.raises(Bad, match=message):
+            opened.check(value, "k", Bad)
+    for value, message in [(-0.001, r"^k = -0.001: must be >= 0.0$"), (1.001, r"^k = 1.001: must be <= 1.0$")]:
+        with pytest.raises(Bad, match=message):
+            closed.check(value, "k", Bad)
+    with pytest.raises(Bad, match=r"^\[boards.motor\] x = 3000: must be <= 250 ms$"):
+        tomlfile.Bounds(10, 250, integer=True, unit="ms").check(3000, "[boards.motor] x", Bad)
+    assert str(closed) == "[0.0, 1.0]" and str(opened) == "(0.0, 1.0)" and str(tomlfile.Bounds(2)) == "[2, inf)"
+
+
+def test_typed_values_say_the_same_thing_for_every_type():
+    assert tomlfile.value(3, float, "k", Bad) == 3.0 and isinstance(tomlfile.value(3, float, "k", Bad), float)
+    assert tomlfile.value("tracker", str, "k", Bad, choices=("regression", "tracker")) == "tracker"
+    for raw, kind, extra, message in [
+        (1, bool, {}, r"^k = 1: must be true or false$"),
+        (3.0, int, {}, r"^k = 3.0: must be an integer$"),
+        (True, int, {}, r"^k = True: must be an integer$"),
+        ("1", float, {}, r"^k = '1': must be a finite number$"),
+        (float("inf"), float, {}, r"^k = inf: must be a finite number$"),
+        (7, str, {}, r"^k = 7: must be a string$"),
+        ("kalman", str, {"choices": ("regression", "tracker")}, r"^k = 'kalman': must be one of regression, tracker$"),
+        (0, int, {"bounds": tomlfile.Bounds(1)}, r"^k = 0: must be >= 1$"),
+    ]:
+        with pytest.raises(Bad, match=message):
+            tomlfile.value(raw, kind, "k", Bad, **extra)
+
+
+def _scenario(tmp_path, text):
+    (tmp_path / "bad.toml").write_text('name = "bad"\n' + text)
+    return load_scenario(tmp_path / "bad.toml")
+
+
+@pytest.mark.parametrize("load, error, message", [
+    (lambda tmp: load_config(_write(tmp, "[v2v]\nport = 0\n")), ConfigError, r"daemon.toml: \[v2v\] port = 0: must be >= 1$"),
+    (lambda tmp: load_config(_write(tmp, "[timeouts]\nsonar_loss_s = 0.31\n")), ConfigError,
+     r"daemon.toml: \[timeouts\] sonar_loss_s = 0.31: must be <= 0.3$"),
+    (lambda tmp: load_agent_config(_write(tmp, "[fear]\nthreshold = 1.0\n")), AgentConfigError,
+     r"^fear.threshold = 1.0: must be < 1.0$"),
+    (lambda tmp: _scenario(tmp, "dt_s = 0.5\n"), ScenarioError, r"^bad.toml: dt_s = 0.5: must be <= 0.1$"),
+    (lambda tmp: _scenario(tmp, "[ego.vehicle]\nmass_kg = 0\n"), ScenarioError,
+     r"^bad.toml: ego.vehicle.mass_kg = 0: must be > 0.0$"),
+    (lambda tmp: _channel({"loss": 1.5}), ChannelError, r"^v2v.loss = 1.5: must be <= 1.0$"),
+])
+def test_every_loader_refuses_a_value_out_of_range_with_the_same_text(load, error, message, tmp_path):
+    with pytest.raises(error, match=message):
+        load(tmp_path)
+
+
+def _write(tmp_path, text):
+    (tmp_path / "daemon.toml").write_text(text)
+    return tmp_path / "daemon.toml"
+
+
+def _channel(table):
+    return ChannelParams.from_dict(table)
+
+
+def test_no_loader_keeps_its_own_range_metadata():
+    """Ranges are declared with tomlfile.bounded/Bounds; a hand-made {"lo": ...} field metadata or a
+    lo/hi comparison table of its own would be a second mechanism."""
+    found = []
+    for root in ("host/eeec", "sim_bench"):
+        for path in sorted((REPO / root).rglob("*.py")):
+            if path.name == "tomlfile.py":
+                continue
+            text = path.read_text()
+            if '"lo_open":' in text or 'metadata={"lo"' in text or 'meta["lo"]' in text or 'meta.get("lo")' in text:
+                found.append(str(path.relative_to(REPO)))
+    assert not found, found
