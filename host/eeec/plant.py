@@ -14,9 +14,12 @@ The plants:
                                            lag before a stationary hazard
     sim_bench.studies.netlogo.NetLogoTorus the paper's NetLogo Type 2 world, a tick per step
     sim_bench.studies.sumo_xcheck.Replay   our follower model through SUMO's recorded leader
+    sim_bench.traffic.type2.RingPlant      the closed Type 2 in SUMO: the bullet (driven as a traffic
+                                           Fleet of one: its braking, limits and actuation delay)
+                                           behind Table 7's random target on the NetLogo ring
 
-Not plants of this kind: in the SUMO co-simulation (sim_bench.traffic.cosim) and the SUMO Type 2
-(sim_bench.traffic.type2: `sumo_run`, `closed_loop`) SUMO moves its own vehicles: it is the
+Not plants of this kind: in the SUMO co-simulation (sim_bench.traffic.cosim) and the SUMO replay of
+the open-loop Type 2 (sim_bench.traffic.type2.sumo_run) SUMO moves its own vehicles: it is the
 plant, a whole fleet per step, stepped through `sim_bench.traffic.sumo_backend.Sumo` (set the
 speeds, `simulationStep`, read the odometers and leaders back); the loop there is SUMO's step.
 """

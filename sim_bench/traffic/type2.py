@@ -18,23 +18,25 @@ from __future__ import annotations
 
 import math
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from eeec.amygdala.batch import BatchEEEC
+from eeec.plant import closed_loop as plant_loop
 from sim_bench.studies import netlogo, paper
 from sim_bench.studies.netfear import NetLogoFear
 from sim_bench.studies.runner import derive_seed
 
 from .cosim import lane_lengths
+from .fleet import Fleet
 from .networks import network_path
 from .profiles import load_profile
 from .sensing import SensorArray
 from .sumo_backend import Sumo
 
-__all__ = ["sumo_run", "compare", "closed_loop", "study"]
+__all__ = ["sumo_run", "compare", "closed_loop", "study", "RingPlant", "RingState"]
 
 M_PER_PATCH = netlogo.PATCH_FT * 0.3048
 MPS = netlogo.MPH_PER_SPEED * netlogo.MPH_TO_MPS      # m/s per patch/tick
@@ -174,18 +176,89 @@ def compare(reps: int = 10, setups: tuple[int, ...] = (1, 2, 3, 4, 5), backend: 
     return out
 
 
+@dataclass(frozen=True)
+class RingState:
+    """What the bullet's sensing reads on the ring, at SUMO's time `t`."""
+
+    t: float
+    stepped_from: float        # the time the last step began (0 before the first)
+    bullet_mps: float
+    target_mps: float
+    gap_m: float               # bullet front to target rear; NaN when the target is not its leader
+
+
+class RingPlant:
+    """The closed Type 2 on SUMO's ring (eeec.plant.Plant): `step(dt, accel)` drives the bullet at
+    `accel` (m/s^2, from its speed now, within 0..v_max), flips the target's fair coin once per
+    NetLogo tick (Table 7's rates, between its speed limits) and steps SUMO; it counts the bullet's
+    collisions (each new contact once)."""
+
+    def __init__(self, sumo: Sumo, setup: netlogo.Setup, rng: np.random.Generator, v_max_mps: float,
+                 lo: float, hi: float) -> None:
+        self._T, self._setup, self._rng = sumo.mod, setup, rng
+        self._v_max, self._lo, self._hi = v_max_mps, lo, hi
+        self._v_target = lo
+        self._next_flip = TICK
+        self._in_contact = False
+        self.collisions = 0
+        self._state = self._read(0.0)
+
+    @property
+    def t(self) -> float:
+        return self._state.t
+
+    @property
+    def state(self) -> RingState:
+        return self._state
+
+    def _read(self, stepped_from: float) -> RingState:
+        T = self._T
+        lead = T.vehicle.getLeader("bullet", 500.0)
+        return RingState(T.simulation.getTime(), stepped_from, T.vehicle.getSpeed("bullet"),
+                         T.vehicle.getSpeed("target"), lead[1] if lead and lead[0] == "target" else math.nan)
+
+    def step(self, dt: float, accel: float) -> RingState:
+        T, now = self._T, self._state
+        T.vehicle.setSpeed("bullet", max(0.0, min(self._v_max, now.bullet_mps + accel * dt)))
+        if now.t + 1e-9 >= self._next_flip:
+            self._next_flip += TICK
+            setup = self._setup
+            step_v = (setup.accel_target if self._rng.random() < 0.5 else -setup.decel_target) * MPS
+            self._v_target = min(self._hi, max(self._lo, self._v_target + step_v))
+        # the target changes speed at its NetLogo rate over one tick
+        T.vehicle.setSpeed("target", self._v_target)
+        T.simulationStep()
+        hit = any(c.collider == "bullet" for c in T.simulation.getCollisions())
+        if hit and not self._in_contact:
+            self.collisions += 1
+        self._in_contact = hit
+        self._state = self._read(now.t)
+        return self._state
+
+
 def closed_loop(setup: netlogo.Setup, seed: int, ticks_s: float = paper.TICKS * TICK, step_s: float = 0.1,
                 backend: str = "auto") -> dict[str, Any]:
     """The EEEC agent (passenger profile, radar) drives the bullet behind Table 7's random target
-    on one lane, at 10 Hz; the target flips its fair coin once per NetLogo tick."""
+    on one lane, at 10 Hz, as a traffic Fleet of one (its braking, limits and actuation delay); the
+    target flips its fair coin once per NetLogo tick (RingPlant)."""
     prof = load_profile("passenger")
     rng = np.random.default_rng(seed)
-    agent = BatchEEEC(1, config=prof.agent_config(setup.max_velocity * MPS))
+    fleet = Fleet("eeec", prof, 1, setup.max_velocity * MPS, step_s)
+    fleet.add("bullet")
     sensor = SensorArray(prof.sensor, 1, np.random.default_rng([seed, 1]))
     veh = prof.vehicle
     sumo = Sumo(backend)
     lo, hi = setup.min_velocity * MPS, min(setup.max_velocity * MPS, veh.v_max_mps)
-    min_gap, min_ttc, collisions, levels = math.inf, math.inf, 0, set()
+    min_gap, min_ttc, levels = math.inf, math.inf, set()
+
+    def drive(s: RingState) -> float:
+        pc = sensor.update(s.t, np.array([s.gap_m]), np.array([s.bullet_mps - s.target_mps]),
+                           np.array([s.bullet_mps]))
+        out = fleet.step(s.t, pc.front_m, pc.closing_mps, pc.confidence, np.array([s.bullet_mps]), None)
+        levels.add(int(out.level[0]))
+        return float(out.accel[0])
+
+    t = 0.0
     with tempfile.TemporaryDirectory(prefix="eeec-t2c-") as tmp:
         net = network_path("ring_netlogo")
         routes = Path(tmp, "c.rou.xml")
@@ -205,43 +278,15 @@ def closed_loop(setup: netlogo.Setup, seed: int, ticks_s: float = paper.TICKS * 
             T.simulationStep()
             for v in ("bullet", "target"):
                 T.vehicle.setSpeedMode(v, 0)
-            v_t = lo
-            next_flip = TICK
-            delay = [0.0] * int(round(veh.actuation_delay_s / step_s))
-            t = 0.0
-            in_contact = False
-            while t < ticks_s:
-                t = T.simulation.getTime()
-                vb = T.vehicle.getSpeed("bullet")
-                vt_now = T.vehicle.getSpeed("target")
-                lead = T.vehicle.getLeader("bullet", 500.0)
-                gap = lead[1] if lead and lead[0] == "target" else math.nan
-                if gap == gap:
-                    min_gap = min(min_gap, gap)
-                    if vb - vt_now > 1e-6:
-                        min_ttc = min(min_ttc, max(gap, 0.0) / (vb - vt_now))
-                pc = sensor.update(t, np.array([gap]), np.array([vb - vt_now]), np.array([vb]))
-                d = agent.step(pc.front_m, np.array([vb]), pc.closing_mps, t, confidence=pc.confidence)
-                levels.add(int(d.level[0]))
-                a = float(d.accel_mps2[0])
-                if d.brake[0] > 0.0:
-                    a = min(a, -d.brake[0] * veh.brake_max_mps2)
-                a = max(-veh.brake_max_mps2, min(veh.accel_max_mps2, a))
-                if delay:
-                    delay.append(a)
-                    a = delay.pop(0)
-                T.vehicle.setSpeed("bullet", max(0.0, min(veh.v_max_mps, vb + a * step_s)))
-                if t + 1e-9 >= next_flip:
-                    next_flip += TICK
-                    step_v = (setup.accel_target if rng.random() < 0.5 else -setup.decel_target) * MPS
-                    v_t = min(hi, max(lo, v_t + step_v))
-                # the target changes speed at its NetLogo rate over one tick
-                T.vehicle.setSpeed("target", v_t)
-                T.simulationStep()
-                hit = any(c.collider == "bullet" for c in T.simulation.getCollisions())
-                if hit and not in_contact:
-                    collisions += 1
-                in_contact = hit
+            plant = RingPlant(sumo, setup, rng, veh.v_max_mps, lo, hi)
+            # a step that began before the end is the last one (the loop ends after it)
+            for s, _ in plant_loop(plant, drive, step_s, running=lambda s: s.stepped_from < ticks_s):
+                t = s.t
+                if s.gap_m == s.gap_m:
+                    min_gap = min(min_gap, s.gap_m)
+                    if s.bullet_mps - s.target_mps > 1e-6:
+                        min_ttc = min(min_ttc, max(s.gap_m, 0.0) / (s.bullet_mps - s.target_mps))
+            collisions = plant.collisions
         except sumo.fatal_errors() as exc:
             raise sumo.failure(exc, t) from None
         finally:

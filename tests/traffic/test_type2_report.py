@@ -52,3 +52,21 @@ def test_the_page_is_computed_from_the_rows(tmp_path):
     assert "### String stability" in text and "| eeec+v2v | 1 |" in text
     assert "## The paper's Type 2 setups in SUMO" in text
     assert "## Where EEEC loses or differs" in text
+
+
+def test_the_closed_type2_is_a_plant_driven_by_the_fleets_actuation():
+    """One plant loop and one actuation: traffic.type2's closed loop steps a RingPlant through
+    eeec.plant.closed_loop, and its bullet's braking, limits and delay are the Fleet's (none of
+    the profile's actuation numbers is read in type2.py itself)."""
+    import inspect
+
+    from eeec.plant import Plant
+    from sim_bench.traffic import type2 as t2
+
+    source = inspect.getsource(t2)
+    assert "plant_loop(plant," in source and 'Fleet("eeec"' in source
+    for own in ("brake_max_mps2", "accel_max_mps2", "actuation_delay_s"):
+        assert own not in source, own
+    plant = object.__new__(t2.RingPlant)        # the protocol's members, without a SUMO run
+    plant._state = t2.RingState(1.5, 1.4, 3.0, 2.0, 10.0)
+    assert isinstance(plant, Plant) and plant.t == 1.5 and plant.state.gap_m == 10.0
