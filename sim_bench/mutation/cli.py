@@ -1,169 +1,21 @@
-"""python -m sim_bench.mutation {cpp,py,all,report}: mutation runs over the safety code."""
+"""python -m sim_bench.mutation {cpp,py,all,report}: mutation runs over the safety code (the runs
+themselves: sim_bench.mutation.runs)."""
 from __future__ import annotations
 
 import argparse
-import datetime as dt
-import json
-import subprocess
 import sys
-import time
 from pathlib import Path
 
-from . import cpp_run, py_run, report
-from . import py_merge
-
-REPO = Path(__file__).resolve().parents[2]
-OUT = REPO / "build" / "mutation"
-DOC = REPO / "docs" / "safety-mutation.md"
+from .runs import (DOC, MutationError, collect_py, merge_py, rerun_cpp_survivors, run_cpp, run_py, save,
+                   write_report)
 
 
-def _commit() -> str:
-    p = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True)
-    dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True).stdout.strip()
-    return (p.stdout.strip() or "unknown") + ("+dirty" if dirty else "")
+def _progress(r, i, n) -> None:
+    print(f"[{i}/{n}] {r.status:8s} {r.mutant.id}", flush=True)
 
 
-def _meta(tool: str, tests: str, jobs: int, seconds: float, commit: str | None = None) -> dict:
-    return {"commit": commit or _commit(), "when": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-            "tool": tool, "tests": tests, "jobs": jobs, "seconds": round(seconds, 1)}
-
-
-def run_cpp(jobs: int, files: list[str] | None) -> dict:
-    srcs = [REPO / f for f in files] if files else None
-    commit = _commit()   # the tree the mutants are listed from
-    selected = cpp_run.list_mutants(srcs)
-    t0 = time.monotonic()
-
-    def progress(r, i, n):
-        print(f"[{i}/{n}] {r.status:8s} {r.mutant.id}", flush=True)
-
-    results = cpp_run.run(selected, jobs=jobs, progress=progress)
-    res = _meta("own driver (sim_bench/mutation/cpp_mutants.py)", "native doctest suite firmware/test/test_logic (-O0)",
-                jobs, time.monotonic() - t0, commit)
-    res["mutants"] = [r.as_dict() for r in results]
-    old = _load("cpp")
-    if files and old is not None:
-        # a partial run replaces the results of its files only; the rest keep their commit
-        done = {m["path"] for m in res["mutants"]}
-        res["mutants"] = [m for m in old["mutants"] if m["path"] not in done] + res["mutants"]
-        res["commit"] = f"{old['commit']} ({', '.join(sorted(p.rsplit('/', 1)[-1] for p in done))} at {res['commit']})"
-        res["seconds"] = old["seconds"]
-    return res
-
-
-def rerun_cpp_survivors(jobs: int) -> dict:
-    """Runs again only the mutants that survived in build/mutation/cpp.json (after new tests):
-    a killed mutant stays killed when tests are only added. Each must still be the same change
-    of the same source line (else it is left as it was, and the count of those is printed)."""
-    old = _load("cpp")
-    if old is None:
-        raise SystemExit("cpp --survivors: no build/mutation/cpp.json to take the survivors from")
-    commit = _commit()
-    want = {m["id"]: m for m in old["mutants"] if m["status"] == "survived"}
-    sources = {}
-    selected = []
-    for m in cpp_run.list_mutants(sorted({cpp_run.REPO / r["path"] for r in want.values()})):
-        rec = want.get(m.id)
-        if rec is None:
-            continue
-        src = sources.setdefault(m.path, (cpp_run.REPO / m.path).read_text())
-        if m.mutated_line(src) == rec["mutated_line"]:
-            selected.append(m)
-    print(f"re-running {len(selected)} of {len(want)} survivors ({len(want) - len(selected)} no longer match the source)",
-          flush=True)
-
-    def progress(r, i, n):
-        print(f"[{i}/{n}] {r.status:8s} {r.mutant.id}", flush=True)
-
-    results = {r.mutant.id: r.as_dict() for r in cpp_run.run(selected, jobs=jobs, progress=progress)}
-    res = dict(old)
-    res["mutants"] = [results.get(m["id"], m) for m in old["mutants"]]
-    res["commit"] = f"{old['commit']} (its survivors re-run at {commit})"
-    return res
-
-
-def run_py(jobs: int, patterns: list[str] | None = None) -> dict:
-    t0 = time.monotonic()
-    commit = _commit()
-    old = _load("py") if patterns else None
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "py-commit.txt").write_text(commit)   # for py-collect, if this run is stopped
-    recs = py_run.run(patterns=patterns, jobs=jobs)
-    import importlib.metadata as md
-    res = _meta(f"mutmut {md.version('mutmut')}", py_run.tests_label(), jobs, time.monotonic() - t0, commit)
-    res["mutants"] = recs
-    if old is not None:
-        # a selective run replaces the results of its mutants only
-        done = {m["id"] for m in recs}
-        res["mutants"] = [m for m in old["mutants"] if m["id"] not in done] + recs
-        res["commit"], res["seconds"] = old["commit"], old["seconds"]
-        res["note"] = "; ".join(x for x in (old.get("note"), f"{len(recs)} mutants ({' '.join(patterns)}) "
-                                            f"re-run at {commit}") if x)
-    return res
-
-
-def collect_py(jobs: int) -> dict:
-    """The results of a mutmut run already in the scratch directory (finished or stopped early)."""
-    import importlib.metadata as md
-    started = (py_run.SCRATCH / "pyproject.toml").stat().st_mtime
-    marker = OUT / "py-commit.txt"
-    commit = marker.read_text().strip() if marker.exists() else None
-    res = _meta(f"mutmut {md.version('mutmut')}", py_run.tests_label(), jobs, time.time() - started, commit)
-    res["mutants"] = py_run.collect(py_run.default_patterns())
-    done = sum(1 for m in res["mutants"] if m["status"] != "not_checked")
-    if done < len(res["mutants"]):
-        res["note"] = (f"stopped early: {done} of {len(res['mutants'])} mutants run in {res['seconds'] / 60:.0f} min "
-                       "(the rest are counted under 'not run')")
-    return res
-
-
-def merge_py(base_path: Path, run_paths: list[Path], jobs: int) -> dict:
-    """BASE (a py.json) with the runs in RUN files (py.json or lists of records, oldest first) and
-    the mutmut run in the scratch directory (newest), merged per function (py_merge)."""
-    import importlib.metadata as md
-
-    base = json.loads(base_path.read_text())
-    runs = []
-    for p in run_paths:
-        d = json.loads(p.read_text())
-        runs.append(d["mutants"] if isinstance(d, dict) else d)
-    current = py_run.collect(py_run.default_patterns())
-    runs.append([r for r in current if r["status"] != "not_checked"])
-    base_commit = base["commit"].split()[0]
-    changed = py_merge.changed_since(base_commit)
-    # a re-run mutant of a changed function finds its old twin by its diff: killed ones too
-    scratch = runs[-1]
-    need = [r["id"] for r in scratch if not r.get("diff") and py_merge.function_of(r["id"]) in changed]
-    diffs = py_run.diffs_of(need)
-    for r in scratch:
-        if diffs.get(r["id"]):
-            r["diff"] = diffs[r["id"]]
-    recs, kept = py_merge.merge(base["mutants"], runs, current, changed)
-    marker = OUT / "py-commit.txt"
-    commit = marker.read_text().strip() if marker.exists() else _commit()
-    res = _meta(f"mutmut {md.version('mutmut')}", py_run.tests_label(), jobs, base["seconds"], commit)
-    res["mutants"] = recs
-    n_new = sum(len(r) for r in runs)
-    res["commit"] = f"{base['commit']} (merged with {n_new} mutants run at {commit})"
-    res["note"] = "; ".join(x for x in (
-        base.get("note"),
-        f"merged per function with {n_new} mutant results of later runs (sim_bench/mutation/py_merge.py)",
-        ("functions changed since whose results are still those at " + base_commit + ": " +
-         ", ".join(f.split(".")[-1].replace("ǁ", ".").lstrip("x.") for f in kept)) if kept else "") if x)
-    return res
-
-
-def _save(name: str, res: dict) -> None:
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / f"{name}.json").write_text(json.dumps(res, indent=1, ensure_ascii=False))
-    k, s, o, sc = report.score(res["mutants"])
-    print(f"{name}: {k} killed, {s} survived, {o} invalid/other, score {sc:.1%} -> {OUT / (name + '.json')}")
-
-
-def _load(name: str) -> dict | None:
-    p = OUT / f"{name}.json"
-    return json.loads(p.read_text()) if p.exists() else None
+def _say(line: str) -> None:
+    print(line, flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -181,21 +33,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--patterns", nargs="*", help="py: mutmut mutant-name globs to re-run (merged into py.json)")
     ap.add_argument("--doc", type=Path, default=DOC, help=f"report written by all/report (default {DOC})")
     a = ap.parse_args(argv)
-    if a.what == "cpp" and a.survivors:
-        _save("cpp", rerun_cpp_survivors(a.jobs))
-    elif a.what in ("cpp", "all"):
-        _save("cpp", run_cpp(a.jobs, a.files))
-    if a.what in ("py", "all"):
-        _save("py", run_py(a.jobs, a.patterns if a.what == "py" else None))
-    if a.what == "py-collect":
-        _save("py", collect_py(a.jobs))
-    if a.what == "py-merge":
-        if a.base is None:
-            raise SystemExit("py-merge needs --base PY_JSON")
-        _save("py", merge_py(a.base, a.runs, a.jobs))
+    try:
+        if a.what == "cpp" and a.survivors:
+            print(save("cpp", rerun_cpp_survivors(a.jobs, _progress, _say)))
+        elif a.what in ("cpp", "all"):
+            print(save("cpp", run_cpp(a.jobs, a.files, _progress)))
+        if a.what in ("py", "all"):
+            print(save("py", run_py(a.jobs, a.patterns if a.what == "py" else None)))
+        if a.what == "py-collect":
+            print(save("py", collect_py(a.jobs)))
+        if a.what == "py-merge":
+            if a.base is None:
+                raise SystemExit("py-merge needs --base PY_JSON")
+            print(save("py", merge_py(a.base, a.runs, a.jobs)))
+    except MutationError as exc:
+        raise SystemExit(str(exc)) from None
     if a.what in ("all", "report"):
-        notes = Path(__file__).with_name("notes.md")
-        a.doc.write_text(report.render(_load("cpp"), _load("py"), notes.read_text() if notes.exists() else ""))
+        write_report(a.doc)
         print(f"report -> {a.doc}")
     return 0
 
