@@ -9,8 +9,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
-import gzip
 import json
 import sys
 import time
@@ -25,7 +23,8 @@ from .cosim import RunOptions, run
 from .expression import ChannelError, ChannelParams
 from .fleet import controller_names
 from .profiles import ProfileError, load_profile, profile_names
-from .report import _timespace, write_report
+from .report import write_report
+from .run_files import write_run
 from .scenarios import ScenarioError, load_scenario, scenario_names
 from .suite import TRAFFIC_SCENARIOS, plan, run_suite
 from .sumo_backend import SumoFailed, SumoMissing
@@ -80,30 +79,6 @@ def _progress(quiet: bool):
             sys.stderr.write(f"  t = {t:.0f} / {total:g} s\n")
             last[0] = now
     return show
-
-
-def _write_run(out: Path, res, plots: bool) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(res.summary, indent=1, default=float) + "\n")
-    tr = res.traj
-    if tr:
-        with gzip.open(out / "trajectories.csv.gz", "wt", newline="") as fh:
-            wr = csv.writer(fh)
-            wr.writerow(["t_s", "vehicle", "pos_m", "speed_mps", "fear_intensity", "fear_level"])
-            for k in range(len(tr["t"])):
-                f = tr["fear"][k]
-                wr.writerow([f"{tr['t'][k]:.2f}", res.names[int(tr["vid"][k])], f"{tr['pos_m'][k]:.3f}",
-                             f"{tr['speed'][k]:.3f}", "" if f != f else f"{f:.4f}",
-                             "" if tr["level"][k] < 0 else int(tr["level"][k])])
-        if plots and res.summary.get("ring_length_m"):
-            import numpy as np
-
-            npz = out / "traj.npz"
-            np.savez_compressed(npz, **tr)
-            _timespace(npz, f"{res.summary['scenario']}: {res.summary['controller']} "
-                       f"{100 * res.summary['penetration']:.0f} %", out / "timespace.png",
-                       res.summary["ring_length_m"], max(float(np.max(tr["speed"])), 0.1))
-            npz.unlink()
 
 
 def _print_summary(s: dict) -> None:
@@ -179,13 +154,9 @@ def _report(args) -> int:
         return 2
     t2: dict = {}
     if "type2" in names:
-        t2_path = out / "type2.json"
-        if t2_path.exists():
-            t2 = json.loads(t2_path.read_text())
-        else:
-            sc = load_scenario("type2")
-            t2 = type2.study(args.seeds or sc.reps, args.seeds or sc.seeds, sc.setups, backend=args.backend)
-            t2_path.write_text(json.dumps(t2, default=float))
+        sc = load_scenario("type2")
+        t2 = type2.study_kept(out / "type2.json", args.seeds or sc.reps, args.seeds or sc.seeds, sc.setups,
+                              backend=args.backend)
     cmd = "eeec sumo " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "eeec sumo --report"
     write_report(rows, t2, md, out, cmd, time.monotonic() - t0)
     print(f"wrote {md} ({len(rows)} runs)")
@@ -228,7 +199,7 @@ def main(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else Path("runs") / (
             f"sumo-{sc.name}-{args.controller.replace(':', '-')}-p{pen:g}-s{args.seed}" + ("-v2v" if channel.enabled
                                                                                             else ""))
-        _write_run(out, res, plots=not args.no_plots)
+        write_run(out, res, plots=not args.no_plots)
         if args.json:
             print(json.dumps(res.summary, default=float))
         else:

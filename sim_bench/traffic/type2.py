@@ -16,6 +16,7 @@ lane, and counts collisions.
 """
 from __future__ import annotations
 
+import json
 import math
 import tempfile
 from dataclasses import dataclass
@@ -36,7 +37,7 @@ from .profiles import load_profile
 from .sensing import SensorArray
 from .sumo_backend import Sumo
 
-__all__ = ["sumo_run", "compare", "closed_loop", "study", "RingPlant", "RingState"]
+__all__ = ["sumo_run", "compare", "closed_loop", "study", "study_kept", "RingPlant", "RingState"]
 
 M_PER_PATCH = netlogo.PATCH_FT * 0.3048
 MPS = netlogo.MPH_PER_SPEED * netlogo.MPH_TO_MPS      # m/s per patch/tick
@@ -294,6 +295,17 @@ def closed_loop(setup: netlogo.Setup, seed: int, ticks_s: float = paper.TICKS * 
     return {"setup": setup.setup, "seed": seed, "collisions": collisions,
             "min_gap_m": min_gap if math.isfinite(min_gap) else None,
             "min_ttc_s": min_ttc if math.isfinite(min_ttc) else None, "max_level": max(levels) if levels else 0}
+
+
+def study_kept(path: Path, reps: int, seeds: int, setups: tuple[int, ...] = (1, 2, 3, 4, 5),
+               backend: str = "auto") -> dict[str, Any]:
+    """`study`, kept in the JSON file `path`: read from it when it exists, else run and written
+    there (the traffic page's campaign resumes without running Type 2 again)."""
+    if path.exists():
+        return json.loads(path.read_text())
+    t2 = study(reps, seeds, setups, backend=backend)
+    path.write_text(json.dumps(t2, default=float))
+    return t2
 
 
 def study(reps: int, seeds: int, setups: tuple[int, ...] = (1, 2, 3, 4, 5), backend: str = "auto") -> dict[str, Any]:

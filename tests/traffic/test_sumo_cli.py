@@ -37,7 +37,7 @@ def test_list_shows_scenarios_and_profiles():
     (["--penetration", "1.5"], "--penetration 1.5"),
     (["--controller", "magic"], "--controller 'magic'"),
     (["--controller", "idm", "--v2v"], "only EEEC vehicles express fear"),
-    (["no_such_scenario"], "scenario 'no_such_scenario': unknown"),
+    (["no_such_scenario"], "scenario 'no_such_scenario': no such file or shipped scenario"),
     (["--seeds", "0", "--report", "x.md"], "--seeds 0"),
 ])
 def test_bad_arguments_are_named(args, needle):

@@ -70,3 +70,14 @@ def test_the_closed_type2_is_a_plant_driven_by_the_fleets_actuation():
     plant = object.__new__(t2.RingPlant)        # the protocol's members, without a SUMO run
     plant._state = t2.RingState(1.5, 1.4, 3.0, 2.0, 10.0)
     assert isinstance(plant, Plant) and plant.t == 1.5 and plant.state.gap_m == 10.0
+
+
+def test_the_type2_study_is_kept_in_its_file_and_not_run_again(tmp_path, monkeypatch):
+    from sim_bench.traffic import type2 as t2
+
+    runs = []
+    monkeypatch.setattr(t2, "study", lambda *a, **k: runs.append(a) or {"compare": [{"setup": 1}], "closed_loop": []})
+    path = tmp_path / "type2.json"
+    first = t2.study_kept(path, 2, 1, (1,))
+    assert first == {"compare": [{"setup": 1}], "closed_loop": []} and runs == [(2, 1, (1,))]
+    assert t2.study_kept(path, 2, 1, (1,)) == first and len(runs) == 1     # read back, not run
