@@ -161,3 +161,8 @@ def fuse_command(programmer: str, port: str | None = None, baud: int | None = No
     if not line:
         raise FlashError(f"make fuses printed no avrdude line: {proc.stdout!r}")
     return line[-1].split()
+
+
+def set_fuses(command: list[str]) -> bool:
+    """Runs the avrdude line of `fuse_command` (its output goes to the terminal); True if it worked."""
+    return subprocess.run(command).returncode == 0

@@ -16,8 +16,8 @@ Exit codes: 0 flashed and checked; 1 a build, upload or check failed; 2 a bad op
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
+
 from eeec import flash as F
 from eeec.daemon import discovery as D
 from eeec.daemon.config import ConfigError, load_config
@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
         print(" ".join(cmd))
         if args.print:
             return EXIT_OK
-        return EXIT_OK if subprocess.run(cmd).returncode == 0 else EXIT_FAILED
+        return EXIT_OK if F.set_fuses(cmd) else EXIT_FAILED
     given = {"thalamus": args.thalamus, "motor": args.motor}
     wanted = [args.only] if args.only else list(F.ROLES)
     try:
