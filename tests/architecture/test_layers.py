@@ -30,6 +30,7 @@ RIGS = ("sim_bench.bench", "sim_bench.bench_options", "sim_bench.physics_loop", 
         "sim_bench.traffic.cosim", "sim_bench.traffic.sumo_backend")
 # The studies: campaigns over the rigs and the pages they write.
 STUDIES = ("sim_bench.studies", "sim_bench.campaign", "sim_bench.traffic.suite", "sim_bench.traffic.report",
+           "sim_bench.traffic.run_files",
            "sim_bench.traffic.type2")
 
 # In-function imports of project modules: the most there may be, each for an optional dependency.
@@ -134,3 +135,28 @@ def test_in_function_imports_are_few_and_each_says_why():
     assert not silent, "in-function project imports without a comment saying why:\n" + _show(silent)
     assert len(found) <= MAX_IN_FUNCTION, (f"{len(found)} in-function project imports (at most {MAX_IN_FUNCTION}, "
                                            "for optional dependencies):\n" + _show(found))
+
+
+# What a CLI module may not do itself (issue 24 part 5: a CLI only parses, calls and prints): run
+# programs, patch or write files, build CSV or gzip files. Library functions do it.
+_CLI_FORBIDDEN_IMPORTS = {"subprocess", "shutil", "csv", "gzip"}
+_CLI_FORBIDDEN_CALLS = {"write_text", "write_bytes", "sub", "subn", "savefig", "savez", "savez_compressed"}
+
+
+def test_a_cli_only_parses_calls_and_prints():
+    import ast
+
+    bad, seen = [], 0
+    for mod, path in sorted(MODULES.items()):
+        if not is_cli(mod):
+            continue
+        seen += 1
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name.split(".")[0] for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module.split(".")[0]] if isinstance(node, ast.ImportFrom) and node.module and not node.level
+                     else [])
+            bad += [f"{mod}:{node.lineno}: imports {n}" for n in names if n in _CLI_FORBIDDEN_IMPORTS]
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr in _CLI_FORBIDDEN_CALLS):
+                bad.append(f"{mod}:{node.lineno}: calls .{node.func.attr}()")
+    assert seen >= 15 and not bad, "\n".join(bad)
