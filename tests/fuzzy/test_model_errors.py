@@ -70,7 +70,7 @@ CASES = {
         ["input 1 'ImpGoal'", "universe must be [lo, hi]", "[0.0]"]),
     "universe not numbers": (
         [(UNIVERSE, 'universe = [0.0, "one"]')],
-        ["input 1 'ImpGoal'", "universe", "expected a finite number", "'one'"]),
+        ["input 1 'ImpGoal'", "universe", "must be a finite number", "'one'"]),
     "resolution not dividing the universe": (
         [("resolution = 0.01", "resolution = 0.03")],
         ["input 1 'ImpGoal'", "resolution 0.03 does not divide the universe [0.0, 1.0]"]),

@@ -7,7 +7,6 @@ that names the system, the variable or rule, and the offending value.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -193,15 +192,11 @@ def _keys(table: Mapping[str, Any], where: str, required: set[str], optional: se
 
 
 def _string(value: Any, where: str) -> str:
-    if not isinstance(value, str):
-        raise ModelError(f"{where}: expected a string, got {value!r}")
-    return value
+    return tomlfile.value(value, str, where, ModelError)
 
 
 def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ModelError(f"{where}: expected a finite number, got {value!r}")
-    return float(value)
+    return tomlfile.value(value, float, where, ModelError)
 
 
 def _parse_model(data: Mapping[str, Any], source: str | None, names: tuple[str, ...] = SYSTEM_NAMES) -> Model:
