@@ -51,7 +51,7 @@ class SensorSpec:
     min_range_m: float = 0.02
     noise_sd_m: float = 0.005
     noise_rel: float = 0.002
-    dropout_prob: float = 0.01
+    dropout_prob: float = tomlfile.bounded(0.01, 0.0, 1.0)   # a share of the pings
     resolution_m: float = 0.001
     range_rate_noise_mps: float = 0.0      # radar only: the closing speed is measured
     closing_tau_s: float = 0.2             # sonar only: the closing speed is filtered from ranges
@@ -132,8 +132,6 @@ def load_profile(name_or_path: str) -> Profile:
     if sensor.period_s <= 0.0 or sensor.max_range_m <= sensor.min_range_m:
         raise ProfileError(f"{where}: sensor.period_s = {sensor.period_s!r} / max_range_m = {sensor.max_range_m!r}: "
                            "the period must be > 0 and the range above min_range_m")
-    if sensor.dropout_prob > 1.0:
-        raise ProfileError(f"{where}: sensor.dropout_prob = {sensor.dropout_prob!r}: must be <= 1")
     step = tomlfile.Bounds(0.0, 1.0, lo_open=True).check(data.get("step_s", 0.1), f"{where}: step_s", ProfileError)
     agent = data.get("agent", {})
     try:
