@@ -26,14 +26,14 @@ def test_scores_and_survivor_reasons():
 
 
 def test_cpp_survivors_rerun_keeps_the_killed_and_takes_only_matching_survivors(tmp_path, monkeypatch):
-    from sim_bench.mutation import cli, cpp_run
+    from sim_bench.mutation import cpp_run, runs
     src = cpp_run.LOGIC_SRC / "ramp.cpp"
     ms = cpp_run.list_mutants([src])
     text = src.read_text()
     rec = lambda m, status: {"id": m.id, "path": m.path, "status": status, "mutated_line": m.mutated_line(text)}
     old = {"commit": "abc", "when": "w", "tool": "t", "tests": "s", "jobs": 1, "seconds": 1.0,
            "mutants": [rec(ms[0], "killed"), rec(ms[1], "survived"), dict(rec(ms[2], "survived"), mutated_line="x")]}
-    monkeypatch.setattr(cli, "_load", lambda name: old)
+    monkeypatch.setattr(runs, "load", lambda name: old)
     ran = []
 
     def fake_run(selected, jobs=1, progress=None):
@@ -41,7 +41,7 @@ def test_cpp_survivors_rerun_keeps_the_killed_and_takes_only_matching_survivors(
         return [cpp_run.Result(m, "killed", m.mutated_line(text), 0.1) for m in selected]
 
     monkeypatch.setattr(cpp_run, "run", fake_run)
-    res = cli.rerun_cpp_survivors(1)
+    res = runs.rerun_cpp_survivors(1)
     assert [m.id for m in ran] == [ms[1].id]             # the changed one (mutated_line) is not re-run
     assert [m["status"] for m in res["mutants"]] == ["killed", "killed", "survived"]
     assert res["commit"].startswith("abc (its survivors re-run at ")
