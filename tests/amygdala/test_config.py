@@ -52,7 +52,7 @@ def test_integers_are_accepted_for_floats():
     ({"appraisal": {"decel_mps2": "fast"}}, "appraisal.decel_mps2 = 'fast': must be a finite number"),
     ({"appraisal": {"decel_mps2": True}}, "appraisal.decel_mps2 = True: must be a finite number"),
     ({"appraisal": {"decel_mps2": float("nan")}}, "appraisal.decel_mps2 = nan: must be a finite number"),
-    ({"appraisal": {"reaction": 1.0}}, "unknown key 'appraisal.reaction'"),
+    ({"appraisal": {"reaction": 1.0}}, "appraisal: unknown key 'reaction' (known: "),
     ({"amygdala": {}}, "unknown key 'amygdala'"),
     ({"fear": 3}, "fear = 3: expected a table"),
     ({"fear": {"lift": 0.5}}, "fear.lift = 0.5: must be >= 1"),

@@ -31,7 +31,7 @@ def test_v2v_is_off_by_default_and_takes_valid_settings():
     ({"rate_hz": 100.0}, "[v2v] rate_hz = 100.0: must be <= 50.0"),
     ({"enabled": "yes"}, "[v2v] enabled = 'yes': must be true or false"),
     ({"enabled": True}, "[v2v] vehicle_id = 0: set this vehicle's id"),
-    ({"vehicle": 3}, "[v2v] vehicle = 3: unknown key"),
+    ({"vehicle": 3}, "[v2v]: unknown key 'vehicle' (known: enabled, group, "),
 ])
 def test_bad_v2v_values_are_refused_naming_key_and_value(table, needle):
     with pytest.raises(ConfigError) as exc:

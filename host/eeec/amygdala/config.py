@@ -205,11 +205,9 @@ def config_from_dict(data: Mapping[str, Any]) -> Config:
 def _build_section(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs: dict[str, Any] = {}
+    tomlfile.check_keys(data, fields, prefix, ConfigError)
     for key, value in data.items():
-        path = f"{prefix}.{key}"
-        if key not in fields:
-            raise ConfigError(f"unknown key {path!r} (known: {', '.join(fields)})")
-        kwargs[key] = _coerce(fields[key], value, path)
+        kwargs[key] = _coerce(fields[key], value, f"{prefix}.{key}")
     return cls(**kwargs)
 
 

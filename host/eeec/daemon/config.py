@@ -375,11 +375,10 @@ def config_from_dict(data: dict[str, Any]) -> DaemonConfig:
         known = {f.name: getattr(current, f.name) for f in dataclasses.fields(current)}
         changes = {}
         for key, value in table.items():
-            if key not in known:
-                if (section, key) in _RENAMED:
-                    raise ConfigError(f"[{section}] {key} = {value!r}: renamed to {_RENAMED[section, key]}")
-                raise ConfigError(f"[{section}] {key} = {value!r}: unknown key "
-                                  f"(known: {', '.join(known)})")
+            if key not in known and (section, key) in _RENAMED:
+                raise ConfigError(f"[{section}] {key} = {value!r}: renamed to {_RENAMED[section, key]}")
+        tomlfile.check_keys(table, known, f"[{section}]", ConfigError)
+        for key, value in table.items():
             changes[key] = _check_value(section, key, value, known[key])
         updates[section] = dataclasses.replace(current, **changes)
     cfg = dataclasses.replace(base, **updates)
