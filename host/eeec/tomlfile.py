@@ -199,7 +199,9 @@ def value(raw: Any, kind: type, where: str, error: type[Exception], bounds: Boun
     if kind is int:
         if isinstance(raw, bool) or not isinstance(raw, int):
             raise error(f"{where} = {raw!r}: must be an integer")
-        return (bounds or Bounds()).check(raw, where, error) if bounds else raw
+        if bounds is not None:
+            bounds.check(raw, where, error)
+        return raw            # an int stays an int, whatever the bounds are declared with
     if kind is float:
         return (bounds or Bounds()).check(raw, where, error)
     raise TypeError(f"{where}: no TOML check for values of type {kind.__name__}")  # pragma: no cover

@@ -125,6 +125,8 @@ def test_bounds_take_their_ends_closed_unless_declared_open():
 def test_typed_values_say_the_same_thing_for_every_type():
     assert tomlfile.value(3, float, "k", Bad) == 3.0 and isinstance(tomlfile.value(3, float, "k", Bad), float)
     assert tomlfile.value("tracker", str, "k", Bad, choices=("regression", "tracker")) == "tracker"
+    whole = tomlfile.value(3, int, "k", Bad, tomlfile.Bounds(0.0, 10.0))
+    assert whole == 3 and isinstance(whole, int)
     for raw, kind, extra, message in [
         (1, bool, {}, r"^k = 1: must be true or false$"),
         (3.0, int, {}, r"^k = 3.0: must be an integer$"),
