@@ -50,7 +50,7 @@ from sim_bench.bench_options import BenchOptions, Fault
 from sim_bench.rig import BenchError
 from sim_bench.campaign.options import add_executor_arguments
 from sim_bench.fault_kinds import FAULTS, FAULT_KINDS
-from sim_bench.scenario import DEFAULT_SCENARIO, SCENARIO_DIR, ScenarioError, list_scenarios, load_scenario
+from sim_bench.scenario import DEFAULT_SCENARIO, ScenarioError, list_scenarios, load_scenario
 from sim_bench.studies.sweep import SweepError, format_aggregate, parse_seeds, run_sweep, sweep_meta
 from sim_bench.summary import format_summary
 
@@ -188,8 +188,7 @@ def main(args: argparse.Namespace) -> int:
 
 def _list_scenarios(list_scenarios, load_scenario, ScenarioError) -> None:
     """Every shipped scenario with its description (the suites' folders too)."""
-    names = list_scenarios() + sorted(str(p.relative_to(SCENARIO_DIR).with_suffix(""))
-                                      for p in SCENARIO_DIR.glob("*/*.toml"))
+    names = list_scenarios(with_folders=True)
     width = max(len(n) for n in names)
     for name in names:
         try:

@@ -61,8 +61,12 @@ class ScenarioError(ValueError):
     """A bad scenario file; the message names the file, the key and the value."""
 
 
-def list_scenarios() -> list[str]:
-    return tomlfile.shipped_names(SCENARIO_DIR)
+def list_scenarios(with_folders: bool = False) -> list[str]:
+    """The shipped scenarios' names; `with_folders`: those in sub-folders (`comparison/...`) after them."""
+    names = tomlfile.shipped_names(SCENARIO_DIR)
+    if with_folders:
+        names += [n for n in tomlfile.shipped_names(SCENARIO_DIR, recursive=True) if "/" in n]
+    return names
 
 
 def load_scenario(name_or_path: str | pathlib.Path) -> "Scenario":
