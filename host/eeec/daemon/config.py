@@ -272,8 +272,8 @@ _RENAMED = {("timeouts", "fresh_frames_to_rearm"): "front_pings_to_rearm (it cou
                                                    "not frames: one front ping is three frames)"}
 
 
-_BOUNDS: dict[tuple[str, str], tomlfile.Bounds] = {
-    key: tomlfile.Bounds(lo, hi, integer=isinstance(lo, int) and isinstance(hi, int)) for key, (lo, hi) in _RANGES.items()}
+# an integer key's type is its default's (tomlfile.value takes only a TOML integer there)
+_BOUNDS: dict[tuple[str, str], tomlfile.Bounds] = {key: tomlfile.Bounds(lo, hi) for key, (lo, hi) in _RANGES.items()}
 
 
 def _check_value(section: str, key: str, value: Any, default: Any) -> Any:
