@@ -15,6 +15,11 @@ def _reasons() -> dict:
     if not REASONS.exists():
         return {"cpp": [], "py": [], "pending": {}}
     data = tomlfile.read_toml(REASONS)
+    tomlfile.check_keys(data, ("cpp", "py", "pending"), REASONS.name, ValueError)
+    known = {"cpp": ("file", "text", "reason", "original", "replacement"), "py": ("file", "text", "reason", "function")}
+    for kind, keys in known.items():
+        for i, entry in enumerate(data.get(kind, [])):
+            tomlfile.check_keys(entry, keys, f"{REASONS.name}: {kind}[{i}]", ValueError)
     return {"cpp": data.get("cpp", []), "py": data.get("py", []), "pending": data.get("pending", {})}
 
 
