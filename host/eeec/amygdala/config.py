@@ -34,12 +34,12 @@ class ConfigError(ValueError):
 
 def _num(default: float, lo: float | None = None, hi: float | None = None,
          lo_open: bool = False, hi_open: bool = False) -> Any:
-    """A float field with an allowed range, checked by the loader."""
-    return field(default=default, metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open})
+    """A float field with an allowed range, checked by the loader (tomlfile.Bounds)."""
+    return tomlfile.bounded(default, lo, hi, lo_open=lo_open, hi_open=hi_open)
 
 
 def _int(default: int, lo: int | None = None, hi: int | None = None) -> Any:
-    return field(default=default, metadata={"lo": lo, "hi": hi})
+    return tomlfile.bounded(default, lo, hi, integer=True)
 
 
 @dataclass(frozen=True)
@@ -205,38 +205,22 @@ def config_from_dict(data: Mapping[str, Any]) -> Config:
 def _build_section(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs: dict[str, Any] = {}
+    tomlfile.check_keys(data, fields, prefix, ConfigError)
     for key, value in data.items():
-        path = f"{prefix}.{key}"
-        if key not in fields:
-            raise ConfigError(f"unknown key {path!r} (known: {', '.join(fields)})")
-        kwargs[key] = _coerce(fields[key], value, path)
+        kwargs[key] = _coerce(fields[key], value, f"{prefix}.{key}")
     return cls(**kwargs)
 
 
 def _coerce(f: dataclasses.Field, value: Any, path: str) -> Any:
     """Type-check one TOML value against its field; ints are accepted for floats."""
     kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ConfigError(f"{path} = {value!r}: expected true or false")
-        return value
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{path} = {value!r}: expected an integer")
-        return value
-    if kind == "float":
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{path} = {value!r}: expected a number")
-        return float(value)
+    kinds = {"bool": bool, "int": int, "float": float}
+    if kind in kinds:
+        return tomlfile.value(value, kinds[kind], path, ConfigError, tomlfile.bounds_of(f))
     if kind.startswith("tuple"):
         if not isinstance(value, list):
-            raise ConfigError(f"{path} = {value!r}: expected a list of numbers")
-        out = []
-        for i, item in enumerate(value):
-            if isinstance(item, bool) or not isinstance(item, (int, float)):
-                raise ConfigError(f"{path}[{i}] = {item!r}: expected a number")
-            out.append(float(item))
-        return tuple(out)
+            raise ConfigError(f"{path} = {value!r}: must be a list of numbers")
+        return tuple(tomlfile.value(item, float, f"{path}[{i}]", ConfigError) for i, item in enumerate(value))
     raise AssertionError(f"unsupported config field type {kind} at {path}")  # pragma: no cover
 
 
@@ -245,15 +229,9 @@ def _coerce(f: dataclasses.Field, value: Any, path: str) -> Any:
 def _check_section(section: Any, prefix: str) -> None:
     for f in dataclasses.fields(section):
         value = getattr(section, f.name)
-        path = f"{prefix}.{f.name}"
         if isinstance(value, float) and not math.isfinite(value):
-            raise ConfigError(f"{path} = {value!r}: must be a finite number")
-        lo, hi = f.metadata.get("lo"), f.metadata.get("hi")
-        lo_open, hi_open = f.metadata.get("lo_open", False), f.metadata.get("hi_open", False)
-        if lo is not None and (value <= lo if lo_open else value < lo):
-            raise ConfigError(f"{path} = {value!r}: must be {'>' if lo_open else '>='} {lo}")
-        if hi is not None and (value >= hi if hi_open else value > hi):
-            raise ConfigError(f"{path} = {value!r}: must be {'<' if hi_open else '<='} {hi}")
+            raise ConfigError(f"{prefix}.{f.name} = {value!r}: must be a finite number")
+    tomlfile.check_fields(section, f"{prefix}.", ConfigError)
 
 
 def _check_cross(cfg: Config) -> None:
