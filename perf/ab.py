@@ -1,7 +1,7 @@
 """A/B speed of the virtual-time bench: this tree against another commit, on one or more
 interpreters, runs interleaved so that the host's drift hits every variant alike.
 
-    .venv/bin/python perf/ab.py [--rev REV] [--python PY ...] [--runs N] [--hil] [--duration S]
+    .venv/bin/python perf/ab.py [--rev REV] [--python PY ...] [--runs N] [--hil [--own-firmware]] [--duration S]
 
 Each run is one whole process, as a user starts it: `python -m eeec.cli bench leader_aggressive
 --seed 1 --no-plots` (the default 60 s scenario, virtual time, emulated boards; `--hil`: both ELFs
@@ -10,7 +10,9 @@ its wall time, and its CPU time (user + system of the process and its children, 
 on a shared host the wall time carries everyone else's load, the CPU time much less of it, so
 "x real time per core" is scenario seconds per CPU second. Variants are every (interpreter, tree)
 pair: the working tree and a `git worktree` of REV (default main). An interpreter needs the
-project's dependencies (a venv's python; PYTHONPATH selects the tree).
+project's dependencies (a venv's python; PYTHONPATH selects the tree). Both trees run this tree's
+firmware (ELFs, native library, harness), unless `--own-firmware`: then each tree runs its own,
+built in it first (EEEC_SOURCE_ROOT), to compare a firmware change in the HIL.
 
 Prints each variant's best and median, and every figure as a ratio against the first variant
 (REV on the first interpreter: the current code), best against best. A figure, not a test.
@@ -52,6 +54,14 @@ def one_run(py: str, tree: pathlib.Path, out: pathlib.Path, env: dict[str, str],
     return wall, usage.ru_utime + usage.ru_stime, float(summary["duration_s"])
 
 
+def build(tree: pathlib.Path, hil: bool) -> None:
+    """The native logic library of `tree`; with `hil` its ELFs and the simavr harness too."""
+    subprocess.run(["make", "-s", "-C", str(tree / "firmware"), "native-lib"], check=True)
+    if hil:
+        subprocess.run(["make", "-s", "-C", str(tree / "firmware")], check=True)
+        subprocess.run(["make", "-s", "-C", str(tree / "sim_bench" / "harness")], check=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rev", default="main", help="the commit to compare with (default main)")
@@ -60,20 +70,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=5, help="runs of each variant (default 5)")
     ap.add_argument("--hil", action="store_true", help="both firmware ELFs in simavr instead of the emulations")
     ap.add_argument("--duration", type=float, default=None, help="scenario seconds (default the scenario's, 60)")
+    ap.add_argument("--own-firmware", action="store_true",
+                    help="each tree runs its own firmware, native library and harness (default: this tree's)")
     args = ap.parse_args(argv)
     # absolute, not resolved: a venv's python is a symlink that must stay the venv's
     pythons = [os.path.abspath(py) for py in (args.python or [sys.executable])]
     lib = REPO / "firmware" / "build" / "native" / "libeeec_fw_logic.so"
-    subprocess.run(["make", "-s", "-C", str(REPO / "firmware"), "native-lib"], check=True)
-    if args.hil:
-        subprocess.run(["make", "-s", "-C", str(REPO / "firmware")], check=True)
-        subprocess.run(["make", "-s", "-C", str(REPO / "sim_bench" / "harness")], check=True)
+    build(REPO, args.hil)
     with tempfile.TemporaryDirectory(prefix="eeec-ab-") as tmp:
         other = pathlib.Path(tmp) / "rev"
         subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "-q", str(other), args.rev],
                        check=True)
         try:
             trees = {args.rev: other, "this tree": REPO}
+            if args.own_firmware:
+                build(other, args.hil)
             variants = {f"{py} | {name}": (py, tree) for py in pythons for name, tree in trees.items()}
             walls: dict[str, list[float]] = {k: [] for k in variants}
             cpus: dict[str, list[float]] = {k: [] for k in variants}
@@ -82,8 +93,10 @@ def main(argv: list[str] | None = None) -> int:
                 for key, (py, tree) in variants.items():
                     # both trees use this tree's firmware (library, ELFs, harness): the firmware is not
                     # what is compared
-                    env = {"PYTHONPATH": f"{tree}/host:{tree}", "PATH": "/usr/bin:/bin", "EEEC_FW_LOGIC_LIB": str(lib),
-                           "EEEC_SOURCE_ROOT": str(REPO), "HOME": os.environ.get("HOME", "/tmp")}
+                    fw = tree if args.own_firmware else REPO
+                    env = {"PYTHONPATH": f"{tree}/host:{tree}", "PATH": "/usr/bin:/bin",
+                           "EEEC_FW_LOGIC_LIB": str(fw / lib.relative_to(REPO)),
+                           "EEEC_SOURCE_ROOT": str(fw), "HOME": os.environ.get("HOME", "/tmp")}
                     out = pathlib.Path(tmp) / f"run-{i}-{len(walls[key])}-{abs(hash(key))}"
                     try:
                         wall, cpu, sim_s = one_run(py, tree, out, env, args.hil, args.duration)
@@ -95,6 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(other)], check=False)
     what = "HIL (both ELFs in simavr)" if args.hil else "emulated boards"
+    if args.own_firmware:
+        what += ", each tree's own firmware"
     print(f"{SCENARIO} seed 1, {sim_s:g} s, {what}, whole process (start-up included), {args.runs} interleaved runs "
           f"of each; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs at the end")
     first = next(iter(walls))

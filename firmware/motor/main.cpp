@@ -16,6 +16,9 @@
 // MotorStatus goes out there too (the thalamus locks its settings while armed).
 // Each loop pass does bounded work on both ports, so the logic steps at least
 // every pass (well under a millisecond) even under a sustained byte burst.
+// Between passes with nothing waiting the CPU sleeps until the next interrupt
+// (board_idle.h): timer 0's tick wakes it for every millis() step of the logic,
+// a UART byte or an encoder edge at once.
 #include <Arduino.h>
 #include <avr/io.h>
 #include <avr/wdt.h>
@@ -23,6 +26,7 @@
 #include "board_boot.h"
 #include "board_config.h"
 #include "board_core.h"
+#include "board_idle.h"
 #include "eeec_protocol.h"
 #include "fear_display.h"
 #include "link_policy.h"
@@ -77,6 +81,13 @@ void isr_encoder() {
     enc_ticks += enc_dir;
 #endif
 }
+
+// what the idle sleep checks (work_waiting): the clock and count this pass's step saw
+uint32_t pass_ms;
+int32_t pass_ticks;
+// host bytes were waiting when this pass began: while the host talks the passes run back to
+// back, as a loop that never sleeps runs them (the step of a long reply pass is not delayed)
+bool host_talked;
 
 int32_t ticks_now() {
     noInterrupts();
@@ -277,6 +288,15 @@ void track_envelope() {
     core.event(P::EventCode::envelope_clip, rule);
 }
 
+// Called by idle_until_interrupt() with interrupts off (so enc_ticks is read whole here):
+// is there work for a pass now?
+bool work_waiting() {
+    if (Serial.available() > 0 || Serial1.available() > 0) { return true; }  // bytes left over
+    if (peer_status_pending || host_talked) { return true; }
+    if (millis() != pass_ms) { return true; }  // a tick came after the step: step for it
+    return enc_ticks != pass_ticks;            // an edge after the step read the count
+}
+
 }  // namespace
 
 void setup() {
@@ -285,6 +305,8 @@ void setup() {
     write_pin(MOTOR_BRAKE_PIN, 1, &brake_now);
     pinMode(MOTOR_DIR_PIN, OUTPUT);
     write_pin(MOTOR_DIR_PIN, 0, &dir_now);
+    // timers 4 (motor PWM) and 5 (fear indicator) are programmed next, timer 0 is millis()
+    eeec::stop_timers(eeec::TIMER_1 | eeec::TIMER_2 | eeec::TIMER_3);
     pwm_init();
     fear_led_init();
     pinMode(MOTOR_LED_PIN, OUTPUT);
@@ -315,6 +337,7 @@ void setup() {
 
 void loop() {
     uint32_t now_ms = millis();
+    host_talked = Serial.available() > 0;
     core.tick(now_ms);
     // bounded (BoardCore: bytes, frames and reply room per pass): the logic below steps
     // every pass, about every millisecond, whatever the host port carries
@@ -324,7 +347,9 @@ void loop() {
     if (config.generation() != applied_generation) { apply_config(); }
 
     now_ms = millis();
-    logic.encoder(ticks_now(), now_ms);   // the count, then the step (every pass: the stall check)
+    pass_ms = now_ms;
+    pass_ticks = ticks_now();
+    logic.encoder(pass_ticks, now_ms);    // the count, then the step (every pass: the stall check)
     apply_outputs(logic.step(now_ms));
     track_failsafe();
     track_envelope();
@@ -342,4 +367,5 @@ void loop() {
     if (led_blink.due(now_ms)) {
         digitalWrite(MOTOR_LED_PIN, logic.failsafe().armed() ? HIGH : !digitalRead(MOTOR_LED_PIN));
     }
+    eeec::idle_until_interrupt(work_waiting);
 }

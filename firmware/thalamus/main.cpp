@@ -4,7 +4,9 @@
 // lib/eeec_logic (unit-tested natively); the link, heartbeat, Identify and
 // config handling in lib/eeec_board. Echo edges are timed by external
 // interrupts (attachInterrupt CHANGE + micros()): no pulseIn(), no delay(),
-// the loop never blocks on a sensor.
+// the loop never blocks on a sensor. Between passes with nothing waiting the CPU sleeps until
+// the next interrupt (board_idle.h): an echo edge, a UART byte, timer 0's tick; it stays awake
+// while a trigger is high or the next ping or timeout is nearer than the next tick.
 //
 // Serial1 is the link to the motor board (peer_link.h): every SonarReadings
 // goes out there too (the motor board's envelope works from them, whatever
@@ -15,6 +17,7 @@
 
 #include "board_config.h"
 #include "board_core.h"
+#include "board_idle.h"
 #include "eeec_time.h"
 #include "echo_age.h"
 #include "eeec_protocol.h"
@@ -75,6 +78,13 @@ uint8_t faulty_mask = 0;
 uint16_t applied_generation = 0xFFFF;
 eeec::Periodic led_blink(500);
 
+// what the idle sleep checks (work_waiting)
+uint32_t pass_ms;        // millis() this pass began with
+uint8_t seen_flags = 0;  // the echo flags of the sensor in flight, as this pass read them
+// the scheduler's deadline must lie beyond the next tick, with a quarter tick to spare for the
+// pass that tick wakes: then the poll is no later than a loop that never sleeps would make it
+const uint32_t SLEEP_SPAN_US = eeec::IDLE_TICK_US + eeec::IDLE_TICK_US / 4;
+
 eeec::EchoCapture snapshot(uint8_t s) {
     eeec::EchoCapture c = {false, false, 0, 0};
     if (s >= N) { return c; }
@@ -83,6 +93,7 @@ eeec::EchoCapture snapshot(uint8_t s) {
     c.rise_us = echo[s].rise_us;
     c.fall_us = echo[s].fall_us;
     interrupts();
+    seen_flags = f;
     c.rose = f & ROSE;
     c.fell = f & FELL;
     return c;
@@ -158,9 +169,20 @@ void publish(const SonarReading& raw) {
     }
 }
 
+// Called by idle_until_interrupt() with interrupts off: is there work for a pass now?
+bool work_waiting() {
+    if (Serial.available() > 0 || Serial1.available() > 0) { return true; }  // bytes left over
+    if (millis() != pass_ms) { return true; }  // a tick came during the pass
+    const uint8_t s = sched.active();
+    if (s < N && echo[s].flags != seen_flags) { return true; }  // an edge after the snapshot
+    return sched.idle_for_us(micros()) <= SLEEP_SPAN_US;
+}
+
 }  // namespace
 
 void setup() {
+    // timer 0 (millis, micros) is the only one the thalamus uses
+    eeec::stop_timers(eeec::TIMER_1 | eeec::TIMER_2 | eeec::TIMER_3 | eeec::TIMER_4 | eeec::TIMER_5);
     pinMode(THALAMUS_LED_PIN, OUTPUT);
     for (uint8_t i = 0; i < N; ++i) {
         pinMode(TRIG[i], OUTPUT);
@@ -185,6 +207,7 @@ void setup() {
 
 void loop() {
     const uint32_t now_ms = millis();
+    pass_ms = now_ms;
     core.tick(now_ms);
     while (core.next_frame()) {
         // the only board-specific request: the latest readings now (none fresh)
@@ -228,4 +251,5 @@ void loop() {
     if (led_blink.due(now_ms)) {
         digitalWrite(THALAMUS_LED_PIN, faulty_mask ? HIGH : !digitalRead(THALAMUS_LED_PIN));
     }
+    eeec::idle_until_interrupt(work_waiting);
 }

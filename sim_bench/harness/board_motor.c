@@ -79,6 +79,8 @@ static struct {
     double tps;
     double edge_cycles;         /* cycles between consecutive edges */
     double phase;               /* fractional cycle carry */
+    double done;                /* 0..1: the part of the step (edge to edge) turned when it stopped */
+    int sign;                   /* of the last rate that was not 0 */
     int quad_state;             /* 0..3: A,B = 00, 10, 11, 01 forward */
     int enc_a, enc_b;
     int has_b;
@@ -294,15 +296,33 @@ static avr_cycle_count_t enc_edge(avr_t *avr, avr_cycle_count_t when, void *para
     return when + (step ? step : 1);
 }
 
+/* A new rate keeps the wheel where it is: the part of the current step (edge to edge) already
+ * turned carries over, so that the next edge comes when the wheel has turned the rest of the
+ * step at the new rate. (Restarting the step at each new rate pushed the next edge back every
+ * time: the bench feeds a changing rate every 5 ms, and at a creeping start, where a step takes
+ * longer than that, the encoder then stayed silent for as long as the speed kept changing.) */
 static void enc_set(avr_t *avr, double tps)
 {
+    double done = m.done;
+    avr_cycle_count_t left = avr_cycle_timer_status(avr, enc_edge, NULL); /* cycles left + 1, or 0 */
+    if (left && m.tps != 0 && m.edge_cycles > 0) {
+        done = 1.0 - (double)(left - 1) / m.edge_cycles;
+        done = done < 0 ? 0 : done > 1 ? 1 : done;
+    }
     m.tps = tps;
     avr_cycle_timer_cancel(avr, enc_edge, NULL);
-    if (tps == 0)
+    if (tps == 0) {
+        m.done = done;
         return;
+    }
+    int sign = tps > 0 ? 1 : -1;
+    if (m.has_b && m.sign && sign != m.sign)
+        done = 1.0 - done; /* turning back: the last edge is the next one */
+    m.sign = sign;
+    m.done = done;
     /* 2 edges of A per pulse; with B, 4 quadrature steps per pulse */
     m.edge_cycles = (double)avr->frequency / fabs(tps) / (m.has_b ? 4.0 : 2.0);
-    m.phase = m.edge_cycles;
+    m.phase = (1.0 - done) * m.edge_cycles;
     avr_cycle_count_t step = (avr_cycle_count_t)m.phase;
     m.phase -= (double)step;
     avr_cycle_timer_register(avr, step ? step : 1, enc_edge, NULL);

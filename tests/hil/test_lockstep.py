@@ -259,3 +259,26 @@ def test_lockstep_refuses_pacing_options(firmware_elves, avr_harness):
     for kw in ({"hold": True}, {"speed": 1.0}):
         with pytest.raises(ValueError):
             AvrBoard(firmware_elves["motor"], "motor", avr_harness, lockstep=True, **kw)
+
+
+def test_an_encoder_rate_fed_every_5_ms_keeps_the_wheel_turning(motor):
+    """The bench feeds the wheel's rate every 5 ms while the speed changes, and at a creeping start
+    one step of the encoder takes longer than that. A new rate carries the part of the step already
+    turned over: the pulses are the integral of the rate (restarting the step at each new rate held
+    every edge back, and the encoder stayed silent while the car crept off)."""
+    turned = 0.0
+    rate = 0.0
+    for k in range(1, 401):  # 2 s, the rate rising from 0 to 8 pulses/s in 5 ms steps
+        motor.run_until(k * 5 * MS)
+        turned += rate * 0.005
+        rate = 8.0 * k / 400
+        motor.set_encoder_rate(rate)
+    assert turned == pytest.approx(8.0, abs=0.05)
+    assert abs(motor.stats()["enc_pulses"] - turned) <= 1.0
+    # stopped and started again: the wheel goes on from where it stood
+    motor.set_encoder_rate(0)
+    motor.run_until(2_500 * MS)
+    before = motor.stats()["enc_pulses"]
+    motor.set_encoder_rate(4.0)
+    motor.run_until(3_000 * MS)
+    assert motor.stats()["enc_pulses"] - before in (2, 3)

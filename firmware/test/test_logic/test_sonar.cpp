@@ -459,3 +459,90 @@ TEST_CASE("scheduler: a status counter saturates at 65535") {
     for (uint32_t i = 0; i < 65537u; ++i) { next_reading(s, &t, false); }
     CHECK(s.status_count(SONAR_NO_ECHO) == 65535u);
 }
+
+namespace {
+// After a poll that did nothing: idle_for_us(t) = q says the same capture polled at any time
+// before t + q does nothing either, and (q finite) polled at t + q does something.
+void check_idle_span(const SonarScheduler& s, uint32_t t, const EchoCapture& cap, int* checked) {
+    const uint32_t q = s.idle_for_us(t);
+    if (q == 0 || q == SonarScheduler::NOTHING_DUE) { return; }
+    SonarReading r;
+    SonarScheduler before = s;
+    CHECK(before.poll(t + q - 1, cap, &r).kind == SonarScheduler::IDLE);
+    SonarScheduler at = s;
+    CHECK(at.poll(t + q, cap, &r).kind != SonarScheduler::IDLE);
+    ++*checked;
+}
+}  // namespace
+
+TEST_CASE("scheduler: idle_for_us is how long poll() has nothing to do, through pings, echoes and timeouts") {
+    // front answers (1 m), left is silent (no echo), right's line stays high (no target);
+    // the clock starts just before the u32 wrap so that the spans cross it
+    SonarScheduler s(3);
+    const uint32_t start = 0xFFFFFFFFu - 50000u;
+    const uint32_t width[3] = {5831, 0, 38000};
+    EchoCapture cap[3] = {none(), none(), none()};
+    uint32_t trig[3] = {0, 0, 0};
+    bool pinged[3] = {false, false, false};
+    int checked = 0;
+    int zero_while_trigger_high = 0;
+    int readings = 0;
+    for (uint32_t k = 0; k < 33000u * 7 / 4; ++k) {
+        const uint32_t t = start + 4u * k;
+        for (int i = 0; i < 3; ++i) {
+            if (pinged[i] && width[i] && !cap[i].rose && t - trig[i] >= 460) { cap[i] = open(t); }
+            if (cap[i].rose && !cap[i].fell && t - cap[i].rise_us >= width[i]) {
+                cap[i].fell = true;
+                cap[i].fall_us = t;
+            }
+        }
+        const uint8_t a = s.active();
+        const EchoCapture c = a < 3 ? cap[a] : none();
+        SonarReading r;
+        const SonarScheduler::Action act = s.poll(t, c, &r);
+        if (act.kind == SonarScheduler::TRIGGER_HIGH) {
+            cap[act.sensor] = none();
+            trig[act.sensor] = t;
+            pinged[act.sensor] = true;
+            CHECK(s.idle_for_us(t) == 0);  // the trigger line is high: drop it 10 us later
+            CHECK(s.idle_for_us(t + 9) == 0);
+            ++zero_while_trigger_high;
+        } else if (act.kind == SonarScheduler::READING) {
+            ++readings;
+        } else if (act.kind == SonarScheduler::IDLE && (k % 97 == 0 || s.idle_for_us(t) <= 8)) {
+            check_idle_span(s, t, c, &checked);
+        }
+    }
+    CHECK(readings >= 6);
+    CHECK(zero_while_trigger_high >= 6);
+    CHECK(checked > 100);
+}
+
+TEST_CASE("scheduler: idle_for_us of a silent sensor's wait is the rest of its timeout") {
+    SonarScheduler s(1);
+    SonarReading r;
+    CHECK(s.idle_for_us(1000) == 0);  // never pinged: the first ping is due now
+    REQUIRE(s.poll(1000, none(), &r).kind == SonarScheduler::TRIGGER_HIGH);
+    REQUIRE(s.poll(1010, none(), &r).kind == SonarScheduler::TRIGGER_LOW);
+    const SonarParams p = default_sonar_params();
+    CHECK(s.idle_for_us(1010) == p.echo_timeout_us - 10);
+    // a clock read before the trigger (an edge stamped late) is no later than the trigger
+    CHECK(s.idle_for_us(990) == p.echo_timeout_us);
+    CHECK(s.idle_for_us(1000 + p.echo_timeout_us) == 0);
+    REQUIRE(s.poll(1000 + p.echo_timeout_us, none(), &r).kind == SonarScheduler::READING);
+    // idle: the next ping, interval after this one's trigger
+    CHECK(s.idle_for_us(1000 + p.echo_timeout_us) == p.interval_us - p.echo_timeout_us);
+    CHECK(s.idle_for_us(1000 + p.interval_us) == 0);
+}
+
+TEST_CASE("scheduler: with no sensor enabled nothing is ever due") {
+    SonarScheduler s(3);
+    SonarParams p = default_sonar_params();
+    p.enabled_mask = 0;
+    s.configure(p);
+    CHECK(s.idle_for_us(0) == SonarScheduler::NOTHING_DUE);
+    CHECK(SonarScheduler(0).idle_for_us(0) == SonarScheduler::NOTHING_DUE);
+    p.enabled_mask = 0x02;
+    s.configure(p);
+    CHECK(s.idle_for_us(0) == 0);
+}

@@ -7,6 +7,7 @@ namespace eeec {
 const uint8_t SonarScheduler::MAX_SENSORS;
 const uint32_t SonarScheduler::TRIGGER_PULSE_US;
 const uint8_t SonarScheduler::NONE;
+const uint32_t SonarScheduler::NOTHING_DUE;
 
 uint32_t echo_us_to_mm(uint32_t echo_us, uint16_t sound_speed_mps) {
     // mm = us * (m/s) / 2000 (round trip); 64-bit so a 1 s pulse cannot overflow
@@ -154,6 +155,24 @@ SonarScheduler::Action SonarScheduler::poll(uint32_t now_us, const EchoCapture& 
     a.kind = TRIGGER_HIGH;
     a.sensor = next;
     return a;
+}
+
+uint32_t SonarScheduler::idle_for_us(uint32_t now_us) const {
+    if (phase_ == PHASE_TRIGGER) { return 0; }
+    // as poll() reckons: a wait ends at the ping's timeout (classify_echo; the echo's end comes
+    // with the capture), an idle scheduler's at the next ping
+    uint32_t gone;
+    uint32_t span;
+    if (phase_ == PHASE_WAIT) {
+        gone = age_us(now_us, last_trigger_us_);
+        span = flight_.echo_timeout_us;
+    } else {
+        if (count_ == 0 || next_enabled(active_) == NONE) { return NOTHING_DUE; }
+        if (!started_) { return 0; }
+        gone = elapsed(now_us, last_trigger_us_);
+        span = params_.interval_us;
+    }
+    return gone >= span ? 0u : span - gone;
 }
 
 }  // namespace eeec

@@ -114,6 +114,13 @@ public:
     // Call as often as possible. `cap` is the capture of active() (ignored when idle).
     Action poll(uint32_t now_us, const EchoCapture& cap, SonarReading* out);
 
+    // How long from `now_us` poll() has nothing to do unless an echo edge comes (the glue's
+    // echo interrupt wakes it for those): 0 = poll now (a trigger is high, a ping or a timeout
+    // is due); NOTHING_DUE = no sensor enabled, nothing until configure(). The glue may sleep
+    // while this lies beyond its next wake-up.
+    static const uint32_t NOTHING_DUE = 0xFFFFFFFFu;
+    uint32_t idle_for_us(uint32_t now_us) const;
+
     // Readings per status since boot (diagnostics).
     uint16_t status_count(uint8_t status) const {
         return status < SONAR_STATUS_COUNT ? counts_[status] : 0;
