@@ -41,7 +41,7 @@ PAGES: tuple[Page, ...] = (
     # after pedestrian.md: it reads docs/pedestrian's runs
     Page("docs/comparison.md", "eeec compare --seeds 1-100 --jobs 2 --out docs/comparison "
                                "--report docs/comparison.md --sumo-check --also docs/pedestrian --quiet"),
-    Page("docs/reliability.md", "eeec faults --seeds 1-20 --envelope-off-seeds 1-3 --misconfig-seeds 1 "
+    Page("docs/reliability.md", "eeec faults --seeds 1-70 --envelope-off-seeds 1-5 --misconfig-seeds 1 "
                                 "--no-variants --hil-seeds 1 --hil-probes 1 --jobs 2 --out runs/faults "
                                 "--report docs/reliability.md --readme README.md --quiet"),
     Page("docs/traffic.md", "eeec sumo --report docs/traffic.md --jobs 2 --quiet"),

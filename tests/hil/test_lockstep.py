@@ -48,7 +48,10 @@ class Host:
     def step_to(self, t_us: int, quantum_us: int = MS) -> None:
         while self.t_us < t_us:
             if self.front_mm is not None and self.t_us >= self._front_next:
-                frame = encode(clear_front(self.t_us, self.front_mm), self._front_seq, BoardRole.THALAMUS)
+                # a few mm of echo noise: a reading the same to the mm over 4 pings while the wheel
+                # turns is frozen to the envelope (EEEC_FROZEN_PINGS)
+                mm = self.front_mm + self._front_seq % 5
+                frame = encode(clear_front(self.t_us, mm), self._front_seq, BoardRole.THALAMUS)
                 self.board.write_uart(frame, uart=1)
                 self._front_seq = (self._front_seq + 1) & 0xFF
                 self._front_next = self.t_us + 20 * MS
