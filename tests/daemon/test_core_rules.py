@@ -657,62 +657,47 @@ def test_after_a_front_sonar_fault_clears_driving_waits_for_new_front_pings(scri
     assert sum(1 for p in after if p <= rearms[0]) >= need
 
 
-class StopsOnceItBrakes(Seeing):
-    """Drives gently; an emergency stop (no brake level of its own) once `stop()` says so."""
+class BrakesOncePermanenceDoes(Seeing):
+    """Drives gently; gives `braking` once `now()` says permanence brakes."""
 
-    def __init__(self, stop) -> None:
+    def __init__(self, now, braking: Command) -> None:
         super().__init__()
-        self.stop = stop
+        self.now = now
+        self.braking = braking
 
     def step(self, percept, t):
         self.percepts.append((t, percept))
-        return Decision(Command(accel_mps2=-9.0, emergency=True) if self.stop() else Command(accel_mps2=0.5))
+        return Decision(self.braking if self.now() else Command(accel_mps2=0.5))
+
+
+def _commands_while_permanence_brakes(scripted, braking: Command, seconds: float = 0.2):
+    """A hazard at 6 m that vanishes into no_target within 2.5 m: the motor commands sent from the
+    moment permanence brakes on, with a controller that answers with `braking` from then on."""
+    x = 6.0
+    seen = hazard_at(x)
+    holder = {}
+    ctl = BrakesOncePermanenceDoes(lambda: bool(holder["rig"].rec.named("permanence")), braking)
+    rig = holder["rig"] = rig_with(scripted, lambda t, odo: seen(t, odo) if x - odo > 2.5 else ("no_target", 0.0),
+                                   controller=ctl)
+    while not rig.rec.named("permanence"):
+        rig.run(0.01)
+        assert rig.t < 8.0
+    t0 = rig.t
+    rig.run(seconds)
+    return [m for t, m in rig.commands if t >= t0]
 
 
 def test_an_emergency_stop_from_the_controller_stays_one_while_permanence_brakes(scripted):
     # permanence brakes when a vanished object is at the stopping distance, unless the
     # controller already brakes: its emergency stop is not turned into a plain brake
-    x = 6.0
-    seen = hazard_at(x)
-    holder = {}
-    ctl = StopsOnceItBrakes(lambda: bool(holder["rig"].rec.named("permanence")))
-    rig = holder["rig"] = rig_with(scripted, lambda t, odo: seen(t, odo) if x - odo > 2.5 else ("no_target", 0.0),
-                                   controller=ctl)
-    while not rig.rec.named("permanence"):
-        rig.run(0.01)
-        assert rig.t < 8.0
-    t0 = rig.t
-    rig.run(0.2)
-    after = [proto.MotorMode(m.mode) for t, m in rig.commands if t >= t0]
+    after = [proto.MotorMode(m.mode) for m in
+             _commands_while_permanence_brakes(scripted, Command(accel_mps2=-9.0, emergency=True))]
     assert EMERGENCY in after and DRIVE not in after
-
-
-class BrakesSoftlyOnceItBrakes(Seeing):
-    """Drives gently; a soft brake (brake 0.1) once `soft()` says so."""
-
-    def __init__(self, soft) -> None:
-        super().__init__()
-        self.soft = soft
-
-    def step(self, percept, t):
-        self.percepts.append((t, percept))
-        return Decision(Command(accel_mps2=-0.5, brake=0.1) if self.soft() else Command(accel_mps2=0.5))
 
 
 def test_a_soft_controller_brake_becomes_the_full_brake_while_permanence_brakes(scripted):
     # a vanished object dead-reckoned to the stopping distance: a controller that only brakes
     # softly does not lower the permanence brake (a brake of 0.1 is not the full brake needed)
-    x = 6.0
-    seen = hazard_at(x)
-    holder = {}
-    ctl = BrakesSoftlyOnceItBrakes(lambda: bool(holder["rig"].rec.named("permanence")))
-    rig = holder["rig"] = rig_with(scripted, lambda t, odo: seen(t, odo) if x - odo > 2.5 else ("no_target", 0.0),
-                                   controller=ctl)
-    while not rig.rec.named("permanence"):
-        rig.run(0.01)
-        assert rig.t < 8.0
-    t0 = rig.t
-    rig.run(0.2)
-    after = [m for t, m in rig.commands if t >= t0]
+    after = _commands_while_permanence_brakes(scripted, Command(accel_mps2=-0.5, brake=0.1))
     assert after and all(proto.MotorMode(m.mode) != DRIVE for m in after)
     assert all(m.brake_level == 255 for m in after if proto.MotorMode(m.mode) == BRAKE), after
