@@ -111,17 +111,21 @@ def test_thalamus_cannot_hear_a_far_echo_in_time_and_says_no_target(clock, open_
     assert set(front_statuses(clock, open_link, drain, max_m + 0.5)) == {P.SonarStatus.NO_TARGET}
 
 
-def test_thalamus_lost_echoes_become_no_target_not_a_sensor_fault(clock, open_link, drain):
-    # the model's dropouts: the HC-SR04 heard nothing and answers its no-target pulse
-    world = hazard_world(2.0)
-    world.sonars = SonarArray(SonarParams(dropout_prob=1.0))
-    board = ThalamusBoard(world.ping, clock=clock)
+def two_seconds_of_front(board, clock, open_link, drain):
+    """Every message of 2 s of pings, one per reading (no median), and the front-only frames."""
     link = open_link(board.path)
     board.logic.config_set("median_window", 1)
     run(board, clock, 2.0)
     settle()
     msgs = drain(link)
-    fronts = [r for r in of(msgs, P.SonarReadings) if r.fresh_mask == P.SonarMask.FRONT]
+    return msgs, [r for r in of(msgs, P.SonarReadings) if r.fresh_mask == P.SonarMask.FRONT]
+
+
+def test_thalamus_lost_echoes_become_no_target_not_a_sensor_fault(clock, open_link, drain):
+    # the model's dropouts: the HC-SR04 heard nothing and answers its no-target pulse
+    world = hazard_world(2.0)
+    world.sonars = SonarArray(SonarParams(dropout_prob=1.0))
+    msgs, fronts = two_seconds_of_front(ThalamusBoard(world.ping, clock=clock), clock, open_link, drain)
     assert fronts and all(r.front_status == P.SonarStatus.NO_TARGET for r in fronts)
     assert not [e for e in of(msgs, P.Event) if e.code == P.EventCode.SENSOR_FAULT]
 
@@ -131,12 +135,7 @@ def test_thalamus_dead_echo_line_becomes_no_echo_and_a_sensor_fault(clock, open_
     # sensor is reported faulty, once
     board = ThalamusBoard(hazard_world(2.0).ping, clock=clock)
     board.sense_fault = SonarFault("dead", 0)
-    link = open_link(board.path)
-    board.logic.config_set("median_window", 1)
-    run(board, clock, 2.0)
-    settle()
-    msgs = drain(link)
-    fronts = [r for r in of(msgs, P.SonarReadings) if r.fresh_mask == P.SonarMask.FRONT]
+    msgs, fronts = two_seconds_of_front(board, clock, open_link, drain)
     assert fronts and all(r.front_status == P.SonarStatus.NO_ECHO for r in fronts)
     faults = [e for e in of(msgs, P.Event) if e.code == P.EventCode.SENSOR_FAULT]
     assert [e.detail for e in faults] == [int(P.SonarMask.FRONT)]

@@ -144,6 +144,17 @@ struct Board {
             step();
         }
     }
+    // keeps asking for `throttle` (commands every 20 ms, the front clear every 99 ms) with the
+    // wheel silent: the last ms the failsafe was armed (0: it did not trip within max_ms)
+    uint32_t silent_until_trip(int16_t throttle, uint32_t max_ms) {
+        for (uint32_t i = 0; i < max_ms; ++i) {
+            if (i % 20 == 0) { cmd(MODE_DRIVE, throttle); }
+            if (i % 99 == 0) { m.front(reading(OUT_OF_RANGE), t); }
+            step();
+            if (!m.failsafe().armed()) { return t - 1; }
+        }
+        return 0;
+    }
 };
 
 }  // namespace
@@ -689,13 +700,7 @@ TEST_CASE("motor: a wheel driven at 1 m/s that stops ticking trips within 3 tick
         b.drive(500, 600, 10);  // ticks every 10 ms: 1.02 m/s
         REQUIRE(b.m.failsafe().armed());
         const uint32_t dead = b.t;
-        uint32_t tripped = 0;
-        for (uint32_t i = 0; i < 400 && !tripped; ++i) {
-            if (i % 20 == 0) { b.cmd(MODE_DRIVE, 600); }
-            if (i % 99 == 0) { b.m.front(reading(OUT_OF_RANGE), b.t); }
-            b.step();
-            if (!b.m.failsafe().armed()) { tripped = b.t - 1; }
-        }
+        const uint32_t tripped = b.silent_until_trip(600, 400);
         REQUIRE(tripped != 0);
         CHECK(b.m.failsafe().reason() == FS_ENCODER_STALL);
         // lower bound at the last edge: 10.21 mm in 11 ms less 30 mm/s -> 898 mm/s; due 3 ticks
@@ -814,13 +819,7 @@ TEST_CASE("motor: a wheel creeping at 0.15 m/s under a low duty that stops ticki
         b.drive(1000, 75, 68);  // a tick every 68 ms: 0.15 m/s, below the 0.5 m/s check and the stall level
         REQUIRE(b.m.failsafe().armed());
         const uint32_t dead = b.t;
-        uint32_t tripped = 0;
-        for (uint32_t i = 0; i < 3000 && !tripped; ++i) {
-            if (i % 20 == 0) { b.cmd(MODE_DRIVE, 75); }
-            if (i % 99 == 0) { b.m.front(reading(OUT_OF_RANGE), b.t); }
-            b.step();
-            if (!b.m.failsafe().armed()) { tripped = b.t - 1; }
-        }
+        const uint32_t tripped = b.silent_until_trip(75, 3000);
         REQUIRE(tripped != 0);
         CHECK(b.m.failsafe().reason() == FS_ENCODER_STALL);
         CHECK(tripped - dead <= 400);

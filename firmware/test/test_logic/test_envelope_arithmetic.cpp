@@ -116,26 +116,27 @@ TEST_CASE("a silent encoder under drive gains accel x duty x time of speed, coun
     }
 }
 
-TEST_CASE("right after boot a silent encoder under drive gains from zero") {
-    // no edge since boot (an edge would reset the gain): 1999 um/s after 1 ms is 1 mm/s
-    Envelope e(limits(10000, 1999));
+namespace {
+// booted with a silent encoder (no edge since boot: an edge would reset the gain): how much the
+// worst-case speed grows over one 1 ms clip at `duty`, from 10 s on, at `accel` mm/s^2 of drive
+uint32_t growth_over_1ms(uint32_t accel, int16_t duty) {
+    Envelope e(limits(10000, accel));
     e.boot(0);
     e.encoder(0, 0);
     const uint32_t base = e.speed_mm_s(10000);   // 10000 um / 10000 ms
     REQUIRE(base == 1);
-    e.clip(1000, 1000, 10000);
-    e.clip(1000, 1000, 10001);
-    CHECK(e.speed_mm_s(10001) == base + 1);
+    e.clip(duty, duty, 10000);
+    e.clip(duty, duty, 10001);
+    return e.speed_mm_s(10001) - base;
+}
+}  // namespace
+
+TEST_CASE("right after boot a silent encoder under drive gains from zero") {
+    CHECK(growth_over_1ms(1999, 1000) == 1);   // 1999 um/s after 1 ms is 1 mm/s
 }
 
 TEST_CASE("the worst-case gain rounds down: 666 permille for 1 ms is 1.998 mm/s") {
-    Envelope e(limits(10000, 3000));
-    e.boot(0);
-    e.encoder(0, 0);
-    const uint32_t base = e.speed_mm_s(10000);
-    e.clip(666, 666, 10000);
-    e.clip(666, 666, 10001);
-    CHECK(e.speed_mm_s(10001) == base + 1);
+    CHECK(growth_over_1ms(3000, 666) == 1);
 }
 
 TEST_CASE("one clip counts at most one second of drive growth") {
