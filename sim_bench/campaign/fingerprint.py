@@ -8,6 +8,10 @@ rewording a page does not make a half-done campaign refuse to resume.
 
 Outside a git checkout (a wheel install: sim_bench/ and eeec/ side by side in site-packages)
 those folders are walked instead.
+
+That is the "campaign" scope, the code behind every campaign's rows. A page whose rows are not
+a campaign's names its own (SCOPES): the mutation page's rows also depend on the tests and on
+the mutants, so its scope adds tests/ and sim_bench/mutation/.
 """
 from __future__ import annotations
 
@@ -15,6 +19,7 @@ import functools
 import hashlib
 import pathlib
 import subprocess
+from dataclasses import dataclass
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]      # sim_bench/campaign -> the repository
 FOLDERS = ("host", "sim_bench", "firmware", "protocol")
@@ -27,8 +32,28 @@ SKIP_NAMES = ("cli.py", "report.py")
 SKIP_FOLDERS = ("host/eeec/ui/", "sim_bench/mutation/")
 
 
-def _counts(rel: str) -> bool:
-    if not rel.endswith(SUFFIXES) or rel.endswith(SKIP_NAMES) or rel.startswith(SKIP_FOLDERS):
+@dataclass(frozen=True)
+class Scope:
+    folders: tuple[str, ...]
+    skip_folders: tuple[str, ...]
+
+
+SCOPES = {
+    "campaign": Scope(FOLDERS, SKIP_FOLDERS),
+    # the mutation page: a mutant's fate is the safety code's and the fast suite's
+    "mutation": Scope(FOLDERS + ("tests",), ("host/eeec/ui/",)),
+}
+
+
+def _scope(name: str) -> Scope:
+    try:
+        return SCOPES[name]
+    except KeyError:
+        raise ValueError(f"fingerprint scope {name!r}: not one of {', '.join(SCOPES)}") from None
+
+
+def _counts(rel: str, scope: Scope = SCOPES["campaign"]) -> bool:
+    if not rel.endswith(SUFFIXES) or rel.endswith(SKIP_NAMES) or rel.startswith(scope.skip_folders):
         return False
     return not SKIP_DIRS.intersection(rel.split("/")[:-1])
 
@@ -41,24 +66,30 @@ def _git(root: pathlib.Path, *args: str) -> str | None:
     return out.stdout if out.returncode == 0 else None
 
 
-def source_files(root: pathlib.Path = ROOT) -> list[str]:
-    """The files the fingerprint covers, relative to `root`, sorted."""
+def source_files(root: pathlib.Path = ROOT, scope: str = "campaign") -> list[str]:
+    """The files the fingerprint of `scope` covers, relative to `root`, sorted."""
+    sc = _scope(scope)
     top = (_git(root, "rev-parse", "--show-toplevel") or "").strip()
-    listed = _git(root, "ls-files", "-z", "--", *FOLDERS, *FILES) if top and pathlib.Path(top) == root else None
+    listed = _git(root, "ls-files", "-z", "--", *sc.folders, *FILES) if top and pathlib.Path(top) == root else None
     if listed is not None:
         names = [n for n in listed.split("\0") if n]
     else:
-        folders = [f for f in dict.fromkeys(FOLDERS + INSTALLED) if (root / f).is_dir()]
+        folders = [f for f in dict.fromkeys(sc.folders + INSTALLED) if (root / f).is_dir()]
         names = [p.relative_to(root).as_posix() for f in folders for p in (root / f).rglob("*") if p.is_file()]
         names += [f for f in FILES if (root / f).is_file()]
-    return sorted(n for n in names if _counts(n) and (root / n).is_file())
+    return sorted(n for n in names if _counts(n, sc) and (root / n).is_file())
+
+
+def fingerprint_now(root: pathlib.Path = ROOT, scope: str = "campaign") -> str:
+    """`code_fingerprint`, computed again (not cached): the tree as it is now (`eeec pages`)."""
+    return code_fingerprint.__wrapped__(root, scope)
 
 
 @functools.lru_cache(maxsize=None)
-def code_fingerprint(root: pathlib.Path = ROOT) -> str:
+def code_fingerprint(root: pathlib.Path = ROOT, scope: str = "campaign") -> str:
     """`sha256:<hex>` of the source files' paths and bytes (cached: a process's code does not change)."""
     h = hashlib.sha256()
-    for rel in source_files(root):
+    for rel in source_files(root, scope):
         data = (root / rel).read_bytes()
         h.update(f"{rel}\0{len(data)}\0".encode())
         h.update(data)

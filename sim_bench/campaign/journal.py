@@ -93,6 +93,14 @@ def read_outcomes(path: str | os.PathLike) -> dict[str, Outcome]:
     return out
 
 
+def records(path: str | os.PathLike) -> Iterator[dict[str, Any]]:
+    """Every record after the header, in the order written (header checked)."""
+    read_header(path)
+    lines = _lines(pathlib.Path(path))
+    next(lines, None)
+    yield from lines
+
+
 def read_events(path: str | os.PathLike) -> list[dict[str, Any]]:
     """The start and stop records, in order (each session's executor, count and wall time)."""
     read_header(path)
