@@ -28,6 +28,7 @@ from sim_bench import fwlogic
 from sim_bench.bench import run_bench
 from sim_bench.bench_options import BenchOptions
 from sim_bench.campaign import CampaignError, Task, read_outcomes, run_tasks, sessions
+from sim_bench.campaign import provenance as prov_mod
 from sim_bench.campaign.stats import mean as _mean, median as _median, wilson
 from sim_bench.metrics import METRIC_FIELDS, run_metrics
 from sim_bench.scenario import ScenarioError, load_scenario
@@ -235,6 +236,7 @@ class CompareResult:
     invocations: list[dict[str, Any]] = field(default_factory=list)   # every run_compare that ran rows here
     journal: pathlib.Path | None = None
     executor: str = ""
+    provenance: prov_mod.Provenance | None = None    # the one code every row comes from (None: no rows)
 
     @property
     def errors(self) -> list[dict[str, Any]]:
@@ -249,12 +251,17 @@ def load_result(out_dir: str | os.PathLike) -> CompareResult:
     meta, rows = _read_rows(path)
     if "suite" not in meta:
         raise CompareError(f"{path}: no '# suite=' line: not a comparison's rows")
+    try:
+        provenance = prov_mod.from_meta(meta, path)
+    except prov_mod.ProvenanceError as exc:
+        raise CompareError(str(exc)) from None
     suite = load_suite(meta["suite"])
     seeds = tuple(sorted({int(r["seed"]) for r in rows}))
     controllers = tuple(c for c in suite.controllers if any(r["controller"] == c for r in rows))
     import dataclasses
 
-    return CompareResult(dataclasses.replace(suite, seeds=seeds or suite.seeds, controllers=controllers), path, rows)
+    return CompareResult(dataclasses.replace(suite, seeds=seeds or suite.seeds, controllers=controllers), path, rows,
+                         provenance=provenance)
 
 
 def _read_rows(path: pathlib.Path) -> tuple[dict[str, str], list[dict[str, Any]]]:
@@ -361,6 +368,16 @@ def run_compare(suite: Suite, out_dir: str | os.PathLike, jobs: int = 1, progres
         else:
             row = error_row(item.id, cond, c, seed, o.error)
         rows.append(row)
+    # the page's data names the one code its rows come from; rows of two versions (a journal
+    # resumed with --resume-other-code) are refused here, naming both, before runs.csv is written
+    provenance = None
+    if cres.outcomes:
+        of_row = prov_mod.row_provenance(journal)
+        try:
+            provenance = prov_mod.single([of_row[o.key] for o in cres.outcomes], str(csv_path))
+        except prov_mod.ProvenanceError as exc:
+            raise CompareError(str(exc)) from None
+        meta = {**meta, **prov_mod.meta(provenance)}
     write_rows_csv(rows, csv_path, meta)
     (out / "examples.json").write_text(json.dumps({f"{a}|{b}": v for (a, b), v in traces.items()}))
     # every session's work, so that a report made later (nothing left to run) still has the
@@ -370,7 +387,7 @@ def run_compare(suite: Suite, out_dir: str | os.PathLike, jobs: int = 1, progres
     (out / "invocations.json").write_text(json.dumps(invocations, indent=1) + "\n")
     return CompareResult(suite, csv_path, rows, traces, ran=cres.ran, resumed=cres.resumed, wall_s=cres.wall_s,
                          jobs=cres.workers, interrupted=cres.interrupted, invocations=invocations,
-                         journal=journal, executor=cres.executor)
+                         journal=journal, executor=cres.executor, provenance=provenance)
 
 
 # ------------------------------------------------------------------ statistics

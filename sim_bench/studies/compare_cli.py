@@ -25,6 +25,7 @@ from eeec.paths import runs_dir
 from sim_bench import commands
 from sim_bench.campaign import default_jobs
 from sim_bench.campaign.options import add_executor_arguments
+from sim_bench.campaign.provenance import ProvenanceError
 from sim_bench.studies.compare import CompareError, load_result, load_suite, run_compare
 from sim_bench.studies.compare_report import write_report
 from sim_bench.studies.sumo_xcheck import FOLLOWER_TYPES, crosscheck
@@ -76,7 +77,11 @@ def main(args: argparse.Namespace) -> int:
     report = args.report or os.path.join(out, "comparison.md")
     cmd = "eeec compare " + " ".join(a for a in sys.argv[2:]) if len(sys.argv) > 1 and sys.argv[1] == "compare" \
         else "eeec compare"
-    write_report(res, report, command=cmd.strip(), crosscheck=cross, also=also)
+    try:
+        write_report(res, report, command=cmd.strip(), crosscheck=cross, also=also)
+    except ProvenanceError as exc:      # rows of two versions of the code: no page of them
+        print(f"eeec compare: {exc}", file=sys.stderr)
+        return 2
     print(f"runs          {res.ran} run now, {res.resumed} resumed, {len(res.errors)} errors, "
           f"{res.wall_s / 60:.1f} min")
     print(f"rows          {res.csv_path} (journal {res.journal})")
