@@ -47,7 +47,7 @@ from sim_bench import fault_kinds, fwlogic
 from sim_bench.avr import HARNESS, AvrBoard
 from sim_bench.bench import run_bench
 from sim_bench.bench_options import BenchOptions, Fault
-from sim_bench.campaign import Task as CampaignTask, read_outcomes, run_tasks
+from sim_bench.campaign import Task as CampaignTask, provenance, read_outcomes, run_tasks
 from sim_bench.campaign.stats import quantile
 from sim_bench.driven_blind import blind_after
 from sim_bench.fault_kinds import FAULTS
@@ -357,7 +357,7 @@ def _crash_file(row: dict[str, Any], out: pathlib.Path) -> dict[str, Any]:
     return row
 
 
-def _row_key(r: dict[str, Any]) -> str:
+def row_key(r: dict[str, Any]) -> str:
     return f"{r['variant']}|{r['fault']}|{r['scenario']}|{r['seed']}"
 
 
@@ -375,8 +375,9 @@ ROW_FIELDS = ("variant", "envelope", "fault", "kind", "value", "expect", "group"
               "traceback_file")
 
 
-def write_rows_csv(rows: list[dict[str, Any]], path: pathlib.Path) -> None:
-    """The rows as a gzipped CSV (ROW_FIELDS; empty cells for None), sorted: the page's data."""
+def write_rows_csv(rows: list[dict[str, Any]], path: pathlib.Path, meta: dict[str, str] | None = None) -> None:
+    """The rows as a gzipped CSV (`# k=v` lines of `meta`, e.g. the rows' commit and fingerprint, then
+    ROW_FIELDS; empty cells for None), sorted: the page's data."""
     import csv
     import gzip
     import io
@@ -385,6 +386,8 @@ def write_rows_csv(rows: list[dict[str, Any]], path: pathlib.Path) -> None:
     ordered = sorted(rows, key=lambda r: (r["variant"] != "default", r["variant"], key.get(r["fault"], -1),
                                           r["scenario"], r["seed"]))
     buf = io.StringIO()
+    for k, v in (meta or {}).items():
+        buf.write(f"# {k}={v}\n")
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(ROW_FIELDS)
     for r in ordered:
@@ -598,11 +601,14 @@ def hil_probes(out: pathlib.Path, per_board: int) -> list[dict[str, Any]]:
     """`per_board` garbage probes on each ELF, kept in out/hil_probes.json (written after each, so
     an interrupted campaign keeps them; the same call resumes)."""
     path = out / "hil_probes.json"
-    probes = json.loads(path.read_text()) if path.exists() else []
+    here = provenance.current()
+    # a probe kept from other code is run again: a page's rows all come from one code
+    probes = [p for p in (json.loads(path.read_text()) if path.exists() else [])
+              if p.get("fingerprint") == here.fingerprint]
     have = {(p["role"], p["seed"]) for p in probes}
     for role in ("motor", "thalamus"):
         for seed in range(1, per_board + 1):
             if (role, seed) not in have:
-                probes.append(hil_garbage_probe(role, seed))
+                probes.append({**hil_garbage_probe(role, seed), **provenance.meta(here)})
                 path.write_text(json.dumps(probes, indent=1) + "\n")
     return [p for p in probes if p["seed"] <= per_board]

@@ -25,6 +25,7 @@ import time
 
 from sim_bench import commands
 from sim_bench.campaign import CampaignError
+from sim_bench.campaign.provenance import ProvenanceError
 from sim_bench.campaign.options import add_executor_arguments
 from sim_bench.scenario import ScenarioError, load_scenario
 from sim_bench.studies import faults as F
@@ -78,7 +79,11 @@ def main(args: argparse.Namespace) -> int:
     command = "eeec faults " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 1 else \
         "eeec faults"
     page = pathlib.Path(args.report) if args.report else out / "reliability.md"
-    invocations = write_page(rows, hil, command, seeds, page, out / "runs.jsonl")
+    try:
+        invocations = write_page(rows, hil, command, seeds, page, out / "runs.jsonl")
+    except ProvenanceError as exc:     # rows of two versions of the code: no page of them
+        print(f"eeec faults: {exc}", file=sys.stderr)
+        return 2
     if args.readme:
         update_readme(pathlib.Path(args.readme), readme_row(rows, hil, command, invocations))
     h = headline(F.attribute(rows))
