@@ -17,6 +17,7 @@ from pathlib import Path
 from eeec.argtypes import number, whole_number
 from sim_bench import commands
 from sim_bench.campaign import CampaignError
+from sim_bench.campaign.provenance import ProvenanceError
 
 from . import type2
 from .cosim import RunOptions, run
@@ -26,7 +27,7 @@ from .profiles import ProfileError, load_profile, profile_names
 from .report import write_report
 from .run_files import write_run
 from .scenarios import ScenarioError, load_scenario, scenario_names
-from .suite import TRAFFIC_SCENARIOS, plan, run_suite
+from .suite import TRAFFIC_SCENARIOS, plan, rows_provenance, run_suite
 from .sumo_backend import SumoFailed, SumoMissing
 
 DEFAULT_SCENARIO = "ring"
@@ -158,7 +159,12 @@ def _report(args) -> int:
         t2 = type2.study_kept(out / "type2.json", args.seeds or sc.reps, args.seeds or sc.seeds, sc.setups,
                               backend=args.backend)
     cmd = "eeec sumo " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "eeec sumo --report"
-    write_report(rows, t2, md, out, cmd, time.monotonic() - t0)
+    try:
+        prov = rows_provenance(out, tasks, t2)
+    except ProvenanceError as exc:     # rows of two versions of the code: no page of them
+        print(f"eeec sumo: {exc}", file=sys.stderr)
+        return 2
+    write_report(rows, t2, md, out, cmd, time.monotonic() - t0, prov=prov)
     print(f"wrote {md} ({len(rows)} runs)")
     return 0
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from sim_bench.campaign import Processes, Task as CampaignTask, run_tasks
+from sim_bench.campaign import Processes, Task as CampaignTask, provenance, run_tasks
 
 from .cosim import RunOptions, run
 from .expression import ChannelParams
@@ -101,3 +101,14 @@ def run_suite(out: Path, tasks: list[Task], jobs: int = 1, duration: float | Non
     if res.interrupted:
         raise KeyboardInterrupt
     return rows
+
+
+def rows_provenance(out: Path, tasks: list[Task], t2: dict[str, Any] | None = None) -> provenance.Provenance:
+    """The one code the tasks' rows (each from its session of the journal `out/runs.jsonl`) and the
+    kept Type 2 study come from; ProvenanceError naming both versions when they differ."""
+    of_row = provenance.row_provenance(out / "runs.jsonl")
+    where = str(out / "runs.jsonl")
+    provs = [of_row[t.key] for t in tasks if t.key in of_row]
+    if t2:
+        provs.append(provenance.from_meta(t2, out / "type2.json"))
+    return provenance.single(provs, where)

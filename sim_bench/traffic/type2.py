@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from eeec.plant import closed_loop as plant_loop
+from sim_bench.campaign import provenance
 from sim_bench.studies import netlogo, paper
 from sim_bench.studies.netfear import NetLogoFear
 from sim_bench.studies.runner import derive_seed
@@ -299,11 +300,15 @@ def closed_loop(setup: netlogo.Setup, seed: int, ticks_s: float = paper.TICKS * 
 
 def study_kept(path: Path, reps: int, seeds: int, setups: tuple[int, ...] = (1, 2, 3, 4, 5),
                backend: str = "auto") -> dict[str, Any]:
-    """`study`, kept in the JSON file `path`: read from it when it exists, else run and written
-    there (the traffic page's campaign resumes without running Type 2 again)."""
+    """`study`, kept in the JSON file `path` with the commit and code fingerprint that made it: read
+    from it when this code made it, else run and written there (the traffic page's campaign resumes
+    without running Type 2 again, and never shows Type 2 rows of other code)."""
+    here = provenance.current()
     if path.exists():
-        return json.loads(path.read_text())
-    t2 = study(reps, seeds, setups, backend=backend)
+        kept = json.loads(path.read_text())
+        if kept.get("fingerprint") == here.fingerprint:
+            return kept
+    t2 = {**study(reps, seeds, setups, backend=backend), **provenance.meta(here)}
     path.write_text(json.dumps(t2, default=float))
     return t2
 
