@@ -10,6 +10,9 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from sim_bench.campaign.fingerprint import fingerprint_now
+from sim_bench.campaign.provenance import Provenance, ProvenanceError, combine
+
 from . import cpp_run, py_run, report
 from . import py_merge
 
@@ -25,9 +28,37 @@ def commit_id() -> str:
     return (p.stdout.strip() or "unknown") + ("+dirty" if dirty else "")
 
 
-def _meta(tool: str, tests: str, jobs: int, seconds: float, commit: str | None = None) -> dict:
+def fingerprint() -> str:
+    """The fingerprint of what decides a mutant's fate: the safety code and the tests (scope "mutation")."""
+    return fingerprint_now(REPO, "mutation")
+
+
+def _meta(tool: str, tests: str, jobs: int, seconds: float, commit: str | None = None,
+          fp: str | None = None) -> dict:
     return {"commit": commit or commit_id(), "when": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-            "tool": tool, "tests": tests, "jobs": jobs, "seconds": round(seconds, 1)}
+            "tool": tool, "tests": tests, "jobs": jobs, "seconds": round(seconds, 1), "fingerprint": fp or fingerprint()}
+
+
+MIXED = "mixed"
+
+
+def _joined(old: dict, fp: str) -> str:
+    """A partial run's fingerprint merged into the results it updates: one code, or MIXED (no page)."""
+    return fp if old.get("fingerprint") == fp else MIXED
+
+
+def provenance_of(cpp: dict | None, py: dict | None, where: str) -> Provenance:
+    """The one code behind the page's results; ProvenanceError when they are of two (a partial run
+    or merge at other code, or the C++ and Python runs at different code): run `all` again."""
+    parts = [(name, res) for name, res in (("cpp", cpp), ("py", py)) if res is not None]
+    for name, res in parts:
+        fp = res.get("fingerprint")
+        if not fp or fp == MIXED:
+            why = "names no code fingerprint" if not fp else "mixes results of two versions of the code"
+            raise ProvenanceError(f"{where}: build/mutation/{name}.json {why} (commit {res.get('commit')}): "
+                                  f"run `python -m sim_bench.mutation all` at one commit")
+    return combine([(f"build/mutation/{name}.json", Provenance(str(res["commit"]), str(res["fingerprint"])))
+                    for name, res in parts], where)
 
 
 Progress = Callable[..., None]   # progress(result, i, n) after each mutant
@@ -39,12 +70,12 @@ class MutationError(ValueError):
 
 def run_cpp(jobs: int, files: list[str] | None, progress: Progress | None = None) -> dict:
     srcs = [REPO / f for f in files] if files else None
-    commit = commit_id()   # the tree the mutants are listed from
+    commit, fp = commit_id(), fingerprint()   # the tree the mutants are listed from
     selected = cpp_run.list_mutants(srcs)
     t0 = time.monotonic()
     results = cpp_run.run(selected, jobs=jobs, progress=progress)
     res = _meta("own driver (sim_bench/mutation/cpp_mutants.py)", "native doctest suite firmware/test/test_logic (-O0)",
-                jobs, time.monotonic() - t0, commit)
+                jobs, time.monotonic() - t0, commit, fp)
     res["mutants"] = [r.as_dict() for r in results]
     old = load("cpp")
     if files and old is not None:
@@ -53,6 +84,7 @@ def run_cpp(jobs: int, files: list[str] | None, progress: Progress | None = None
         res["mutants"] = [m for m in old["mutants"] if m["path"] not in done] + res["mutants"]
         res["commit"] = f"{old['commit']} ({', '.join(sorted(p.rsplit('/', 1)[-1] for p in done))} at {res['commit']})"
         res["seconds"] = old["seconds"]
+        res["fingerprint"] = _joined(old, fp)
     return res
 
 
@@ -64,7 +96,7 @@ def rerun_cpp_survivors(jobs: int, progress: Progress | None = None,
     old = load("cpp")
     if old is None:
         raise MutationError("cpp --survivors: no build/mutation/cpp.json to take the survivors from")
-    commit = commit_id()
+    commit, fp = commit_id(), fingerprint()
     want = {m["id"]: m for m in old["mutants"] if m["status"] == "survived"}
     sources = {}
     selected = []
@@ -80,24 +112,26 @@ def rerun_cpp_survivors(jobs: int, progress: Progress | None = None,
     res = dict(old)
     res["mutants"] = [results.get(m["id"], m) for m in old["mutants"]]
     res["commit"] = f"{old['commit']} (its survivors re-run at {commit})"
+    res["fingerprint"] = _joined(old, fp)
     return res
 
 
 def run_py(jobs: int, patterns: list[str] | None = None) -> dict:
     t0 = time.monotonic()
-    commit = commit_id()
+    commit, fp = commit_id(), fingerprint()
     old = load("py") if patterns else None
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "py-commit.txt").write_text(commit)   # for py-collect, if this run is stopped
     recs = py_run.run(patterns=patterns, jobs=jobs)
     import importlib.metadata as md
-    res = _meta(f"mutmut {md.version('mutmut')}", py_run.tests_label(), jobs, time.monotonic() - t0, commit)
+    res = _meta(f"mutmut {md.version('mutmut')}", py_run.tests_label(), jobs, time.monotonic() - t0, commit, fp)
     res["mutants"] = recs
     if old is not None:
         # a selective run replaces the results of its mutants only
         done = {m["id"] for m in recs}
         res["mutants"] = [m for m in old["mutants"] if m["id"] not in done] + recs
         res["commit"], res["seconds"] = old["commit"], old["seconds"]
+        res["fingerprint"] = _joined(old, fp)
         res["note"] = "; ".join(x for x in (old.get("note"), f"{len(recs)} mutants ({' '.join(patterns)}) "
                                             f"re-run at {commit}") if x)
     return res
@@ -146,6 +180,7 @@ def merge_py(base_path: Path, run_paths: list[Path], jobs: int) -> dict:
     res["mutants"] = recs
     n_new = sum(len(r) for r in runs)
     res["commit"] = f"{base['commit']} (merged with {n_new} mutants run at {commit})"
+    res["fingerprint"] = _joined(base, res["fingerprint"])
     res["note"] = "; ".join(x for x in (
         base.get("note"),
         f"merged per function with {n_new} mutant results of later runs (sim_bench/mutation/py_merge.py)",
@@ -157,7 +192,9 @@ def merge_py(base_path: Path, run_paths: list[Path], jobs: int) -> dict:
 def write_report(doc: Path) -> None:
     """The report page from build/mutation/{cpp,py}.json and notes.md."""
     notes = Path(__file__).with_name("notes.md")
-    doc.write_text(report.render(load("cpp"), load("py"), notes.read_text() if notes.exists() else ""))
+    cpp, py = load("cpp"), load("py")
+    prov = provenance_of(cpp, py, str(doc))
+    doc.write_text(report.render(cpp, py, notes.read_text() if notes.exists() else "", prov=prov))
 
 
 def save(name: str, res: dict) -> str:

@@ -55,3 +55,35 @@ def test_the_headline_score_leaves_out_only_the_equivalent_survivors():
     line = report.headline(recs, "cpp", report._reasons())
     assert line.startswith("**Score 88.9%** = 8 killed / (10 run - 1 equivalent) (**misses** the 90% goal)")
     assert "raw 80.0% = 8 / 10" in line and "1 mutants not run" in line
+
+
+def test_the_page_names_the_one_code_of_its_results_and_refuses_two(tmp_path, monkeypatch):
+    """Issue 22 part 5: the page's head names the commit and fingerprint (the safety code and the
+    tests) of both runs; results of two versions, or a partial run at other code, make no page."""
+    import pytest
+
+    from sim_bench.campaign.provenance import ProvenanceError, parse_head
+    from sim_bench.mutation import runs
+
+    fp = "sha256:" + "12" * 32
+    res = lambda commit, fingerprint: {"commit": commit, "when": "now", "seconds": 1.0, "jobs": 1, "tool": "t",
+                                       "tests": "s", "mutants": [], "fingerprint": fingerprint}
+    store = {"cpp": res("abc", fp), "py": res("abc", fp)}
+    monkeypatch.setattr(runs, "load", lambda name: store[name])
+    doc = tmp_path / "safety-mutation.md"
+    runs.write_report(doc)
+    named = parse_head(doc.read_text())
+    assert named is not None and named.commit == "abc" and fp.startswith(named.fingerprint)
+    store["py"] = res("def", "sha256:" + "34" * 32)
+    with pytest.raises(ProvenanceError, match=r"rows of different code on one page \(build/mutation/cpp.json: "
+                                              r"commit abc .* build/mutation/py.json: commit def"):
+        runs.write_report(doc)
+    # a survivors' re-run at other code mixes two versions in one file
+    assert runs._joined(store["cpp"], "sha256:" + "34" * 32) == runs.MIXED
+    assert runs._joined(store["cpp"], fp) == fp
+    store["py"] = res("abc (its survivors re-run at def)", runs.MIXED)
+    with pytest.raises(ProvenanceError, match="py.json mixes results of two versions of the code"):
+        runs.write_report(doc)
+    store["py"] = {k: v for k, v in res("abc", fp).items() if k != "fingerprint"}
+    with pytest.raises(ProvenanceError, match="py.json names no code fingerprint"):
+        runs.write_report(doc)
