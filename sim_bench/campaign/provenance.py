@@ -112,7 +112,7 @@ def head_line(p: Provenance) -> str:
                    " (every row comes from that code).")
 
 
-def parse_head(text: str, lines: int = 12) -> Provenance | None:
+def parse_head(text: str, lines: int = 16) -> Provenance | None:
     """The provenance a page's head (its first `lines` lines) names, or None."""
     m = HEAD_RE.search("\n".join(text.splitlines()[:lines]))
     return Provenance(m.group(1), m.group(2)) if m else None

@@ -10,6 +10,7 @@ from typing import Sequence
 from eeec.amygdala.config import load_config
 from eeec.fuzzy import load_model
 from eeec.protocol import CONFIG_KEYS, ConfigKey
+from sim_bench.campaign import provenance
 
 from . import netlogo, paper, type1
 from .common import Context, Outcome
@@ -179,8 +180,9 @@ def write_gitignore(out: pathlib.Path) -> list[pathlib.Path]:
 
 
 def write_index(outcomes: Sequence[Outcome], out: pathlib.Path, command: str, total_s: float,
-                jobs: int) -> tuple[pathlib.Path, pathlib.Path]:
-    """<out>/index.md (links to the reports) and <out>.md (everything on one page)."""
+                jobs: int, prov: provenance.Provenance | None = None) -> tuple[pathlib.Path, pathlib.Path]:
+    """<out>/index.md (links to the reports) and <out>.md (everything on one page). `prov`: the code
+    the outcomes come from (default: this code, whose runs they are)."""
     out.mkdir(parents=True, exist_ok=True)
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     times = table(["Experiment", "Wall time (s)", "Report"],
@@ -204,6 +206,9 @@ def write_index(outcomes: Sequence[Outcome], out: pathlib.Path, command: str, to
         "the command shown with it; the whole page by",
         "",
         command_block(command),
+        "",
+        # the experiments' runs are this code's: the runner refuses to mix in rows of other code
+        provenance.head_line(prov or provenance.current()),
         "",
         f"Wall times and the machine: [{prefix}index.md]({prefix}index.md).",
         "",

@@ -18,7 +18,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from sim_bench.campaign import CampaignError, Task, run_tasks
+from sim_bench.campaign import CampaignError, Task, provenance, run_tasks
 
 
 def derive_seed(base_seed: int, name: str, index: int) -> int:
@@ -89,5 +89,13 @@ def _run(tasks: list[Task], path: pathlib.Path, shown: pathlib.Path | None, jobs
         raise RunsFailed(label, dict(sorted(failures.items())), shown)
     if res.missing:      # cannot happen without an interruption; never hand back a short list
         raise CampaignError(f"{label}: {res.missing} run(s) have no result in {path}")
+    if res.code_changed:
+        # resumed over other code's rows (--resume-other-code): this code's results only, so the results
+        # page can name one commit (provenance.current()); rows of two versions are refused, naming both
+        of_row = provenance.row_provenance(path)
+        try:
+            provenance.single([of_row[o.key] for o in res.outcomes], f"experiment {label} ({shown or path})")
+        except provenance.ProvenanceError as exc:
+            raise CampaignError(str(exc)) from None
     path.unlink(missing_ok=True)
     return res.rows
