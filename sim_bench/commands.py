@@ -18,3 +18,5 @@ EXPERIMENT = Command("reproduce the paper's experiments (data, plots, reports)",
 COMPARE = Command("compare controllers on a scenario suite (virtual time)", "sim_bench.studies.compare_cli")
 FAULTS = Command("the fault campaign: every fault kind x scenarios x seeds, with counts", "sim_bench.studies.faults_cli")
 SUMO = Command("run our controllers inside SUMO traffic (ring, highway, platoon, Type 2)", "sim_bench.traffic.cli")
+PAGES = Command("the generated pages of docs/: their commit and whether their code has changed since",
+                "sim_bench.studies.pages_cli")

@@ -80,6 +80,16 @@ def source_files(root: pathlib.Path = ROOT, scope: str = "campaign") -> list[str
     return sorted(n for n in names if _counts(n, sc) and (root / n).is_file())
 
 
+def changed_since(rev: str, root: pathlib.Path = ROOT, scope: str = "campaign") -> list[str] | None:
+    """The files of `scope` that differ between commit `rev` and the tree on disk (None: git cannot
+    tell, e.g. outside a checkout or a commit it does not have): why a page is stale."""
+    sc = _scope(scope)
+    out = _git(root, "diff", "--name-only", "-z", rev, "--", *sc.folders, *FILES)
+    if out is None:
+        return None
+    return sorted(n for n in out.split("\0") if n and _counts(n, sc))
+
+
 def fingerprint_now(root: pathlib.Path = ROOT, scope: str = "campaign") -> str:
     """`code_fingerprint`, computed again (not cached): the tree as it is now (`eeec pages`)."""
     return code_fingerprint.__wrapped__(root, scope)

@@ -118,6 +118,15 @@ def parse_head(text: str, lines: int = 16) -> Provenance | None:
     return Provenance(m.group(1), m.group(2)) if m else None
 
 
+OLD_HEAD_RE = re.compile(r"at commit `([0-9a-f]{7,40})`")
+
+
+def named_commit(text: str, lines: int = 16) -> str | None:
+    """The commit a page of an older version names without a fingerprint ("at commit `C`"), or None."""
+    m = OLD_HEAD_RE.search("\n".join(text.splitlines()[:lines]))
+    return m.group(1) if m else None
+
+
 def same_code(named: Provenance, fingerprint: str) -> bool:
     """Whether a fingerprint is the one a page names (a page prints a prefix of it)."""
     return short(fingerprint) == short(named.fingerprint)
