@@ -66,6 +66,7 @@ class Suite:
     # the motor board's safety envelope (issue 21): off unless the suite says `envelope = true`, so
     # that controllers are compared on their own decisions; the envelope would clip them all alike
     envelope: bool = False
+    title: str = "Controller comparison"    # the page's title: what the suite is
 
     def narrowed(self, controllers: Iterable[str] | None = None, seeds: Iterable[int] | None = None,
                  scenarios: Iterable[str] | None = None, sonar: Iterable[str] | None = None) -> "Suite":
@@ -87,7 +88,7 @@ class Suite:
         return Suite(self.name, self.description, ctrls,
                      tuple(seeds) if seeds is not None else self.seeds,
                      {k: self.sonar[k] for k in pick(list(self.sonar), sonar, "sonar condition")},
-                     pick(self.scenarios, scenarios, "scenario"), self.source, self.target, self.envelope)
+                     pick(self.scenarios, scenarios, "scenario"), self.source, self.target, self.envelope, self.title)
 
 
 def _check_controllers(names: Iterable[str], where: str) -> None:
@@ -105,8 +106,11 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
     path = tomlfile.resolve(name_or_path, SUITE_DIR, "suite", CompareError)
     raw = tomlfile.read_toml(path, path.name, CompareError)
     where = path.name
-    tomlfile.check_keys(raw, ("description", "controllers", "seeds", "sonar", "scenarios", "target", "envelope"),
-                        where, CompareError)
+    tomlfile.check_keys(raw, ("title", "description", "controllers", "seeds", "sonar", "scenarios", "target",
+                              "envelope"), where, CompareError)
+    title = raw.get("title", Suite.title)
+    if not isinstance(title, str) or not title.strip():
+        raise CompareError(f"{where}: title = {title!r}: must be a non-empty string (the page's title)")
     controllers = raw.get("controllers") or []
     if not isinstance(controllers, list) or not all(isinstance(c, str) for c in controllers):
         raise CompareError(f"{where}: controllers = {controllers!r}: must be a list of controller names")
@@ -164,7 +168,7 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
     if not isinstance(envelope, bool):
         raise CompareError(f"{where}: envelope = {envelope!r}: must be true or false")
     return Suite(path.stem, str(raw.get("description", "")), tuple(controllers), seeds, sonar,
-                 tuple(scenarios), str(path), target, envelope)
+                 tuple(scenarios), str(path), target, envelope, title.strip())
 
 
 def scenario_for(item: SuiteScenario, sonar: dict[str, Any]):

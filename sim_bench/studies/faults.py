@@ -54,11 +54,12 @@ from sim_bench.fault_kinds import FAULTS
 from sim_bench.hil import DEFAULT_ELVES
 from sim_bench.misconfig import cases
 from sim_bench.scenario import load_scenario
+from sim_bench.studies import definitions
 
 FAULT_WINDOW_S = (1.0, 4.0)     # the fault comes at a seeded time in this window (scenario time)
 MAX_RUN_S = 12.0                # runs are cut to this (or end earlier with their scenario)
 ATTRIBUTABLE_MPS = 0.1          # a collision this much harder than the clean twin's is the fault's
-STANDSTILL_MPS = 0.05           # an impact below this: the ego stood still and was run into
+STANDSTILL_MPS = definitions.STANDSTILL_MPS   # an impact below this: the ego stood still (one definition)
 GOAL_P99_S = 0.300              # the goal for the fault-to-brake time
 GOAL_FALSE_BRAKE_SHARE = 0.01   # the goal: false brakes in at most 1 % of the ride-through runs
 
@@ -515,7 +516,7 @@ def attribute(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         t_hit, t_fault, rec = r.get("collision_t_s"), r.get("t_fault_s"), r.get("recovered_s")
         after = worse and rec is not None and t_hit is not None and t_fault is not None and t_hit > t_fault + rec
         # stopped by the fault's brake and then run into (a walker keeps walking): not the ego's doing
-        struck = worse and not after and (r.get("impact_speed_mps") or 0.0) < STANDSTILL_MPS
+        struck = worse and not after and definitions.struck_standing(r)
         r["attributable"] = int(worse and not after and not struck)
         r["after_recovery"] = int(after)
         r["struck_standing"] = int(struck)

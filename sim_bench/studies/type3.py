@@ -35,8 +35,8 @@ from sim_bench.bench_options import BenchOptions
 from sim_bench.physics_loop import OVERRUN_S
 from sim_bench.campaign.stats import wilson
 from sim_bench.scenario import load_scenario
-from sim_bench.studies import collision_attribution
-from sim_bench.studies.compare import Suite, SuiteScenario, run_compare
+from sim_bench.studies import collision_attribution, definitions
+from sim_bench.studies.compare import Suite, SuiteScenario, load_suite, run_compare
 from sim_bench.studies.compare_report import paper_6c_row
 from sim_bench.summary import flag_periods
 
@@ -623,6 +623,19 @@ def wide_sweep(ctx: Context, study: Study):
                        code_change=ctx.code_change)
 
 
+def wide_setup_note(item: SuiteScenario, rows, controller: str) -> str:
+    """Which 6 C these seeds are, against the one docs/pedestrian.md shows (the two differ: issue 22
+    part 6), and the collisions with the ego standing still (counted above, shown apart)."""
+    suite = load_suite("pedestrian")
+    theirs = next(i for i in suite.scenarios if i.id == WIDE_ID)
+    n, standing = definitions.split(r for r in rows if r.get("controller") == controller)
+    return (f"\nThese seeds run Type 3 C's setup ({definitions.setup_of(item.scenario, item.duration_s)}), not the "
+            f"one of the pedestrian page (`eeec compare --suite pedestrian`: "
+            f"{definitions.setup_of(theirs.scenario, theirs.duration_s)}); their counts differ for that reason. "
+            f"Of `{controller}`'s {n} collisions here, {standing} came with the ego standing still (impact below "
+            f"{definitions.STANDSTILL_MPS:g} m/s: counted in the collisions, the same definition on every page).\n")
+
+
 def report_3c(ctx: Context, study: Study, runs, summaries, files) -> tuple[Callable[[str], str], dict]:
     out = ctx.out
     wide = wide_sweep(ctx, study)
@@ -739,6 +752,7 @@ def report_3c(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
             parts.extend(collision_attribution.section(wide.rows, WIDE_ID, "nominal", wide_controllers, seeds,
                                         paper_row=paper_6c_row(),
                                         figure=image(prefix, "wide_margins.png", "stopping margins and impact speeds")))
+            parts.append(wide_setup_note(wide.suite.scenarios[0], wide.rows, ctx.controller))
         parts.append(sonar_note())
         parts.append(_files_text(prefix))
         return "\n".join(parts)
