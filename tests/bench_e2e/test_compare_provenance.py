@@ -56,3 +56,12 @@ def test_rows_that_name_no_code_are_refused_as_an_also(tmp_path):
     (tmp_path / "runs.csv").write_text("# suite=comparison\nscenario,seed\n")
     with pytest.raises(CompareError, match="names no commit and code fingerprint"):
         load_result(tmp_path)
+
+
+def test_the_page_is_titled_by_its_suite_and_shows_standing_collisions_apart(tmp_path):
+    res = run_compare(_suite([1]), tmp_path / "a", jobs=1)
+    standing = [dict(r, collision=1, impact_speed_mps=0.01) for r in res.rows]
+    page = write_report(dataclasses.replace(res, rows=standing), tmp_path / "a.md").read_text()
+    assert page.startswith(f"# {res.suite.title}\n")
+    assert "## Collisions with the ego standing still" in page and "| `idm` | nominal | 1 | 1 | 0 |" in page
+    assert "## Collisions with the ego standing still" not in write_report(res, tmp_path / "b.md").read_text()
