@@ -38,7 +38,7 @@ PAGES: tuple[Page, ...] = (
     Page("docs/reliability.md", "eeec faults --seeds 1-70 --envelope-off-seeds 1-5 --misconfig-seeds 1 "
                                 "--no-variants --hil-seeds 1 --hil-probes 1 --jobs 2 --out runs/faults "
                                 "--report docs/reliability.md --readme README.md --quiet"),
-    Page("docs/traffic.md", "eeec sumo --report docs/traffic.md --jobs 2 --quiet"),
+    Page("docs/traffic.md", "eeec sumo --report docs/traffic.md --jobs 2 --quiet --readme README.md"),
     Page("docs/results.md", "eeec experiment all --out docs/results --seed 1"),
     # last: it runs the fast test suite once per mutant
     Page("docs/safety-mutation.md", "python -m sim_bench.mutation all", scope="mutation"),

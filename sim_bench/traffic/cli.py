@@ -24,6 +24,7 @@ from .cosim import RunOptions, run
 from .expression import ChannelError, ChannelParams
 from .fleet import controller_names
 from .profiles import ProfileError, load_profile, profile_names
+from .readme import readme_row, update_readme
 from .report import write_report
 from .run_files import write_run
 from .scenarios import ScenarioError, load_scenario, scenario_names
@@ -62,6 +63,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--resume-other-code", dest="code_change", action="store_const", const="resume",
                    default="refuse", help="--report: resume a journal written by other code instead of refusing it")
     p.add_argument("--only", metavar="A,B", help="--report: only these scenarios")
+    p.add_argument("--readme", metavar="README.md",
+                   help="--report: also replace the README's traffic row with one made from the same rows")
     p.set_defaults(func=main)
 
 
@@ -165,6 +168,13 @@ def _report(args) -> int:
         print(f"eeec sumo: {exc}", file=sys.stderr)
         return 2
     write_report(rows, t2, md, out, cmd, time.monotonic() - t0, prov=prov)
+    if args.readme:
+        try:
+            update_readme(Path(args.readme), readme_row(rows, t2, args.jobs))
+        except (OSError, ValueError) as exc:
+            print(f"eeec sumo: --readme: {exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {args.readme}'s traffic row")
     print(f"wrote {md} ({len(rows)} runs)")
     return 0
 
