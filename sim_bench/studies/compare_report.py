@@ -19,10 +19,9 @@ from sim_bench.campaign import provenance
 from sim_bench.campaign.markdown import table as md_table
 from sim_bench.campaign.stats import wilson
 from sim_bench.sonar import FIRMWARE_PING_INTERVAL_S, SonarParams
-from sim_bench.studies import paper
+from sim_bench.studies import definitions, paper
 from sim_bench.studies.collision_attribution import margin_figure, section
 from sim_bench.studies.compare import CompareResult, cell_stats, scenario_for, table
-from sim_bench.studies.definitions import setup_of, standing_section
 
 EEEC = "eeec"
 BASELINES = ("idm", "acc", "aeb", "acc-aeb", "fuzzy-ttc")
@@ -217,7 +216,7 @@ def _paper_6c(res: CompareResult, fig_dir: pathlib.Path, tag: str = "") -> list[
     small = (f"; the first rows are seeds {seeds[0]}-{seeds[n_paper - 1]} alone, the paper's sample size"
              if len(seeds) > n_paper else "")
     item = next(i for i in suite.scenarios if i.id == PAPER_6C)
-    L = [f"### The paper's 6 C over {len(seeds)} seeds ({setup_of(item.scenario, item.duration_s)})\n",
+    L = [f"### The paper's 6 C over {len(seeds)} seeds ({definitions.setup_of(item.scenario, item.duration_s)})\n",
          f"The paper ran its pedestrian test {n_paper} times and reports no collision. Here the same test "
          f"(`{PAPER_6C}`) over seeds {seeds[0]}-{seeds[-1]}, classed as above{small}. Stopping margin: the "
          "ground-truth closest approach of the runs without contact (5th percentile and median).\n"]
@@ -318,6 +317,7 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
                      f"take {need:.1f} min: {'within' if need <= minutes else 'over'} the goal.")
         L.append(line + "\n")
     front_cycle = 3 * FIRMWARE_PING_INTERVAL_S   # the round robin front, left, right
+    L.extend(definitions.standing_section(res.rows, suite.controllers, list(suite.sonar)))
     L.append("## How the scenarios are scaled\n")
     L.append(f"The platform is a 1:10 car at 0-3 m/s. Euro NCAP's Car-to-Car Rear scenarios (`sim_bench/ncap.py`) "
              f"are scaled by K = {ncap.K:g}: speeds and distances x K, times and accelerations unchanged. "
@@ -453,7 +453,6 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
             L.append("")
         if item.id in figs:
             L.append(f"![{item.id}]({fig_dir.name}/{figs[item.id]})\n")
-    L.extend(standing_section(res.rows, suite.controllers, list(suite.sonar)))
     md.parent.mkdir(parents=True, exist_ok=True)
     md.write_text("\n".join(L) + "\n")
     return md
