@@ -28,7 +28,8 @@ def test_a_comparison_on_a_dask_local_cluster_has_the_rows_of_local_processes(tm
     assert "dask local:2" in q.stdout and "6 run now, 0 resumed, 0 errors" in q.stdout
     # the page's data, byte for byte: every row, in suite order, and the example time series
     rows = (local / "runs.csv").read_text()
-    assert len(rows.splitlines()) == 3 + 1 + 6 and ",ok," in rows
+    # 5 meta lines (suite, version, clock, and the rows' commit and fingerprint), the header, 6 rows
+    assert len(rows.splitlines()) == 5 + 1 + 6 and ",ok," in rows
     assert (dask / "runs.csv").read_text() == rows
     assert (dask / "examples.json").read_text() == (local / "examples.json").read_text()
     # and the journals: the same keys with the same rows, whatever order they finished in
