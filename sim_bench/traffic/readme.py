@@ -10,21 +10,13 @@ from __future__ import annotations
 import math
 import pathlib
 import re
-from collections import defaultdict
 from typing import Any
 
 import numpy as np
 
-STABLE_STEP_RATIO = 1.01     # as the page: no follower drops more than the vehicle ahead of it
+from .report import STABLE_STEP_RATIO, group_runs
+
 PATCH_M = 30.48              # a NetLogo patch (Type 2's torus), in metres
-
-
-def _group(rows: list[dict[str, Any]]) -> dict[tuple[str, str, float], list[dict[str, Any]]]:
-    g: dict[tuple[str, str, float], list[dict[str, Any]]] = defaultdict(list)
-    for r in rows:
-        if "error" not in r:
-            g[(r["scenario"], r["controller"], float(r["penetration"]))].append(r)
-    return g
 
 
 def _mean(vals) -> float:
@@ -82,7 +74,7 @@ def _ring(groups, name: str) -> dict[float, list[dict[str, Any]]]:
 
 def readme_row(rows: list[dict[str, Any]], t2: dict[str, Any] | None = None, workers: int | None = None) -> str:
     """The README's row for the traffic study: every number from these rows and the Type 2 study."""
-    groups = _group(rows)
+    groups = group_runs(rows)
     ok = [r for r in rows if "error" not in r]
     core_min = sum(r.get("wall_s", 0.0) for r in ok) / 60.0
     ours = sum(r["collisions_controlled"] for r in ok if str(r["controller"]).startswith("eeec"))

@@ -40,7 +40,12 @@ def _pct(a: float, b: float) -> str:
     return "–" if not b else f"{100.0 * (a - b) / b:+.0f} %"
 
 
-def _group(rows: list[dict[str, Any]]) -> dict[tuple[str, str, float], list[dict[str, Any]]]:
+# string-stable: no follower's speed drop exceeds the one of the vehicle ahead (1 % for the noise)
+STABLE_STEP_RATIO = 1.01
+
+
+def group_runs(rows: list[dict[str, Any]]) -> dict[tuple[str, str, float], list[dict[str, Any]]]:
+    """The ok rows by (scenario, controller, penetration): a row of the page's tables."""
     g: dict[tuple[str, str, float], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if "error" not in r:
@@ -278,8 +283,8 @@ def _expression_section(w, groups, fig_dir: pathlib.Path, rel: str) -> list[str]
         sc = load_scenario("platoon")
         w(f"### String stability: {sc.description}\n")
         w("Speed drop of each follower below the cruise speed; a platoon is string-stable when no follower drops "
-          "more than the vehicle ahead of it (max step ratio <= 1.01). The anchor is Milanés et al. (2014): CACC "
-          "(with the leader's communicated acceleration) attenuates what ACC amplifies; `sumo:ACC` and `sumo:CACC` "
+          f"more than the vehicle ahead of it (max step ratio <= {STABLE_STEP_RATIO:g}). The anchor is Milanés et al. "
+          "(2014): CACC (with the leader's communicated acceleration) attenuates what ACC amplifies; `sumo:ACC` and `sumo:CACC` "
           "are SUMO's own implementations of those two controllers, driving the same platoon.\n")
         body = []
         amp: dict[str, float] = {}
@@ -289,7 +294,7 @@ def _expression_section(w, groups, fig_dir: pathlib.Path, rel: str) -> list[str]
             vals = [p["amplification_last"] for p in pl if p["amplification_last"] is not None]
             if vals:
                 amp[k[1]] = float(np.mean(vals))
-            stable = sum(1 for p in pl if p["max_step_ratio"] is not None and p["max_step_ratio"] <= 1.01)
+            stable = sum(1 for p in pl if p["max_step_ratio"] is not None and p["max_step_ratio"] <= STABLE_STEP_RATIO)
             body.append([k[1], len(rs), sum(r["collisions"] for r in rs), _ms([p["leader_drop_mps"] for p in pl], 2),
                          _ms([p["drops_mps"][-1] for p in pl], 2),
                          _ms([p["amplification_last"] for p in pl if p["amplification_last"] is not None], 2),
@@ -419,7 +424,7 @@ def write_report(rows: list[dict[str, Any]], t2: dict[str, Any], md_path: str | 
     rel = os.path.relpath(fig_dir, md.parent)
     lines: list[str] = []
     w = lines.append
-    groups = _group(rows)
+    groups = group_runs(rows)
     errors = [r for r in rows if "error" in r]
     w("# EEEC in traffic: SUMO co-simulation\n")
     run_min = sum(r.get("wall_s", 0.0) for r in rows) / 60.0
