@@ -3,8 +3,9 @@
 The fingerprint is a SHA-256 over the path and bytes of every tracked source file that can
 change a row: .py, .c, .cpp, .h and .toml under host/, sim_bench/, firmware/ and protocol/,
 and pyproject.toml, as they are on disk (an uncommitted edit changes it). Files that only
-parse arguments or write pages (`*cli.py`, `*report.py`) and the live view are left out, so
-rewording a page does not make a half-done campaign refuse to resume.
+parse arguments or write pages (`*cli.py`, `*report.py`, `pages.py`, `readme.py`) and the live
+view are left out, so rewording a page does not make a half-done campaign refuse to resume, nor
+every page stale (`eeec pages`).
 
 Outside a git checkout (a wheel install: sim_bench/ and eeec/ side by side in site-packages)
 those folders are walked instead.
@@ -27,8 +28,8 @@ INSTALLED = ("sim_bench", "eeec")       # the packages of a wheel install (eeec/
 FILES = ("pyproject.toml",)
 SUFFIXES = (".py", ".c", ".cpp", ".h", ".toml")
 SKIP_DIRS = {"__pycache__", "build", ".pio", ".venv", "node_modules"}
-# they shape the pages and the terminal, never a row
-SKIP_NAMES = ("cli.py", "report.py")
+# they shape the pages, the README and the terminal, never a row (pages.py: the list of pages)
+SKIP_NAMES = ("cli.py", "report.py", "pages.py", "readme.py")
 SKIP_FOLDERS = ("host/eeec/ui/", "sim_bench/mutation/")
 
 

@@ -92,3 +92,10 @@ def test_the_mutation_scope_covers_the_tests_and_the_campaign_scope_does_not(tmp
     assert fp_mod.fingerprint_now(tmp_path, "mutation") != before
     with pytest.raises(ValueError, match="fingerprint scope 'nope'"):
         fp_mod.source_files(tmp_path, "nope")
+
+
+def test_the_list_of_pages_and_the_readme_writer_change_no_row(tmp_path):
+    for rel in ("sim_bench/a.py", "sim_bench/studies/pages.py", "sim_bench/traffic/readme.py"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("x = 1\n")
+    assert fp_mod.source_files(tmp_path) == ["sim_bench/a.py"]
