@@ -30,7 +30,7 @@ RIGS = ("sim_bench.bench", "sim_bench.bench_options", "sim_bench.physics_loop", 
         "sim_bench.traffic.cosim", "sim_bench.traffic.sumo_backend")
 # The studies: campaigns over the rigs and the pages they write.
 STUDIES = ("sim_bench.studies", "sim_bench.campaign", "sim_bench.traffic.suite", "sim_bench.traffic.report",
-           "sim_bench.traffic.run_files",
+           "sim_bench.traffic.run_files", "sim_bench.traffic.readme",
            "sim_bench.traffic.type2")
 
 # In-function imports of project modules: the most there may be, each for an optional dependency.
