@@ -17,16 +17,18 @@ from pathlib import Path
 from eeec.argtypes import number, whole_number
 from sim_bench import commands
 from sim_bench.campaign import CampaignError
+from sim_bench.campaign.provenance import ProvenanceError
 
 from . import type2
 from .cosim import RunOptions, run
 from .expression import ChannelError, ChannelParams
 from .fleet import controller_names
 from .profiles import ProfileError, load_profile, profile_names
+from .readme import readme_row, update_readme
 from .report import write_report
 from .run_files import write_run
 from .scenarios import ScenarioError, load_scenario, scenario_names
-from .suite import TRAFFIC_SCENARIOS, plan, run_suite
+from .suite import TRAFFIC_SCENARIOS, plan, rows_provenance, run_suite
 from .sumo_backend import SumoFailed, SumoMissing
 
 DEFAULT_SCENARIO = "ring"
@@ -61,6 +63,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--resume-other-code", dest="code_change", action="store_const", const="resume",
                    default="refuse", help="--report: resume a journal written by other code instead of refusing it")
     p.add_argument("--only", metavar="A,B", help="--report: only these scenarios")
+    p.add_argument("--readme", metavar="README.md",
+                   help="--report: also replace the README's traffic row with one made from the same rows")
     p.set_defaults(func=main)
 
 
@@ -158,7 +162,19 @@ def _report(args) -> int:
         t2 = type2.study_kept(out / "type2.json", args.seeds or sc.reps, args.seeds or sc.seeds, sc.setups,
                               backend=args.backend)
     cmd = "eeec sumo " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "eeec sumo --report"
-    write_report(rows, t2, md, out, cmd, time.monotonic() - t0)
+    try:
+        prov = rows_provenance(out, tasks, t2)
+    except ProvenanceError as exc:     # rows of two versions of the code: no page of them
+        print(f"eeec sumo: {exc}", file=sys.stderr)
+        return 2
+    write_report(rows, t2, md, out, cmd, time.monotonic() - t0, prov=prov)
+    if args.readme:
+        try:
+            update_readme(Path(args.readme), readme_row(rows, t2, args.jobs))
+        except (OSError, ValueError) as exc:
+            print(f"eeec sumo: --readme: {exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {args.readme}'s traffic row")
     print(f"wrote {md} ({len(rows)} runs)")
     return 0
 
