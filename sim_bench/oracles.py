@@ -1,16 +1,29 @@
-"""The limits a controller is measured against: two oracles, both Controllers in the registry.
+"""The limits a controller is measured against: oracles, all Controllers in the registry.
 
   oracle-physical  ground-truth perception on the lockstep bench: every object's true box and its
                    path (a pedestrian's scripted walk, to its stop in the lane or across it, a
                    Euro NCAP dummy's start and walk; a vehicle at its present velocity); brakes at the tyre limit the moment any
                    object's path meets the ego's within the prediction horizon (the time to stop
                    plus 1 s). Where it collides, the collision was unavoidable.
-  oracle-sensor    the agent's own percept (the same sonar frames); brakes at the tyre limit at the
-                   first echo inside the stopping distance. Where it avoids what the agent hits, the
-                   agent lost by its decisions; where it collides and the physical oracle does not,
-                   the sensors lost.
+  oracle-sensor-bound
+                   the sensor bound (issue 22): the agent's own percept (the same sonar frames),
+                   full brake from the first front echo on, for as long as anything echoes ahead.
+                   A front echo is the earliest moment this sonar makes a collision possible:
+                   it gives neither the object's bearing inside the cone nor its path, so the
+                   object may be in the ego's path and stay there, and the ego reaches it unless
+                   it stops. No controller braking on this sonar can act earlier or brake harder,
+                   so where the bound collides and the physical oracle does not, the sensors
+                   lost ("sensor-limited"); where the bound avoids what the agent hits, the agent
+                   lost by its decisions. Braking is the one evasive action it takes (as the
+                   physical oracle), and its sonar is the front one that every controller here
+                   brakes on: the side sonars of `eeec-side` see more, and a collision only it
+                   avoids is still counted against the front sonar's bound.
+  oracle-sensor    the old, last-moment sensor oracle, kept only as the reference the bound's tests
+                   compare against (no suite runs it, no page uses it): full brake at the first
+                   echo inside the stopping distance of a standing object. Not a bound: a
+                   pedestrian seen early and met late escapes it (issue 22).
 
-Both cruise toward the platform's 3 m/s otherwise (the AEB baseline's cruise law). The physical
+All cruise toward the platform's 3 m/s otherwise (the AEB baseline's cruise law). The physical
 oracle needs the World, which only the lockstep bench can hand it (`needs_world`).
 """
 from __future__ import annotations
@@ -181,7 +194,17 @@ class SensorOracle(_Oracle):
         return self._decide(v, percept.front_m, self.actuator.brake_full_mps2)
 
 
-__all__ = ["OracleParams", "PhysicalOracle", "SensorOracle", "stopping_distance", "lateral_overlap"]
+class SensorBound(_Oracle):
+    """Full brake while anything echoes ahead; cruise while the front beam is clear."""
+    name = "oracle-sensor-bound"
+
+    def step(self, percept: Percept, t: float) -> Decision:
+        v = max(percept.ego_speed_mps, 0.0)
+        return self._decide(v, percept.front_m, self.actuator.brake_full_mps2, at_once=True)
+
+
+__all__ = ["OracleParams", "PhysicalOracle", "SensorBound", "SensorOracle", "stopping_distance",
+           "lateral_overlap"]
 
 
 def _factory(cls: type[_Oracle]):
@@ -195,5 +218,9 @@ def _factory(cls: type[_Oracle]):
 # the registry's entries (pyproject.toml's eeec.controllers entry points)
 PHYSICAL_SPEC = ControllerSpec("oracle-physical", "physical-limit oracle: true positions and paths, brakes at the "
                                "tyre limit (lockstep bench only)", _factory(PhysicalOracle))
-SENSOR_SPEC = ControllerSpec("oracle-sensor", "sensor-limited oracle: the agent's sonar, brakes at the tyre limit at "
-                             "the first echo inside the stopping distance", _factory(SensorOracle))
+SENSOR_SPEC = ControllerSpec("oracle-sensor", "old last-moment sensor oracle (not a bound; the bound's tests only): "
+                             "the agent's sonar, full brake at the first echo inside the stopping distance",
+                             _factory(SensorOracle))
+BOUND_SPEC = ControllerSpec("oracle-sensor-bound", "sensor bound: the agent's sonar, full brake from the first front "
+                            "echo on (the earliest moment this sonar makes a collision possible)",
+                            _factory(SensorBound))

@@ -5,7 +5,9 @@ impact_speed_mps), for one scenario and sonar condition:
 
   * every collision of every controller classed against the oracles on the same seed:
     unavoidable (the physical oracle collided too), sensor-limited (only the physical oracle
-    avoided it), decision-limited (the sensor-limited oracle avoided it);
+    avoided it: the sensor bound, full brake from the first front echo on, collided too, so no
+    controller braking on this sonar could have avoided it), decision-limited (the sensor bound
+    avoided it);
   * each class as a rate with its 95 % Wilson interval, over all seeds and over the first
     `small_n` (the paper's sample size), beside the paper's own row;
   * the stopping-margin distribution: the ground-truth closest approach of each run that did
@@ -21,7 +23,8 @@ from typing import Any, Iterable, Sequence
 from sim_bench.campaign.markdown import table
 from sim_bench.campaign.stats import quantile, wilson
 
-ORACLE_PHYSICAL, ORACLE_SENSOR = "oracle-physical", "oracle-sensor"
+# the sensor bound (sim_bench.oracles.SensorBound); the old last-moment "oracle-sensor" classes nothing
+ORACLE_PHYSICAL, ORACLE_SENSOR = "oracle-physical", "oracle-sensor-bound"
 CLASSES = ("unavoidable", "sensor-limited", "decision-limited")
 
 

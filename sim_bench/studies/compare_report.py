@@ -373,8 +373,12 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
         L.append("## Collisions by class\n")
         L.append("Each collision, against the two oracles on the same scenario, sonar and seed: **unavoidable** "
                  "(the physical oracle, with true positions and paths and the tyre limit, collided too), "
-                 "**sensor-limited** (the physical oracle avoided it, the sensor-limited oracle with the same sonar "
-                 "did not), **decision-limited** (the sensor-limited oracle avoided it).\n")
+                 "**sensor-limited** (the physical oracle avoided it, the sensor bound with the same sonar did not: it "
+                 "brakes in full from the first front echo on, the earliest any controller on this sonar can act, so "
+                 "no controller braking on it could have avoided the collision), **decision-limited** (the sensor "
+                 "bound avoided it). The sensor bound, `oracle-sensor-bound` (`sim_bench/oracles.py`), replaces the "
+                 "old last-moment sensor oracle, which braked only inside its stopping distance and so could call an "
+                 "avoidable collision sensor-limited (issue 22).\n")
         body = []
         for (c, cond), cell in sorted(classes.items(), key=lambda kv: (suite.controllers.index(kv[0][0]),
                                                                        list(suite.sonar).index(kv[0][1]))):

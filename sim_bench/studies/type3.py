@@ -595,7 +595,7 @@ def _learning_text(by: dict[str, list[dict]]) -> str:
 # --------------------------------------------------------------------------- type3c
 
 WIDE_ID = "6c_pedestrian"
-WIDE_ORACLES = ("oracle-physical", "oracle-sensor")
+WIDE_ORACLES = ("oracle-physical", "oracle-sensor-bound")
 
 
 def wide_sweep(ctx: Context, study: Study):
@@ -727,10 +727,10 @@ def report_3c(ctx: Context, study: Study, runs, summaries, files) -> tuple[Calla
             parts.append(f"The same scenario file for seeds {seeds[0]}-{seeds[-1]}, in virtual time with the board "
                          f"emulations, `{ctx.controller}` beside the two oracles (`sim_bench/oracles.py`): the "
                          "physical one (true positions and paths, brakes at the tyre limit at once) and the "
-                         "sensor-limited one (the same sonar, brakes at the tyre limit at the first echo inside its "
-                         "stopping distance). A collision is **unavoidable** where the physical oracle collided "
+                         "sensor bound (the same sonar, full brake from the first front echo on: the earliest "
+                         "a controller on this sonar can act). A collision is **unavoidable** where the physical oracle collided "
                          "too, **sensor-limited** where only it avoided it, **decision-limited** where the "
-                         "sensor-limited oracle avoided it. Rates with 95 % Wilson intervals; the paper's own "
+                         "sensor bound avoided it. Rates with 95 % Wilson intervals; the paper's own "
                          f"{paper.TYPE3C['reps']} runs are a row of their own"
                          + (f", and so are our first {paper.TYPE3C['reps']} seeds (the paper's sample size)"
                             if len(seeds) > paper.TYPE3C["reps"] else "") + ". Stopping "

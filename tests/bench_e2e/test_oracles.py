@@ -1,5 +1,7 @@
 """The oracles: the physical one stops wherever stopping was possible and hits only what no
-controller could miss; the sensor one brakes at the first echo inside its stopping distance."""
+controller could miss; the sensor bound brakes from the first front echo on (the earliest a
+controller on this sonar can act); the old sensor oracle brakes at the first echo inside its
+stopping distance (kept as the reference the bound must beat)."""
 from __future__ import annotations
 
 import pytest
@@ -99,3 +101,55 @@ def test_the_physical_oracle_does_not_step_over_a_grazing_contact(tmp_path):
     s = run_bench(BenchOptions("pedestrian", seed=334, out_dir=tmp_path / "p334", plots=False,
                                controller="oracle-physical")).summary
     assert not s["collision"]
+
+
+def _summary(tmp_path, sc, seed, controller):
+    name = sc if isinstance(sc, str) else "built"
+    return run_bench(BenchOptions(sc, seed=seed, out_dir=tmp_path / f"{name.replace('/', '-')}-{seed}-{controller}",
+                                  plots=False, truth_csv=False, controller=controller, envelope=False)).summary
+
+
+@pytest.mark.parametrize("name", ["cpna_25", "cpna_75", "cpfa_25"])
+def test_the_sensor_bound_avoids_whatever_the_old_sensor_oracle_avoided(tmp_path, name):
+    """On fixed seeds of the crossing tests where the old oracle hit 9-11 in 100 (issue 22): the
+    bound never collides where the last-moment oracle did not (it is at least as good on the same
+    sonar), and it stops short (it brakes at the first echo, not inside the stopping distance)."""
+    hits_old = hits_bound = 0
+    for seed in range(1, 6):
+        old = _summary(tmp_path, f"comparison/{name}", seed, "oracle-sensor")
+        bound = _summary(tmp_path, f"comparison/{name}", seed, "oracle-sensor-bound")
+        hits_old += int(old["collision"])
+        hits_bound += int(bound["collision"])
+        if not old["collision"]:
+            assert not bound["collision"], (name, seed)
+    assert hits_bound <= hits_old
+
+
+def test_a_collision_avoidable_only_by_braking_at_first_sight(tmp_path):
+    """Built by hand: Euro NCAP CPFA-25 with the ego at a fixed 35 km/h (scaled, 1.94 m/s), sonar
+    seed 3. The dummy from the far side echoes 4.95 m ahead from the start, well off the path.
+    The last-moment oracle waits until it is inside its stopping distance, lets go as it slows
+    (the distance shrinks with the speed) and meets the dummy walking into its path; the bound
+    brakes at that first echo and stops more than 4 m short. The physical oracle avoids it too,
+    so the old oracle's collision was neither unavoidable nor sensor-limited: it was a decision."""
+    sc = load_scenario("comparison/cpfa_25").with_changes({"ego": {"speed_mps": 1.9444}})
+    old = _summary(tmp_path, sc, 3, "oracle-sensor")
+    bound = _summary(tmp_path, sc, 3, "oracle-sensor-bound")
+    phys = _summary(tmp_path, sc, 3, "oracle-physical")
+    assert old["collision"] and old["impact_object"] == "pedestrian"
+    assert not bound["collision"] and bound["min_gap_m"] > 4.0
+    assert not phys["collision"]
+
+
+def test_the_sensor_bound_brakes_on_any_front_echo_and_drives_on_a_clear_beam():
+    from eeec.controller import Percept
+
+    c = make_controller("oracle-sensor-bound")
+    far = c.step(Percept(front_m=9.5, ego_speed_mps=1.0, closing_speed_mps=-2.0), 0.0)
+    assert far.command.emergency and far.command.brake == 1.0 and far.command.accel_mps2 < -5.0
+    held = c.step(Percept(front_m=3.0, ego_speed_mps=0.0, closing_speed_mps=0.0), 0.1)
+    assert held.command.brake == 1.0           # standing, with something ahead: it stays
+    clear = c.step(Percept(front_m=None, ego_speed_mps=0.0, closing_speed_mps=0.0), 0.2)
+    assert clear.command.brake == 0.0 and clear.command.accel_mps2 > 0.0
+    with pytest.raises(ControllerError, match="no parameter file"):
+        make_controller("oracle-sensor-bound:x.toml")

@@ -126,9 +126,9 @@ def test_type3c_wide_sweep_classes_every_collision_and_the_page_says_what_the_ro
     out = run_experiment("type3c", tmp_path, "--reps", "1", "--seed", "1", "--wide-seeds", "6", "--jobs", "2")
     _, rows = _read_rows(out / "wide" / "runs.csv")
     assert {(r["controller"], int(r["seed"])) for r in rows} == {
-        (c, s) for c in ("eeec", "oracle-physical", "oracle-sensor") for s in range(1, 7)}
+        (c, s) for c in ("eeec", "oracle-physical", "oracle-sensor-bound") for s in range(1, 7)}
     headline = json.loads((out / "headline.json").read_text())
-    cells = collision_attribution.class_cells(rows, "6c_pedestrian", "nominal", ["eeec", "oracle-physical", "oracle-sensor"])
+    cells = collision_attribution.class_cells(rows, "6c_pedestrian", "nominal", ["eeec", "oracle-physical", "oracle-sensor-bound"])
     for c, cell in cells.items():
         assert headline["wide"][c]["collisions"] == cell["collisions"]
         assert cell["collisions"] == sum(cell[k] for k in collision_attribution.CLASSES) + cell["unclassified"]
