@@ -67,6 +67,7 @@ def files() -> dict[str, str]:
     out: dict[str, str] = {}
     ccrs = _speeds(CCRS_EGO_KMH)
     out["ccrs"] = head + f'''description = "Euro NCAP CCRs: stationary target, ego {CCRS_EGO_KMH[0]}-{CCRB_KMH} km/h scaled, start at TTC {START_TTC_S:g} s"
+domain = "rear-end"
 seed = 1
 duration_s = 8.0
 surface = "dry"
@@ -83,6 +84,7 @@ start_ttc_s = {START_TTC_S:g}
 '''
     ccrm = _speeds(CCRM_EGO_KMH)
     out["ccrm"] = head + f'''description = "Euro NCAP CCRm: target at {CCRM_TARGET_KMH} km/h, ego {CCRM_EGO_KMH[0]}-{CCRB_KMH} km/h scaled, start at TTC {START_TTC_S:g} s"
+domain = "rear-end"
 seed = 1
 duration_s = 8.0
 surface = "dry"
@@ -98,6 +100,7 @@ start_ttc_s = {START_TTC_S:g}
 '''
     for gap in CCRB_GAPS_M:
         out[f"ccrb_{gap:g}m"] = head + f'''description = "Euro NCAP CCRb: both at {CCRB_KMH} km/h scaled, {gap:g} m apart scaled, target brakes at -2 or -6 m/s^2"
+domain = "rear-end"
 seed = 1
 duration_s = 8.0
 surface = "dry"
@@ -119,6 +122,7 @@ decel_mps2 = {{ choice = {list(CCRB_DECELS_MPS2)} }}
         for frac in CP_IMPACT_FRACTIONS:
             pct = int(round(frac * 100))
             out[f"{test}_{pct}"] = head + f'''description = "Euro NCAP {test.upper()}-{pct}: {what} crossing at {walk_kmh:g} km/h scaled, impact at {pct} % of the ego's width, ego {CP_EGO_KMH[0]}-{CCRB_KMH} km/h scaled"
+domain = "crossing-pedestrian"
 seed = 1
 duration_s = 8.0
 surface = "dry"

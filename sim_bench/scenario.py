@@ -46,6 +46,7 @@ from eeec import tomlfile
 from sim_bench.road_users import (
     PROFILES, CrossingPedestrian, DriverProfile, HumanDrivenVehicle, Pedestrian, PedestrianParams, ScriptedVehicle,
     StationaryHazard)
+from sim_bench.domains import check_domain
 from sim_bench.sonar import SonarArray, SonarParams, default_mounts
 from sim_bench.vehicle import ParamError, Vehicle, VehicleParams, surface_mu
 from sim_bench.world import World
@@ -157,6 +158,8 @@ _TOP = {
     "surface": _Key((str, int, float), "dry"),
     # end early once the ego and every road user have stood still this long (None: never)
     "end_when_stopped_s": _Key(_NUM, None, bounds=_POSITIVE, randomisable=False),
+    # the design domain the comparison judges it in (sim_bench.domains); None: in no comparison
+    "domain": _Key((str,), None, randomisable=False),
     "ego": _Key((dict,), None),
     "sonar": _Key((dict,), None, randomisable=False),
     "road_users": _Key((list,), None, randomisable=False),
@@ -308,14 +311,17 @@ class Scenario:
     source: str
     raw: Mapping[str, Any]
     end_when_stopped_s: float | None = None
+    domain: str | None = None
 
     @classmethod
     def from_mapping(cls, raw: Mapping[str, Any], *, source: str = "<scenario>",
                      default_name: str = "scenario") -> "Scenario":
         where = lambda key: f"{source}: {key}"  # noqa: E731
         top = _resolve(dict(raw), _TOP, "", _Draw(None, "lo", where))
+        if top["domain"] is not None and (why := check_domain(top["domain"])):
+            raise ScenarioError(f"{where('domain')} = {top['domain']!r}: {why}")
         sc = cls(top["name"] or default_name, top["description"], top["seed"], top["duration_s"], top["dt_s"],
-                 source, dict(raw), top["end_when_stopped_s"])
+                 source, dict(raw), top["end_when_stopped_s"], top["domain"])
         # every random value at both ends of its range, and one real draw, must build
         for mode in ("lo", "hi"):
             sc._build(sc.seed, mode)

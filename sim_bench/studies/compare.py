@@ -29,6 +29,7 @@ from sim_bench.bench import run_bench
 from sim_bench.bench_options import BenchOptions
 from sim_bench.campaign import CampaignError, Task, read_outcomes, run_tasks, sessions
 from sim_bench.campaign.stats import mean as _mean, median as _median, wilson
+from sim_bench.domains import DOMAINS
 from sim_bench.metrics import METRIC_FIELDS, run_metrics
 from sim_bench.scenario import ScenarioError, load_scenario
 from sim_bench.sonar import SonarParams
@@ -146,9 +147,13 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
         item = SuiteScenario(s["id"], s["scenario"], s.get("duration_s"), s.get("end_when_stopped_s"))
         for cond in sonar:
             try:
-                scenario_for(item, sonar[cond])
+                built = scenario_for(item, sonar[cond])
             except ScenarioError as exc:
                 raise CompareError(f"{w} ({cond} sonar): {exc}") from None
+            if built.domain is None:
+                # the pages judge each design domain on its own: a scenario says which it is in
+                raise CompareError(f"{w}: scenario {item.scenario!r} declares no domain (add domain = one of "
+                                   f"{', '.join(DOMAINS)} to its file)")
         scenarios.append(item)
     target = raw.get("target")
     if target is not None:
@@ -164,6 +169,11 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
         raise CompareError(f"{where}: envelope = {envelope!r}: must be true or false")
     return Suite(path.stem, str(raw.get("description", "")), tuple(controllers), seeds, sonar,
                  tuple(scenarios), str(path), target, envelope)
+
+
+def domain_of(item: SuiteScenario) -> str | None:
+    """The design domain of a suite entry: its scenario file's `domain` (sim_bench.domains)."""
+    return scenario_for(item, {}).domain
 
 
 def scenario_for(item: SuiteScenario, sonar: dict[str, Any]):
@@ -417,4 +427,4 @@ def table(res: CompareResult) -> dict[tuple[str, str, str], dict[str, Any]]:
 
 
 __all__ = ["CompareError", "CompareResult", "Suite", "SuiteScenario", "ROW_FIELDS", "cell_stats", "load_suite",
-           "run_compare", "run_one", "scenario_for", "table"]
+           "domain_of", "run_compare", "run_one", "scenario_for", "table"]
