@@ -23,6 +23,39 @@ Definitions (docs/comparison.md repeats them):
                                 falling linearly from 5 to 20 m/s (ISO 15622:2018), at the
                                 full-scale speed v / K (sim_bench.ncap.K). The limit is for
                                 comfort braking: an emergency brake breaks it by design.
+  approach_speed_mps            the highest ego speed up to the first contact (the test speed
+                                of the Euro NCAP score: our ego drives itself, nobody holds it
+                                at a test speed until it brakes)
+  max_jerk_mps3                 the largest |jerk| of the 10 Hz acceleration, up to the first contact
+  emergency_stops               hard-brake episodes (as hard_brakes) that end at a standstill
+                                (< 0.1 m/s) before the ego next accelerates (> 0.5 m/s^2)
+
+From the rows (issue 22: severity and comfort beside the collision counts), each a function
+of rows only:
+
+  ncap_score(row)               Euro NCAP-style score of one run by speed reduction, after the
+                                AEB rule of the Euro NCAP Assessment Protocol - Safety Assist,
+                                version 9.0.1 (February 2019), section 5.3, as we read it: the
+                                full point when the collision is avoided, else the relative
+                                speed reduction (v_test - v_impact) / v_test, here with v_test the
+                                approach speed. The protocol's own text could not be consulted
+                                offline beyond its contents (colour bands and per-speed weights
+                                are not applied): "NCAP-style", not an NCAP rating.
+  pedestrian_fatality_risk(v)   the logistic risk of death of an adult pedestrian hit by the
+                                front of a passenger car, Rosen & Sander (2009), "Pedestrian
+                                fatality risk as a function of car impact speed", Accident
+                                Analysis & Prevention 41(3) 536-542: 1 / (1 + exp(6.9 -
+                                0.090 v)), v in km/h; the impact speed is scaled by the
+                                platform's rule to full scale first (v_full = v / K, sim_bench.ncap).
+                                Coefficients as we recall them; they reproduce the ratios the
+                                abstract states (risk at 50 km/h > 2x at 40, > 5x at 30).
+                                Vehicle impacts get no risk weight (an occupant curve needs the
+                                delta-v and masses the bench does not model): their impact
+                                speeds are shown instead.
+  nuisance_runs(rows)           runs with a hard brake on a scenario, sonar and seed where the
+                                physical oracle never braked (it knows every path: nothing
+                                needed braking there)
+  per_full_scale_km(k, d)       a count per km of full-scale distance (d / K)
 """
 from __future__ import annotations
 
@@ -45,7 +78,9 @@ ISO_JERK = (5.0, 2.5)
 METRIC_FIELDS = ["collision", "impact_speed_mps", "impact_object", "min_gap_m", "final_gap_m", "min_ttc_s", "ttc_under_1_5_s",
                  "first_brake_t_s", "first_brake_ttc_s",
                  "mean_headway_s", "mean_speed_mps", "distance_m", "duration_s", "max_decel_mps2",
-                 "rms_jerk_mps3", "hard_brakes", "comfort_violation_s"]
+                 "rms_jerk_mps3", "hard_brakes", "comfort_violation_s", "approach_speed_mps", "max_jerk_mps3",
+                 "emergency_stops"]
+ACCEL_AGAIN_MPS2 = 0.5      # an emergency stop ends once the ego accelerates again
 
 
 def _limit(v_full: np.ndarray, lo_hi: tuple[float, float]) -> np.ndarray:
@@ -98,14 +133,17 @@ def run_metrics(truth: Sequence[TruthSample], summary: dict[str, Any]) -> dict[s
     end = n if hit is None else max(hit, 2)
     ta, va = t[:end], v[:end]
     out["max_decel_mps2"] = round(max(decelerations(truth[:end]), default=0.0), 4)
+    out["approach_speed_mps"] = round(float(va.max()), 4)
     # 10 Hz acceleration and jerk
     g, vs = _resample(ta, va, 0.1)
     if len(g) >= 3:
         a = np.diff(vs) / 0.1
         jerk = np.diff(a) / 0.1
         out["rms_jerk_mps3"] = round(float(math.sqrt(np.mean(jerk ** 2))), 4)
+        out["max_jerk_mps3"] = round(float(np.max(np.abs(jerk))), 4)
         hard = a < -HARD_BRAKE_MPS2
         out["hard_brakes"] = int(np.count_nonzero(hard[1:] & ~hard[:-1]) + (1 if hard[0] else 0))
+        out["emergency_stops"] = emergency_stops(a, vs[1:])
         # ISO 15622: 2 s mean deceleration, 1 s mean jerk, against the speed-dependent limits
         v_full = vs / K
         viol = np.zeros(len(g), bool)
@@ -120,8 +158,96 @@ def run_metrics(truth: Sequence[TruthSample], summary: dict[str, Any]) -> dict[s
             viol |= (jerk1 > _limit(v_full, ISO_JERK)) & (acc < 0.0)
         out["comfort_violation_s"] = round(float(np.count_nonzero(viol) * 0.1), 2)
     else:
-        out.update(rms_jerk_mps3=0.0, hard_brakes=0, comfort_violation_s=0.0)
+        out.update(rms_jerk_mps3=0.0, max_jerk_mps3=0.0, hard_brakes=0, comfort_violation_s=0.0, emergency_stops=0)
     return out
 
 
-__all__ = ["METRIC_FIELDS", "run_metrics", "TTC_CRITICAL_S", "HARD_BRAKE_MPS2"]
+def emergency_stops(accel: np.ndarray, speed: np.ndarray) -> int:
+    """Hard-brake episodes (accel < -HARD_BRAKE_MPS2) after which the speed falls below MOVING_MPS
+    before the acceleration next exceeds ACCEL_AGAIN_MPS2; accel[i] is the rate into speed[i]."""
+    stops, armed = 0, False
+    for a, v in zip(accel, speed):
+        if a < -HARD_BRAKE_MPS2:
+            armed = True
+        elif a > ACCEL_AGAIN_MPS2:
+            armed = False
+        if armed and v < MOVING_MPS:
+            stops += 1
+            armed = False
+    return stops
+
+
+# ------------------------------------------------------------------ from the rows
+
+ROSEN_SANDER_2009 = (6.9, 0.090)   # logistic intercept and slope per km/h (see the module's text)
+
+
+def _num(v: Any) -> float | None:
+    if v is None or v == "":
+        return None
+    f = float(v)
+    return None if math.isnan(f) else f
+
+
+def ncap_score(row: dict[str, Any]) -> float | None:
+    """1 for a run without a collision, else the relative speed reduction (v_test - v_impact) /
+    v_test, v_test the approach speed; None for an error row or a collision without speeds."""
+    if row.get("status", "ok") != "ok":
+        return None
+    if not int(row.get("collision") or 0):
+        return 1.0
+    v_test, v_imp = _num(row.get("approach_speed_mps")), _num(row.get("impact_speed_mps"))
+    if v_test is None or v_imp is None or v_test <= 0.0:
+        return None
+    return min(1.0, max(0.0, (v_test - v_imp) / v_test))
+
+
+def full_scale_kmh(v_platform_mps: float) -> float:
+    """The platform's speed at full scale (speeds x K on the platform), in km/h."""
+    return v_platform_mps / K * 3.6
+
+
+def pedestrian_fatality_risk(v_platform_mps: float) -> float:
+    """Rosen & Sander (2009)'s risk of death at this impact speed, scaled to full scale."""
+    b0, b1 = ROSEN_SANDER_2009
+    return 1.0 / (1.0 + math.exp(b0 - b1 * full_scale_kmh(max(v_platform_mps, 0.0))))
+
+
+def fatality_risk(row: dict[str, Any]) -> float | None:
+    """The risk weight of one run: 0 without a collision, the pedestrian curve at its impact
+    speed for a pedestrian hit, None for a vehicle hit or an error (no curve applies)."""
+    if row.get("status", "ok") != "ok":
+        return None
+    if not int(row.get("collision") or 0):
+        return 0.0
+    v = _num(row.get("impact_speed_mps"))
+    if v is None or row.get("impact_object") != "pedestrian":
+        return None
+    return pedestrian_fatality_risk(v)
+
+
+def nuisance_runs(rows: Sequence[dict[str, Any]], oracle: str = "oracle-physical") -> dict[tuple[str, str, str], tuple[int, int]]:
+    """(scenario, sonar, controller) -> (runs with a hard brake where the physical oracle never
+    braked on the same scenario, sonar and seed, runs with such an oracle twin)."""
+    ok = [r for r in rows if r.get("status", "ok") == "ok"]
+    quiet = {(str(r["scenario"]), str(r["sonar"]), int(float(r["seed"]))) for r in ok
+             if str(r["controller"]) == oracle and r.get("first_brake_t_s") in (None, "")}
+    out: dict[tuple[str, str, str], tuple[int, int]] = {}
+    for r in ok:
+        key = (str(r["scenario"]), str(r["sonar"]), int(float(r["seed"])))
+        if key not in quiet:
+            continue
+        cell = (str(r["scenario"]), str(r["sonar"]), str(r["controller"]))
+        k, n = out.get(cell, (0, 0))
+        out[cell] = (k + int(float(r.get("hard_brakes") or 0) > 0), n + 1)
+    return out
+
+
+def per_full_scale_km(count: float, distance_m: float) -> float | None:
+    """`count` per km of full-scale distance (the platform's metres / K)."""
+    km = distance_m / K / 1000.0
+    return None if km <= 0.0 else count / km
+
+
+__all__ = ["METRIC_FIELDS", "run_metrics", "TTC_CRITICAL_S", "HARD_BRAKE_MPS2", "emergency_stops", "ncap_score",
+           "pedestrian_fatality_risk", "fatality_risk", "full_scale_kmh", "nuisance_runs", "per_full_scale_km"]

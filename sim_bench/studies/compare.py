@@ -279,8 +279,9 @@ def _read_rows(path: pathlib.Path) -> tuple[dict[str, str], list[dict[str, Any]]
             body.append(ln)
     rows = []
     for r in csv.DictReader(body):
-        if len(r) == len(ROW_FIELDS) and all(k in r for k in ROW_FIELDS):
-            rows.append({k: _cell(k, v) for k, v in r.items()})
+        # rows of an older comparison lack the metrics added since: those read as None
+        if None not in r and all(k in r for k in KEY_FIELDS + ["status"]):
+            rows.append({k: _cell(k, r.get(k)) for k in ROW_FIELDS})
     return meta, rows
 
 
@@ -290,7 +291,7 @@ def _cell(key: str, text: str | None) -> Any:
     if key in ("scenario", "sonar", "controller", "status", "error", "impact_object"):
         return text
     v = float(text)
-    return int(v) if key in ("seed", "collision", "hard_brakes") else v
+    return int(v) if key in ("seed", "collision", "hard_brakes", "emergency_stops") else v
 
 
 def _fmt(v: Any) -> str:
