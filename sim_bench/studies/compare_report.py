@@ -1,29 +1,36 @@
 """docs/comparison.md from a comparison's rows: every number computed here, from the CSV.
 
 The page: how it was run (suite, seeds, wall time), the scaling, the controllers and their
-sources, the SUMO cross-check, a summary per controller, a table per scenario (collision
-rate with its 95 % Wilson interval and the other metrics), a safety-versus-throughput
-Pareto plot, an example time series per scenario, and the list of where EEEC loses, each
-with the measured quantities that say why.
+sources, the SUMO cross-check, then one section per design domain (each scenario file names its
+domain, sim_bench.domains; issue 22: no headline mixes them): the collisions with their classes,
+severity (impact-speed quantiles, a Euro NCAP-style speed-reduction score, pedestrian fatality
+risk) and comfort (nuisance brakes, emergency stops per km, jerk, ISO 15622 time) per
+controller, a safety-versus-throughput Pareto plot, where EEEC loses against the baselines
+that ran in that domain, and a table per scenario (collision rate with its 95 % Wilson interval
+and the other metrics) with an example time series.
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import pathlib
 from typing import Any
 
+from eeec.baselines.catalogue import BASELINES as CATALOGUE
 from eeec.baselines.params import source_of
 from eeec.controller_registry import controllers
 from sim_bench import ncap
 from sim_bench.campaign.markdown import table as md_table
-from sim_bench.campaign.stats import wilson
+from sim_bench import metrics
+from sim_bench.campaign.stats import mean, quantile, wilson
+from sim_bench.domains import DOMAINS
 from sim_bench.sonar import FIRMWARE_PING_INTERVAL_S, SonarParams
 from sim_bench.studies import paper
 from sim_bench.studies.collision_attribution import margin_figure, section
-from sim_bench.studies.compare import CompareResult, cell_stats, scenario_for, table
+from sim_bench.studies.compare import CompareResult, cell_stats, domain_of, scenario_for, table
 
 EEEC = "eeec"
-BASELINES = ("idm", "acc", "aeb", "acc-aeb", "fuzzy-ttc")
+BASELINES = tuple(CATALOGUE)     # the registry's baselines: what EEEC can lose against
 
 
 def _f(v: Any, nd: int = 2, unit: str = "") -> str:
@@ -45,23 +52,29 @@ def _sources() -> dict[str, str]:
     return out
 
 
-def _plots(res: CompareResult, tab, fig_dir: pathlib.Path) -> dict[str, str]:
+def domains_of(res: CompareResult) -> dict[str, list]:
+    """domain -> the suite's scenario entries in it, in sim_bench.domains' order."""
+    by: dict[str, list] = {}
+    for item in res.suite.scenarios:
+        by.setdefault(domain_of(item) or "", []).append(item)
+    return {d: by[d] for d in [*DOMAINS, ""] if d in by}
+
+
+def pareto_figure(res: CompareResult, tab, items, path: pathlib.Path, title: str) -> pathlib.Path:
+    """Collision rate over the runs of `items` (one domain's scenarios) against throughput (mean
+    speed relative to the best controller of each scenario, averaged over them)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    out: dict[str, str] = {}
     suite = res.suite
-    # Pareto: overall collision rate against throughput (mean speed relative to the best
-    # controller of each scenario, averaged over the scenarios)
     fig, ax = plt.subplots(figsize=(7, 5))
     markers = {cond: m for cond, m in zip(suite.sonar, "osD^v")}
     colours = plt.get_cmap("tab10")
     for ci, c in enumerate(suite.controllers):
         for cond in suite.sonar:
             rels, k, n = [], 0, 0
-            for item in suite.scenarios:
+            for item in items:
                 st = tab.get((item.id, cond, c))
                 best = max((tab[(item.id, cond, o)]["speed_mean"] or 0.0 for o in suite.controllers
                             if (item.id, cond, o) in tab), default=0.0)
@@ -72,17 +85,30 @@ def _plots(res: CompareResult, tab, fig_dir: pathlib.Path) -> dict[str, str]:
             if n:
                 ax.scatter(sum(rels) / len(rels), 100.0 * k / n, marker=markers[cond], s=60,
                            color=colours(ci % 10), label=f"{c} ({cond})", alpha=0.85)
-    ax.set_xlabel("throughput: mean speed / best controller's, averaged over scenarios")
-    ax.set_ylabel("collision rate over all runs, %")
-    ax.set_title("Safety against throughput (better: right and low; one colour per controller, "
-                 "one marker per sonar condition)", fontsize=9)
+    ax.set_xlabel("throughput: mean speed / best controller's, averaged over the domain's scenarios")
+    ax.set_ylabel("collision rate over the domain's runs, %")
+    ax.set_title(f"{title}: safety against throughput (better: right and low; one colour per controller, "
+                 "one marker per sonar condition)", fontsize=8)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    p = fig_dir / "pareto.png"
-    fig.savefig(p, dpi=110)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
-    out["pareto"] = p.name
+    return path
+
+
+def _plots(res: CompareResult, tab, fig_dir: pathlib.Path) -> dict[str, str]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    out: dict[str, str] = {}
+    suite = res.suite
+    for domain, items in domains_of(res).items():
+        p = pareto_figure(res, tab, items, fig_dir / f"pareto-{domain or 'none'}.png", domain or "no domain")
+        out[f"pareto:{domain}"] = p.name
     for item in suite.scenarios:
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
         for c in suite.controllers:
@@ -236,19 +262,28 @@ def paper_6c_row() -> list[str]:
             "–", "–", "–", "–", "–"]
 
 
-def losses(res: CompareResult, tab) -> list[str]:
-    """Where EEEC (the default) does worse than a baseline, with what the data say about why."""
+def baselines_present(res: CompareResult, tab, items=None) -> list[str]:
+    """The registry's baselines that have rows on `items` (default: every scenario of the suite)."""
+    items = res.suite.scenarios if items is None else items
+    return [b for b in res.suite.controllers if b in BASELINES and
+            any((tab.get((item.id, cond, b)) or {}).get("runs") for item in items for cond in res.suite.sonar)]
+
+
+def losses(res: CompareResult, tab, items=None) -> list[str]:
+    """Where EEEC (the default) does worse than a baseline on `items` (default: every scenario),
+    against the baselines present in those rows, with what the data say about why."""
     lines: list[str] = []
     suite = res.suite
     if EEEC not in suite.controllers:
         return lines
-    for item in suite.scenarios:
+    present = baselines_present(res, tab, items)
+    for item in (suite.scenarios if items is None else items):
         for cond in suite.sonar:
             e = tab.get((item.id, cond, EEEC))
             if not e or not e["runs"]:
                 continue
-            for b in suite.controllers:
-                if b not in BASELINES or (item.id, cond, b) not in tab:
+            for b in present:
+                if (item.id, cond, b) not in tab:
                     continue
                 o = tab[(item.id, cond, b)]
                 if not o["runs"]:
@@ -277,6 +312,140 @@ def losses(res: CompareResult, tab) -> list[str]:
                         f"comfort limits against {_f(o['comfort_mean'])} s, {_f(e['hard_mean'])} hard brakes "
                         f"per run against {_f(o['hard_mean'])}, with no more collisions for {b}.")
     return lines
+
+
+def _ok_rows(res: CompareResult, ids: set[str], cond: str, c: str) -> list[dict[str, Any]]:
+    return [r for r in res.rows if r["scenario"] in ids and r["sonar"] == cond and r["controller"] == c
+            and r.get("status") == "ok"]
+
+
+def _q3(xs: list[float]) -> str:
+    if not xs:
+        return "-"
+    return " / ".join(_f(quantile(xs, q, method="nearest")) for q in (0.5, 0.9, 1.0))
+
+
+def severity_cells(res: CompareResult, ids: set[str], cond: str, c: str,
+                   nuisance: dict[tuple[str, str, str], tuple[int, int]]) -> dict[str, Any]:
+    """One controller's severity and comfort over one domain's scenarios under one sonar condition,
+    from the rows (sim_bench.metrics)."""
+    ok = _ok_rows(res, ids, cond, c)
+    hits = [r for r in ok if int(r["collision"] or 0)]
+    impacts = [float(r["impact_speed_mps"]) for r in hits if r.get("impact_speed_mps") is not None]
+    scores = [x for x in (metrics.ncap_score(r) for r in ok) if x is not None]
+    risks = [metrics.fatality_risk(r) for r in ok]
+    weighted = [x for x in risks if x is not None]
+    k_nuis = n_nuis = 0
+    for sc in ids:
+        k, n = nuisance.get((sc, cond, c), (0, 0))
+        k_nuis, n_nuis = k_nuis + k, n_nuis + n
+    stops = sum(int(r.get("emergency_stops") or 0) for r in ok)
+    dist = sum(float(r.get("distance_m") or 0.0) for r in ok)
+    have_stops = any(r.get("emergency_stops") is not None for r in ok)
+    return {
+        "runs": len(ok), "collisions": len(hits), "impact": _q3(impacts),
+        "ncap": mean(scores), "risk_per_100": None if not weighted else 100.0 * sum(weighted) / len(weighted),
+        "unweighted": sum(1 for r in hits if metrics.fatality_risk(r) is None),
+        "nuisance": (k_nuis, n_nuis), "stops_per_km": metrics.per_full_scale_km(stops, dist) if have_stops else None,
+        "hard": mean([float(r["hard_brakes"]) for r in ok if r.get("hard_brakes") is not None]),
+        "jerk_rms": mean([float(r["rms_jerk_mps3"]) for r in ok if r.get("rms_jerk_mps3") is not None]),
+        "jerk_peak": quantile([float(r["max_jerk_mps3"]) for r in ok if r.get("max_jerk_mps3") is not None], 0.95,
+                              method="nearest"),
+        "iso": mean([float(r["comfort_violation_s"]) for r in ok if r.get("comfort_violation_s") is not None]),
+        "speed": mean([float(r["mean_speed_mps"]) for r in ok if r.get("mean_speed_mps") is not None]),
+    }
+
+
+def _classes_cell(cls, ids: set[str], cond: str, c: str) -> str:
+    got = [v for k, v in cls.items() if k[0] in ids and k[1] == cond and k[3] == c]
+    if not got:
+        return "-"
+    return " / ".join(str(got.count(k)) for k in CLASSES) + (f" ({got.count(None)} unclassified)" if None in got else "")
+
+
+def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib.Path, figs: dict[str, str]) -> list[str]:
+    """One design domain: its safety and severity table, its comfort table, its Pareto plot, where
+    EEEC loses against the baselines that ran in it, its per-scenario class table."""
+    suite = res.suite
+    ids = {item.id for item in items}
+    title = DOMAINS.get(domain, "Scenarios without a domain")
+    L = [f"## {title}\n", f"Scenarios: {', '.join(f'`{i.id}`' for i in items)}. Every figure of this section "
+         "is over these scenarios' rows alone.\n"]
+    with_classes = classes_of(res)
+    cls = classify(res.rows) if with_classes else {}
+    nuisance = metrics.nuisance_runs(res.rows) if ORACLE_PHYSICAL in suite.controllers else {}
+    for cond in suite.sonar:
+        cells = {c: severity_cells(res, ids, cond, c, nuisance) for c in suite.controllers}
+        cells = {c: v for c, v in cells.items() if v["runs"]}
+        if not cells:
+            continue
+        L.append(f"### {cond} sonar: safety and severity\n")
+        body = []
+        for c, v in cells.items():
+            st = cell_stats(_ok_rows(res, ids, cond, c))
+            risk = "-" if v["risk_per_100"] is None else f"{v['risk_per_100']:.2f}"
+            if v["unweighted"]:
+                risk += f" ({v['unweighted']} vehicle hit(s) unweighted)"
+            row = [f"`{c}`", _rate(st)]
+            if with_classes:
+                row.append(_classes_cell(cls, ids, cond, c))
+            row += [v["impact"], "-" if v["ncap"] is None else f"{100 * v['ncap']:.1f} %", risk]
+            body.append(row)
+        head = ["controller", "collisions (rate, 95 % CI)"]
+        if with_classes:
+            head.append("unavoidable / sensor-limited / decision-limited")
+        head += ["impact m/s p50 / p90 / max", "NCAP-style score", "pedestrian fatality risk / 100 runs"]
+        L.append(md_table(head, body))
+        L.append("")
+        L.append(f"### {cond} sonar: comfort and throughput\n")
+        body = []
+        for c, v in cells.items():
+            k, n = v["nuisance"]
+            body.append([f"`{c}`", f"{k}/{n}" if n else "-", _f(v["stops_per_km"]), _f(v["hard"]), _f(v["jerk_rms"], 1),
+                         _f(v["jerk_peak"], 1), _f(v["iso"]), _f(v["speed"]),
+                         sum(1 for r in res.rows if r["scenario"] in ids and r["sonar"] == cond
+                             and r["controller"] == c and r.get("status") != "ok")])
+        L.append(md_table(["controller", "nuisance-brake runs", "emergency stops / full-scale km", "hard brakes / run",
+                           "RMS jerk m/s^3", "peak jerk p95 m/s^3", "ISO 15622 s / run", "mean speed m/s",
+                           "errors"], body))
+        L.append("")
+    key = f"pareto:{domain}"
+    if key in figs:
+        L.append(f"![Pareto, {domain or 'no domain'}]({fig_dir.name}/{figs[key]})\n")
+    if with_classes:
+        L.append("Collisions per scenario, out of runs, and in brackets unavoidable / sensor-limited / "
+                 "decision-limited:\n")
+        sub_res = CompareResult(dataclasses.replace(suite, scenarios=tuple(items)), res.csv_path, res.rows)
+        L.extend(classes_per_scenario(sub_res))
+    if EEEC in suite.controllers:
+        present = baselines_present(res, tab, items)
+        L.append("### Where EEEC loses in this domain\n")
+        if not present:
+            L.append("- No baseline ran in this domain: there is nothing to lose against.\n")
+        else:
+            lost = losses(res, tab, items)
+            L.extend(lost if lost else [f"- Nowhere in these runs against {', '.join(f'`{b}`' for b in present)}, by "
+                                        "these rules: more collisions, or 5 % slower or harsher with no more "
+                                        "collisions for the baseline."])
+            L.append("")
+    return L
+
+
+SEVERITY_TEXT = (
+    "Severity and comfort, from the rows (`sim_bench/metrics.py` defines each one): **impact m/s** the "
+    "ground-truth closing speed at the first contact, median / 90th percentile / largest over the collisions; "
+    "**NCAP-style score** the mean over the runs of a Euro NCAP-style speed-reduction score (1 for a run without "
+    "a collision, else (v_test - v_impact) / v_test, v_test the approach speed), after the AEB rule of the Euro "
+    "NCAP Assessment Protocol - Safety Assist v9.0.1 (2019) as we read it, without its colour bands and "
+    "per-speed weights; **pedestrian fatality risk** the expected deaths per 100 runs by Rosen & Sander's "
+    "(2009, Accident Analysis & Prevention 41(3)) logistic curve of impact speed, the platform's impact speed "
+    "scaled to full scale first (v / K, K = " + f"{ncap.K:g}" + "); vehicle hits get no weight (no occupant curve "
+    "applies to this bench) and are counted apart; **nuisance-brake runs** runs with a hard brake (> 4 m/s^2) "
+    "on a scenario, sonar and seed where the physical oracle, which knows every path, never braked, out of the "
+    "runs with such a twin; **emergency stops** hard brakes that end at a standstill, per km of full-scale "
+    "distance (the platform's metres / K); **jerk** from the 10 Hz acceleration. String stability and "
+    "throughput on the ring are properties of a traffic of many vehicles, not of these single-vehicle runs: "
+    "they are on [docs/traffic.md](traffic.md) (`eeec sumo`).\n")
 
 
 def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = "",
@@ -368,9 +537,8 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
                        [[r["model"], r["steps"], f"{r['step_s']:g} s", f"{r['rms_speed_mps']:.2e} m/s",
                          f"{r['max_abs_speed_mps']:.2e} m/s"] for r in crosscheck]))
         L.append("")
-    classes = collision_classes(res)
-    if classes:
-        L.append("## Collisions by class\n")
+    if classes_of(res):
+        L.append("## How collisions are classed\n")
         L.append("Each collision, against the two oracles on the same scenario, sonar and seed: **unavoidable** "
                  "(the physical oracle, with true positions and paths and the tyre limit, collided too), "
                  "**sensor-limited** (the physical oracle avoided it, the sensor bound with the same sonar did not: it "
@@ -378,20 +546,16 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
                  "no controller braking on it could have avoided the collision), **decision-limited** (the sensor "
                  "bound avoided it). The sensor bound, `oracle-sensor-bound` (`sim_bench/oracles.py`), replaces the "
                  "old last-moment sensor oracle, which braked only inside its stopping distance and so could call an "
-                 "avoidable collision sensor-limited (issue 22).\n")
-        body = []
-        for (c, cond), cell in sorted(classes.items(), key=lambda kv: (suite.controllers.index(kv[0][0]),
-                                                                       list(suite.sonar).index(kv[0][1]))):
-            parts = [f"{cell[k]} ({100 * cell[k] / cell['runs']:.1f} %, {100 * cell[f'{k}_ci'][0]:.1f}-"
-                     f"{100 * cell[f'{k}_ci'][1]:.1f})" for k in CLASSES]
-            body.append([f"`{c}`", cond, cell["runs"], *parts])
-        L.append(md_table(["controller", "sonar", "runs", *CLASSES], body))
-        L.append("")
-    if classes:
-        L.append("### Per scenario\n")
-        L.append("Collisions out of runs, and in brackets unavoidable / sensor-limited / decision-limited:\n")
-        L.extend(classes_per_scenario(res))
-        if any(item.id == PAPER_6C for item in suite.scenarios):
+                 "avoidable collision sensor-limited (issue 22). The classes are given per design domain below.\n")
+    L.append("## Results by design domain\n")
+    L.append("Each scenario file names its design domain (`domain = ...`, `sim_bench/domains.py`); each domain "
+             "is judged on its own, with its own tables, Pareto plot and losses, and no figure on this page adds "
+             "runs of two domains together.\n")
+    L.append(SEVERITY_TEXT)
+    groups = domains_of(res)
+    for domain, items in groups.items():
+        L.extend(domain_section(res, tab, domain, items, fig_dir, figs))
+        if classes_of(res) and any(item.id == PAPER_6C for item in items):
             L.extend(_paper_6c(res, fig_dir))
     for other in also or ():
         if classes_of(other) and any(item.id == PAPER_6C for item in other.suite.scenarios):
@@ -405,55 +569,40 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
                  "`docs/appraisal.md` section 11), its side sonars at the front corners. Run for run on the same "
                  "scenario, sonar and seed:\n")
         L.extend(side)
-    L.append("## Summary per controller\n")
-    for cond in suite.sonar:
-        L.append(f"### {cond} sonar\n")
-        body = []
-        for c in suite.controllers:
-            st = cell_stats([r for r in res.rows if r["controller"] == c and r["sonar"] == cond])
-            body.append([f"`{c}`", _rate(st), _f(st["speed_mean"]), _f(st["hard_mean"]), _f(st["comfort_mean"]),
-                         st["errors"]])
-        L.append(md_table(["controller", "collisions (rate, 95 % CI)", "mean speed, m/s", "hard brakes / run",
-                        "ISO 15622 s / run", "errors"], body))
-        L.append("")
-    L.append(f"![Pareto]({fig_dir.name}/{figs['pareto']})\n")
     pairs = _identical(res)
     if pairs:
         L.append("EEEC variants against the default, run for run (same scenario, sonar and seed): " +
                  "; ".join(f"`{v}` ended exactly as `eeec` (min gap, final gap, mean speed) in {k} of {n} runs"
                            for v, (k, n) in pairs.items()) + ".\n")
-    L.append("## Where EEEC loses\n")
-    lost = losses(res, tab)
-    L.extend(lost if lost else ["- Nowhere in these runs, by these rules: more collisions, or 5 % slower or "
-                                "harsher with no more collisions for the baseline."])
-    L.append("")
     L.append("## Per scenario\n")
     L.append("Columns: collisions (rate, 95 % Wilson interval); mean impact speed of the collisions; median min "
              "gap; median min TTC; mean time with TTC < 1.5 s; mean time headway; mean speed; median max "
              "deceleration; mean RMS jerk; hard brakes (> 4 m/s^2) per run; seconds per run above ISO 15622's "
-             "limits; median true TTC at the first brake.\n")
-    for item in suite.scenarios:
-        desc = scenario_for(item, {}).description
-        L.append(f"### {item.id}\n\n{desc} (`{item.scenario}`)\n")
-        for cond in suite.sonar:
-            L.append(f"{cond} sonar:\n")
-            body = []
-            for c in suite.controllers:
-                st = tab.get((item.id, cond, c))
-                if not st:
-                    continue
-                body.append([f"`{c}`", _rate(st), _f(st["impact_mean"]), _f(st["min_gap_median"]),
-                             _f(st["min_ttc_median"]), _f(st["ttc15_mean"]), _f(st["headway_mean"]),
-                             _f(st["speed_mean"]), _f(st["decel_median"]), _f(st["jerk_mean"], 1), _f(st["hard_mean"]),
-                             _f(st["comfort_mean"]), _f(st["first_brake_ttc_median"])])
-            L.append(md_table(["controller", "collisions", "impact m/s", "min gap m", "min TTC s", "TTC<1.5 s",
-                            "headway s", "speed m/s", "max decel", "jerk", "hard", "ISO s", "brake TTC s"], body))
-            L.append("")
-        if item.id in figs:
-            L.append(f"![{item.id}]({fig_dir.name}/{figs[item.id]})\n")
+             "limits; median true TTC at the first brake. Grouped by design domain.\n")
+    for domain, items in groups.items():
+        L.append(f"### {domain or 'no domain'}\n")
+        for item in items:
+            desc = scenario_for(item, {}).description
+            L.append(f"#### {item.id}\n\n{desc} (`{item.scenario}`)\n")
+            for cond in suite.sonar:
+                L.append(f"{cond} sonar:\n")
+                body = []
+                for c in suite.controllers:
+                    st = tab.get((item.id, cond, c))
+                    if not st:
+                        continue
+                    body.append([f"`{c}`", _rate(st), _f(st["impact_mean"]), _f(st["min_gap_median"]),
+                                 _f(st["min_ttc_median"]), _f(st["ttc15_mean"]), _f(st["headway_mean"]),
+                                 _f(st["speed_mean"]), _f(st["decel_median"]), _f(st["jerk_mean"], 1),
+                                 _f(st["hard_mean"]), _f(st["comfort_mean"]), _f(st["first_brake_ttc_median"])])
+                L.append(md_table(["controller", "collisions", "impact m/s", "min gap m", "min TTC s", "TTC<1.5 s",
+                                   "headway s", "speed m/s", "max decel", "jerk", "hard", "ISO s", "brake TTC s"], body))
+                L.append("")
+            if item.id in figs:
+                L.append(f"![{item.id}]({fig_dir.name}/{figs[item.id]})\n")
     md.parent.mkdir(parents=True, exist_ok=True)
     md.write_text("\n".join(L) + "\n")
     return md
 
 
-__all__ = ["write_report", "losses"]
+__all__ = ["write_report", "losses", "baselines_present", "domain_section", "domains_of", "severity_cells"]
