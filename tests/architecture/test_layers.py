@@ -18,7 +18,7 @@ MODULES = graph.modules()
 
 # The plant: what the world is (physics, sensors, road users, scenarios as data).
 PLANT = ("sim_bench.world", "sim_bench.vehicle", "sim_bench.sonar", "sim_bench.road_users", "sim_bench.scenario",
-         "sim_bench.ncap", "sim_bench.traffic.networks", "sim_bench.traffic.profiles", "sim_bench.traffic.fleet",
+         "sim_bench.ncap", "sim_bench.domains", "sim_bench.traffic.networks", "sim_bench.traffic.profiles", "sim_bench.traffic.fleet",
          "sim_bench.traffic.scenarios", "sim_bench.traffic.datafiles", "sim_bench.traffic.sensing",
          "sim_bench.traffic.expression")
 # The rigs: what runs a controller in the plant (boards, links, the bench, HIL, SUMO co-simulation).
