@@ -376,7 +376,9 @@ def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib
     nuisance = metrics.nuisance_runs(res.rows) if ORACLE_PHYSICAL in suite.controllers else {}
     for cond in suite.sonar:
         cells = {c: severity_cells(res, ids, cond, c, nuisance) for c in suite.controllers}
-        cells = {c: v for c, v in cells.items() if v["runs"]}
+        # a controller whose runs all raised stays: its errors are counted
+        ran = {r["controller"] for r in res.rows if r["scenario"] in ids and r["sonar"] == cond}
+        cells = {c: v for c, v in cells.items() if c in ran}
         if not cells:
             continue
         L.append(f"### {cond} sonar: safety and severity\n")

@@ -42,7 +42,7 @@ def test_compare_writes_rows_and_a_report_from_them_and_resumes(tmp_path):
             k = sum(int(r["collision"]) for r in got if r["controller"] == c and r["sonar"] == s)
             # the per-scenario table's collision cell is computed from these rows
             assert re.search(rf"\| `{c}` \| {k}/3 \(", page), (c, s, k)
-    assert (out / "comparison-figures" / "pareto.png").stat().st_size > 1000
+    assert (out / "comparison-figures" / "pareto-rear-end.png").stat().st_size > 1000   # ccrs: rear-end
     assert (out / "comparison-figures" / "example-ccrs.png").exists()
     again = eeec(*args)
     assert again.returncode == 0 and "0 run now, 12 resumed" in again.stdout
