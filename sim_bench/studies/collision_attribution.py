@@ -54,6 +54,15 @@ def classify(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, int, str], 
     return out
 
 
+def bound_beats_physical(rows: Iterable[dict[str, Any]]) -> list[tuple[str, str, int]]:
+    """(scenario, sonar, seed) where the physical oracle collided and the sensor bound did not: there
+    the physical oracle (braking only for a conflict within its horizon) is no limit, and a
+    collision classed unavoidable was avoidable by stopping at first sight."""
+    ok = {(*_key(r), str(r["controller"])): r for r in rows if r.get("status", "ok") == "ok"}
+    return sorted(k[:3] for k, r in ok.items() if k[3] == ORACLE_PHYSICAL and int(r["collision"] or 0)
+                  and (b := ok.get((*k[:3], ORACLE_SENSOR))) is not None and not int(b["collision"] or 0))
+
+
 def class_cells(rows: Sequence[dict[str, Any]], scenario: str, sonar: str, controllers: Sequence[str],
                 seeds: Iterable[int] | None = None) -> dict[str, dict[str, Any]]:
     """controller -> runs, collisions, per class count and Wilson interval, for one scenario."""
@@ -176,4 +185,4 @@ def section(rows: Sequence[dict[str, Any]], scenario: str, sonar: str, controlle
     return L
 
 
-__all__ = ["CLASSES", "classify", "class_cells", "margins", "margin_figure", "section", "rate"]
+__all__ = ["CLASSES", "bound_beats_physical", "classify", "class_cells", "margins", "margin_figure", "section", "rate"]

@@ -149,7 +149,8 @@ def _identical(res: CompareResult) -> dict[str, tuple[int, int]]:
     return out
 
 
-from sim_bench.studies.collision_attribution import CLASSES, ORACLE_PHYSICAL, ORACLE_SENSOR, classify  # noqa: E402
+from sim_bench.studies.collision_attribution import (  # noqa: E402
+    CLASSES, ORACLE_PHYSICAL, ORACLE_SENSOR, bound_beats_physical, classify)
 
 PAPER_6C = "6c_pedestrian"      # the suite entry that is the paper's section 6 C test
 
@@ -549,6 +550,12 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
                  "bound avoided it). The sensor bound, `oracle-sensor-bound` (`sim_bench/oracles.py`), replaces the "
                  "old last-moment sensor oracle, which braked only inside its stopping distance and so could call an "
                  "avoidable collision sensor-limited (issue 22). The classes are given per design domain below.\n")
+        beaten = bound_beats_physical(res.rows)
+        if beaten:
+            L.append(f"On {len(beaten)} scenario, sonar and seed(s) the sensor bound avoided a collision the physical "
+                     "oracle had (it brakes only for a conflict within its prediction horizon): there \"unavoidable\" "
+                     "is too strong. " + ", ".join(f"{sc} {cond} seed {seed}" for sc, cond, seed in beaten[:20])
+                     + (" and more" if len(beaten) > 20 else "") + ".\n")
     L.append("## Results by design domain\n")
     L.append("Each scenario file names its design domain (`domain = ...`, `sim_bench/domains.py`); each domain "
              "is judged on its own, with its own tables, Pareto plot and losses, and no figure on this page adds "

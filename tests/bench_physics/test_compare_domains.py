@@ -93,3 +93,19 @@ def test_nuisance_brakes_in_a_domain_are_counted_against_the_physical_oracle(tmp
     comfort_rear = section(page, "Rear-end").split("comfort and throughput")[1]
     comfort_cross = section(page, "Crossing pedestrians").split("comfort and throughput")[1]
     assert "| `aeb` | 1/2 |" in comfort_rear and "| `aeb` | 0/2 |" in comfort_cross
+
+
+def test_collisions_are_classed_against_the_sensor_bound_not_the_old_oracle():
+    from sim_bench.studies import collision_attribution as ca
+
+    rows = [row("cpna_25", "oracle-physical", 1), row("cpna_25", "oracle-sensor-bound", 1, collision=1, impact=0.3),
+            row("cpna_25", "oracle-sensor", 1), row("cpna_25", "eeec", 1, collision=1, impact=1.0),
+            row("cpna_25", "oracle-physical", 2), row("cpna_25", "oracle-sensor-bound", 2),
+            row("cpna_25", "oracle-sensor", 2, collision=1), row("cpna_25", "eeec", 2, collision=1, impact=1.0),
+            row("cpna_25", "oracle-physical", 3, collision=1, impact=0.2), row("cpna_25", "oracle-sensor-bound", 3)]
+    cls = ca.classify(rows)
+    assert cls[("cpna_25", "nominal", 1, "eeec")] == "sensor-limited"      # the bound hit it too
+    assert cls[("cpna_25", "nominal", 2, "eeec")] == "decision-limited"    # the bound avoided it
+    assert cls[("cpna_25", "nominal", 3, "oracle-physical")] == "unavoidable"
+    # where the bound avoided what the physical oracle hit, the page says so
+    assert ca.bound_beats_physical(rows) == [("cpna_25", "nominal", 3)]
