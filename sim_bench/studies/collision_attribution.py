@@ -5,7 +5,9 @@ impact_speed_mps), for one scenario and sonar condition:
 
   * every collision of every controller classed against the oracles on the same seed:
     unavoidable (the physical oracle collided too), sensor-limited (only the physical oracle
-    avoided it), decision-limited (the sensor-limited oracle avoided it);
+    avoided it: the sensor bound, full brake from the first front echo on, collided too, so no
+    controller braking on this sonar could have avoided it), decision-limited (the sensor bound
+    avoided it);
   * each class as a rate with its 95 % Wilson interval, over all seeds and over the first
     `small_n` (the paper's sample size), beside the paper's own row;
   * the stopping-margin distribution: the ground-truth closest approach of each run that did
@@ -21,7 +23,8 @@ from typing import Any, Iterable, Sequence
 from sim_bench.campaign.markdown import table
 from sim_bench.campaign.stats import quantile, wilson
 
-ORACLE_PHYSICAL, ORACLE_SENSOR = "oracle-physical", "oracle-sensor"
+# the sensor bound (sim_bench.oracles.SensorBound); the old last-moment "oracle-sensor" classes nothing
+ORACLE_PHYSICAL, ORACLE_SENSOR = "oracle-physical", "oracle-sensor-bound"
 CLASSES = ("unavoidable", "sensor-limited", "decision-limited")
 
 
@@ -49,6 +52,15 @@ def classify(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str, int, str], 
         else:
             out[k] = "decision-limited"
     return out
+
+
+def bound_beats_physical(rows: Iterable[dict[str, Any]]) -> list[tuple[str, str, int]]:
+    """(scenario, sonar, seed) where the physical oracle collided and the sensor bound did not: there
+    the physical oracle (braking only for a conflict within its horizon) is no limit, and a
+    collision classed unavoidable was avoidable by stopping at first sight."""
+    ok = {(*_key(r), str(r["controller"])): r for r in rows if r.get("status", "ok") == "ok"}
+    return sorted(k[:3] for k, r in ok.items() if k[3] == ORACLE_PHYSICAL and int(r["collision"] or 0)
+                  and (b := ok.get((*k[:3], ORACLE_SENSOR))) is not None and not int(b["collision"] or 0))
 
 
 def class_cells(rows: Sequence[dict[str, Any]], scenario: str, sonar: str, controllers: Sequence[str],
@@ -173,4 +185,4 @@ def section(rows: Sequence[dict[str, Any]], scenario: str, sonar: str, controlle
     return L
 
 
-__all__ = ["CLASSES", "classify", "class_cells", "margins", "margin_figure", "section", "rate"]
+__all__ = ["CLASSES", "bound_beats_physical", "classify", "class_cells", "margins", "margin_figure", "section", "rate"]

@@ -30,6 +30,7 @@ from sim_bench.bench_options import BenchOptions
 from sim_bench.campaign import CampaignError, Task, read_outcomes, run_tasks, sessions
 from sim_bench.campaign import provenance as prov_mod
 from sim_bench.campaign.stats import mean as _mean, median as _median, wilson
+from sim_bench.domains import DOMAINS
 from sim_bench.metrics import METRIC_FIELDS, run_metrics
 from sim_bench.scenario import ScenarioError, load_scenario
 from sim_bench.sonar import SonarParams
@@ -151,9 +152,13 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
         item = SuiteScenario(s["id"], s["scenario"], s.get("duration_s"), s.get("end_when_stopped_s"))
         for cond in sonar:
             try:
-                scenario_for(item, sonar[cond])
+                built = scenario_for(item, sonar[cond])
             except ScenarioError as exc:
                 raise CompareError(f"{w} ({cond} sonar): {exc}") from None
+            if built.domain is None:
+                # the pages judge each design domain on its own: a scenario says which it is in
+                raise CompareError(f"{w}: scenario {item.scenario!r} declares no domain (add domain = one of "
+                                   f"{', '.join(DOMAINS)} to its file)")
         scenarios.append(item)
     target = raw.get("target")
     if target is not None:
@@ -169,6 +174,11 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
         raise CompareError(f"{where}: envelope = {envelope!r}: must be true or false")
     return Suite(path.stem, str(raw.get("description", "")), tuple(controllers), seeds, sonar,
                  tuple(scenarios), str(path), target, envelope, title.strip())
+
+
+def domain_of(item: SuiteScenario) -> str | None:
+    """The design domain of a suite entry: its scenario file's `domain` (sim_bench.domains)."""
+    return scenario_for(item, {}).domain
 
 
 def scenario_for(item: SuiteScenario, sonar: dict[str, Any]):
@@ -280,8 +290,9 @@ def _read_rows(path: pathlib.Path) -> tuple[dict[str, str], list[dict[str, Any]]
             body.append(ln)
     rows = []
     for r in csv.DictReader(body):
-        if len(r) == len(ROW_FIELDS) and all(k in r for k in ROW_FIELDS):
-            rows.append({k: _cell(k, v) for k, v in r.items()})
+        # rows of an older comparison lack the metrics added since: those read as None
+        if None not in r and all(k in r for k in KEY_FIELDS + ["status"]):
+            rows.append({k: _cell(k, r.get(k)) for k in ROW_FIELDS})
     return meta, rows
 
 
@@ -291,7 +302,7 @@ def _cell(key: str, text: str | None) -> Any:
     if key in ("scenario", "sonar", "controller", "status", "error", "impact_object"):
         return text
     v = float(text)
-    return int(v) if key in ("seed", "collision", "hard_brakes") else v
+    return int(v) if key in ("seed", "collision", "hard_brakes", "emergency_stops") else v
 
 
 def _fmt(v: Any) -> str:
@@ -438,4 +449,4 @@ def table(res: CompareResult) -> dict[tuple[str, str, str], dict[str, Any]]:
 
 
 __all__ = ["CompareError", "CompareResult", "Suite", "SuiteScenario", "ROW_FIELDS", "cell_stats", "load_suite",
-           "run_compare", "run_one", "scenario_for", "table"]
+           "domain_of", "run_compare", "run_one", "scenario_for", "table"]
