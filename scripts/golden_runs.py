@@ -43,6 +43,16 @@ RUNS: dict[str, list[str]] = {
                      "--hil-probes", "0", "--hil-seeds", "0", "--no-variants", "--misconfig-seeds", "0",
                      "--envelope", "on", "--jobs", "2", "--quiet", "--out", "{out}"],
     "sumo-ring": ["sumo", "ring", "--duration", "180", "--seed", "2", "--no-plots", "--quiet", "--out", "{out}"],
+    # the co-simulation's other paths: aggressive brakes and V2V, a scripted leader and a baseline per
+    # vehicle, SUMO's own model driving ours, TraCI instead of libsumo
+    "sumo-highway-v2v": ["sumo", "highway", "--duration", "240", "--seed", "3", "--v2v", "--no-plots", "--quiet",
+                         "--out", "{out}"],
+    "sumo-platoon-acc": ["sumo", "platoon", "--controller", "acc", "--seed", "4", "--no-plots", "--quiet",
+                         "--out", "{out}"],
+    "sumo-ring-sumo-acc": ["sumo", "ring", "--controller", "sumo:ACC", "--duration", "120", "--seed", "5",
+                           "--no-plots", "--quiet", "--out", "{out}"],
+    "sumo-ring-traci": ["sumo", "ring_idm", "--controller", "idm", "--duration", "60", "--seed", "6", "--backend",
+                        "traci", "--no-plots", "--quiet", "--out", "{out}"],
     "approach": ["approach", "--every", "0.5"],
 }
 
