@@ -17,11 +17,13 @@ The plants:
     sim_bench.traffic.type2.RingPlant      the closed Type 2 in SUMO: the bullet (driven as a traffic
                                            Fleet of one: its braking, limits and actuation delay)
                                            behind Table 7's random target on the NetLogo ring
+    sim_bench.traffic.sumo_plant.SumoPlant the SUMO co-simulation: SUMO's traffic, a whole fleet per
+                                           step (the command: our vehicles' speeds; SUMO's drivers,
+                                           the scripted leader and the aggressive brakes are the plant's)
 
-Not plants of this kind: in the SUMO co-simulation (sim_bench.traffic.cosim) and the SUMO replay of
-the open-loop Type 2 (sim_bench.traffic.type2.sumo_run) SUMO moves its own vehicles: it is the
-plant, a whole fleet per step, stepped through `sim_bench.traffic.sumo_backend.Sumo` (set the
-speeds, `simulationStep`, read the odometers and leaders back); the loop there is SUMO's step.
+Not a plant of this kind: the SUMO replay of the paper's open-loop Type 2
+(sim_bench.traffic.type2.sumo_run) re-implements NetLogo's tick in SUMO, to compare with
+sim_bench.studies.netlogo tick for tick; its bullet decides nothing.
 """
 from __future__ import annotations
 

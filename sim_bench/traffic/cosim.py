@@ -1,10 +1,11 @@
 """One SUMO co-simulation run: our controllers drive their vehicles inside SUMO's traffic.
 
-Each step (the profile's `step_s`, 0.1 s): read every vehicle's speed and leader from SUMO
-(subscriptions), turn the controlled vehicles' true gaps into percepts through the
-profile's sensor (`sensing.py`), step the fleet (`fleet.py`: all EEEC vehicles in one batch
-call), deliver and send V2V fear (`expression.py`), set each controlled vehicle's speed
-for the next step, then advance SUMO.
+SUMO's traffic is the plant (`sumo_plant.SumoPlant`), driven by eeec.plant's closed loop. Each
+step (the profile's `step_s`, 0.1 s): the plant's state gives every vehicle's speed and leader
+(SUMO's subscriptions); the controlled vehicles' true gaps become percepts through the profile's
+sensor (`sensing.py`), the fleet steps (`fleet.py`: all EEEC vehicles in one batch call), V2V
+fear is delivered and sent (`expression.py`), and the command, each controlled vehicle's speed
+for the next step, goes to the plant, which advances SUMO.
 
 Speed mode: controlled vehicles run with speedMode 0, so SUMO applies the speed we set as
 it is: no safe-speed clamp, no acceleration or deceleration limits of its own (the profile's
@@ -26,12 +27,15 @@ from typing import Any, Callable
 
 import numpy as np
 
+from eeec.plant import closed_loop as plant_loop
+
 from .expression import ChannelParams, V2VMedium
 from .fleet import Fleet
 from .profiles import Profile, load_profile
 from .scenarios import Scenario
 from .sensing import SensorArray
 from .sumo_backend import Sumo, SumoFailed, check_network
+from .sumo_plant import SpeedCommand, SumoPlant, Traffic, TrafficState
 
 __all__ = ["RunOptions", "RunResult", "run", "lane_lengths"]
 
@@ -184,24 +188,6 @@ class _Setup:
         path.write_text("<routes>" + self.vtypes + self.routes + "".join(self.vehicles) + "</routes>")
 
 
-def _leader_speed(sc: Scenario, t: float) -> float:
-    """The platoon leader's scripted speed: cruise, brake to drop_to, hold, accelerate back."""
-    p = {"drop_to_mps": 12.0, "decel_mps2": 3.0, "at_s": 40.0, "hold_s": 5.0, "accel_mps2": 1.0, **sc.leader}
-    v0, v1 = sc.desired_speed_mps, min(p["drop_to_mps"], sc.desired_speed_mps)
-    t_brake = (v0 - v1) / p["decel_mps2"]
-    t_acc = (v0 - v1) / p["accel_mps2"]
-    s = t - p["at_s"]
-    if s <= 0.0:
-        return v0
-    if s < t_brake:
-        return v0 - p["decel_mps2"] * s
-    s -= t_brake
-    if s < p["hold_s"]:
-        return v1
-    s -= p["hold_s"]
-    return min(v0, v1 + p["accel_mps2"] * s) if s < t_acc else v0
-
-
 def run(sc: Scenario, opts: RunOptions) -> RunResult:
     if sc.kind == "type2":
         raise ValueError("type2 scenarios run through sim_bench.traffic.type2")
@@ -234,23 +220,75 @@ def run(sc: Scenario, opts: RunOptions) -> RunResult:
 
 def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Setup, step: float,
           duration: float) -> RunResult:
-    T = sumo.mod
-    C = T.constants
-    rng = np.random.default_rng(opts.seed)
+    """The fleet drives its vehicles in SUMO's traffic (a SumoPlant) through eeec.plant's closed
+    loop; the figures of the summary are read off each step's traffic."""
     n_ctl = max(1, len(setup.controlled))
     fleet = Fleet(opts.controller, prof, n_ctl, sc.desired_speed_mps, step)
     drive = not fleet.sumo_model
     sensors = SensorArray(prof.sensor, n_ctl, np.random.default_rng([opts.seed, 1]))
     medium = V2VMedium(opts.v2v, step, np.random.default_rng([opts.seed, 2])) if opts.v2v.enabled else None
-    lookahead = max(prof.sensor.max_range_m * 1.5, 50.0)
+    human_gap = float(sc.human.get("minGap", prof.human.get("minGap", 2.5)))
+    traffic = Traffic(scenario=sc, kind_of=setup.kind_of,
+                      min_gap_of={"ctl": setup.ctl_min_gap, "human": human_gap, "lead": human_gap,
+                                  "aggressive": float(sc.aggressive.get("minGap", human_gap))},
+                      driven=frozenset(setup.controlled if drive else ()), aggressive=frozenset(setup.aggressive),
+                      lookahead_m=max(prof.sensor.max_range_m * 1.5, 50.0))
+    v_max = prof.vehicle.v_max_mps
+    no_speeds = SpeedCommand(())
+
+    def decide(s: TrafficState) -> SpeedCommand:
+        """Ours that entered join the fleet (and the V2V channel), those that left leave it; each
+        senses its leader, the fleet steps, and the speeds for the next step come out."""
+        for vid in s.departed:
+            if vid in setup.controlled:
+                fleet.add(vid)
+                if medium is not None:
+                    medium.join(vid)
+        for vid in s.arrived:
+            fleet.remove(vid)
+        if not (drive and fleet.slot):
+            return no_speeds
+        t, vehicles, leader_of = s.t, s.vehicles, s.leader_of
+        n = fleet.capacity
+        gap_true = np.full(n, np.nan)
+        closing_true = np.zeros(n)
+        ego = np.zeros(n)
+        ahead = np.full(n, np.nan) if medium is not None else None
+        for vid, k in fleet.slot.items():
+            veh = vehicles.get(vid)
+            if veh is None:
+                continue
+            ego[k] = veh.speed_mps
+            lo = leader_of.get(vid)
+            if lo is not None:
+                gap_true[k] = lo[1]
+                lv = vehicles.get(lo[0])
+                closing_true[k] = ego[k] - (lv.speed_mps if lv else ego[k])
+            if ahead is not None:
+                ahead[k] = medium.ahead_fear(t, vid, lo[0] if lo else None)
+        pc = sensors.update(t, gap_true, closing_true, ego)
+        out = fleet.step(t, pc.front_m, pc.closing_mps, pc.confidence, ego, ahead)
+        v_next = np.clip(ego + out.accel * step, 0.0, v_max)
+        speeds = [(vid, float(v_next[k])) for vid, k in fleet.slot.items() if vid in s.present]
+        if medium is not None:
+            follower_of = {lo[0]: vid for vid, lo in leader_of.items() if vid in fleet.slot}
+            for vid, k in fleet.slot.items():
+                medium.send(t, vid, int(out.level[k]), float(out.fear[k]), float(ego[k]), bool(out.braking[k]))
+            medium.deliver(t + step, follower_of)
+        return SpeedCommand(speeds, out)
+
+    steps = int(round(duration / step))
+
+    def more(s: TrafficState) -> bool:
+        """Whether to take another step; the progress every 100 steps."""
+        if opts.progress is not None and s.steps and s.steps % 100 == 0:
+            opts.progress(s.stepped_from, duration)
+        return s.steps < steps
+
     ring = sc.kind == "ring"
     L = setup.ring_length
     # stop-and-go: below 2.5 % of the platform's top speed (1 m/s for a car), then above 7.5 % again
     v_jam, v_free = 0.025 * prof.vehicle.v_max_mps, 0.075 * prof.vehicle.v_max_mps
-    # vehicles in the network, in the order they departed: a dict, not a set, because a set of
-    # strings iterates in an order that changes with the process's hash seed (PYTHONHASHSEED),
-    # and the iteration order feeds sums and who draws which random number
-    present: dict[str, None] = {}
     index: dict[str, int] = {}
     names: list[str] = []
     laps: dict[str, int] = {}
@@ -262,62 +300,35 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
     passages = 0
     speeds_sum = speeds_sq = 0.0
     speed_n = 0
-    collisions: list[dict[str, Any]] = []
-    active_pairs: set[tuple[str, str]] = set()
     traj: dict[str, list] = {k: [] for k in ("t", "vid", "pos_m", "speed", "fear", "level")}
-    aggressive_until: dict[str, float] = {}
-    brakes = sc.aggressive.get("brakes_per_min", 0.0)
-    ev_rng = random.Random(opts.seed * 7919 + 1)
     pl_min: dict[str, float] = {}
     max_decel: dict[str, float] = {}
     prev_speed: dict[str, float] = {}
-    human_gap = float(sc.human.get("minGap", prof.human.get("minGap", 2.5)))
-    min_gap_of = {"ctl": setup.ctl_min_gap, "human": human_gap, "lead": human_gap,
-                  "aggressive": float(sc.aggressive.get("minGap", human_gap))}
-    recorded: list[tuple[int, int]] = []      # (trajectory row, fleet slot) of ours this step
     fatal = sumo.fatal_errors()
     t = 0.0
-    k = 0
-    steps = int(round(duration / step))
     try:
-        T.simulationStep()
-        while k < steps:
-            t = T.simulation.getTime()
-            for vid in T.simulation.getDepartedIDList():
-                present[vid] = None
+        plant = SumoPlant(sumo, traffic, opts.seed)
+        for s, command in plant_loop(plant, decide, step, running=more):
+            t = s.t
+            for vid in s.departed:
                 if vid not in index:
                     index[vid] = len(names)
                     names.append(vid)
-                T.vehicle.subscribe(vid, [C.VAR_SPEED, C.VAR_DISTANCE, C.VAR_LANEPOSITION])
-                T.vehicle.subscribeLeader(vid, lookahead)
-                if vid in setup.controlled:
-                    fleet.add(vid)
-                    if drive:
-                        T.vehicle.setSpeedMode(vid, 0)
-                    if medium is not None:
-                        medium.join(vid)
-                if vid == "lead":
-                    T.vehicle.setSpeedMode(vid, 0)
-            for vid in T.simulation.getArrivedIDList():
-                present.pop(vid, None)
-                fleet.remove(vid)
-            res = T.vehicle.getAllSubscriptionResults()
             measuring = t >= sc.warmup_s
-            # ---- state of every vehicle
-            leader_of: dict[str, tuple[str, float]] = {}
-            recorded.clear()
-            for vid in present:
-                r = res.get(vid)
-                if not r:
+            recording = opts.record and s.steps % opts.record_every == 0
+            out = command.decision          # ours: this step's fear and level
+            vehicles, leader_of = s.vehicles, s.leader_of
+            for vid in s.present:
+                veh = vehicles.get(vid)
+                if veh is None:
                     continue
-                v = r[C.VAR_SPEED]
-                lead = r.get(C.VAR_LEADER)
-                if lead and lead[0]:
-                    gap = lead[1] + min_gap_of[setup.kind_of.get(vid, "human")]   # SUMO's gap is less minGap
-                    leader_of[vid] = (lead[0], gap)
-                    lr = res.get(lead[0])
-                    if measuring and lr:
-                        dv = v - lr[C.VAR_SPEED]
+                v = veh.speed_mps
+                lo = leader_of.get(vid)
+                if lo is not None:
+                    gap = lo[1]
+                    lv = vehicles.get(lo[0])
+                    if measuring and lv:
+                        dv = v - lv.speed_mps
                         if dv > 1e-6:
                             min_ttc[vid] = min(min_ttc.get(vid, math.inf), max(gap, 0.0) / dv)
                         min_gap[vid] = min(min_gap.get(vid, math.inf), gap)
@@ -342,81 +353,31 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
                         pl_min[vid] = min(pl_min.get(vid, math.inf), v)
                 prev_speed[vid] = v
                 if ring:
-                    x = setup.x0.get(vid, 0.0) + r[C.VAR_DISTANCE]
+                    x = setup.x0.get(vid, 0.0) + veh.odometer_m
                     lap = int(x // L)
                     if measuring and lap > laps.get(vid, lap):
                         passages += 1
                     laps[vid] = lap
                     pos = x - lap * L
                 else:
-                    pos = r[C.VAR_LANEPOSITION]
+                    pos = veh.lane_pos_m
                     if sc.kind == "highway" and measuring:
                         was = laps.get(vid, 0)
                         now = int(pos >= sc.detector_m)
                         if now and not was:
                             passages += 1
                         laps[vid] = now
-                if opts.record and k % opts.record_every == 0:
-                    s = fleet.slot.get(vid)
-                    if s is not None:
-                        recorded.append((len(traj["t"]), s))    # its fear: this step's decision, below
+                if recording:
+                    k = fleet.slot.get(vid) if out is not None else None
                     traj["t"].append(t)
                     traj["vid"].append(index[vid])
                     traj["pos_m"].append(pos)
                     traj["speed"].append(v)
-                    traj["fear"].append(math.nan)
-                    traj["level"].append(-1)
-            # ---- the controlled vehicles
-            if drive and fleet.slot:
-                n = fleet.capacity
-                gap_true = np.full(n, np.nan)
-                closing_true = np.zeros(n)
-                ego = np.zeros(n)
-                ahead = np.full(n, np.nan) if medium is not None else None
-                for vid, s in fleet.slot.items():
-                    r = res.get(vid)
-                    if not r:
-                        continue
-                    ego[s] = r[C.VAR_SPEED]
-                    lo = leader_of.get(vid)
-                    if lo is not None:
-                        gap_true[s] = lo[1]
-                        lr = res.get(lo[0])
-                        closing_true[s] = ego[s] - (lr[C.VAR_SPEED] if lr else ego[s])
-                    if ahead is not None:
-                        ahead[s] = medium.ahead_fear(t, vid, lo[0] if lo else None)
-                pc = sensors.update(t, gap_true, closing_true, ego)
-                out = fleet.step(t, pc.front_m, pc.closing_mps, pc.confidence, ego, ahead)
-                for row, s in recorded:
-                    traj["fear"][row] = float(out.fear[s])
-                    traj["level"][row] = int(out.level[s])
-                v_next = np.clip(ego + out.accel * step, 0.0, prof.vehicle.v_max_mps)
-                for vid, s in fleet.slot.items():
-                    if vid in present:
-                        T.vehicle.setSpeed(vid, float(v_next[s]))
-                if medium is not None:
-                    follower_of = {lo[0]: vid for vid, lo in leader_of.items() if vid in fleet.slot}
-                    for vid, s in fleet.slot.items():
-                        medium.send(t, vid, int(out.level[s]), float(out.fear[s]), float(ego[s]), bool(out.braking[s]))
-                    medium.deliver(t + step, follower_of)
-            if sc.kind == "platoon" and "lead" in present:
-                T.vehicle.setSpeed("lead", _leader_speed(sc, t + step))
-            if brakes:
-                _aggressive_brakes(T, res, C, setup, sc, t, step, brakes, aggressive_until, ev_rng, present)
-            T.simulationStep()
-            k += 1
-            for c in T.simulation.getCollisions():
-                pair = (c.collider, c.victim)
-                if pair not in active_pairs:
-                    collisions.append({"t": round(t + step, 3), "collider": c.collider, "victim": c.victim,
-                                       "collider_kind": setup.kind_of.get(c.collider, "?"),
-                                       "victim_kind": setup.kind_of.get(c.victim, "?"),
-                                       "speed_mps": round(c.colliderSpeed - c.victimSpeed, 3)})
-                active_pairs.add(pair)
-            if opts.progress is not None and k % 100 == 0:
-                opts.progress(t, duration)
+                    traj["fear"].append(math.nan if k is None else float(out.fear[k]))
+                    traj["level"].append(-1 if k is None else int(out.level[k]))
     except fatal as exc:
         raise sumo.failure(exc, t) from None
+    collisions = plant.collisions
     measured_s = duration - sc.warmup_s
     mean = speeds_sum / speed_n if speed_n else 0.0
     var = speeds_sq / speed_n - mean * mean if speed_n else 0.0
@@ -447,27 +408,6 @@ def _loop(sumo: Sumo, sc: Scenario, prof: Profile, opts: RunOptions, setup: _Set
         summary["platoon"] = _string_stability(sc, pl_min)
     arrays = {k: np.asarray(v) for k, v in traj.items()} if opts.record else {}
     return RunResult(summary=summary, traj=arrays, names=names)
-
-
-def _aggressive_brakes(T, res, C, setup: _Setup, sc: Scenario, t: float, step: float, per_min: float,
-                       until: dict[str, float], rng: random.Random, present: dict[str, None]) -> None:
-    """Aggressive human drivers brake suddenly now and then (a Poisson process per driver)."""
-    p = step * per_min / 60.0
-    decel = float(sc.aggressive.get("brake_decel_mps2", 6.0))
-    drop = float(sc.aggressive.get("brake_drop", 0.5))
-    for vid in sorted(setup.aggressive):     # a fixed order: each driver draws its own number
-        if vid not in present or until.get(vid, -1.0) > t:
-            continue
-        if rng.random() < p:
-            r = res.get(vid)
-            if not r:
-                continue
-            v = r[C.VAR_SPEED]
-            if v < 2.0:
-                continue
-            dur = max(step, v * drop / decel)
-            T.vehicle.slowDown(vid, v * (1.0 - drop), dur)
-            until[vid] = t + dur + 5.0
 
 
 def _quantiles(xs: list[float]) -> dict[str, float | int | None]:

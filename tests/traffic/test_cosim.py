@@ -97,3 +97,30 @@ def test_traci_backend_gives_the_same_run_as_libsumo():
     for k in ("collisions", "mean_speed_mps", "speed_var_m2ps2", "min_gap_controlled_m"):
         assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-9), k
     assert b["backend"] == "traci"
+
+
+def test_the_cosimulation_steps_sumo_as_a_plant_through_the_one_closed_loop(monkeypatch):
+    """The co-simulation is a SumoPlant driven by eeec.plant.closed_loop: a state every step of
+    0.1 s, and with speedMode 0 the speed the loop commands is the speed SUMO drives next step."""
+    from eeec import plant as plant_mod
+    from eeec.plant import Plant
+    from sim_bench.traffic import cosim
+    from sim_bench.traffic.sumo_plant import SumoPlant
+
+    seen = []
+
+    def watched(plant, decide, dt, **kw):
+        assert isinstance(plant, SumoPlant) and isinstance(plant, Plant)
+        for s, c in plant_mod.closed_loop(plant, decide, dt, **kw):
+            seen.append((s.t, dict(c.speeds), {vid: v.speed_mps for vid, v in s.vehicles.items()}))
+            yield s, c
+    monkeypatch.setattr(cosim, "plant_loop", watched)
+    run(_platoon(duration_s=20.0, warmup_s=0.0), RunOptions(controller="eeec", seed=1, record=False))
+    assert len(seen) == 200
+    assert all(b[0] - a[0] == pytest.approx(0.1) for a, b in zip(seen, seen[1:]))
+    assert set(seen[0][1]) == {f"f{i:02d}" for i in range(1, 11)}       # ours; the leader is scripted
+    for (_, commanded, _), (_, _, driven) in zip(seen, seen[1:]):
+        assert commanded and all(driven[vid] == pytest.approx(v, abs=1e-9) for vid, v in commanded.items())
+    # SUMO is stepped in one place: the plant (cosim itself never calls simulationStep)
+    import inspect
+    assert "simulationStep" not in inspect.getsource(cosim) and "plant_loop(plant," in inspect.getsource(cosim)
