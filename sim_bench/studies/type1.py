@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from eeec.amygdala.config import load_config
-from eeec.fuzzy import SYSTEM_NAMES, load_model, make_engine, model_path
+from eeec.fuzzy import BACKENDS, SYSTEM_NAMES, load_model, make_engine, model_path
 
 from . import paper, plots
 from .common import Context, Outcome
@@ -26,7 +26,6 @@ NAME = "type1"
 TITLE = "Type 1: the fuzzy systems (Table 2, control surfaces, Tables 8-10)"
 VARIANTS = (("eeec-table2", "default: Table-2-consistent rules"),
             ("paper-table1", "Table 1 exactly as printed"))
-BACKENDS = ("fast", "skfuzzy")
 SURFACE_STEP = 0.01          # PNG resolution
 CSV_EVERY = 2                # CSV grid keeps every 2nd point (step 0.02) to stay small
 TERM_GRID = 0.001            # resolution for recovering level ranges

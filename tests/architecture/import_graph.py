@@ -57,8 +57,9 @@ def _comment(lines: list[str], lineno: int) -> str:
     return ""
 
 
-def edges() -> list[Edge]:
-    known = modules()
+def edges(known: dict[str, pathlib.Path] | None = None) -> list[Edge]:
+    """The edges among `known` (dotted name -> source file; default: every project module)."""
+    known = modules() if known is None else known
     out: list[Edge] = []
     for mod, path in known.items():
         src = path.read_text()

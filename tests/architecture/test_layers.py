@@ -20,28 +20,22 @@ MODULES = graph.modules()
 PLANT = ("sim_bench.world", "sim_bench.vehicle", "sim_bench.sonar", "sim_bench.road_users", "sim_bench.scenario",
          "sim_bench.ncap", "sim_bench.traffic.networks", "sim_bench.traffic.profiles", "sim_bench.traffic.fleet",
          "sim_bench.traffic.scenarios", "sim_bench.traffic.datafiles", "sim_bench.traffic.sensing",
-         "sim_bench.traffic.expression")
+         "sim_bench.traffic.expression", "sim_bench.traffic.sumo_backend", "sim_bench.traffic.sumo_plant")
 # The rigs: what runs a controller in the plant (boards, links, the bench, HIL, SUMO co-simulation).
 RIGS = ("sim_bench.bench", "sim_bench.bench_options", "sim_bench.physics_loop", "sim_bench.emulated_rig",
         "sim_bench.daemon_process", "sim_bench.lockstep_daemon", "sim_bench.safety_watch", "sim_bench.fault_plan",
         "sim_bench.hil", "sim_bench.avr", "sim_bench.boards", "sim_bench.vlink", "sim_bench.fwlogic",
         "sim_bench.harness", "sim_bench.rig", "sim_bench.fault_kinds", "sim_bench.fault_models", "sim_bench.misconfig",
         "sim_bench.driven_blind", "sim_bench.summary", "sim_bench.oracles", "sim_bench.metrics",
-        "sim_bench.traffic.cosim", "sim_bench.traffic.sumo_backend")
+        "sim_bench.traffic.cosim")
 # The studies: campaigns over the rigs and the pages they write.
 STUDIES = ("sim_bench.studies", "sim_bench.campaign", "sim_bench.traffic.suite", "sim_bench.traffic.report",
            "sim_bench.traffic.run_files",
            "sim_bench.traffic.type2")
 
-# In-function imports of project modules: the most there may be, each for an optional dependency.
+# In-function imports of project modules: the most there may be (issue 24's goal), each with a
+# comment saying why (an optional dependency).
 MAX_IN_FUNCTION = 20
-
-# Left as they are, each for its reason (an entry here is a debt: remove it with the fix).
-# eeec.fuzzy.engine.make_engine imports its two back-ends, which import engine.Engine: the
-# factory belongs in a module of its own (the reference back-end's import stays lazy: skfuzzy).
-KNOWN_CYCLES = [{"eeec.fuzzy.engine", "eeec.fuzzy.fast", "eeec.fuzzy.reference"}]
-KNOWN_SILENT = {("eeec.fuzzy.engine", "eeec.fuzzy.fast"), ("eeec.fuzzy.engine", "eeec.fuzzy.reference"),
-                ("eeec.amygdala.batch", "eeec.fuzzy")}
 
 
 def _in(mod: str, prefixes: tuple[str, ...]) -> bool:
@@ -58,11 +52,16 @@ def _show(edges) -> str:
                      + (" (in a function)" if e.in_function else "") for e in edges)
 
 
-def test_the_graph_is_read():
+def test_the_graph_is_read(tmp_path):
     # a reader that found nothing would pass every contract
     assert len(MODULES) > 100
     assert any(e.importer == "sim_bench.bench" and e.imported == "sim_bench.world" for e in EDGES)
-    assert any(e.in_function for e in EDGES)
+    # ... and one that missed the imports inside functions (the project has none left to show it)
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("import eeec.b\n\n\ndef f():\n    from . import b  # optional: why\n    return b\n")
+    b.write_text("")
+    assert graph.edges({"eeec.a": a, "eeec.b": b}) == [
+        graph.Edge("eeec.a", "eeec.b", a, 1, False, ""), graph.Edge("eeec.a", "eeec.b", a, 5, True, "optional: why")]
 
 
 def _empty_package(mod: str) -> bool:
@@ -100,7 +99,7 @@ def test_no_library_module_imports_a_cli_module():
 
 def test_no_module_cycles():
     g = nx.DiGraph((e.importer, e.imported) for e in EDGES)
-    cycles = [sorted(c) for c in nx.strongly_connected_components(g) if len(c) > 1 and c not in KNOWN_CYCLES]
+    cycles = [sorted(c) for c in nx.strongly_connected_components(g) if len(c) > 1]
     assert not cycles, f"modules importing each other (directly or round a loop): {cycles}"
 
 
@@ -113,9 +112,8 @@ def test_no_package_cycles():
         parent = mod.rpartition(".")[0]
         return mod if parent in graph.ROOTS else parent   # a top-level module is its own node
 
-    known = set().union(*KNOWN_CYCLES)
     g = nx.DiGraph((package(e.importer), package(e.imported)) for e in EDGES
-                   if package(e.importer) != package(e.imported) and not {e.importer, e.imported} <= known)
+                   if package(e.importer) != package(e.imported))
     cycles = [sorted(c) for c in nx.strongly_connected_components(g) if len(c) > 1]
     assert not cycles, f"packages importing each other: {cycles}"
 
@@ -131,7 +129,7 @@ def in_function_imports() -> list[graph.Edge]:
 
 def test_in_function_imports_are_few_and_each_says_why():
     found = in_function_imports()
-    silent = [e for e in found if not e.comment and (e.importer, e.imported) not in KNOWN_SILENT]
+    silent = [e for e in found if not e.comment]
     assert not silent, "in-function project imports without a comment saying why:\n" + _show(silent)
     assert len(found) <= MAX_IN_FUNCTION, (f"{len(found)} in-function project imports (at most {MAX_IN_FUNCTION}, "
                                            "for optional dependencies):\n" + _show(found))

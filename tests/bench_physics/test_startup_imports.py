@@ -18,12 +18,12 @@ def _loaded_after(code: str) -> set[str]:
 def test_the_fast_fuzzy_backend_does_not_load_skfuzzy():
     loaded = _loaded_after("from eeec.controller_registry import make_controller\n"
                            "c = make_controller('eeec', None, None)\n"
-                           "from eeec.fuzzy.engine import make_engine\n")
+                           "from eeec.fuzzy import make_engine\n")
     assert loaded == set()
 
 
 def test_the_reference_backend_still_loads_it_and_agrees():
-    loaded = _loaded_after("from eeec.fuzzy.engine import make_engine\n"
+    loaded = _loaded_after("from eeec.fuzzy import make_engine\n"
                            "from eeec.fuzzy.model import load_model\n"
                            "m = load_model()\n"
                            "s = next(iter(m.systems))\n"

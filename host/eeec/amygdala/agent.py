@@ -12,6 +12,7 @@ import dataclasses
 from typing import Any
 
 from ..controller import Decision, Percept
+from ..fuzzy import load_model, make_engine
 from .appraisal import appraise
 from .config import Config, load_config
 from .fear import FearComputer
@@ -46,8 +47,6 @@ class EEECAgent:
     def __init__(self, config: Config | None = None, model=None, backend: str = "fast") -> None:
         """`model`: an `eeec.fuzzy` Model (None = the shipped default);
         `backend`: "fast" (the control loop) or "skfuzzy" (the slow reference)."""
-        from ..fuzzy import load_model, make_engine  # the fuzzy package is only needed here
-
         self.config = config if config is not None else load_config()
         self.model = model if model is not None else load_model()
         self.backend = backend

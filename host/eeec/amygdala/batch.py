@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..fuzzy import load_model, make_engine
+
 from .config import Config, ConfigError, load_config
 from .fear import SYSTEMS, stretch_range
 from .levels import FearLevel
@@ -51,8 +53,6 @@ class BatchEEEC:
     name = "eeec"
 
     def __init__(self, n: int, config: Config | None = None, model=None) -> None:
-        from ..fuzzy import load_model, make_engine
-
         if n < 0:
             raise ValueError(f"BatchEEEC: n = {n}: must be >= 0")
         self.config = config if config is not None else load_config()

@@ -4,7 +4,8 @@
     engine = make_engine(load_model())          # shipped Table-2-consistent model, fast backend
     engine.evaluate("likelihood", 0.2, 0.8)     # -> float; arrays broadcast -> ndarray
 """
-from .engine import BACKENDS, Engine, FearInputs, FisOutputs, make_engine
+from .backends import BACKENDS, make_engine
+from .engine import Engine, FearInputs, FisOutputs
 from .model import (DEFAULT_MODEL, FORMAT_VERSION, SYSTEM_NAMES, Model, ModelError, Rule, System,
                     Term, Variable, load_model, model_path, parse_model, shipped_models)
 

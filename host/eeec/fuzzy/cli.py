@@ -12,7 +12,7 @@ import json
 import sys
 from typing import Sequence
 
-from .engine import BACKENDS, make_engine
+from .backends import BACKENDS, make_engine
 from .model import Model, ModelError, System, Variable, load_model
 
 EXIT_USAGE = 2

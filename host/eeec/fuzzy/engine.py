@@ -1,6 +1,6 @@
 """One contract for both inference backends.
 
-`make_engine(model, backend)` returns an `Engine`; `engine.evaluate(system, x1, x2)`
+`make_engine(model, backend)` (`backends.py`) returns an `Engine`; `engine.evaluate(system, x1, x2)`
 gives a float for scalar inputs and an ndarray (broadcast shape) for arrays.
 Inputs outside a variable's universe are clipped to it (a normalised gap of
 1.3 is simply "very high distance"); NaN is refused, since it means the
@@ -13,10 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .model import Model, ModelError, System
-
-BACKENDS = ("fast", "skfuzzy")
-
+from .model import Model, System
 
 class FearInputs(NamedTuple):
     """The six crisp FIS inputs of one fear step (all normalised to their universes)."""
@@ -93,13 +90,3 @@ def _refuse_nan(system: System, first: bool) -> None:
     bad = system.inputs[0 if first else 1].name
     raise ValueError(f"system {system.name!r}: input {bad!r} is NaN")
 
-
-def make_engine(model: Model, backend: str = "fast") -> Engine:
-    """An inference engine for `model`: "fast" (default) or "skfuzzy" (the reference)."""
-    if backend == "fast":
-        from .fast import FastEngine
-        return FastEngine(model)
-    if backend == "skfuzzy":
-        from .reference import SkfuzzyEngine
-        return SkfuzzyEngine(model)
-    raise ModelError(f"unknown backend {backend!r} (choose from: {', '.join(BACKENDS)})")
