@@ -2,13 +2,14 @@
 that describe the platform agree with the bench's vehicle model."""
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 
 import pytest
 
 from eeec.baselines.actuator import coast_decel, load_actuator, to_command
-from eeec.baselines.params import ParamsError
+from eeec.baselines.params import ParamsError, load_params, param
 from eeec.controller_registry import ControllerError, controllers, make_controller
 from sim_bench.vehicle import SURFACES, G, VehicleParams
 
@@ -83,3 +84,34 @@ def test_eeec_declares_exactly_the_run_logs_eeec_columns():
     from eeec.runlog import EEEC_COLUMNS
 
     assert list(EEECAgent.log_columns) == EEEC_COLUMNS
+
+
+@dataclasses.dataclass(frozen=True)
+class _Kinds:
+    gain: float = param(0.0, 5.0)
+    steps: int = param(1, 10, kind=int)
+    vsafe: bool = param(kind=bool)
+    mode: str = param(kind=str)
+
+
+def test_params_are_checked_by_tomlfile_kind_by_kind(tmp_path):
+    """Every kind comes back as tomlfile.value gives it: an integer for a float key is a float, an
+    int key stays an int; a bad value is refused with the file, the key, the value and the reason."""
+    f = tmp_path / "kinds.toml"
+    f.write_text('gain = 2\nsteps = 3\nvsafe = true\nmode = "x"\n')
+    p = load_params(_Kinds, str(f))
+    assert (p.gain, p.steps, p.vsafe, p.mode) == (2.0, 3, True, "x")
+    assert type(p.gain) is float and type(p.steps) is int
+    assert load_params(_Kinds, str(f), {"gain": 1.5}).gain == 1.5
+    for override, reason in [({"gain": 6}, "gain = 6: must be <= 5.0"), ({"gain": "1"}, "gain = '1': must be a finite number"),
+                             ({"gain": True}, "gain = True: must be a finite number"),
+                             ({"steps": 2.0}, "steps = 2.0: must be an integer"),
+                             ({"steps": 0}, "steps = 0: must be >= 1"),
+                             ({"vsafe": 1}, "vsafe = 1: must be true or false"),
+                             ({"mode": 3}, "mode = 3: must be a string")]:
+        with pytest.raises(ParamsError) as exc:
+            load_params(_Kinds, str(f), override)
+        assert str(exc.value) == f"{f} parameters: {reason}"
+    f.write_text('gain = 2\nsteps = 3.0\nvsafe = true\nmode = "x"\n')      # in a file: the file named
+    with pytest.raises(ParamsError, match=r"kinds.toml: steps = 3.0: must be an integer$"):
+        load_params(_Kinds, str(f))

@@ -46,18 +46,9 @@ def source_of(name: str) -> dict[str, Any]:
 
 
 def _check(cls: type, key: str, value: Any, where: str) -> Any:
-    f = {f.name: f for f in dataclasses.fields(cls)}[key]
-    meta = f.metadata
-    kind = meta.get("kind", float)
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise ParamsError(f"{where}: {key} = {value!r}: must be true or false")
-        return value
-    if kind is str:
-        if not isinstance(value, str):
-            raise ParamsError(f"{where}: {key} = {value!r}: must be a string")
-        return value
-    return tomlfile.bounds_of(f).check(value, f"{where}: {key}", ParamsError)
+    """`value` for the field `key` of `cls`: tomlfile's checks of its kind and range."""
+    f = next(f for f in dataclasses.fields(cls) if f.name == key)
+    return tomlfile.value(value, f.metadata.get("kind", float), f"{where}: {key}", ParamsError, tomlfile.bounds_of(f))
 
 
 def _apply(cls: type, values: dict[str, Any], raw: Mapping[str, Any], where: str) -> None:
