@@ -11,7 +11,7 @@ from typing import Callable
 
 from eeec.amygdala import ConfigError, EEECAgent
 from eeec.amygdala.config import load_config as load_agent_config
-from eeec.baselines.catalogue import BASELINES
+from eeec.baselines.catalogue import BASELINES, Baseline
 from eeec.baselines.params import ParamsError, load_params
 from eeec.controller import Controller
 from eeec.fuzzy import ModelError, load_model, model_path
@@ -53,19 +53,16 @@ def _eeec(name: str, model_default: str | None = None, config_default: str | Non
     return make
 
 
-def _baseline(name: str, module: str, cls: str, params_cls: str, data: str):
+def _baseline(name: str, b: Baseline):
     def make(params: str | None, model: str | None, agent_config: str | None) -> Controller:
-        import importlib
-
         for flag, value in (("--model", model), ("--agent-config", agent_config)):
             if value is not None:
                 raise ControllerError(f"controller {name!r}: {flag} applies to the EEEC controllers only")
-        mod = importlib.import_module(f"eeec.baselines.{module}")
         try:
-            p = load_params(getattr(mod, params_cls), data, params)
+            p = load_params(b.params_class(), b.data, params)
         except ParamsError as exc:
             raise ControllerError(f"controller {name!r}: {exc}") from None
-        return getattr(mod, cls)(p)
+        return b.controller_class()(p)
     return make
 
 
@@ -82,7 +79,7 @@ CONTROLLERS: dict[str, ControllerSpec] = {s.name: s for s in (
                    "sonars at the front corners)", _eeec("eeec-side", config_default="side-intrusion.toml"), eeec=True),
 )}
 # the baselines, in their table's order (eeec/baselines/catalogue.py)
-CONTROLLERS.update({name: ControllerSpec(name, b.description, _baseline(name, b.module, b.cls, b.params_cls, b.data))
+CONTROLLERS.update({name: ControllerSpec(name, b.description, _baseline(name, b))
                     for name, b in BASELINES.items()})
 
 

@@ -83,12 +83,9 @@ class Fleet:
             self._ctrl[s] = None
 
     def _make_baseline(self):
-        import importlib
-
         b = BASELINES[self.name]
-        mod = importlib.import_module(f"eeec.baselines.{b.module}")
-        params = load_params(getattr(mod, b.params_cls), b.data, self.profile.controller_overrides(self.name, self.desired))
-        return getattr(mod, b.cls)(params)
+        params = load_params(b.params_class(), b.data, self.profile.controller_overrides(self.name, self.desired))
+        return b.controller_class()(params)
 
     # ------------------------------------------------------------------ one step
     def step(self, t: float, front: np.ndarray, closing: np.ndarray, conf: np.ndarray, ego: np.ndarray,

@@ -78,7 +78,7 @@ class Profile:
     def controller_overrides(self, name: str, desired_speed_mps: float | None = None) -> dict[str, Any]:
         out = dict(self.controllers.get(name, {}))
         if desired_speed_mps is not None:
-            key = "set_speed_mps" if name in ("aeb", "fuzzy-ttc") else "desired_speed_mps"
+            key = BASELINES[name].speed_key() if name in BASELINES else "desired_speed_mps"
             out[key] = desired_speed_mps
         return out
 
@@ -152,8 +152,7 @@ def _check_controllers(controllers: Any, where: str) -> None:
         if name not in BASELINES:
             raise ProfileError(f"{where}: controllers.{name}: unknown baseline (known: {', '.join(BASELINES)})")
         b = BASELINES[name]
-        import importlib
         try:
-            load_params(getattr(importlib.import_module(f"eeec.baselines.{b.module}"), b.params_cls), b.data, dict(over))
+            load_params(b.params_class(), b.data, dict(over))
         except ParamsError as exc:
             raise ProfileError(f"{where}: controllers.{name}: {exc}") from None

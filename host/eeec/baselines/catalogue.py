@@ -3,6 +3,8 @@ compare), the SUMO fleet and the traffic profiles all build them from this table
 is its module in eeec/baselines/, its data file in eeec/baselines/data/ and a row here."""
 from __future__ import annotations
 
+import dataclasses
+import importlib
 from typing import NamedTuple
 
 
@@ -12,6 +14,18 @@ class Baseline(NamedTuple):
     params_cls: str      # its parameter dataclass
     data: str            # eeec/baselines/data/<data>.toml: the shipped parameters, each with its source
     description: str
+
+    def controller_class(self) -> type:
+        return getattr(importlib.import_module(f"eeec.baselines.{self.module}"), self.cls)
+
+    def params_class(self) -> type:
+        return getattr(importlib.import_module(f"eeec.baselines.{self.module}"), self.params_cls)
+
+    def speed_key(self) -> str:
+        """Its parameter for the cruise speed a platform or scenario sets: a cruise controller's set
+        speed, else a car-following model's desired speed."""
+        names = {f.name for f in dataclasses.fields(self.params_class())}
+        return "set_speed_mps" if "set_speed_mps" in names else "desired_speed_mps"
 
 
 BASELINES = {b_name: b for b_name, b in (
