@@ -67,6 +67,8 @@ _WALL = [
     (re.compile(r'"fingerprint": "sha256:[0-9a-f]+"'), '"fingerprint": "<fingerprint>"'),
     (re.compile(r'"commit": "[^"]*"'), '"commit": "<commit>"'),
     (re.compile(r'"(created|at)": "[0-9T:.+-]+Z?"'), r'"\1": "<time>"'),
+    # TraCI's own lines while a loaded machine's SUMO process is still starting
+    (re.compile(r"^ Retrying in \d+ seconds\n|^Could not connect to TraCI server at .*\n", re.M), ""),
 ]
 
 
