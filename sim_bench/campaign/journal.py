@@ -175,7 +175,8 @@ class Journal:
                 f"{path}: its rows come from other code (fingerprint {str(was_fp)[:19]}, commit "
                 f"{last[-1].get('commit') if last else head.get('commit')}; this code is {fingerprint[:19]}, "
                 f"commit {commit}). Resuming would mix rows of two versions: use another output folder, or "
-                f"--resume-other-code to go on anyway (the journal records the change)")
+                f"--resume-other-code to go on anyway (the journal records the change; a page refuses rows of two "
+                f"versions)")
         done = read_outcomes(path)
         with open(path, "rb+") as raw:       # drop a last line cut short by a kill
             data = raw.read()

@@ -36,4 +36,6 @@ def add_executor_arguments(p: argparse.ArgumentParser, jobs_default: int | None 
                         "must run this commit). Needs the [dask] extra")
     p.add_argument("--resume-other-code", dest="code_change", action="store_const", const="resume",
                    default="refuse",
-                   help="resume a journal written by other code (a changed source file) instead of refusing it")
+                   help="resume a journal written by other code (a changed source file) instead of refusing it; "
+                        "its rows are kept, so no page is made of them with the new rows (a page's rows come "
+                        "from one code)")

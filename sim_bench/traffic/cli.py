@@ -61,7 +61,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="--report: seeds per row (default: each scenario's)")
     p.add_argument("--jobs", type=whole_number("--jobs", 1), default=1, metavar="N", help="--report: worker processes")
     p.add_argument("--resume-other-code", dest="code_change", action="store_const", const="resume",
-                   default="refuse", help="--report: resume a journal written by other code instead of refusing it")
+                   default="refuse", help="--report: resume a journal written by other code instead of refusing it "
+                                          "(its rows are kept: the page refuses rows of two versions of the code)")
     p.add_argument("--only", metavar="A,B", help="--report: only these scenarios")
     p.add_argument("--readme", metavar="README.md",
                    help="--report: also replace the README's traffic row with one made from the same rows")
