@@ -22,7 +22,7 @@ from eeec.controller_registry import controllers
 from sim_bench import ncap
 from sim_bench.campaign.markdown import table as md_table
 from sim_bench import metrics
-from sim_bench.campaign.stats import mean, quantile, wilson
+from sim_bench.campaign.stats import mean, quantile
 from sim_bench.domains import DOMAINS
 from sim_bench.sonar import FIRMWARE_PING_INTERVAL_S, SonarParams
 from sim_bench.studies import paper
@@ -153,26 +153,6 @@ from sim_bench.studies.collision_attribution import (  # noqa: E402
     CLASSES, ORACLE_PHYSICAL, ORACLE_SENSOR, bound_beats_physical, classify)
 
 PAPER_6C = "6c_pedestrian"      # the suite entry that is the paper's section 6 C test
-
-
-def collision_classes(res: CompareResult) -> dict[tuple[str, str], dict[str, Any]]:
-    """(controller, sonar) -> runs, and per class the count and its 95 % Wilson interval. On the same
-    scenario, sonar and seed: the physical oracle collided too -> unavoidable; else the sensor
-    oracle collided -> sensor-limited; else decision-limited. Empty without both oracles."""
-    if ORACLE_PHYSICAL not in res.suite.controllers or ORACLE_SENSOR not in res.suite.controllers:
-        return {}
-    out: dict[tuple[str, str], dict[str, Any]] = {}
-    for (sc, cond, seed, c), cls in classify(res.rows).items():
-        cell = out.setdefault((c, cond), {"runs": 0, **{k: 0 for k in CLASSES}, "unclassified": 0})
-        cell["runs"] += 1
-        if cls is None:
-            cell["unclassified"] += 1
-        elif cls != "none":
-            cell[cls] += 1
-    for cell in out.values():
-        for k in CLASSES:
-            cell[f"{k}_ci"] = wilson(cell[k], cell["runs"])
-    return out
 
 
 def classes_per_scenario(res: CompareResult) -> list[str]:
