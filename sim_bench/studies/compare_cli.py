@@ -5,9 +5,11 @@ same seeds, in virtual time on --jobs worker processes (default: all cores), or 
 distributed (--dask local:N, or --dask tcp://HOST:8786 for a lab's scheduler and workers:
 the same rows). Each run's row goes to the campaign journal --out/runs.jsonl (default
 runs/compare-<suite>/), flushed as it is written: Ctrl-C keeps the rows and the same command
-resumes; the rows as CSV (runs.csv, in suite order) are written from it. Then the report: a
-table per scenario with collision rates and 95 % Wilson intervals, a safety-versus-throughput
-Pareto plot, an example time series per scenario, where EEEC loses and why (--report, default
+resumes; the rows as CSV (runs.csv, in suite order) are written from it. Then the report, one
+section per design domain (rear-end, cut-in/cut-out, crossing pedestrians): collisions with their
+classes, severity and comfort, a safety-versus-throughput Pareto plot, where EEEC loses against
+the baselines that ran there, a table per scenario with collision rates and 95 % Wilson
+intervals and an example time series (--report, default
 <out>/comparison.md; the shipped page is docs/comparison.md). --sumo-check adds the
 cross-check of the IDM and ACC baselines against SUMO's own models (needs the [sumo] extra).
 

@@ -303,7 +303,10 @@ def _ok_rows(res: CompareResult, ids: set[str], cond: str, c: str) -> list[dict[
 def _q3(xs: list[float]) -> str:
     if not xs:
         return "-"
-    return " / ".join(_f(quantile(xs, q, method="nearest")) for q in (0.5, 0.9, 1.0))
+    text = " / ".join(_f(quantile(xs, q, method="nearest")) for q in (0.5, 0.9, 1.0))
+    standing = sum(1 for x in xs if x < metrics.MOVING_MPS)
+    # a contact below walking pace is most often the ego standing and the object walking into it
+    return text + (f" ({standing} below {metrics.MOVING_MPS:g} m/s)" if standing else "")
 
 
 def severity_cells(res: CompareResult, ids: set[str], cond: str, c: str,

@@ -109,3 +109,10 @@ def test_collisions_are_classed_against_the_sensor_bound_not_the_old_oracle():
     assert cls[("cpna_25", "nominal", 3, "oracle-physical")] == "unavoidable"
     # where the bound avoided what the physical oracle hit, the page says so
     assert ca.bound_beats_physical(rows) == [("cpna_25", "nominal", 3)]
+
+
+def test_contacts_at_a_standstill_are_shown_apart_beside_the_impact_quantiles(tmp_path):
+    rows = [row("cpna_25", "eeec", 1, collision=1, impact=0.02, obj="pedestrian"),
+            row("cpna_25", "eeec", 2, collision=1, impact=1.5, obj="pedestrian")]
+    page = write_report(result(tmp_path, ("eeec",), rows), tmp_path / "page.md").read_text()
+    assert "| 0.02 / 1.50 / 1.50 (1 below 0.1 m/s) |" in section(page, "Crossing pedestrians")
