@@ -87,8 +87,7 @@ def pareto_figure(res: CompareResult, tab, items, path: pathlib.Path, title: str
                            color=colours(ci % 10), label=f"{c} ({cond})", alpha=0.85)
     ax.set_xlabel("throughput: mean speed / best controller's, averaged over the domain's scenarios")
     ax.set_ylabel("collision rate over the domain's runs, %")
-    ax.set_title(f"{title}: safety against throughput (better: right and low; one colour per controller, "
-                 "one marker per sonar condition)", fontsize=8)
+    ax.set_title(f"{title}: safety against throughput (better: right and low)", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
