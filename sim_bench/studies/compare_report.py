@@ -23,7 +23,7 @@ from sim_bench import ncap
 from sim_bench.campaign import provenance
 from sim_bench.campaign.markdown import table as md_table
 from sim_bench import metrics
-from sim_bench.campaign.stats import mean, quantile, wilson
+from sim_bench.campaign.stats import mean, quantile
 from sim_bench.domains import DOMAINS
 from sim_bench.sonar import FIRMWARE_PING_INTERVAL_S, SonarParams
 from sim_bench.studies import definitions, paper
@@ -88,8 +88,7 @@ def pareto_figure(res: CompareResult, tab, items, path: pathlib.Path, title: str
                            color=colours(ci % 10), label=f"{c} ({cond})", alpha=0.85)
     ax.set_xlabel("throughput: mean speed / best controller's, averaged over the domain's scenarios")
     ax.set_ylabel("collision rate over the domain's runs, %")
-    ax.set_title(f"{title}: safety against throughput (better: right and low; one colour per controller, "
-                 "one marker per sonar condition)", fontsize=8)
+    ax.set_title(f"{title}: safety against throughput (better: right and low)", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
@@ -154,26 +153,6 @@ from sim_bench.studies.collision_attribution import (  # noqa: E402
     CLASSES, ORACLE_PHYSICAL, ORACLE_SENSOR, bound_beats_physical, classify)
 
 PAPER_6C = "6c_pedestrian"      # the suite entry that is the paper's section 6 C test
-
-
-def collision_classes(res: CompareResult) -> dict[tuple[str, str], dict[str, Any]]:
-    """(controller, sonar) -> runs, and per class the count and its 95 % Wilson interval. On the same
-    scenario, sonar and seed: the physical oracle collided too -> unavoidable; else the sensor
-    oracle collided -> sensor-limited; else decision-limited. Empty without both oracles."""
-    if ORACLE_PHYSICAL not in res.suite.controllers or ORACLE_SENSOR not in res.suite.controllers:
-        return {}
-    out: dict[tuple[str, str], dict[str, Any]] = {}
-    for (sc, cond, seed, c), cls in classify(res.rows).items():
-        cell = out.setdefault((c, cond), {"runs": 0, **{k: 0 for k in CLASSES}, "unclassified": 0})
-        cell["runs"] += 1
-        if cls is None:
-            cell["unclassified"] += 1
-        elif cls != "none":
-            cell[cls] += 1
-    for cell in out.values():
-        for k in CLASSES:
-            cell[f"{k}_ci"] = wilson(cell[k], cell["runs"])
-    return out
 
 
 def classes_per_scenario(res: CompareResult) -> list[str]:
@@ -325,7 +304,10 @@ def _ok_rows(res: CompareResult, ids: set[str], cond: str, c: str) -> list[dict[
 def _q3(xs: list[float]) -> str:
     if not xs:
         return "-"
-    return " / ".join(_f(quantile(xs, q, method="nearest")) for q in (0.5, 0.9, 1.0))
+    text = " / ".join(_f(quantile(xs, q, method="nearest")) for q in (0.5, 0.9, 1.0))
+    standing = sum(1 for x in xs if x < metrics.MOVING_MPS)
+    # a contact below walking pace is most often the ego standing and the object walking into it
+    return text + (f" ({standing} below {metrics.MOVING_MPS:g} m/s)" if standing else "")
 
 
 def severity_cells(res: CompareResult, ids: set[str], cond: str, c: str,
