@@ -7,6 +7,7 @@ import re
 
 import pytest
 
+from sim_bench.campaign.provenance import Provenance
 from sim_bench.metrics import METRIC_FIELDS
 from sim_bench.scenario import ScenarioError, load_scenario
 from sim_bench.studies.compare import CompareError, CompareResult, Suite, SuiteScenario, domain_of, load_suite
@@ -26,7 +27,7 @@ def row(scenario, controller, seed, collision=0, speed=1.0, impact=None, obj=Non
 
 def result(tmp_path, controllers, rows):
     suite = Suite("hand", "hand-built", tuple(controllers), (1, 2), {"nominal": {}}, (REAR, CROSS))
-    return CompareResult(suite, tmp_path / "runs.csv", rows)
+    return CompareResult(suite, tmp_path / "runs.csv", rows, provenance=Provenance("0123456789ab", "sha256:" + "ab" * 32))
 
 
 def section(page: str, title_start: str) -> str:
