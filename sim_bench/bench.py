@@ -32,7 +32,6 @@ from sim_bench.daemon_process import DaemonProcess, daemon_command
 from sim_bench.emulated_rig import EmulatedRig
 from sim_bench.fault_models import ArmedWatch
 from sim_bench.fault_plan import Events, FaultPlan
-from sim_bench.hil import HilRig, LockstepHilRig
 from sim_bench.lockstep_daemon import LockstepDaemon, VirtualClock
 from sim_bench.physics_loop import BenchLoop, Physics
 from sim_bench.rig import BenchError, Rig
@@ -59,6 +58,9 @@ def _default_out(opts: BenchOptions, sc: Scenario, seed: int) -> pathlib.Path:
 def make_rig(opts: BenchOptions, world: World, out: pathlib.Path, seed: int, cables: Any = None,
              clock: Callable[[], float] = time.monotonic) -> Rig:
     if opts.hil:
+        # imported here: simavr's side (sim_bench.hil, sim_bench.avr) is start-up time an emulated run never uses
+        from sim_bench.hil import HilRig, LockstepHilRig
+
         if cables is not None:
             return LockstepHilRig(world, cables, elves=opts.elves, harness=opts.harness)
         return HilRig(world, elves=opts.elves, harness=opts.harness, seed=seed)

@@ -726,6 +726,9 @@ class ThalamusBoard(EmulatedBoard):
             self.faulty_mask &= ~bit
 
 
+# read at every motor board step: names, not dict look-ups
+_ENV_NONE, _MODE_DRIVE = C["ENV_NONE"], C["MODE_DRIVE"]
+
 _ACT_TRIGGER_HIGH, _ACT_TRIGGER_LOW, _ACT_READING, _ACT_IDLE = (
     C["SONAR_ACT_TRIGGER_HIGH"], C["SONAR_ACT_TRIGGER_LOW"], C["SONAR_ACT_READING"], C["SONAR_ACT_IDLE"])
 
@@ -855,7 +858,7 @@ class MotorBoard(EmulatedBoard):
         self.output = out
         if out.envelope_rule != self._rule:
             self._rule = out.envelope_rule
-            if out.envelope_rule != C["ENV_NONE"]:
+            if out.envelope_rule != _ENV_NONE:
                 name = fwlogic.ENV_NAMES.get(out.envelope_rule, str(out.envelope_rule))
                 self.envelope_clips[name] = self.envelope_clips.get(name, 0) + 1
             self.event(now, P.EventCode.ENVELOPE_CLIP, int(out.envelope_rule))
@@ -906,10 +909,10 @@ class MotorBoard(EmulatedBoard):
         out = self.output
         if out is None or out.applied_permille != out.target_permille:
             return None                        # the comfort ramp is moving: every step
-        if self.envelope and out.envelope_rule != C["ENV_NONE"]:
+        if self.envelope and out.envelope_rule != _ENV_NONE:
             return None                        # a clip is reported: its end is an event, every step
         if self.envelope and out.armed and not (out.brake and out.brake_level == 255 and out.applied_permille == 0
-                                                and out.mode != C["MODE_DRIVE"]):
+                                                and out.mode != _MODE_DRIVE):
             # the envelope decides at every step while the wheels may be driven or coast: its
             # deadlines (front stale, creep, stall, release) and its speed bound move with the
             # time. Braked in full by the host's own brake, nothing it decides changes the pins.

@@ -43,7 +43,6 @@ from eeec.argtypes import number
 from eeec.controller_registry import ControllerError, controller_arg, controller_help, make_controller
 from eeec.mcap_log import McapUnavailable, check_available
 from eeec.paths import runs_dir
-from eeec.ui.server import UIError, bind, check_remote, is_loopback, new_token, parse_address
 from sim_bench import commands
 from sim_bench.bench import run_bench, run_seed
 from sim_bench.bench_options import BenchOptions, Fault
@@ -202,6 +201,9 @@ def _list_scenarios(list_scenarios, load_scenario, ScenarioError) -> None:
 def _ui_args(args: argparse.Namespace) -> tuple[list[str], str | None]:
     """`eeec run` arguments for the live view, the address checked here (a port in use, a remote
     address without --ui-allow-remote) so the bench refuses before it starts anything."""
+    # imported here: the live view's server (asyncio) is start-up time a run without --ui never uses
+    from eeec.ui.server import UIError, bind, check_remote, is_loopback, new_token, parse_address
+
     try:
         host, port = parse_address(args.ui)
         check_remote(host, args.ui_allow_remote)

@@ -16,8 +16,9 @@ import functools
 import os
 import pathlib
 import re
+import struct
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from eeec import paths
@@ -70,6 +71,15 @@ class _MotorOutput(ctypes.Structure):
                 ("command_age_ms", ctypes.c_uint32), ("envelope_rule", ctypes.c_uint8),
                 ("envelope_gap_mm", ctypes.c_uint16), ("front_age_ms", ctypes.c_uint16),
                 ("last_command_seq", ctypes.c_uint16), ("envelope_speed_mm_s", ctypes.c_uint32)]
+
+
+# MotorLogic.step reads the struct in one unpack (its fields one by one cost more than the C call):
+# the format follows _fields_, the pin levels and `armed` as bools, as MotorOutput has them
+_STRUCT_CODES = {ctypes.c_int16: "h", ctypes.c_uint16: "H", ctypes.c_uint8: "B", ctypes.c_uint32: "I"}
+_BOOL_FIELDS = ("reverse", "brake", "armed")
+_MOTOR_OUTPUT = struct.Struct("@" + "".join("?" if name in _BOOL_FIELDS else _STRUCT_CODES[kind]
+                                            for name, kind in _MotorOutput._fields_))
+assert _MOTOR_OUTPUT.size == ctypes.sizeof(_MotorOutput), "MotorLogic.step: the unpack format does not fit the struct"
 
 
 class _FearOutput(ctypes.Structure):
@@ -253,6 +263,10 @@ class MotorOutput:   # one per board step: slots, not frozen
     envelope_speed_mm_s: int = 0    # the worst plausible speed the envelope works with
 
 
+assert tuple(f.name for f in fields(MotorOutput)) == tuple(name for name, _ in _MotorOutput._fields_), \
+    "MotorOutput: its fields must be the C struct's, in order (MotorLogic.step unpacks into it)"
+
+
 class _Handle:
     """One eeec_<board> object of the library: created, configured by key name or number, freed."""
 
@@ -341,12 +355,9 @@ class MotorLogic(_Handle):
         self._lib.eeec_motor_set_envelope(self._h, 1 if on else 0)
 
     def step(self, now_ms: int) -> MotorOutput:
-        o = self._out
         self._lib.eeec_motor_step(self._h, int(now_ms) & 0xFFFFFFFF, self._out_ref)
-        return MotorOutput(o.applied_permille, o.pwm_permille, bool(o.reverse), bool(o.brake), o.brake_level,
-                           bool(o.armed), o.failsafe_reason, o.last_reason, o.mode, o.target_permille, o.trips,
-                           o.command_age_ms, o.envelope_rule, o.envelope_gap_mm, o.front_age_ms,
-                           o.last_command_seq, o.envelope_speed_mm_s)
+        # MotorOutput's fields are _fields_ in order
+        return MotorOutput(*_MOTOR_OUTPUT.unpack_from(self._out))
 
 
     def fear_state(self, now_ms: int, level: int, intensity_permille: int) -> bool:
