@@ -81,6 +81,39 @@ def test_motor_logic_boots_braked_ramps_and_times_out():
     m.close()
 
 
+def test_motor_step_reads_every_field_of_the_c_struct_as_it_is():
+    # MotorLogic.step reads the C struct in one unpack: each field must be the struct's own value,
+    # the pins and `armed` as bools, through boot, arming, driving in reverse and a timeout trip
+    m = fwlogic.MotorLogic()
+    m.set_envelope(False)
+    seen = []
+
+    def check(t):
+        out = m.step(t)
+        raw = m._out
+        for name, _ in fwlogic._MotorOutput._fields_:
+            want = getattr(raw, name)
+            if name in ("reverse", "brake", "armed"):
+                want = bool(want)
+            got = getattr(out, name)
+            assert got == want and type(got) is type(want), (t, name, got, want)
+        seen.append(out)
+
+    check(0)
+    for t in (20, 40, 60):
+        m.command(t, C["MODE_BRAKE"], 0, 200)
+        check(t)
+    m.command(80, C["MODE_REARM"])
+    for t in range(100, 600, 20):
+        m.command(t, C["MODE_DRIVE"], -700, seq=t)
+        check(t)
+    check(600 + m.config_get("command_timeout_ms"))
+    # the states above set every field away from its boot value at least once
+    assert any(o.reverse for o in seen) and any(o.armed for o in seen) and any(not o.brake for o in seen)
+    assert any(o.applied_permille < 0 for o in seen) and seen[-1].trips == 1
+    m.close()
+
+
 def test_thalamus_logic_round_robin_and_parameters():
     t = fwlogic.ThalamusLogic()
     p = t.params()

@@ -31,3 +31,14 @@ def test_the_reference_backend_still_loads_it_and_agrees():
                            "b = make_engine(m, 'fast').evaluate(s, 0.3, 0.6)\n"
                            "assert abs(a - b) < 1e-6, (a, b)\n")
     assert "skfuzzy" in loaded
+
+
+def test_an_emulated_bench_run_does_not_load_simavr_or_the_live_view():
+    # sim_bench.hil / sim_bench.avr (simavr's side) and the live view's server (asyncio) are start-up
+    # time an emulated run without --ui never uses
+    probe = ("import sys\nfrom eeec.cli import build_parser\nbuild_parser('bench')\n"
+             "from sim_bench.bench import make_rig\n"
+             "print(' '.join(m for m in ('sim_bench.hil', 'sim_bench.avr', 'eeec.ui.server', 'asyncio') "
+             "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300, check=True)
+    assert out.stdout.split() == []
