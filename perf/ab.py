@@ -2,7 +2,6 @@
 interpreters, runs interleaved so that the host's drift hits every variant alike.
 
     .venv/bin/python perf/ab.py [--rev REV] [--python PY ...] [--runs N] [--hil [--own-firmware]] [--duration S]
-                                [--interpreted-too] [--markdown]
 
 Each run is one whole process, as a user starts it: `python -m eeec.cli bench leader_aggressive
 --seed 1 --no-plots` (the default 60 s scenario, virtual time, emulated boards; `--hil`: both ELFs
@@ -15,12 +14,8 @@ project's dependencies (a venv's python; PYTHONPATH selects the tree). Both tree
 firmware (ELFs, native library, harness), unless `--own-firmware`: then each tree runs its own,
 built in it first (EEEC_SOURCE_ROOT), to compare a firmware change in the HIL.
 
-This tree runs its hot modules' compiled copies where they are built and current
-(sim_bench.compiled; each variant's line says how many it loaded); `--interpreted-too` adds
-this tree with EEEC_INTERPRETED=1 as a variant. Prints each variant's best and median, and every
-figure as a ratio against the first variant (REV on the first interpreter: the current code),
-best against best; `--markdown`: the same as the table rows docs/performance.md quotes. A
-figure, not a test.
+Prints each variant's best and median, and every figure as a ratio against the first variant
+(REV on the first interpreter: the current code), best against best. A figure, not a test.
 """
 from __future__ import annotations
 
@@ -77,9 +72,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=None, help="scenario seconds (default the scenario's, 60)")
     ap.add_argument("--own-firmware", action="store_true",
                     help="each tree runs its own firmware, native library and harness (default: this tree's)")
-    ap.add_argument("--interpreted-too", action="store_true",
-                    help="also this tree with EEEC_INTERPRETED=1 (its compiled copies off)")
-    ap.add_argument("--markdown", action="store_true", help="also print the figures as Markdown table rows")
     args = ap.parse_args(argv)
     # absolute, not resolved: a venv's python is a symlink that must stay the venv's
     pythons = [os.path.abspath(py) for py in (args.python or [sys.executable])]
@@ -90,28 +82,21 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "-q", str(other), args.rev],
                        check=True)
         try:
-            trees = {args.rev: (other, False), "this tree": (REPO, False)}
-            if args.interpreted_too:
-                trees["this tree, interpreted"] = (REPO, True)
+            trees = {args.rev: other, "this tree": REPO}
             if args.own_firmware:
                 build(other, args.hil)
-            variants = {f"{py} | {name}": (py, tree, off) for py in pythons for name, (tree, off) in trees.items()}
+            variants = {f"{py} | {name}": (py, tree) for py in pythons for name, tree in trees.items()}
             walls: dict[str, list[float]] = {k: [] for k in variants}
-            compiled: dict[str, str] = {}
             cpus: dict[str, list[float]] = {k: [] for k in variants}
             sim_s = 0.0
             for i in range(args.runs):
-                for key, (py, tree, off) in variants.items():
+                for key, (py, tree) in variants.items():
                     # both trees use this tree's firmware (library, ELFs, harness): the firmware is not
                     # what is compared
                     fw = tree if args.own_firmware else REPO
                     env = {"PYTHONPATH": f"{tree}/host:{tree}", "PATH": "/usr/bin:/bin",
                            "EEEC_FW_LOGIC_LIB": str(fw / lib.relative_to(REPO)),
                            "EEEC_SOURCE_ROOT": str(fw), "HOME": os.environ.get("HOME", "/tmp")}
-                    if off:
-                        env["EEEC_INTERPRETED"] = "1"
-                    if i == 0:
-                        compiled[key] = compiled_count(py, env)
                     out = pathlib.Path(tmp) / f"run-{i}-{len(walls[key])}-{abs(hash(key))}"
                     try:
                         wall, cpu, sim_s = one_run(py, tree, out, env, args.hil, args.duration)
@@ -130,29 +115,11 @@ def main(argv: list[str] | None = None) -> int:
     first = next(iter(walls))
     for key in walls:
         w, c = walls[key], cpus[key]
-        print(f"{key} ({compiled[key]}):\n  wall best {min(w):.2f} s = {sim_s / min(w):.1f}x real time, median {statistics.median(w):.2f} s "
+        print(f"{key}:\n  wall best {min(w):.2f} s = {sim_s / min(w):.1f}x real time, median {statistics.median(w):.2f} s "
               f"({', '.join(f'{x:.2f}' for x in w)}); ratio to the first {min(walls[first]) / min(w):.2f}\n"
               f"  CPU  best {min(c):.2f} s = {sim_s / min(c):.1f}x real time per core, median {statistics.median(c):.2f} s; "
               f"ratio to the first {min(cpus[first]) / min(c):.2f}")
-    if args.markdown:
-        print("\n| variant | CPU best, s | x real time per core | CPU ratio to the first | wall best, s | wall ratio |")
-        print("|---|---|---|---|---|---|")
-        for key in walls:
-            w, c = walls[key], cpus[key]
-            print(f"| {key.split(' | ', 1)[1]} ({compiled[key]}) | {min(c):.2f} | {sim_s / min(c):.1f}x | "
-                  f"{min(cpus[first]) / min(c):.2f} | {min(w):.2f} | {min(walls[first]) / min(w):.2f} |")
     return 0
-
-
-def compiled_count(py: str, env: dict[str, str]) -> str:
-    """How many hot modules a run of this variant loads compiled (sim_bench.compiled), as words."""
-    probe = ("import importlib, sim_bench\n"
-             "try:\n from sim_bench import compiled\nexcept ImportError:\n print('no compiled copies'); raise SystemExit\n"
-             "[importlib.import_module(m) for m in compiled.MODULES]\n"
-             "f = compiled._finder\n"
-             "print(f'{len(f.loaded) if f else 0} of {len(compiled.MODULES)} hot modules compiled')\n")
-    out = subprocess.run([py, "-c", probe], env=env, capture_output=True, text=True, timeout=300)
-    return out.stdout.strip() or f"probe failed: {out.stderr.strip()[-200:]}"
 
 
 if __name__ == "__main__":

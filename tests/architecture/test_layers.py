@@ -70,9 +70,8 @@ def _empty_package(mod: str) -> bool:
 
 
 def test_every_sim_bench_module_has_a_layer():
-    # a new module must be placed (and so checked); CLIs and the mutation tooling stand apart, and
-    # so does the loader of the compiled copies (it imports no project module)
-    apart = ("sim_bench.mutation", "sim_bench.gitrev", "sim_bench.commands", "sim_bench.compiled")
+    # a new module must be placed (and so checked); CLIs and the mutation tooling stand apart
+    apart = ("sim_bench.mutation", "sim_bench.gitrev", "sim_bench.commands")
     loose = [m for m in MODULES if m.startswith("sim_bench.") and not is_cli(m) and not _empty_package(m)
              and not _in(m, PLANT + RIGS + STUDIES + apart)]
     assert not loose, f"modules in no layer (add them to PLANT, RIGS or STUDIES): {loose}"
