@@ -2,6 +2,7 @@
 interpreters, runs interleaved so that the host's drift hits every variant alike.
 
     .venv/bin/python perf/ab.py [--rev REV] [--python PY ...] [--runs N] [--hil [--own-firmware]] [--duration S]
+                                [--markdown]
 
 Each run is one whole process, as a user starts it: `python -m eeec.cli bench leader_aggressive
 --seed 1 --no-plots` (the default 60 s scenario, virtual time, emulated boards; `--hil`: both ELFs
@@ -15,7 +16,8 @@ firmware (ELFs, native library, harness), unless `--own-firmware`: then each tre
 built in it first (EEEC_SOURCE_ROOT), to compare a firmware change in the HIL.
 
 Prints each variant's best and median, and every figure as a ratio against the first variant
-(REV on the first interpreter: the current code), best against best. A figure, not a test.
+(REV on the first interpreter: the current code), best against best; `--markdown` also prints
+them as the table docs/performance.md quotes. A figure, not a test.
 """
 from __future__ import annotations
 
@@ -72,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=None, help="scenario seconds (default the scenario's, 60)")
     ap.add_argument("--own-firmware", action="store_true",
                     help="each tree runs its own firmware, native library and harness (default: this tree's)")
+    ap.add_argument("--markdown", action="store_true", help="also print the figures as a Markdown table")
     args = ap.parse_args(argv)
     # absolute, not resolved: a venv's python is a symlink that must stay the venv's
     pythons = [os.path.abspath(py) for py in (args.python or [sys.executable])]
@@ -119,6 +122,14 @@ def main(argv: list[str] | None = None) -> int:
               f"({', '.join(f'{x:.2f}' for x in w)}); ratio to the first {min(walls[first]) / min(w):.2f}\n"
               f"  CPU  best {min(c):.2f} s = {sim_s / min(c):.1f}x real time per core, median {statistics.median(c):.2f} s; "
               f"ratio to the first {min(cpus[first]) / min(c):.2f}")
+    if args.markdown:
+        print(f"\n| variant ({sim_s:g} s, {args.runs} interleaved runs) | CPU best, s | x real time per core | "
+              "CPU ratio | CPU median, s | wall best, s | wall ratio |")
+        print("|---|---|---|---|---|---|---|")
+        for key in walls:
+            w, c = walls[key], cpus[key]
+            print(f"| {key.split(' | ', 1)[1]} | {min(c):.2f} | {sim_s / min(c):.1f}x | {min(cpus[first]) / min(c):.2f} | "
+                  f"{statistics.median(c):.2f} | {min(w):.2f} | {min(walls[first]) / min(w):.2f} |")
     return 0
 
 
