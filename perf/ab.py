@@ -117,8 +117,14 @@ def main(argv: list[str] | None = None) -> int:
         w, c = walls[key], cpus[key]
         print(f"{key}:\n  wall best {min(w):.2f} s = {sim_s / min(w):.1f}x real time, median {statistics.median(w):.2f} s "
               f"({', '.join(f'{x:.2f}' for x in w)}); ratio to the first {min(walls[first]) / min(w):.2f}\n"
-              f"  CPU  best {min(c):.2f} s = {sim_s / min(c):.1f}x real time per core, median {statistics.median(c):.2f} s; "
-              f"ratio to the first {min(cpus[first]) / min(c):.2f}")
+              f"  CPU  best {min(c):.2f} s = {sim_s / min(c):.1f}x real time per core, median {statistics.median(c):.2f} s "
+              f"({', '.join(f'{x:.2f}' for x in c)}); ratio to the first {min(cpus[first]) / min(c):.2f}")
+        if key != first:
+            # the spread: each round's ratio (the first variant's CPU time over this one's, run next to it)
+            r = sorted(a / b for a, b in zip(cpus[first], c))
+            print(f"  CPU ratio round by round: median {statistics.median(r):.3f}, range {r[0]:.3f}-{r[-1]:.3f}"
+                  + (f", quartiles {statistics.quantiles(r, n=4)[0]:.3f}-{statistics.quantiles(r, n=4)[2]:.3f}"
+                     if len(r) >= 4 else ""))
     return 0
 
 
