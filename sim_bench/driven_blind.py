@@ -16,6 +16,7 @@ daemon's or the motor board's own belief. A run's count is in its summary (`summ
 """
 from __future__ import annotations
 
+import collections
 from typing import Any, Callable
 
 from eeec import protocol as P
@@ -29,6 +30,7 @@ TOL_M = 0.05            # sonar noise and quantisation
 TOL_LAG_S = 0.2         # the median of 3 front pings lags by about one ping period, plus the echo's flight
 TOL_REL = 0.03
 MAX_PERIODS = 50        # periods kept in the summary
+MAX_FRONT_LOG = 400     # fresh front readings kept in the report (12 s of front pings at ~7 Hz is ~85)
 
 
 def fresh_s() -> float:
@@ -66,6 +68,9 @@ class DrivenBlindWatch:
         self.decoder = P.Decoder()
         self.link_decoder = P.Decoder()      # the inter-board link: a stream of its own
         self._pending: list[float] = []      # front distances (m) decoded since the last step
+        self._pending_log: list[tuple[int, int, int]] = []   # (timestamp_us, status, mm) of fresh front pings
+        self._logged_us: collections.deque[int] = collections.deque(maxlen=8)  # a ping comes on both streams (USB, link): once
+        self.front_log: list[list[Any]] = []  # [scenario t_s, status, mm, true gap m or None] per fresh ping
         self.seen_t: float | None = None     # bench time of the newest fresh front reading showing the object
         self.front_readings = 0
         self.steps = 0
@@ -82,11 +87,20 @@ class DrivenBlindWatch:
     def _take(self, decoder: Any, data: bytes) -> None:
         for frame in decoder.feed(data):
             msg = frame.message
-            if isinstance(msg, P.SonarReadings) and int(msg.fresh_mask) & int(P.SonarMask.FRONT) \
-                    and msg.front_status == P.SonarStatus.OK:
+            if not (isinstance(msg, P.SonarReadings) and int(msg.fresh_mask) & int(P.SonarMask.FRONT)):
+                continue
+            if msg.front_status == P.SonarStatus.OK:
                 self._pending.append(msg.front_mm / 1000.0)
+            if int(msg.timestamp_us) not in self._logged_us:
+                self._logged_us.append(int(msg.timestamp_us))
+                self._pending_log.append((int(msg.timestamp_us), int(msg.front_status), int(msg.front_mm)))
 
     def step(self, now: float, t_s: float, gap_m: float | None, speed_mps: float, pwm_permille: int) -> None:
+        if self._pending_log:
+            for _us, status, mm in self._pending_log:
+                if len(self.front_log) < MAX_FRONT_LOG:
+                    self.front_log.append([round(t_s, 3), status, mm, None if gap_m is None else round(gap_m, 3)])
+            self._pending_log.clear()
         if self._pending:
             self.front_readings += len(self._pending)
             if gap_m is not None and any(shows(d, gap_m, speed_mps) for d in self._pending):
@@ -115,7 +129,18 @@ class DrivenBlindWatch:
         return {"steps": self.steps, "s": round(self.steps * self.period_s, 4),
                 "first_t_s": self.periods[0][0] if self.periods else None, "periods": list(self.periods),
                 "reaction_s": self.reaction_s, "delay_s": round(self.delay_s, 4), "decel_mps2": round(self.decel, 3),
-                "fresh_s": self.fresh_s, "front_readings": self.front_readings}
+                "fresh_s": self.fresh_s, "front_readings": self.front_readings, "front_log": list(self.front_log)}
+
+
+def front_before(front_log: list[list[Any]], t: float) -> list[Any] | None:
+    """The newest fresh front reading ([t_s, status, mm, true gap]) at or before scenario time t
+    (None: the front had given none)."""
+    last = None
+    for entry in front_log:
+        if entry[0] > t:
+            break
+        last = entry
+    return last
 
 
 def blind_after(periods: list[list[float]], t: float) -> float:

@@ -49,7 +49,7 @@ from sim_bench.bench import run_bench
 from sim_bench.bench_options import BenchOptions, Fault
 from sim_bench.campaign import Task as CampaignTask, read_outcomes, run_tasks
 from sim_bench.campaign.stats import quantile
-from sim_bench.driven_blind import blind_after
+from sim_bench.driven_blind import blind_after, front_before
 from sim_bench.fault_kinds import FAULTS
 from sim_bench.hil import DEFAULT_ELVES
 from sim_bench.misconfig import cases
@@ -211,6 +211,11 @@ def run_task(task: Task) -> dict[str, Any]:
         row["driven_blind_s"] = blind.get("s", 0.0)
         row["driven_blind_periods"] = periods
         row["driven_blind_after_fault_s"] = None if t_fault is None else round(blind_after(periods, t_fault), 4)
+        # what the front had said at the fault (the class of a deaf or frozen front: fault_classes)
+        last = None if t_fault is None else front_before(blind.get("front_log", []), t_fault)
+        row["front_status_at_fault"] = None if last is None else int(last[1])
+        row["front_mm_at_fault"] = None if last is None else int(last[2])
+        row["gap_at_fault_m"] = None if t_fault is None else _gap_at(res.truth, t_fault)
         brake_t = None
         if t_fault is not None:
             for smp in res.truth:
@@ -254,6 +259,14 @@ def run_task(task: Task) -> dict[str, Any]:
     finally:
         shutil.rmtree(out, ignore_errors=True)
     return row
+
+
+def _gap_at(truth: Any, t: float) -> float | None:
+    """The true gap to the nearest in-path object at scenario time t (None: nothing ahead)."""
+    for smp in truth:
+        if smp.t_s >= t:
+            return None if smp.gap_m is None else round(smp.gap_m, 3)
+    return None
 
 
 def _braking_rules() -> frozenset[int]:
@@ -372,7 +385,7 @@ ROW_FIELDS = ("variant", "envelope", "fault", "kind", "value", "expect", "group"
               "t_fault_s", "collision", "impact_speed_mps", "collision_t_s", "min_gap_m", "min_ttc_s", "unsafe_steps",
               "driven_blind_steps", "driven_blind_s", "driven_blind_after_fault_s", "fault_to_brake_s",
               "final_speed_mps", "recovered_s", "safety_stops", "failsafes", "lost_log_rows", "daemon_returncode",
-              "traceback_file")
+              "front_status_at_fault", "front_mm_at_fault", "gap_at_fault_m", "traceback_file")
 
 
 def write_rows_csv(rows: list[dict[str, Any]], path: pathlib.Path) -> None:
