@@ -596,6 +596,117 @@ TEST_CASE("envelope: a leader at 4 m whose echo vanishes (a deaf front) is brake
     CHECK(e.gap_mm(t) <= e.stopping_distance_mm(e.speed_mm_s(t)));
 }
 
+// ---------------------------------------------------------------- the vanish edge from the opening speed
+
+TEST_CASE("envelope: the opening edge is opening x W + the platform's gain over W + the noise, capped at the leave edge") {
+    // W = front_stale_ms + median lag = 250 ms; gain = 5000 mm/s^2 x 250^2 / 2 = 156 mm; noise 50 mm
+    CHECK(L.front_stale_ms + L.median_lag_ms == 250u);
+    CHECK(vanish_opening_mm(L, 0) == 156 + static_cast<int32_t>(L.vanish_noise_mm));
+    CHECK(vanish_opening_mm(L, -3000) == -750 + 156 + static_cast<int32_t>(L.vanish_noise_mm));
+    CHECK(vanish_opening_mm(L, 1000) == 250 + 156 + static_cast<int32_t>(L.vanish_noise_mm));
+    // never more than a leader pulling away at the speed cap (the edge without an opening speed)
+    CHECK(vanish_opening_mm(L, 3300) == static_cast<int32_t>(leave_mm()));
+    CHECK(vanish_opening_mm(L, 100000) == static_cast<int32_t>(leave_mm()));
+    CHECK(vanish_opening_mm(L, -100000) == -65535 * 250 / 1000 + 156 + static_cast<int32_t>(L.vanish_noise_mm));
+}
+
+TEST_CASE("envelope: an object seen closing in that vanishes at the range's edge is kept (a deaf front, not a clear road)") {
+    // two echoes 100 ms apart, closing at 3 m/s, the last at 4955 mm of a 5000 mm range: the old
+    // edge (825 mm) would forget it; closing in, it cannot have left by the range
+    Still s;
+    s.e.front(reading(OK, 5255), s.t);
+    s.e.front(reading(OK, 4955), s.t + 100);
+    s.e.front(reading(NO_TARGET), s.t + 200);
+    s.t += 200;
+    CHECK(s.e.gap_mm(s.t) == 4955 - one_tick_mm());
+    // the same last echo without an opening speed (the one before it heard nothing): forgotten
+    Still u;
+    u.e.front(reading(NO_TARGET), u.t);
+    u.e.front(reading(OK, 4955), u.t + 100);
+    u.e.front(reading(NO_TARGET), u.t + 200);
+    CHECK(u.e.gap_mm(u.t + 200) == Envelope::NONE);
+}
+
+TEST_CASE("envelope: the opening edge: kept when its last echo + the edge is the range, forgotten 1 mm beyond") {
+    for (int32_t opening : {-3000, 0, 1500}) {
+        for (uint16_t range : {5000, 3000}) {
+            const int32_t edge = static_cast<int32_t>(range) - vanish_opening_mm(L, opening);
+            // two echoes 100 ms apart at `opening` mm/s, the last at `last`
+            for (int32_t extra : {0, 1}) {
+                const int32_t last = edge + extra;
+                const int32_t first = last - opening / 10;
+                Still s;
+                s.e.front(reading(OK, static_cast<uint16_t>(first), true, range), s.t);
+                s.e.front(reading(OK, static_cast<uint16_t>(last), true, range), s.t + 100);
+                s.e.front(reading(NO_TARGET, 0, true, range), s.t + 200);
+                if (extra == 0) {
+                    CHECK(s.e.gap_mm(s.t + 200) == static_cast<uint32_t>(last) - one_tick_mm());
+                } else {
+                    CHECK(s.e.gap_mm(s.t + 200) == Envelope::NONE);
+                }
+            }
+        }
+    }
+}
+
+TEST_CASE("envelope: the opening speed needs two ok echoes 20-300 ms apart; else the leave edge decides") {
+    // the gap at the vanish, 4300 mm: within the opening edge (closing), beyond the leave edge
+    // (4300 + 825 > 5000), so the two edges disagree
+    struct Case { uint8_t between; uint32_t dt; bool kept; };
+    const Case cases[] = {
+        {OK, 100, true},            // two echoes: closing in at 2 m/s, kept
+        {OK, 2u * L.front_stale_ms, true},
+        {OK, 2u * L.front_stale_ms + 1u, false},   // too far apart: no opening speed
+        {OK, 20, true},
+        {OK, 19, false},             // too close together (one measurement twice)
+        {TOO_CLOSE, 100, false},     // the one before was not a distance
+        {NO_TARGET, 100, false},
+    };
+    for (const Case& c : cases) {
+        Still s;
+        s.e.front(reading(OK, 4500), s.t);
+        if (c.between != OK) {
+            s.e.front(reading(c.between), s.t + c.dt / 2u);
+        }
+        s.e.front(reading(OK, 4300), s.t + c.dt);
+        s.e.front(reading(NO_TARGET), s.t + c.dt + 100u);
+        CAPTURE(c.dt);
+        CAPTURE(static_cast<int>(c.between));
+        CHECK((s.e.gap_mm(s.t + c.dt + 100u) != Envelope::NONE) == c.kept);
+    }
+}
+
+TEST_CASE("envelope: a stationary object at the range's edge that goes deaf is braked for at 3 m/s") {
+    // cruising at 2.8 m/s toward a stationary object first heard at 4950 mm; the front goes deaf
+    // (no_target) after its second echo (4.67 m: forgotten by the leave edge, 825 mm): the envelope
+    // brakes before the stopping distance
+    Envelope e(L);
+    uint32_t t = 1000;
+    e.boot(t);
+    e.encoder(0, t);
+    const uint32_t v = 2800;
+    uint64_t um = 0;
+    const uint32_t start = 4950;
+    uint32_t braked_gap = 0;
+    uint8_t rule = ENV_NONE;
+    for (uint32_t i = 1; i < 3000 && braked_gap == 0; ++i) {
+        ++t;
+        um += v;
+        e.encoder(static_cast<int32_t>(um / L.um_per_tick), t);
+        const uint32_t gap_true = start - static_cast<uint32_t>(um / 1000u);
+        if (i % 99 == 1) {
+            const bool heard = i < 150;   // two echoes (i = 1, 100), then deaf
+            e.front(reading(heard ? OK : NO_TARGET, heard ? static_cast<uint16_t>(gap_true) : 0, true, 5000,
+                            static_cast<uint16_t>(heard ? 0 : i)), t);
+        }
+        const EnvelopeVerdict verdict = e.clip(800, 800, t);
+        rule = verdict.rule;
+        if (verdict.brake) { braked_gap = gap_true; }
+    }
+    CHECK(rule == ENV_OBJECT_VANISHED);
+    CHECK(braked_gap >= e.stopping_distance_mm(v) - one_tick_mm());
+}
+
 TEST_CASE("envelope: a vanished object is cleared by an echo: a new distance or one beyond range") {
     Still s;
     s.e.front(reading(OK, 400), s.t);

@@ -156,6 +156,7 @@ EnvelopeLimits default_envelope_limits() {
     l.resist_decel_mm_s2 = EEEC_RESIST_DECEL_MM_S2;
     l.motor_lag_ms = EEEC_MOTOR_LAG_MS;
     l.frozen_pings = EEEC_FROZEN_PINGS;
+    l.vanish_noise_mm = EEEC_VANISH_NOISE_MM;
     return l;
 }
 

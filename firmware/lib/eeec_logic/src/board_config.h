@@ -57,6 +57,11 @@
 // 1.5 m/s were last reported 0.15 m short of where they left the beam)
 #define EEEC_MEDIAN_LAG_MS 100
 #endif
+#ifndef EEEC_VANISH_NOISE_MM
+// the front's noise on one reading (bench: 5 mm + 0.2 % of the range, sigma; 3 sigma at 5 m) in the
+// vanish test of a tracked object whose opening speed is known: it may be that much farther
+#define EEEC_VANISH_NOISE_MM 50
+#endif
 #ifndef EEEC_SPEED_CAP_MM_S
 // a limit, not a set point: 10 % above the 3 m/s the host drives at (paper: 1-3 m/s), because the
 // board's speed is an upper bound (edges timed at 1 ms passes, plus what full throttle can add

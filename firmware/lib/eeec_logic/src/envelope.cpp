@@ -49,6 +49,11 @@ void Envelope::boot(uint32_t now_ms) {
     track_ = TRACK_NONE;
     track_gap_mm_ = 0;
     track_ticks_ = 0;
+    have_opening_ = false;
+    opening_mm_s_ = 0;
+    last_ok_ = false;
+    echo_ms_ = now_ms;
+    echo_mm_ = 0;
     same_count_ = 0;
     same_mm_ = 0;
     same_gap_mm_ = 0;
@@ -115,7 +120,10 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
         have_answer_ = true;
         answer_ms_ = taken_ms;
     }
-    if (r.status != SONAR_OK && r.status != SONAR_TOO_CLOSE) { same_count_ = 0; }
+    if (r.status != SONAR_OK && r.status != SONAR_TOO_CLOSE) {
+        same_count_ = 0;
+        last_ok_ = false;
+    }
     if (r.status == SONAR_OK || r.status == SONAR_TOO_CLOSE) {
         track_ = TRACK_OBJECT;
         uint32_t gap = r.status == SONAR_OK ? r.distance_mm : 0u;
@@ -124,6 +132,18 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
             const uint32_t closed = speed_mm_s(now_ms) * r.age_ms / 1000u + 1u;
             gap = gap > closed ? gap - closed : 0u;
         }
+        // the object's opening speed from the previous front measurement, if that read ok too
+        // (a gap change over 20-300 ms; else unknown: the vanish test takes the speed cap)
+        const uint32_t since = elapsed(taken_ms, echo_ms_);
+        have_opening_ = r.status == SONAR_OK && last_ok_ && since >= SAME_TRIGGER_MS &&
+                        since <= 2u * lim_.front_stale_ms;
+        if (have_opening_) {
+            opening_mm_s_ = (static_cast<int32_t>(gap) - static_cast<int32_t>(echo_mm_)) * 1000 /
+                            static_cast<int32_t>(since);
+        }
+        last_ok_ = r.status == SONAR_OK;
+        echo_ms_ = taken_ms;
+        echo_mm_ = static_cast<uint16_t>(gap);
         track_gap_mm_ = static_cast<uint16_t>(gap);
         track_ticks_ = ticks_;
         // the same millimetre again: a real echo carries millimetres of noise, a frozen sensor or
@@ -153,9 +173,17 @@ void Envelope::front(const FrontReading& r, uint32_t now_ms) {
         // away at up to the speed cap for front_stale_ms) of the range's edge. From nearer it
         // is still there (a deaf or covered transducer): dead-reckoned as stationary until an
         // echo. A vanished object stays so until an echo says otherwise.
-        const uint32_t leave_mm = vanish_leave_mm(lim_);
-        const uint32_t gap = gap_mm(now_ms);
-        track_ = gap + leave_mm > range_mm_ ? TRACK_NONE : TRACK_VANISHED;
+        // With the object's opening speed known (its last two echoes), the edge is what it can have
+        // opened by the next report: an object that was closing in (a stopped car, an obstacle)
+        // cannot have left by the range however near the edge it was.
+        if (have_opening_) {
+            const int32_t far = static_cast<int32_t>(track_gap_mm_) + vanish_opening_mm(lim_, opening_mm_s_);
+            track_ = far > static_cast<int32_t>(range_mm_) ? TRACK_NONE : TRACK_VANISHED;
+        } else {
+            const uint32_t leave_mm = vanish_leave_mm(lim_);
+            const uint32_t gap = gap_mm(now_ms);
+            track_ = gap + leave_mm > range_mm_ ? TRACK_NONE : TRACK_VANISHED;
+        }
     }
 }
 

@@ -104,6 +104,7 @@ struct EnvelopeLimits {
     uint16_t resist_decel_mm_s2;     // EEEC_RESIST_DECEL_MM_S2: rolling resistance and drag, the most
     uint16_t motor_lag_ms;           // EEEC_MOTOR_LAG_MS: the duty's lag in the bound
     uint8_t frozen_pings;            // EEEC_FROZEN_PINGS
+    uint16_t vanish_noise_mm;        // EEEC_VANISH_NOISE_MM
 };
 // From board_config.h (defined in board_config.cpp).
 EnvelopeLimits default_envelope_limits();
@@ -112,6 +113,22 @@ EnvelopeLimits default_envelope_limits();
 // front reading: what it opens at up to the speed cap over front_stale_ms plus the median's lag.
 inline uint32_t vanish_leave_mm(const EnvelopeLimits& l) {
     return static_cast<uint32_t>(l.speed_cap_mm_s) * (static_cast<uint32_t>(l.front_stale_ms) + l.median_lag_ms) / 1000u;
+}
+
+// The most a tracked object's gap can have grown by the next front report, given its opening
+// speed (signed mm/s, the gap's change between its last two echoes; < 0: it closes in): over the
+// window W = front_stale_ms + the median's lag, opening x W, plus what it gains if it speeds up at
+// the platform's largest drive acceleration (a W^2 / 2), plus the front's noise; never more than
+// vanish_leave_mm (a leader pulling away at the speed cap). Negative when even that closes in: an
+// object that vanishes from gap + this <= range_mm cannot have left the beam by its range.
+inline int32_t vanish_opening_mm(const EnvelopeLimits& l, int32_t opening_mm_s) {
+    const int32_t w = static_cast<int32_t>(l.front_stale_ms) + static_cast<int32_t>(l.median_lag_ms);
+    const int32_t v = opening_mm_s > static_cast<int32_t>(l.speed_cap_mm_s) ? static_cast<int32_t>(l.speed_cap_mm_s)
+                      : (opening_mm_s < -65535 ? -65535 : opening_mm_s);
+    const int32_t gain = static_cast<int32_t>(l.drive_accel_mm_s2) * w / 1000 * w / 2000;
+    const int32_t grown = v * w / 1000 + gain + static_cast<int32_t>(l.vanish_noise_mm);
+    const int32_t cap = static_cast<int32_t>(vanish_leave_mm(l));
+    return grown < cap ? grown : cap;
 }
 
 struct EnvelopeVerdict {
@@ -191,6 +208,11 @@ private:
     uint8_t track_;          // Track
     uint16_t track_gap_mm_;  // gap of the tracked object at its reading
     int32_t track_ticks_;    // encoder count at that reading
+    bool have_opening_;      // the object's opening speed is known: its last two front measurements were ok
+    int32_t opening_mm_s_;   // the gap's change between them (mm/s, signed; < 0: closing in)
+    bool last_ok_;           // the newest front measurement read ok (echo_ms_, echo_mm_ are its time and gap)
+    uint32_t echo_ms_;
+    uint16_t echo_mm_;
     uint8_t same_count_;     // front measurements in a row reading ok at same_mm_ (0: the last was not ok)
     uint16_t same_mm_;
     uint16_t same_gap_mm_;   // the gap and encoder count at the first of them
