@@ -113,6 +113,80 @@ def test_a_vanish_from_the_range_edge_may_have_left_the_beam(status):
     assert w.track is not None and w.track.vanished
 
 
+# ---------------------------------------------------------------- the vanish edge from the opening speed
+def test_the_opening_edge_is_opening_x_w_plus_the_gain_plus_the_noise_capped_at_the_leave_edge():
+    from eeec.daemon.front import VANISH_ACCEL_MPS2, VANISH_NOISE_M, VANISH_WINDOW_S, vanish_opening_m
+    w = VANISH_WINDOW_S
+    gain = VANISH_ACCEL_MPS2 * w * w / 2
+    cfg = SafetyCfg()                                                # vanish_leave_m 0.825
+    assert vanish_opening_m(cfg, 0.0) == pytest.approx(gain + VANISH_NOISE_M)
+    assert vanish_opening_m(cfg, -3.0) == pytest.approx(-3.0 * w + gain + VANISH_NOISE_M)
+    assert vanish_opening_m(cfg, 1.0) == pytest.approx(1.0 * w + gain + VANISH_NOISE_M)
+    assert vanish_opening_m(cfg, 3.0) == cfg.vanish_leave_m       # never more than the leave edge
+    assert vanish_opening_m(CFG, 0.0) == pytest.approx(min(0.5, gain + VANISH_NOISE_M))
+
+
+def test_the_opening_edge_constants_are_the_motor_boards():
+    from eeec.daemon import front
+    from sim_bench import fwlogic
+    c = fwlogic.build_constant
+    assert front.VANISH_WINDOW_S == pytest.approx((c("EEEC_FRONT_STALE_MS") + c("EEEC_MEDIAN_LAG_MS")) / 1000)
+    assert front.VANISH_ACCEL_MPS2 == pytest.approx(c("EEEC_DRIVE_ACCEL_MM_S2") / 1000)
+    assert front.VANISH_NOISE_M == pytest.approx(c("EEEC_VANISH_NOISE_MM") / 1000)
+    assert front.OPENING_DT_S[1] == pytest.approx(2 * c("EEEC_FRONT_STALE_MS") / 1000)
+
+
+def test_an_object_seen_closing_in_that_vanishes_at_the_range_edge_is_kept():
+    # two echoes 0.1 s apart closing at 3 m/s, the last at 4.95 m of 5 m: the leave edge (0.825 m)
+    # would forget it (the car drove 0.3 m since); closing in, it cannot have left by the range
+    cfg = SafetyCfg()
+    w = FrontWatch(cfg)
+    w.frame(sonar("ok", 5.25, range_m=5.0), 1.0, 0.0)
+    w.frame(sonar("ok", 4.95, range_m=5.0), 1.1, 0.3)
+    assert w.opening_mps == pytest.approx(-3.0)
+    w.frame(sonar("no_target", 0.0, range_m=5.0), 1.2, 0.6)
+    assert w.track is not None and w.track.vanished
+    assert w.dead_reckoned_gap(0.6) == pytest.approx(4.65)
+    # the same last echo without an opening speed (the ping before it heard nothing): forgotten
+    u = FrontWatch(cfg)
+    u.frame(sonar("no_target", 0.0, range_m=5.0), 1.0, 0.0)
+    u.frame(sonar("ok", 4.95, range_m=5.0), 1.1, 0.3)
+    assert u.opening_mps is None
+    u.frame(sonar("no_target", 0.0, range_m=5.0), 1.2, 0.6)
+    assert u.track is None
+
+
+@pytest.mark.parametrize("opening", [-2.0, 0.0, 1.0])
+def test_the_opening_edge_keeps_at_the_range_and_forgets_beyond(opening):
+    from eeec.daemon.front import vanish_opening_m
+    cfg = SafetyCfg()
+    edge = 4.0 - vanish_opening_m(cfg, opening)
+    for last, kept in ((edge - 1 / 1024, True), (edge + 1 / 1024, False)):
+        w = FrontWatch(cfg)
+        w.frame(sonar("ok", last - opening * 0.125), 1.0, 0.0)
+        w.frame(sonar("ok", last), 1.125, 0.0)
+        assert w.opening_mps == pytest.approx(opening)
+        w.frame(sonar("no_target", 0.0), 1.25, 0.0)
+        assert (w.track is not None) == kept, (opening, last)
+
+
+@pytest.mark.parametrize("between, dt, known", [("ok", 0.125, True), ("ok", 0.296875, True), ("ok", 0.3046875, False),
+                                                ("ok", 0.0234375, True), ("ok", 0.015625, False),
+                                                ("too_close", 0.1, False), ("no_target", 0.1, False),
+                                                ("out_of_range", 0.1, False), ("no_echo", 0.1, False)])
+def test_the_opening_speed_needs_two_ok_echoes_20_to_300_ms_apart(between, dt, known):
+    cfg = SafetyCfg()
+    w = FrontWatch(cfg)
+    w.frame(sonar("ok", 3.5), 1.0, 0.0)
+    if between != "ok":
+        w.frame(sonar(between, 0.0), 1.0 + dt / 2, 0.0)
+    w.frame(sonar("ok", 3.25), 1.0 + dt, 0.0)
+    assert (w.opening_mps is not None) == known
+    # 3.25 m of a 4 m range: kept by the opening edge (closing in), forgotten by the leave edge
+    w.frame(sonar("no_target", 0.0), 1.1 + dt, 0.0)
+    assert (w.track is not None) == known
+
+
 # ---------------------------------------------------------------- frozen readings
 def frozen_run(w: FrontWatch, mm_values, odo_step: float, t0: float = 1.0, odo0: float = 0.0) -> list[str]:
     faults = []

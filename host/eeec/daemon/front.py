@@ -25,10 +25,13 @@ creep. A daemon (re)started after the thalamus therefore knows what was heard be
 
 Object permanence: an object tracked by echoes that vanishes into no_echo / no_target /
 timeout is not a clear road unless it could have left the beam: only from within
-`vanish_leave_m` (what it moves away in one front-ping interval) of the range's edge. From
-nearer (a deaf or covered transducer) its gap is dead-reckoned with the motor board's
-odometer (a stationary object: the worst case for one that was ahead) until an echo or an
-out_of_range says otherwise, and the daemon brakes when it reaches the stopping distance.
+`vanish_leave_m` (what it moves away in one front-ping interval) of the range's edge. With its
+opening speed known (its last two echoes, 20-300 ms apart), the edge is what it can have opened
+by the next report (`vanish_opening_m`): an object seen closing in cannot have left by the range
+however near the edge it was. From nearer (a deaf or covered transducer) its gap is
+dead-reckoned with the motor board's odometer (a stationary object: the worst case for one that
+was ahead) until an echo or an out_of_range says otherwise, and the daemon brakes when it
+reaches the stopping distance. The motor board's envelope judges the same edge.
 
 A repeated reading is not news: from `frozen_reckon_pings` fresh pings in a row at the same
 millimetre on (the motor board's EEEC_FROZEN_PINGS), the gap is dead-reckoned with the odometer
@@ -48,6 +51,24 @@ from .wire import Sonar
 # two frames whose front trigger times are this close carry the same measurement (ages are whole
 # milliseconds; front pings are >= 60 ms apart)
 SAME_TRIGGER_S = 0.020
+
+# the vanish edge from an object's opening speed, as the motor board's envelope computes it
+# (vanish_opening_mm; tests/daemon/test_front_watch.py checks they agree with board_config.h):
+VANISH_WINDOW_S = 0.250       # to the next front report: EEEC_FRONT_STALE_MS + EEEC_MEDIAN_LAG_MS
+VANISH_ACCEL_MPS2 = 5.0       # it may speed up as the platform can: EEEC_DRIVE_ACCEL_MM_S2
+VANISH_NOISE_M = 0.050        # one reading's noise: EEEC_VANISH_NOISE_MM
+OPENING_DT_S = (0.020, 0.300)  # two echoes this far apart give its opening speed (2 x EEEC_FRONT_STALE_MS)
+
+
+def vanish_opening_m(cfg: SafetyCfg, opening_mps: float) -> float:
+    """The most a tracked object's gap can have grown by the next front report, given its opening
+    speed (< 0: closing in): opening x W + what it gains speeding up at the platform's largest
+    acceleration over W + one reading's noise, never more than `vanish_leave_m`. Negative when even
+    that closes in."""
+    w = VANISH_WINDOW_S
+    grown = opening_mps * w + VANISH_ACCEL_MPS2 * w * w / 2.0 + VANISH_NOISE_M
+    return min(grown, cfg.vanish_leave_m)
+
 
 ECHO = frozenset({"ok", "too_close"})
 HEARD = ECHO | {"out_of_range"}
@@ -76,6 +97,8 @@ class FrontWatch:
         self._taken: tuple[str, float] | None = None   # its status and distance
         self.range_m = 0.0
         self.track: Track | None = None
+        self._echo: tuple[float, float] | None = None    # trigger time and gap of the newest measurement if ok
+        self.opening_mps: float | None = None     # the tracked object's opening speed at its newest echo
         self._same_mm: int | None = None
         self._same_count = 0
         self._same_odo = 0.0
@@ -106,6 +129,8 @@ class FrontWatch:
         self.range_m = s.range_m
         status = s.front_status
         self.failed = "" if status in ALIVE else status
+        if status not in ECHO:
+            self._echo = None
         if status not in ALIVE:
             self.alive_pings = 0
             self._same_mm = None      # a failed ping ends a run of the same reading
@@ -115,6 +140,14 @@ class FrontWatch:
         self.last_alive_t = max(self.last_alive_t, t)
         if status in ECHO:
             gap = max(0.0, s.front_m - lag_m) if status == "ok" else 0.0
+            # the object's opening speed from the previous measurement, if that read ok too (the
+            # thalamus's trigger times: no host jitter)
+            prev, since = self._echo, None
+            if prev is not None:
+                since = trigger - prev[0]
+            ok_dt = since is not None and OPENING_DT_S[0] <= since <= OPENING_DT_S[1]
+            self.opening_mps = (gap - prev[1]) / since if status == "ok" and ok_dt else None
+            self._echo = (trigger, gap) if status == "ok" else None
             if odometer_m is not None:
                 self.track = Track(gap, odometer_m)
                 self._check_frozen(gap, odometer_m)
@@ -134,8 +167,13 @@ class FrontWatch:
         tr = self.track
         if tr is None or tr.vanished:
             return
-        gap = tr.gap_m if odometer_m is None else max(0.0, tr.gap_m - (odometer_m - tr.odometer_m))
-        if gap + self.cfg.vanish_leave_m > self.range_m:
+        if self.opening_mps is not None:
+            # what it can have opened by the next report: closing in, it cannot have left by the range
+            leaves = tr.gap_m + vanish_opening_m(self.cfg, self.opening_mps) > self.range_m
+        else:
+            gap = tr.gap_m if odometer_m is None else max(0.0, tr.gap_m - (odometer_m - tr.odometer_m))
+            leaves = gap + self.cfg.vanish_leave_m > self.range_m
+        if leaves:
             self.track = None         # near the range's edge: it may have left the beam
         else:
             self.track = Track(tr.gap_m, tr.odometer_m, vanished=True)
