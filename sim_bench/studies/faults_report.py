@@ -13,6 +13,7 @@ from sim_bench.campaign.markdown import table
 from sim_bench.fault_kinds import FAULTS
 from sim_bench.gitrev import commit
 from sim_bench.studies import faults as F
+from sim_bench.studies import fault_classes as C
 
 
 def _ms(v: float | None) -> str:
@@ -42,9 +43,62 @@ def _by_fault(rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
     return collections.OrderedDict((k, v) for k, v in by.items() if v)
 
 
-# a front that goes deaf, or freezes, while the object ahead is still beyond range hears exactly what
-# an open road gives (no_target): no check on the sonar's output can see it (the page's section)
-UNSEEN_KINDS = frozenset({"sonar_deaf", "sonar_frozen"})
+def class_split(main: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """The faulted rows' counts per class of `fault_classes.blind_class` (attributed rows), in the
+    page's order; classes with no run are left out."""
+    by: dict[str, list[dict[str, Any]]] = {c: [] for c in C.CLASSES}
+    for r in main:
+        if r["kind"] != "none":
+            by[C.blind_class(r)].append(r)
+    return {c: F.summarise_rows(rs) for c, rs in by.items() if rs}
+
+
+def _class_section(main: list[dict[str, Any]], h: dict[str, Any]) -> list[str]:
+    """Collisions and driven-blind runs split by what the front could have shown (the totals beside)."""
+    split = class_split(main)
+    if not split:
+        return []
+    body = [[f"**{c}**", s["runs"], s["attributable"], s["blind_new_runs"], f"{s['blind_new_s']:.3f}", C.REASONS[c]]
+            for c, s in split.items()]
+    body.append(["all", h["runs"], h["attributable"], h["blind_new_runs"], f"{h['blind_new_s']:.3f}", ""])
+    und = split.get(C.UNDETECTABLE)
+    out = ["### The collisions and driven-blind runs by what the sensors could show", "",
+           "Each faulted run is classed from its row (`sim_bench.studies.fault_classes.blind_class`): for a deaf "
+           "or frozen front, by the status of the front's newest ping at the fault as the thalamus put it out "
+           "(`front_status_at_fault`).", "",
+           table(["class", "runs", "the fault's collisions", "driven blind: the fault's runs", "driven blind: the fault's s",
+                  "why"], body), ""]
+    if und is not None:
+        out += [f"The {und['attributable']} collisions and {und['blind_new_runs']} driven-blind runs of the undetectable "
+                f"class are the price of the sensor set, not of a rule: see \"What three HC-SR04s cannot see\" below "
+                f"for the sensor that would close it.", ""]
+    return out
+
+
+def encoder_text(main: list[dict[str, Any]], e: dict[str, Any]) -> str:
+    """The encoder group's line: the rules in force (the daemon's defaults and the motor board's
+    constants, read where they are defined) and what the rows say about them."""
+    from eeec.daemon.config import Timeouts
+    from sim_bench import fwlogic
+
+    t = Timeouts()
+    try:
+        board = (f"; the motor board fails safe (encoder_stall) on {fwlogic.build_constant('EEEC_STALL_PERMILLE')} "
+                 f"permille or more for {fwlogic.build_constant('EEEC_STALL_MS')} ms with no tick, or when the "
+                 f"driven wheel's lower bound of motion has covered 3 ticks without one")
+    except fwlogic.FwLogicError:
+        board = ""
+    rs = [r for r in main if r["group"] == "encoder" and r["status"] == "ok" and r.get("t_fault_s") is not None]
+    slow = sum(1 for r in rs if r.get("fault_to_brake_s") is not None and r["fault_to_brake_s"] > F.GOAL_P99_S)
+    return (f"- encoder: a silent encoder makes the speed unknown after {t.encoder_silence_s * 1000:.0f} ms without a "
+            f"tick while the motor is driven at any level (the worst plausible speed, held to creep); a wheel that "
+            f"ticked at creep speed or more and goes silent unbraked is a dead encoder (brake), and so is a start at "
+            f"{t.encoder_min_permille} permille or more with no tick for {t.encoder_start_s:g} s{board}. None of "
+            f"them can see a wheel that is not driven (coasting, braked, standing): it may have stopped, so no "
+            f"tick is due, and a fault then shows only once the wheel is driven again. {len(rs)} runs: "
+            f"{e['brake_runs']} braked, {slow} of them later than {F.GOAL_P99_S * 1000:.0f} ms after the fault; "
+            f"{e['never_braked']} never braked, {e['never_braked'] - e['never_braked_moving']} of them standing "
+            f"still at the end and {e['never_braked_moving']} still moving.")
 
 
 def _goal(ok: bool) -> str:
@@ -80,7 +134,8 @@ def readme_row(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: s
     kinds = len({r["fault"] for r in rows if r["kind"] not in ("none", "misconfig") and r["variant"] == "default"})
     fast = F.summarise_rows(_regroup([r for r in rows if r["variant"] == "default"
                                       and _GROUP.get(r["fault"]) in ("link", "line", "daemon", "board")]))
-    unseen = F.summarise_rows([r for r in rows if r["variant"] == "default" and r["kind"] in UNSEEN_KINDS])
+    unseen = F.summarise_rows([r for r in rows if r["variant"] == "default" and r["kind"] != "none"
+                               and C.blind_class(r) == C.UNDETECTABLE])
     motor = [p for p in hil if p["role"] == "motor"]
     hil_txt = ""
     if motor:
@@ -90,8 +145,8 @@ def readme_row(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: s
     return (f"| fault campaign (`eeec faults`: {kinds} fault kinds x {len(F.SCENARIOS)} scenarios x seeds, virtual "
             f"time, each with its clean twin{timing}) | **{h['runs']:,}** fault runs: {h['attributable']} collisions "
             f"attributable to a fault (goal 0: {'met' if h['goal_attributable'] else 'missed'}; "
-            f"{unseen['attributable']} of them from the kinds three HC-SR04s cannot tell from an open road, "
-            f"{', '.join(sorted(UNSEEN_KINDS))}; "
+            f"{unseen['attributable']} of them undetectable with three HC-SR04s: a front gone deaf or frozen "
+            f"with nothing in range; "
             f"{h['struck_standing']} more hit the ego standing after the fault's brake), {h['blind_new_runs']} "
             f"driven blind by the fault (goal 0: {'met' if h['goal_blind'] else 'missed'}), {h['unsafe_runs']} unsafe "
             f"states (goal 0: {'met' if h['goal_unsafe'] else 'missed'}); fault to brake p99 "
@@ -167,34 +222,45 @@ A deaf front sonar on an open road looks exactly like an open road. An HC-SR04 t
 nothing answers with its ~38 ms no-target pulse whether the road ahead is empty or the
 transducer is covered, wet, broken off its bracket or pointed at the sky; nothing in its
 output tells the two apart. The side sonars look sideways and cannot vouch for the lane
-ahead. So with the three HC-SR04s alone:
+ahead. So with the three HC-SR04s alone (the classes of the table above):
 
-- **undetectable**: a front sonar that goes deaf (or was deaf from power-on) while nothing is
-  in range. The envelope's answer is the pilot's arming check: a front that has heard no echo
-  since power-on, or for longer than `EEEC_NO_ECHO_CREEP_MS`, limits the speed to creep; an
-  object that was being tracked inside the braking envelope and vanishes into no echo is
-  dead-reckoned with odometry, not taken as a clear road. Both are limits on the harm, not
-  detection: an object that appears while the sensor is deaf is met at creep speed.
-- **undetectable while standing still**: a frozen reading. Moving, the gap must shrink by
-  what the odometer says: a reading the same to the millimetre over 4 front pings
-  (`EEEC_FROZEN_PINGS`, the daemon's `safety.frozen_reckon_pings`) is not trusted by the
-  envelope or the daemon, its gap is dead-reckoned from the first of them (as a stationary
-  object) until the value changes; standing still, a frozen value and a still world look the
-  same. A front frozen at "beyond range" (an echo heard farther than `range_mm`, repeated) is
-  an open road with a working sensor to all three HC-SR04s: undetectable.
-- **detectable**: a stuck echo line (timeout), no answer at all (no echo), a dead thalamus, a
-  silent encoder against the throttle, and every link and board fault above.
+- **detectable**: a front that goes deaf while it tracks an object (its last ping at the
+  fault heard it). The object cannot have left the beam unless it was near the range's edge
+  and moving away: with its opening speed known from its last two echoes, the envelope and
+  the daemon keep any object that could not have opened past the range by the next report
+  (a stopped car or an obstacle seen closing in is kept at any gap), dead-reckon it with
+  odometry and brake at the stopping distance. A front that freezes at a distance: a reading
+  the same to the millimetre over 4 front pings (`EEEC_FROZEN_PINGS`, the daemon's
+  `safety.frozen_reckon_pings`) is not trusted, its gap is dead-reckoned from the first of
+  them (as a stationary object) until the value changes (standing still, a frozen value and a
+  still world look the same, but then nothing is driven into it).
+- **undetectable**: a front that goes deaf (or was deaf from power-on), or freezes, while
+  nothing is in range: its last ping at the fault was no_target (or an echo beyond
+  `range_mm`), and from then on it says no_target, which is what an open road says. The
+  answer is the pilot's arming check, a limit on the harm and not detection: a front that has
+  heard no echo since power-on, or for longer than `EEEC_NO_ECHO_CREEP_MS`, limits the speed
+  to creep; an object that appears meanwhile is not seen at all, and is met at speed within
+  the bound, at creep after it (still a collision, at walking pace).
+- **envelope alone** (`rogue_host`): the host drives whatever the sonar says; the envelope's
+  own copy of the front is all that brakes. A walker who steps into the path nearer than the
+  front's report latency (one front ping, up to `EEEC_FRONT_STALE_MS`, plus the median's lag,
+  `EEEC_MEDIAN_LAG_MS`) times the speed, plus the stopping distance, is physically out of
+  reach of any brake the sonar triggers.
+- **detectable by their symptoms**: a stuck echo line (timeout), no answer at all (no echo), a
+  dead thalamus, a silent encoder against the throttle, and every link and board fault above.
 
-What closes the gap is a second front sensor that fails differently: a time-of-flight
-infrared ranger (e.g. VL53L1X class, about 4 m, I2C on the motor board) or a sharp-IR
-distance sensor beside the sonar. Light and sound do not share failure modes (a wet or
-covered transducer, a soft target that absorbs ultrasound, acoustic crosstalk), so one
-reading "nothing" while the other sees an object is itself a fault the envelope can brake
-on, and the two agreeing on a clear road is evidence a single sensor cannot give. A
-front bumper switch (microswitch on a sprung bumper) is the cheap last line: it cannot
-prevent a contact but turns any contact into an immediate hardware brake, whatever the
-sonars and the host believe; it does not detect a deaf sonar before the contact, so it
-complements the ToF sensor rather than replacing it.
+What closes the undetectable class is a front sensor that can tell "I hear nothing" from "I
+cannot hear": an ultrasonic front end with transducer diagnostics such as TI's PGA460, which
+measures the transducer's ring-down (decay frequency and time) after every burst, so a covered,
+wet or broken transducer is a fault at its first ping instead of an open road; or a second front
+sensor that fails differently: a time-of-flight infrared ranger (VL53L1X class, about 4 m, I2C on
+the motor board) or a sharp-IR distance sensor beside the sonar, aimed to see the floor ahead as
+a proof of life at every reading. Light and sound do not share failure modes (a wet or covered
+transducer, a soft target that absorbs ultrasound, acoustic crosstalk), so one reading "nothing"
+while the other sees an object is itself a fault the envelope can brake on, and the two agreeing
+on a clear road is evidence a single sensor cannot give. A front bumper switch (microswitch on a
+sprung bumper) is the cheap last line: it cannot prevent a contact but turns any contact into an
+immediate hardware brake, whatever the sonars and the host believe.
 """
 
 
@@ -268,16 +334,7 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
     w("The goals are judged on the shipped system (the motor board's envelope on); the section "
       "\"The envelope on and off\" shows the host alone.")
     w("")
-    blind_kinds = [r for r in main if r["kind"] in UNSEEN_KINDS]
-    seen = [r for r in main if r["kind"] not in UNSEEN_KINDS and r["kind"] != "none"]
-    if blind_kinds:
-        u, k = F.summarise_rows(blind_kinds), F.summarise_rows(seen)
-        w(f"Of these, the kinds that three HC-SR04s cannot tell from an open road "
-          f"({', '.join(f'`{x}`' for x in sorted(UNSEEN_KINDS))}: the section \"What three HC-SR04s cannot "
-          f"see\") had {u['attributable']} of the collisions and {u['blind_new_runs']} of the driven-blind runs, "
-          f"in {u['runs']:,} runs; every other fault kind {k['attributable']} collisions and "
-          f"{k['blind_new_runs']} driven-blind runs in {k['runs']:,} runs.")
-        w("")
+    out.extend(_class_section(main, h))
     over = [(g, s) for g, s in h["groups"].items() if s["p99"] is not None and s["p99"] > F.GOAL_P99_S]
     if over:
         w("The fault-to-brake goal is met by some groups and not others:")
@@ -294,12 +351,7 @@ def report(rows: list[dict[str, Any]], hil: list[dict[str, Any]], command: str, 
               "ping (no rising edge), about 100 ms later. The `quick_sensor_loss` variant below shows what a "
               "shorter `sonar_loss_s` buys and costs.")
         if any(g == "encoder" for g, _ in over):
-            e = h["groups"]["encoder"]
-            w(f"- encoder: a silent wheel encoder is only visible once the motor is driven hard enough to turn "
-              f"the wheel without a tick (`encoder_min_permille` for `encoder_silence_s`); a vehicle that is "
-              f"slowing down or stands still shows nothing to check. {e['never_braked']} of its runs never "
-              f"braked, {e['never_braked'] - e['never_braked_moving']} of them standing still at the end and "
-              f"{e['never_braked_moving']} still moving (creeping at a throttle under the check's threshold).")
+            w(encoder_text(main, h["groups"]["encoder"]))
         w("")
     after = h["after_recovery"]
     if after or h["collisions"]:
