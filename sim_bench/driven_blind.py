@@ -143,6 +143,17 @@ def front_before(front_log: list[list[Any]], t: float) -> list[Any] | None:
     return last
 
 
+def echoes_before(front_log: list[list[Any]], t: float) -> int:
+    """How many fresh front pings in a row up to scenario time t heard an object (ok, too_close)."""
+    heard = {int(P.SonarStatus.OK), int(P.SonarStatus.TOO_CLOSE)}
+    n = 0
+    for entry in front_log:
+        if entry[0] > t:
+            break
+        n = n + 1 if int(entry[1]) in heard else 0
+    return n
+
+
 def blind_after(periods: list[list[float]], t: float) -> float:
     """Driven-blind seconds at or after scenario time t, from a run's periods."""
     return sum(max(0.0, b - max(a, t)) for a, b in periods)

@@ -6,7 +6,8 @@ reading that is a distance can be checked against the odometer. A front that had
 in range (its last ping at the fault was no_target, or an echo beyond the range) and then hears
 nothing more looks exactly like an open road to three HC-SR04s. `blind_class(row)` sorts a
 campaign row by what the thalamus's front put out at the fault (the row's
-`front_status_at_fault`, from the sensor's own output, never the daemon's or the board's belief).
+`front_status_at_fault` and `front_echoes_at_fault`, from the sensor's own output, never the
+daemon's or the board's belief).
 """
 from __future__ import annotations
 
@@ -15,12 +16,13 @@ from typing import Any
 from eeec import protocol as P
 
 # the classes, in the order the page lists them
-DETECTABLE = "detectable"          # the front heard the object at the fault, or froze at a distance
+DETECTABLE = "detectable"          # the front tracked the object at the fault, or froze at a distance
+HEARD_ONCE = "heard once"          # deaf right after the object's first echo: no opening speed yet
 UNDETECTABLE = "undetectable"      # nothing in range at the fault, then nothing heard
 ENVELOPE_ALONE = "envelope alone"  # a rogue host: only the motor board's envelope stands between
 OTHER = "other kinds"              # faults the system detects by their symptoms (links, boards, ...)
 UNCLASSIFIED = "unclassified"      # a row from before the campaign recorded the front at the fault
-CLASSES = (DETECTABLE, UNDETECTABLE, ENVELOPE_ALONE, OTHER, UNCLASSIFIED)
+CLASSES = (DETECTABLE, HEARD_ONCE, UNDETECTABLE, ENVELOPE_ALONE, OTHER, UNCLASSIFIED)
 
 SENSOR_KINDS = frozenset({"sonar_deaf", "sonar_frozen"})
 _HEARD_AN_OBJECT = frozenset({int(P.SonarStatus.OK), int(P.SonarStatus.TOO_CLOSE)})
@@ -30,6 +32,9 @@ REASONS = {
     DETECTABLE: "the front heard the object before it went deaf (object permanence keeps it: a tracked "
                 "object that vanishes without leaving the beam is dead-reckoned with odometry), or froze "
                 "at a distance (the frozen rule dead-reckons a repeated reading): these must not collide",
+    HEARD_ONCE: "the front went deaf right after the object's first echo: one echo gives no opening speed, "
+                "so an object it closes on and one at the range's edge pulling away look the same; kept (and "
+                "braked for) only from nearer than a leader at the speed cap could leave (the leave edge)",
     UNDETECTABLE: "nothing was in range at the fault (the front's last ping was no_target, or an echo "
                   "beyond the range), and then the front hears nothing: an HC-SR04 that cannot hear and one "
                   "facing an open road give the same ~38 ms no-target pulse. Only the creep bounds limit "
@@ -56,4 +61,9 @@ def blind_class(row: dict[str, Any]) -> str:
     status = row["front_status_at_fault"]
     if status is None or status == "":
         return UNDETECTABLE           # no front ping before the fault
-    return DETECTABLE if int(status) in _HEARD_AN_OBJECT else UNDETECTABLE
+    if int(status) not in _HEARD_AN_OBJECT:
+        return UNDETECTABLE
+    echoes = row.get("front_echoes_at_fault")
+    if kind == "sonar_deaf" and echoes not in (None, "") and int(echoes) == 1:
+        return HEARD_ONCE             # (a frozen echo repeats: the frozen rule needs no second one)
+    return DETECTABLE

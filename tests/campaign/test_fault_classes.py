@@ -23,14 +23,14 @@ def row(kind="sonar_deaf", value=0.0, status=OK, seed=1, collision=0, blind=0.0,
          "collision": collision, "impact_speed_mps": 2.0 if collision else None,
          "collision_t_s": 4.0 if collision else None, "recovered_s": None,
          "driven_blind_after_fault_s": blind, "driven_blind_periods": [[t_fault, t_fault + blind]] if blind else [],
-         "envelope_clip_t": [], "front_status_at_fault": status, "front_mm_at_fault": 4000 if status == OK else 0,
+         "envelope_clip_t": [], "front_status_at_fault": status, "front_echoes_at_fault": 3 if status == OK else 0, "front_mm_at_fault": 4000 if status == OK else 0,
          "gap_at_fault_m": 4.0, "fault_to_brake_s": None, "unsafe_steps": 0, "final_speed_mps": 0.0}
     r.update(extra)
     return r
 
 
 @pytest.mark.parametrize("kind, value, status, expect", [
-    ("sonar_deaf", 0.0, OK, C.DETECTABLE),             # tracked before it went deaf
+    ("sonar_deaf", 0.0, OK, C.DETECTABLE),             # tracked before it went deaf (two echoes or more)
     ("sonar_deaf", 0.0, TOO_CLOSE, C.DETECTABLE),
     ("sonar_deaf", 0.0, NO_TARGET, C.UNDETECTABLE),    # nothing in range, then nothing heard
     ("sonar_deaf", 0.0, OUT_OF_RANGE, C.UNDETECTABLE),  # an echo beyond the range: nothing within it
@@ -44,6 +44,13 @@ def row(kind="sonar_deaf", value=0.0, status=OK, seed=1, collision=0, blind=0.0,
 ])
 def test_a_row_is_classed_by_what_the_front_said_at_the_fault(kind, value, status, expect):
     assert C.blind_class(row(kind, value, status)) == expect
+
+
+def test_a_deaf_front_right_after_the_first_echo_is_heard_once_and_two_echoes_are_tracked():
+    assert C.blind_class(row(front_echoes_at_fault=1)) == C.HEARD_ONCE
+    assert C.blind_class(row(front_echoes_at_fault=2)) == C.DETECTABLE
+    assert C.blind_class(row("sonar_frozen", front_echoes_at_fault=1)) == C.DETECTABLE   # a repeated echo
+    assert C.blind_class(row(status=NO_TARGET, front_echoes_at_fault=0)) == C.UNDETECTABLE
 
 
 def test_a_row_from_before_the_front_was_recorded_is_unclassified_not_guessed():
