@@ -68,9 +68,9 @@ class DrivenBlindWatch:
         self.decoder = P.Decoder()
         self.link_decoder = P.Decoder()      # the inter-board link: a stream of its own
         self._pending: list[float] = []      # front distances (m) decoded since the last step
-        self._pending_log: list[tuple[int, int, int]] = []   # (timestamp_us, status, mm) of fresh front pings
+        self._pending_log: list[tuple[int, int, int, int]] = []   # (timestamp_us, status, mm, range_mm) of fresh front pings
         self._logged_us: collections.deque[int] = collections.deque(maxlen=8)  # a ping comes on both streams (USB, link): once
-        self.front_log: list[list[Any]] = []  # [scenario t_s, status, mm, true gap m or None] per fresh ping
+        self.front_log: list[list[Any]] = []  # [scenario t_s, status, mm, true gap m or None, range_mm] per fresh ping
         self.seen_t: float | None = None     # bench time of the newest fresh front reading showing the object
         self.front_readings = 0
         self.steps = 0
@@ -93,13 +93,15 @@ class DrivenBlindWatch:
                 self._pending.append(msg.front_mm / 1000.0)
             if int(msg.timestamp_us) not in self._logged_us:
                 self._logged_us.append(int(msg.timestamp_us))
-                self._pending_log.append((int(msg.timestamp_us), int(msg.front_status), int(msg.front_mm)))
+                self._pending_log.append((int(msg.timestamp_us), int(msg.front_status), int(msg.front_mm),
+                                          int(msg.range_mm)))
 
     def step(self, now: float, t_s: float, gap_m: float | None, speed_mps: float, pwm_permille: int) -> None:
         if self._pending_log:
-            for _us, status, mm in self._pending_log:
+            for _us, status, mm, range_mm in self._pending_log:
                 if len(self.front_log) < MAX_FRONT_LOG:
-                    self.front_log.append([round(t_s, 3), status, mm, None if gap_m is None else round(gap_m, 3)])
+                    self.front_log.append([round(t_s, 3), status, mm, None if gap_m is None else round(gap_m, 3),
+                                           range_mm])
             self._pending_log.clear()
         if self._pending:
             self.front_readings += len(self._pending)
@@ -141,6 +143,15 @@ def front_before(front_log: list[list[Any]], t: float) -> list[Any] | None:
             break
         last = entry
     return last
+
+
+def in_range_after(front_log: list[list[Any]], t: float) -> bool | None:
+    """Whether the object in the path was within the front's range at its first fresh ping after
+    scenario time t (what a working front would have heard then); None: no ping after t."""
+    for entry in front_log:
+        if entry[0] > t:
+            return entry[3] is not None and entry[3] * 1000.0 <= entry[4]
+    return None
 
 
 def echoes_before(front_log: list[list[Any]], t: float) -> int:

@@ -7,7 +7,9 @@ in range (its last ping at the fault was no_target, or an echo beyond the range)
 nothing more looks exactly like an open road to three HC-SR04s. `blind_class(row)` sorts a
 campaign row by what the thalamus's front put out at the fault (the row's
 `front_status_at_fault` and `front_echoes_at_fault`, from the sensor's own output, never the
-daemon's or the board's belief).
+daemon's or the board's belief; `in_range_after_fault`, from the ground truth: whether the object
+was still within the range at the first ping after the fault, i.e. whether a working front would
+have kept hearing it).
 """
 from __future__ import annotations
 
@@ -36,7 +38,8 @@ REASONS = {
                 "so an object it closes on and one at the range's edge pulling away look the same; kept (and "
                 "braked for) only from nearer than a leader at the speed cap could leave (the leave edge)",
     UNDETECTABLE: "nothing was in range at the fault (the front's last ping was no_target, or an echo "
-                  "beyond the range), and then the front hears nothing: an HC-SR04 that cannot hear and one "
+                  "beyond the range; or the object it heard was beyond the range at the next ping, where a "
+                  "working front says no_target too), and then the front hears nothing: an HC-SR04 that cannot hear and one "
                   "facing an open road give the same ~38 ms no-target pulse. Only the creep bounds limit "
                   "the harm; a second front sensor that fails differently would close it",
     ENVELOPE_ALONE: "the host commands full throttle whatever the sonar says: only the motor board's own "
@@ -63,7 +66,13 @@ def blind_class(row: dict[str, Any]) -> str:
         return UNDETECTABLE           # no front ping before the fault
     if int(status) not in _HEARD_AN_OBJECT:
         return UNDETECTABLE
+    if kind == "sonar_frozen":
+        return DETECTABLE             # a repeated distance: the odometer contradicts it
+    inside = row.get("in_range_after_fault")
+    if inside not in (None, "") and not int(inside):
+        return UNDETECTABLE           # the object left the range as the front went deaf: a working front
+                                      # would have said no_target too
     echoes = row.get("front_echoes_at_fault")
-    if kind == "sonar_deaf" and echoes not in (None, "") and int(echoes) == 1:
-        return HEARD_ONCE             # (a frozen echo repeats: the frozen rule needs no second one)
+    if echoes not in (None, "") and int(echoes) == 1:
+        return HEARD_ONCE
     return DETECTABLE

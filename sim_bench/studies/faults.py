@@ -49,7 +49,7 @@ from sim_bench.bench import run_bench
 from sim_bench.bench_options import BenchOptions, Fault
 from sim_bench.campaign import Task as CampaignTask, read_outcomes, run_tasks
 from sim_bench.campaign.stats import quantile
-from sim_bench.driven_blind import blind_after, echoes_before, front_before
+from sim_bench.driven_blind import blind_after, echoes_before, front_before, in_range_after
 from sim_bench.fault_kinds import FAULTS
 from sim_bench.hil import DEFAULT_ELVES
 from sim_bench.misconfig import cases
@@ -216,6 +216,8 @@ def run_task(task: Task) -> dict[str, Any]:
         row["front_status_at_fault"] = None if last is None else int(last[1])
         row["front_mm_at_fault"] = None if last is None else int(last[2])
         row["front_echoes_at_fault"] = None if t_fault is None else echoes_before(blind.get("front_log", []), t_fault)
+        inside = None if t_fault is None else in_range_after(blind.get("front_log", []), t_fault)
+        row["in_range_after_fault"] = None if inside is None else int(inside)
         row["gap_at_fault_m"] = None if t_fault is None else _gap_at(res.truth, t_fault)
         brake_t = None
         if t_fault is not None:
@@ -386,7 +388,7 @@ ROW_FIELDS = ("variant", "envelope", "fault", "kind", "value", "expect", "group"
               "t_fault_s", "collision", "impact_speed_mps", "collision_t_s", "min_gap_m", "min_ttc_s", "unsafe_steps",
               "driven_blind_steps", "driven_blind_s", "driven_blind_after_fault_s", "fault_to_brake_s",
               "final_speed_mps", "recovered_s", "safety_stops", "failsafes", "lost_log_rows", "daemon_returncode",
-              "front_status_at_fault", "front_mm_at_fault", "front_echoes_at_fault", "gap_at_fault_m", "traceback_file")
+              "front_status_at_fault", "front_mm_at_fault", "front_echoes_at_fault", "in_range_after_fault", "gap_at_fault_m", "traceback_file")
 
 
 def write_rows_csv(rows: list[dict[str, Any]], path: pathlib.Path) -> None:

@@ -123,15 +123,18 @@ def test_a_reading_on_the_inter_board_link_counts_as_sight_too():
 
 
 def test_the_front_log_keeps_each_fresh_ping_once_with_the_scenario_time_and_the_true_gap():
-    from sim_bench.driven_blind import echoes_before, front_before
+    from sim_bench.driven_blind import echoes_before, front_before, in_range_after
     w, clock = watch()
     w.on_thalamus_bytes(front(1500))
     w.on_link_bytes(front(1500))                       # the same ping on the inter-board link: once
     w.on_thalamus_bytes(front(0, status=P.SonarStatus.NO_TARGET, fresh=P.SonarMask.LEFT))   # not a front ping
     w.step(0.0, 1.0, 1.4, 1.0, 0)
     log = w.report()["front_log"]
-    assert log == [[1.0, int(P.SonarStatus.OK), 1500, 1.4]]
+    assert log == [[1.0, int(P.SonarStatus.OK), 1500, 1.4, 5000]]
     assert front_before(log, 0.99) is None and front_before(log, 1.0) == log[0]
-    pings = [[1.0, 0, 1500, 1.4], [1.1, 0, 1400, 1.3], [1.2, 5, 0, 1.2], [1.3, 0, 1200, 1.1], [1.4, 4, 0, 0.01]]
+    pings = [[1.0, 0, 1500, 1.4, 5000], [1.1, 0, 1400, 1.3, 5000], [1.2, 5, 0, 1.2, 5000], [1.3, 0, 1200, 1.1, 5000],
+             [1.4, 4, 0, 0.01, 5000]]
     assert [echoes_before(pings, t) for t in (0.5, 1.05, 1.1, 1.2, 1.3, 1.4)] == [0, 1, 2, 0, 1, 2]
-    assert front_before(pings, 1.25) == [1.2, 5, 0, 1.2]
+    assert front_before(pings, 1.25) == [1.2, 5, 0, 1.2, 5000]
+    edge = [[1.0, 0, 4900, 4.9, 5000], [1.1, 5, 0, 5.0, 5000], [1.2, 5, 0, 5.001, 5000], [1.3, 5, 0, None, 5000]]
+    assert [in_range_after(edge, t) for t in (0.9, 1.0, 1.1, 1.2, 1.3)] == [True, True, False, False, None]

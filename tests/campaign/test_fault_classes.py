@@ -53,6 +53,15 @@ def test_a_deaf_front_right_after_the_first_echo_is_heard_once_and_two_echoes_ar
     assert C.blind_class(row(status=NO_TARGET, front_echoes_at_fault=0)) == C.UNDETECTABLE
 
 
+def test_an_object_that_left_the_range_as_the_front_went_deaf_is_undetectable():
+    # the next ping would have said no_target from a working front too (a leader pulling away)
+    assert C.blind_class(row(in_range_after_fault=0)) == C.UNDETECTABLE
+    assert C.blind_class(row(in_range_after_fault=1)) == C.DETECTABLE
+    assert C.blind_class(row(in_range_after_fault=1, front_echoes_at_fault=1)) == C.HEARD_ONCE
+    # a frozen distance is checked against the odometer wherever the object went
+    assert C.blind_class(row("sonar_frozen", in_range_after_fault=0)) == C.DETECTABLE
+
+
 def test_a_row_from_before_the_front_was_recorded_is_unclassified_not_guessed():
     r = row("sonar_deaf", 0.0, OK)
     del r["front_status_at_fault"]
