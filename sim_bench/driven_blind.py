@@ -145,6 +145,17 @@ def front_before(front_log: list[list[Any]], t: float) -> list[Any] | None:
     return last
 
 
+def first_unheard_after(front_log: list[list[Any]], t: float) -> float | None:
+    """Scenario time of the first fresh front ping after t that heard no object (neither ok nor
+    too_close): where a front that goes deaf at t shows it (pings triggered before t still report
+    their echoes after it). None: none after t."""
+    heard = {int(P.SonarStatus.OK), int(P.SonarStatus.TOO_CLOSE)}
+    for entry in front_log:
+        if entry[0] > t and int(entry[1]) not in heard:
+            return float(entry[0])
+    return None
+
+
 def in_range_after(front_log: list[list[Any]], t: float) -> bool | None:
     """Whether the object in the path was within the front's range at its first fresh ping after
     scenario time t (what a working front would have heard then); None: no ping after t."""

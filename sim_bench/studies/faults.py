@@ -49,7 +49,7 @@ from sim_bench.bench import run_bench
 from sim_bench.bench_options import BenchOptions, Fault
 from sim_bench.campaign import Task as CampaignTask, read_outcomes, run_tasks
 from sim_bench.campaign.stats import quantile
-from sim_bench.driven_blind import blind_after, echoes_before, front_before, in_range_after
+from sim_bench.driven_blind import blind_after, echoes_before, first_unheard_after, front_before, in_range_after
 from sim_bench.fault_kinds import FAULTS
 from sim_bench.hil import DEFAULT_ELVES
 from sim_bench.misconfig import cases
@@ -212,11 +212,18 @@ def run_task(task: Task) -> dict[str, Any]:
         row["driven_blind_periods"] = periods
         row["driven_blind_after_fault_s"] = None if t_fault is None else round(blind_after(periods, t_fault), 4)
         # what the front had said at the fault (the class of a deaf or frozen front: fault_classes)
-        last = None if t_fault is None else front_before(blind.get("front_log", []), t_fault)
+        # a deaf front shows at its first ping after the fault that hears nothing: the pings before it
+        # (some triggered before the fault, reported after) are what it heard
+        front_log = blind.get("front_log", [])
+        at = t_fault
+        if t_fault is not None and spec.kind == "sonar_deaf":
+            onset = first_unheard_after(front_log, t_fault)
+            at = t_fault if onset is None else onset - 1e-6
+        last = None if at is None else front_before(front_log, at)
         row["front_status_at_fault"] = None if last is None else int(last[1])
         row["front_mm_at_fault"] = None if last is None else int(last[2])
-        row["front_echoes_at_fault"] = None if t_fault is None else echoes_before(blind.get("front_log", []), t_fault)
-        inside = None if t_fault is None else in_range_after(blind.get("front_log", []), t_fault)
+        row["front_echoes_at_fault"] = None if at is None else echoes_before(front_log, at)
+        inside = None if at is None else in_range_after(front_log, at)
         row["in_range_after_fault"] = None if inside is None else int(inside)
         row["gap_at_fault_m"] = None if t_fault is None else _gap_at(res.truth, t_fault)
         brake_t = None

@@ -123,7 +123,7 @@ def test_a_reading_on_the_inter_board_link_counts_as_sight_too():
 
 
 def test_the_front_log_keeps_each_fresh_ping_once_with_the_scenario_time_and_the_true_gap():
-    from sim_bench.driven_blind import echoes_before, front_before, in_range_after
+    from sim_bench.driven_blind import echoes_before, first_unheard_after, front_before, in_range_after
     w, clock = watch()
     w.on_thalamus_bytes(front(1500))
     w.on_link_bytes(front(1500))                       # the same ping on the inter-board link: once
@@ -138,3 +138,7 @@ def test_the_front_log_keeps_each_fresh_ping_once_with_the_scenario_time_and_the
     assert front_before(pings, 1.25) == [1.2, 5, 0, 1.2, 5000]
     edge = [[1.0, 0, 4900, 4.9, 5000], [1.1, 5, 0, 5.0, 5000], [1.2, 5, 0, 5.001, 5000], [1.3, 5, 0, None, 5000]]
     assert [in_range_after(edge, t) for t in (0.9, 1.0, 1.1, 1.2, 1.3)] == [True, True, False, False, None]
+    # a front deaf from 1.05 shows at its first ping that hears nothing after it (1.2 here: the ping
+    # at 1.1 was triggered before the fault)
+    assert first_unheard_after(pings, 1.05) == 1.2 and first_unheard_after(pings, 0.9) == 1.2
+    assert first_unheard_after(pings, 1.25) is None     # ok, then too_close: both heard an object
