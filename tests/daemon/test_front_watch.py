@@ -293,3 +293,26 @@ def test_reset_forgets_everything_the_thalamus_said():
     assert (w.fault, w.alive_pings, w.track, w.range_m, w.last_alive_t) == ("", 0, None, 0.0, -math.inf)
     assert w.deaf_for(5.0) == math.inf
     assert frozen_run(w, [2000] * 3, 0.1)[-1] == ""               # the frozen count starts again
+
+
+def test_an_object_pulling_away_whose_last_echo_plus_the_capped_edge_is_the_range_exactly_is_kept():
+    # CFG's leave edge (0.5 m) caps the opening edge of a leader pulling away at 2 m/s: 3.5 + 0.5 == 4 m
+    w = FrontWatch(CFG)
+    w.frame(sonar("ok", 3.25), 1.0, 0.0)
+    w.frame(sonar("ok", 3.5), 1.125, 0.0)
+    assert w.opening_mps == 2.0
+    w.frame(sonar("no_target", 0.0), 1.25, 0.0)
+    assert w.track is not None and w.track.vanished
+    v = FrontWatch(CFG)
+    v.frame(sonar("ok", 3.25 + 1 / 64), 1.0, 0.0)
+    v.frame(sonar("ok", 3.5 + 1 / 64), 1.125, 0.0)
+    v.frame(sonar("no_target", 0.0), 1.25, 0.0)
+    assert v.track is None
+
+
+@pytest.mark.parametrize("dt", [0.02, 0.3])
+def test_echoes_exactly_20_and_300_ms_apart_give_an_opening_speed(dt):
+    w = FrontWatch(CFG)
+    w.frame(sonar("ok", 3.5), 0.0, 0.0)
+    w.frame(sonar("ok", 3.25), dt, 0.0)
+    assert w.opening_mps is not None
