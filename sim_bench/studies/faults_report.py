@@ -64,8 +64,10 @@ def _class_section(main: list[dict[str, Any]], h: dict[str, Any]) -> list[str]:
     und = split.get(C.UNDETECTABLE)
     out = ["### The collisions and driven-blind runs by what the sensors could show", "",
            "Each faulted run is classed from its row (`sim_bench.studies.fault_classes.blind_class`): for a deaf "
-           "or frozen front, by the status of the front's newest ping at the fault as the thalamus put it out "
-           "(`front_status_at_fault`).", "",
+           "or frozen front, by what the thalamus's front put out at the fault (`front_status_at_fault`, "
+           "`front_echoes_at_fault`: for a deaf front, the pings before its first no-target ping after the fault) "
+           "and, from the ground truth, whether the object was still within range at that ping "
+           "(`in_range_after_fault`). The totals are the goals' above.", "",
            table(["class", "runs", "the fault's collisions", "driven blind: the fault's runs", "driven blind: the fault's s",
                   "why"], body), ""]
     if und is not None:
