@@ -205,6 +205,12 @@ class AvrBoard:
         self._uart_out: list[UartBurst] = []
         self._uart1_out: list[UartBurst] = []  # UART1, the link between the boards
         self.now_us = 0                  # lockstep: board time at the end of the last run
+        # lockstep: command lines not yet written. The harness reads stdin only between runs, so
+        # they go out with the next `run` line (or before anything waits for an answer) in one
+        # write: one wake-up of the harness per run instead of one per line, the same lines in
+        # the same order
+        self._outbox = bytearray()
+        self.writes = 0                  # lockstep: writes to the harness's stdin so far
         if lockstep:
             args = [str(exe), "--board", board, "--lockstep", *boot_args, *extra_args, str(elf)]
             self._proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -263,6 +269,7 @@ class AvrBoard:
     def _pump(self, timeout: float | None = None) -> bool:
         """Reads what the harness wrote (waiting up to `timeout` s for it; None:
         as long as it takes) and handles every complete line. False on timeout."""
+        self._flush_out()                 # whatever it is waited for may answer a queued line
         if timeout is not None:
             ready, _, _ = select.select([self._out_fd], [], [], max(0.0, timeout))
             if not ready:
@@ -455,13 +462,22 @@ class AvrBoard:
             raise HarnessError(f"harness is gone ({exc})\n{self._diag()}") from exc
 
     def _send_raw(self, data: bytes) -> None:
+        """Lockstep: queues the lines for the harness (written by _flush_out)."""
         if self._closed:
             raise HarnessError("board is closed")
+        self._outbox += data
+
+    def _flush_out(self) -> None:
+        """Writes the queued lines in one go (before every wait for the harness's output)."""
+        if not self._outbox:
+            return
+        data, self._outbox = bytes(self._outbox), bytearray()
         try:
             while data:
                 data = data[os.write(self._in_fd, data):]
         except (BrokenPipeError, OSError) as exc:
             raise HarnessError(f"harness is gone ({exc})\n{self._diag()}") from exc
+        self.writes += 1
 
     # ---- lockstep: running and the UART -------------------------------------
 
@@ -497,6 +513,7 @@ class AvrBoard:
         self._run_events = []
         self._run_done = None
         self._send_raw(b"run %d\n" % t)
+        self._flush_out()
 
     def run_wait(self, timeout: float | None = None) -> list[Event]:
         """Waits for the run started by run_start() to end; returns its events
@@ -611,8 +628,10 @@ class AvrBoard:
         """Closes the harness's stdin: it exits at once (reason=eof)."""
         if self._proc.stdin is not None and not self._proc.stdin.closed:
             try:
+                if self.lockstep:
+                    self._flush_out()
                 self._proc.stdin.close()
-            except (BrokenPipeError, OSError):
+            except (BrokenPipeError, OSError, HarnessError):
                 pass
 
     def send_signal(self, sig: int) -> None:
@@ -624,6 +643,9 @@ class AvrBoard:
             self._closed = True
             try:
                 if self._proc.stdin is not None and not self._proc.stdin.closed:
+                    if self.lockstep and self._outbox:
+                        self._proc.stdin.write(bytes(self._outbox))    # queued lines before the quit
+                        self._outbox.clear()
                     self._proc.stdin.write(b"quit\n" if self.lockstep else "quit\n")
                     self._proc.stdin.close()
             except (BrokenPipeError, OSError, ValueError):
