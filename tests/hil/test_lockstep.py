@@ -285,3 +285,23 @@ def test_an_encoder_rate_fed_every_5_ms_keeps_the_wheel_turning(motor):
     motor.set_encoder_rate(4.0)
     motor.run_until(3_000 * MS)
     assert motor.stats()["enc_pulses"] - before in (2, 3)
+
+
+def test_queued_lines_go_out_with_the_next_run_in_one_write(motor):
+    """The bench queues its commands (the encoder rate, the host's bytes) between runs; they reach
+    the harness with the next `run` line in one write (one wake-up of the harness per run), still
+    before the run: they take effect where the previous run stopped, as if sent one by one."""
+    motor.run_until(500 * MS)
+    writes = motor.writes
+    motor.set_encoder_rate(100, wait=False)
+    motor.write_uart(encode(Request(message_id=Identify.ID), 0))
+    assert motor.writes == writes, "a queued line was written before the run"
+    events = motor.run_until(600 * MS)
+    assert motor.writes == writes + 1, "the queued lines and the run line took more than one write"
+    enc = [e for e in events if e.kind == "ok" and e.words[:1] == ("enc",)]
+    assert [e.t_us for e in enc] == [500 * MS], "the encoder rate did not take effect at the run's start"
+    assert any(isinstance(f.message, Identify) for f in Decoder().feed(motor.read_uart())), \
+        "the queued host bytes were not delivered in the run"
+    # a command that waits for its answer goes out by itself
+    assert motor.set_encoder_rate(50).t_us == 600 * MS
+    assert motor.writes == writes + 2
