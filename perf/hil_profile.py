@@ -4,7 +4,8 @@
 
 Runs one `eeec bench --hil` in this process (the rig's methods wrapped, nothing else changed) and
 prints: the CPU seconds of the bench process and of each harness (from its `stats` line before it
-quits), the board seconds, and per 1 ms step how many gave a board input (a queued command or
+quits), the board seconds, the share of them each MCU was awake (simavr skips the sleeping
+cycles: what is left is the firmware's own work), and per 1 ms step how many gave a board input (a queued command or
 host bytes: the sensor feed, the daemon, the other board's UART1) or took an output (UART0/UART1
 bytes). A step with neither is one an event horizon could merge into its neighbours; one with
 either is where the bench and the boards have to meet. A figure, not a test.
@@ -56,6 +57,7 @@ def profile(scenario: str, seed: int, duration: float) -> dict[str, Any]:
                 st = b.stats()
                 cpu[f"{b.board}_harness_cpu_s"] = (st["cpu_user_us"] + st["cpu_sys_us"]) / 1e6
                 cpu["board_s"] = st["t_us"] / 1e6
+                cpu[f"{b.board}_awake_share"] = 1.0 - st.get("asleep_us", 0.0) / max(1.0, st["t_us"])
                 counts[f"{b.board}_writes"] = b.writes
         return close(rig)
 
@@ -74,7 +76,7 @@ def profile(scenario: str, seed: int, duration: float) -> dict[str, Any]:
     wall = time.perf_counter() - t0
     ru = resource.getrusage(resource.RUSAGE_SELF)
     return {"rc": rc, "wall_s": round(wall, 2), "bench_process_cpu_s": round(ru.ru_utime + ru.ru_stime, 2),
-            **{k: round(v, 2) for k, v in cpu.items()}, **counts}
+            **{k: round(v, 3) for k, v in cpu.items()}, **counts}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -456,6 +456,7 @@ static tx_line_t ltx = {.name = "tx"}, ltx1 = {.name = "tx1"};
 #define RUN_CYCLE_LIMIT 1000000u
 
 static unsigned long long runs;
+static unsigned long long asleep_cycles; /* board cycles the MCU spent asleep (skipped by simavr) */
 static int in_run;
 static avr_cycle_count_t run_target;
 
@@ -624,6 +625,7 @@ static void run_to(avr_cycle_count_t target)
         if (avr->state == cpu_Sleeping) {
             avr_cycle_timer_slot_p t = avr->cycle_timers.timer;
             if (t && t->timer == run_guard && (!t->next || t->next->when > target)) {
+                asleep_cycles += target - avr->cycle;
                 avr->cycle = target;
                 break;
             }
@@ -667,10 +669,10 @@ static void lockstep_stats(char *buf, int size)
     snprintf(buf, (size_t)size,
              " lockstep=1 runs=%llu uart_rx_queued=%llu uart_rx_in=%llu uart_rx_waiting=%llu"
              " uart_tx=%llu uart_tx_lines=%llu uart1_rx_queued=%llu uart1_rx_in=%llu"
-             " uart1_rx_waiting=%llu uart1_tx=%llu",
+             " uart1_rx_waiting=%llu uart1_tx=%llu asleep_us=%llu",
              runs, lrx.queued, lrx.pushed, (unsigned long long)(lrx.len - lrx.head), ltx.bytes,
              ltx.lines, lrx1.queued, lrx1.pushed, (unsigned long long)(lrx1.len - lrx1.head),
-             ltx1.bytes);
+             ltx1.bytes, (unsigned long long)cycle_us(avr, asleep_cycles));
 }
 
 /* A UART's IRQs: bytes out to `on_tx(param)`, the receiver's flow control to
@@ -1168,9 +1170,10 @@ static void board_reset(avr_t *a)
 
 static void no_sleep(avr_t *a, avr_cycle_count_t how_long)
 {
-    /* the pacing timer does all the waiting, for SLEEP as for busy loops */
+    /* the pacing timer does all the waiting, for SLEEP as for busy loops; simavr has
+     * skipped these cycles (counted for `stats`) */
     (void)a;
-    (void)how_long;
+    asleep_cycles += how_long;
 }
 
 static void usage(FILE *f)

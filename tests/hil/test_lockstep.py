@@ -305,3 +305,13 @@ def test_queued_lines_go_out_with_the_next_run_in_one_write(motor):
     # a command that waits for its answer goes out by itself
     assert motor.set_encoder_rate(50).t_us == 600 * MS
     assert motor.writes == writes + 2
+
+
+def test_stats_count_the_board_time_the_mcu_slept(motor):
+    """`asleep_us`: the board time simavr skipped while the MCU slept (what perf/hil_profile.py
+    reads as the firmware's idle share). The motor firmware idles between its 1 ms passes."""
+    motor.run_until(2000 * MS)
+    st = motor.stats()
+    assert 0.2 * st["t_us"] < st["asleep_us"] < 0.9 * st["t_us"]
+    motor.run_until(2100 * MS)
+    assert motor.stats()["asleep_us"] > st["asleep_us"]
