@@ -25,8 +25,8 @@
 namespace eeec {
 namespace proto {
 
-static const uint32_t SCHEMA_HASH = 0xD731400BUL;  ///< full hash of the definition (Identify)
-static const uint16_t SCHEMA_HASH16 = 0x400Bu;  ///< low 16 bits, in every frame header
+static const uint32_t SCHEMA_HASH = 0xBA7627FCUL;  ///< full hash of the definition (Identify)
+static const uint16_t SCHEMA_HASH16 = 0x27FCu;  ///< low 16 bits, in every frame header
 static const uint8_t PROTOCOL_VERSION = 1;
 static const uint8_t HEADER_SIZE = 6;
 static const uint8_t MAX_PAYLOAD = 64;
@@ -323,7 +323,7 @@ enum class ConfigKey : uint8_t {
     ramp_up_permille_per_s = 4,  ///< largest throttle increase rate
     ramp_down_permille_per_s = 5,  ///< largest throttle decrease rate (brake and emergency_stop do not wait for it): at least 2000, full throttle to 0 within 0.5 s
     command_timeout_ms = 6,  ///< failsafe after this long without a valid MotorCommand: at most 250 ms (0.75 m at the 3 m/s speed cap)
-    status_interval_ms = 7,  ///< period of MotorStatus / Heartbeat-driven reports: at most 100 ms, so that the host's odometer window (ego_window_s, 0.25 s) holds at least two and its motor_status_loss_s (0.3 s) three (at 150 ms and more the bench measured the host's speed stuck at 0 while the car drove into a pedestrian), and the thalamus hears five within its settings lock's silence bound (EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms)
+    status_interval_ms = 7,  ///< period of MotorStatus / Heartbeat-driven reports. Default 25 ms: the host's motor_status_loss_s (0.3 s) then holds twelve, and at 1 % corrupted bytes (a 41-byte frame lost one time in three) twelve lost in a row are rare enough to ride through (at 50 ms, six lost in a row stopped 40 of 350 runs of the fault campaign). At most 100 ms, so that the host's odometer window (ego_window_s, 0.25 s) holds at least two and its motor_status_loss_s (0.3 s) three (at 150 ms and more the bench measured the host's speed stuck at 0 while the car drove into a pedestrian), and the thalamus hears five within its settings lock's silence bound (EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms)
 };
 inline bool is_valid(ConfigKey v) {
     switch (v) {
@@ -542,7 +542,7 @@ inline bool config_key_info(ConfigKey k, ConfigKeyInfo& out) {
         case ConfigKey::ramp_up_permille_per_s: out.default_value = 500L; out.min_value = 1L; out.max_value = 10000L; return true;  // permille/s
         case ConfigKey::ramp_down_permille_per_s: out.default_value = 2000L; out.min_value = 2000L; out.max_value = 20000L; return true;  // permille/s
         case ConfigKey::command_timeout_ms: out.default_value = 250L; out.min_value = 50L; out.max_value = 250L; return true;  // ms
-        case ConfigKey::status_interval_ms: out.default_value = 50L; out.min_value = 10L; out.max_value = 100L; return true;  // ms
+        case ConfigKey::status_interval_ms: out.default_value = 25L; out.min_value = 10L; out.max_value = 100L; return true;  // ms
     }
     return false;
 }
@@ -1486,7 +1486,7 @@ inline const char* message_name(uint8_t msg_id) {
 
 struct Schema {
     enum : uint8_t { HEADER_SIZE = 6, MAX_PAYLOAD = 64 };
-    enum : uint16_t { HASH16 = 0x400Bu };
+    enum : uint16_t { HASH16 = 0x27FCu };
     static FrameError check(uint8_t id, const uint8_t* p, uint8_t len) { return check_payload(id, p, len); }
 };
 

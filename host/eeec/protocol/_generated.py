@@ -8,8 +8,8 @@ from typing import ClassVar
 
 from ._base import FieldSpec, Message
 
-SCHEMA_HASH = 0xD731400B
-SCHEMA_HASH16 = 0x400B
+SCHEMA_HASH = 0xBA7627FC
+SCHEMA_HASH16 = 0x27FC
 PROTOCOL_VERSION = 1
 HEADER_SIZE = 6
 MAX_PAYLOAD = 64
@@ -120,7 +120,7 @@ class ConfigKey(enum.IntEnum):
     RAMP_UP_PERMILLE_PER_S = 4  # largest throttle increase rate
     RAMP_DOWN_PERMILLE_PER_S = 5  # largest throttle decrease rate (brake and emergency_stop do not wait for it): at least 2000, full throttle to 0 within 0.5 s
     COMMAND_TIMEOUT_MS = 6  # failsafe after this long without a valid MotorCommand: at most 250 ms (0.75 m at the 3 m/s speed cap)
-    STATUS_INTERVAL_MS = 7  # period of MotorStatus / Heartbeat-driven reports: at most 100 ms, so that the host's odometer window (ego_window_s, 0.25 s) holds at least two and its motor_status_loss_s (0.3 s) three (at 150 ms and more the bench measured the host's speed stuck at 0 while the car drove into a pedestrian), and the thalamus hears five within its settings lock's silence bound (EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms)
+    STATUS_INTERVAL_MS = 7  # period of MotorStatus / Heartbeat-driven reports. Default 25 ms: the host's motor_status_loss_s (0.3 s) then holds twelve, and at 1 % corrupted bytes (a 41-byte frame lost one time in three) twelve lost in a row are rare enough to ride through (at 50 ms, six lost in a row stopped 40 of 350 runs of the fault campaign). At most 100 ms, so that the host's odometer window (ego_window_s, 0.25 s) holds at least two and its motor_status_loss_s (0.3 s) three (at 150 ms and more the bench measured the host's speed stuck at 0 while the car drove into a pedestrian), and the thalamus hears five within its settings lock's silence bound (EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms)
 
 
 class ConfigStatus(enum.IntEnum):
@@ -188,7 +188,7 @@ CONFIG_KEYS: dict[ConfigKey, ConfigKeyInfo] = {
     ConfigKey.RAMP_UP_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_UP_PERMILLE_PER_S, 500, 1, 10000, 'permille/s', 'largest throttle increase rate', 'motor'),
     ConfigKey.RAMP_DOWN_PERMILLE_PER_S: ConfigKeyInfo(ConfigKey.RAMP_DOWN_PERMILLE_PER_S, 2000, 2000, 20000, 'permille/s', 'largest throttle decrease rate (brake and emergency_stop do not wait for it): at least 2000, full throttle to 0 within 0.5 s', 'motor'),
     ConfigKey.COMMAND_TIMEOUT_MS: ConfigKeyInfo(ConfigKey.COMMAND_TIMEOUT_MS, 250, 50, 250, 'ms', 'failsafe after this long without a valid MotorCommand: at most 250 ms (0.75 m at the 3 m/s speed cap)', 'motor'),
-    ConfigKey.STATUS_INTERVAL_MS: ConfigKeyInfo(ConfigKey.STATUS_INTERVAL_MS, 50, 10, 100, 'ms', "period of MotorStatus / Heartbeat-driven reports: at most 100 ms, so that the host's odometer window (ego_window_s, 0.25 s) holds at least two and its motor_status_loss_s (0.3 s) three (at 150 ms and more the bench measured the host's speed stuck at 0 while the car drove into a pedestrian), and the thalamus hears five within its settings lock's silence bound (EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms)", 'motor'),
+    ConfigKey.STATUS_INTERVAL_MS: ConfigKeyInfo(ConfigKey.STATUS_INTERVAL_MS, 25, 10, 100, 'ms', "period of MotorStatus / Heartbeat-driven reports. Default 25 ms: the host's motor_status_loss_s (0.3 s) then holds twelve, and at 1 % corrupted bytes (a 41-byte frame lost one time in three) twelve lost in a row are rare enough to ride through (at 50 ms, six lost in a row stopped 40 of 350 runs of the fault campaign). At most 100 ms, so that the host's odometer window (ego_window_s, 0.25 s) holds at least two and its motor_status_loss_s (0.3 s) three (at 150 ms and more the bench measured the host's speed stuck at 0 while the car drove into a pedestrian), and the thalamus hears five within its settings lock's silence bound (EEEC_MOTOR_STATUS_SILENCE_MS, 500 ms)", 'motor'),
 }
 
 
