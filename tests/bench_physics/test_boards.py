@@ -199,7 +199,8 @@ def test_motor_brakes_from_boot_until_rearmed(clock, open_link, drain):
     assert board.actuation.brake == 1.0 and board.actuation.duty_permille == 0
     settle()
     statuses = of(drain(link), P.MotorStatus)
-    assert len(statuses) == pytest.approx(0.8 / 0.05, abs=2)
+    period_s = P.CONFIG_KEYS[P.ConfigKey.STATUS_INTERVAL_MS].default / 1000.0    # the board's default
+    assert len(statuses) == pytest.approx(0.8 / period_s, abs=2)
     assert all(s.failsafe_state == P.FailsafeState.FAILSAFE and s.failsafe_reason == P.FailsafeReason.BOOT
                and s.brake_state == P.BrakeState.APPLIED and s.applied_permille == 0 for s in statuses)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from eeec import protocol as P
 from eeec.daemon.percept import EgoSpeed
 
 DT = 1 / 16
@@ -82,6 +83,22 @@ def test_a_hard_brake_restarts_the_window_so_the_estimate_follows_at_once():
     after = dict(seen)
     assert after[1.05] == pytest.approx(2.5 - EgoSpeed.MAX_ACCEL_MPS2 * 0.05)   # as fast as 1.5 g allows
     assert all(abs(s - 1.0) < 1e-6 for tt, s in seen if tt >= 1.1)
+
+
+@pytest.mark.parametrize("period_s", [0.05, P.CONFIG_KEYS[P.ConfigKey.STATUS_INTERVAL_MS].default / 1000.0, 0.02])
+def test_a_hard_brake_restarts_the_window_at_any_report_rate(period_s):
+    # the motor board reports every status_interval_ms (25 ms by default): the newest reports
+    # that span 80 ms (five at 25 ms, not the last three: 50 ms) still show the brake at once
+    est = EgoSpeed()
+    t, odo, v, seen = 0.5, 0.0, 2.5, []
+    while t < 1.5:
+        seen.append((t, est.update(t, odo, v)))
+        if t >= 1.0:
+            v = 1.0                                  # 2.5 -> 1.0 m/s within one report
+        odo += v * period_s
+        t += period_s
+    # within 150 ms of the brake the estimate is the new speed (the window alone: 0.25 s of lag)
+    assert all(abs(s - 1.0) < 0.05 for tt, s in seen if tt >= 1.0 + 0.15), seen
 
 
 def test_three_reports_within_80_ms_do_not_restart_the_window():

@@ -32,10 +32,10 @@ class Timeouts:
     # no fresh front measurement (a front ping the sensor answered) for this long -> brake. At
     # most 0.3 s: three front pings (the front is pinged every ~100 ms), 0.9 m at 3 m/s
     sonar_loss_s: float = 0.3
-    motor_status_loss_s: float = 0.3  # no MotorStatus for this long -> the motor link is stale (6 reports)
+    motor_status_loss_s: float = 0.3  # no MotorStatus for this long -> the motor link is stale (12 reports)
     identify_s: float = 2.0          # time a board gets to answer Identify
     # a link that is up but has sent nothing for this long is dropped and reopened (the boards
-    # stream: sonar frames at ~30 Hz, MotorStatus at 20 Hz, a heartbeat every 100 ms)
+    # stream: sonar frames at ~30 Hz, MotorStatus at 40 Hz, a heartbeat every 100 ms)
     link_silence_s: float = 0.5
     # opening a Mega's USB port resets it (DTR) into the stk500v2 bootloader for ~1 s, and any
     # byte sent in that window keeps it there: nothing is written until this has passed (ports

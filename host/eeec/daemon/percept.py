@@ -208,8 +208,9 @@ class EgoSpeed:
     of the odometer against board time over `window_s` is far finer at a small
     lag. Two guards keep the lag small when it matters: an odometer that has
     not moved for `still_s` reads as standing still at once, and when the slope
-    of the last three reports differs from the window's by more than `jump_mps`
-    (hard braking, a launch) the window restarts from those three.
+    of the newest reports (the last three, or as many more as it takes to span
+    `SHORT_MIN_SPAN_S`: five at a report every 25 ms) differs from the window's
+    by more than `jump_mps` (hard braking, a launch) the window restarts from them.
     The board's wheel speed is used only until three reports have arrived.
     """
 
@@ -256,11 +257,21 @@ class EgoSpeed:
         if pts[-1][0] - pts[0][0] >= self.still_s and max(recent) == min(recent):
             return 0.0
         slope, _ = _fit_slope(list(pts))
-        last = list(pts)[-self.SHORT:]
-        if last[-1][0] - last[0][0] >= self.SHORT_MIN_SPAN_S:
+        last = self._short_tail()
+        if last:
             short, _ = _fit_slope(last)
             if abs(short - slope) > self.jump_mps:
-                while len(pts) > self.SHORT:
+                while len(pts) > len(last):
                     pts.popleft()
                 slope = short
         return slope
+
+    def _short_tail(self) -> list[tuple[float, float]]:
+        """The fewest newest reports, at least SHORT, that span SHORT_MIN_SPAN_S (none: the window
+        has no such tail). Counted by time, not by reports, so a faster report rate keeps the guard."""
+        pts = self._pts
+        newest = pts[-1][0]
+        for k in range(self.SHORT, len(pts) + 1):
+            if newest - pts[-k][0] >= self.SHORT_MIN_SPAN_S:
+                return list(pts)[-k:]
+        return []
