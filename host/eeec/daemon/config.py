@@ -52,7 +52,11 @@ class Timeouts:
     encoder_start_s: float = 1.0
     encoder_min_permille: int = 100
     heartbeat_period_s: float = 0.1  # host heartbeat to both boards
-    command_period_s: float = 0.05   # re-send the current command at least this often (5 within the 250 ms failsafe: 1 % corrupted bytes lose 1 in 7)
+    # re-send the current command at least this often. A burst of 0.2 s that loses every byte
+    # (a ride-through fault) leaves the motor board up to one period before it and one after it
+    # without a command: 0.2 + 2 x 0.02 = 0.24 s stays under its 250 ms command timeout (at 0.05,
+    # 14 of 350 campaign runs tripped it); 12 commands per timeout at 1 % corrupted bytes (1 in 7 lost)
+    command_period_s: float = 0.02
     # FearState to the motor board's fear indicator: on every level change and at least this
     # often (the firmware shows "stale" after 1 s without one); controllers without a fear
     # level send none
