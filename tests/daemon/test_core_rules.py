@@ -248,14 +248,16 @@ def test_the_motor_boards_millis_wrapping_after_a_reset_is_no_reboot(scripted):
     # carry on through it (a wrap read as a reboot restarts the ego speed from the board's own,
     # coarse, wheel speed: here 0)
     rig = rig_with(scripted, lambda t, odo: OPEN)
-    rig.motor_ms0 = (1 << 32) - 3000               # the wrap comes at t = 3 s
+    rig.motor_ms0 = (1 << 32) - 4000               # the wrap comes at t = 4 s
     rig.report_wheel_speed = False
     rig.run(2.0)
     rig.reboot_motor()
-    rig.run(0.8)
+    # re-armed within ~0.1 s (commands every 20 ms), from the coarse board speed (0): the speed
+    # loop starts again from there, and the car is back above 1 m/s well before the wrap
+    rig.run(1.8)
     assert rig.core.state == RUNNING and rig.speed > 1.0
     egos = []
-    while rig.t < 3.5:
+    while rig.t < 4.5:
         rig.run(0.01)
         egos.append(rig.core.ego_speed / rig.speed)
     assert min(egos) > 0.8

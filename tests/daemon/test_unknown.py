@@ -268,10 +268,12 @@ def test_rearming_after_a_thalamus_reset_takes_several_fresh_front_pings(scripte
     rig.run(3.0)
     assert rig.core.state == RUNNING
     t_reset = rig.t
-    rig.reboot_thalamus()
+    sent0 = len(rig.ports["motor"].sent)       # what the daemon sent after the reset (the rig's
+    rig.reboot_thalamus()                      # board logs a command one step after it was sent)
     rig.run(2.0)
     # the reset: an emergency stop (the motor board in failsafe), then a rearm only after N pings
-    after = [(t, proto.MotorMode(m.mode)) for t, m in rig.commands if t > t_reset]
+    later = [m for m in rig.ports["motor"].sent[sent0:] if isinstance(m, proto.MotorCommand)]
+    after = [(t, proto.MotorMode(m.mode)) for t, m in rig.commands if any(m is x for x in later)]
     assert after[0][1] == proto.MotorMode.EMERGENCY_STOP
     t_rearm = next(t for t, mode in after if mode == proto.MotorMode.REARM)
     n = rig.cfg.timeouts.front_pings_to_rearm

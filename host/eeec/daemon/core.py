@@ -514,6 +514,9 @@ class DaemonCore:
                 self._send_motor(self._hold_brake(), now)
             else:
                 self._send_motor(self._safety_brake(), now)
+        # the rearm goes out as soon as its conditions hold: the command stream the firmware wants
+        # before it (rearm_min_commands) may complete here, between two sonar frames
+        self._maybe_arm(now)
         self._express_fear(now, False)
         if now >= self.next_heartbeat:
             self.next_heartbeat = now + to.heartbeat_period_s
