@@ -85,3 +85,31 @@ def test_both_decoders_agree_on_a_noisy_stream(codec_tool, golden):
     want = {k: v for k, v in py.counters.as_dict().items() if k != "bytes_in"}
     assert lines[-1]["counters"] == want
     assert want["crc_errors"] > 0 and want["resyncs"] > 0  # the stream really was noisy
+
+
+def test_a_bit_flip_anywhere_in_a_frame_costs_that_frame_alone_in_both_decoders(codec_tool):
+    """What `corrupt` (a bit flip in a share of the bytes) does to the stream: the garbled frame is
+    dropped and counted, and the very next frame decodes; a flipped delimiter included (each frame
+    is delimited on both sides). The ride-through arithmetic (docs/ride-through.md) rests on it:
+    a frame of n bytes is lost with 1 - (1 - p)^n, never its neighbours."""
+    before = p.MotorStatus(board_time_ms=1, odometer_mm=2)
+    after = p.SonarReadings(timestamp_us=3, front_mm=1500)
+    wire = bytearray()
+    expected = []
+    hit = 0
+    for cls in (p.MotorStatus, p.SonarReadings, p.MotorCommand):
+        frame = encode(cls(), 7, BoardRole.MOTOR)
+        for i in range(len(frame)):
+            for bit in (0, 7):
+                garbled = bytearray(frame)
+                garbled[i] ^= 1 << bit
+                wire += encode(before, 1, BoardRole.MOTOR) + garbled + encode(after, 2, BoardRole.THALAMUS)
+                expected += [before, after]
+                hit += 1
+    py = Decoder()
+    assert [f.message for f in py.feed(bytes(wire))] == expected
+    assert py.counters.rejected >= hit          # every garbled frame dropped and counted
+    out = subprocess.run([str(codec_tool), "decode"], input=bytes(wire), capture_output=True, check=True).stdout.decode()
+    lines = [json.loads(x) for x in out.splitlines()]
+    assert [f["message"] for f in lines[:-1]] == [type(m).__name__ for m in expected]
+    assert lines[-1]["counters"]["frames_ok"] == len(expected)
