@@ -58,3 +58,29 @@ def test_at_the_old_50_ms_period_some_phase_of_the_burst_trips_it(scripted):
     cfg = dataclasses.replace(cfg, timeouts=dataclasses.replace(cfg.timeouts, command_period_s=0.05))
     gaps = [run_with_burst(scripted, 2.0 + p / 1000.0, cfg)[1] for p in PHASES_MS]
     assert max(gaps) >= COMMAND_TIMEOUT_S, gaps
+
+
+def expected_per_hour(frame: object, period_s: float, loss_s: float, byte_error: float = 0.01) -> float:
+    """How often per hour a stream of `frame` every `period_s` loses everything for `loss_s`
+    at `byte_error` of the bytes flipped: a frame is lost with 1 - (1 - p)^n (a flip costs that
+    frame alone: tests/protocol/test_cross_language.py), and a gap of loss_s takes the reports
+    of loss_s / period_s - 1 periods in a row lost (the one at the bound itself is late)."""
+    lost = 1.0 - (1.0 - byte_error) ** len(proto.encode(frame, 0, proto.BoardRole.MOTOR))
+    in_a_row = max(1, round(loss_s / period_s) - 1)
+    return 3600.0 / period_s * lost ** in_a_row * (1.0 - lost)
+
+
+def test_at_1_percent_corrupted_bytes_the_motor_status_stream_rides_through():
+    # the daemon stops after motor_status_loss_s (0.3 s) without a MotorStatus; at the board's
+    # default rate (25 ms) 1 % corrupted bytes (a report lost one time in three) take that from it
+    # less than once an hour; at the old 50 ms about 200 times (40 of 350 campaign runs)
+    period = proto.CONFIG_KEYS[proto.ConfigKey.STATUS_INTERVAL_MS].default / 1000.0
+    loss = DaemonConfig().timeouts.motor_status_loss_s
+    assert expected_per_hour(proto.MotorStatus(), period, loss) < 1.0
+    assert expected_per_hour(proto.MotorStatus(), 0.05, loss) > 100.0
+
+
+def test_at_1_percent_corrupted_bytes_the_command_stream_rides_through():
+    # the motor board's command timeout (250 ms) against the daemon's resend period (20 ms)
+    period = DaemonConfig().timeouts.command_period_s
+    assert expected_per_hour(proto.MotorCommand(), period, COMMAND_TIMEOUT_S) < 1e-3
