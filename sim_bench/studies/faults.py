@@ -30,6 +30,7 @@ each ELF's UART in lockstep simavr (`hil_garbage_probe`). `report()` writes the 
 from __future__ import annotations
 
 import json
+import math
 import os
 import pathlib
 import re
@@ -568,18 +569,33 @@ def summarise_rows(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def select_specs(kinds: Iterable[str] | None, misconfig: bool) -> tuple[list[FaultSpec], list[FaultSpec]]:
-    """The campaign's fault specs and misconfig specs, only `kinds` if given (ValueError naming an
-    unknown kind and the known ones)."""
+    """The campaign's fault specs and misconfig specs, only `kinds` if given: a kind name (all its
+    values) or KIND@VALUE (the one spec of that value, e.g. corrupt@0.01, burst_loss@0.2).
+    ValueError naming an unknown kind or value and the known ones."""
     specs = list(CAMPAIGN)
     mis_specs = list(misconfig_specs()) if misconfig else []
     if kinds:
-        wanted = set(kinds)
+        names, picked = set(), set()
+        for item in kinds:
+            name, _, value = item.partition("@")
+            names.add(name)
+            if value:
+                try:
+                    picked.add((name, float(value)))
+                except ValueError:
+                    raise ValueError(f"fault {item!r}: the value after @ must be a number") from None
         known = {s.kind for s in specs} | {"misconfig"}
-        unknown = wanted - known
+        unknown = names - known
         if unknown:
             raise ValueError(f"unknown fault kind(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(known))})")
-        specs = [s for s in specs if s.kind in wanted]
-        if "misconfig" not in wanted:
+        for name, value in sorted(picked):
+            if not any(s.kind == name and math.isclose(s.value, value) for s in specs):
+                have = ", ".join(f"{s.kind}@{s.value:g}" for s in specs if s.kind == name) or "none"
+                raise ValueError(f"fault {name}@{value:g}: not in the campaign (its values: {have})")
+        whole = {n for n in names if n not in {k for k, _ in picked}}
+        specs = [s for s in specs if s.kind in whole
+                 or any(s.kind == k and math.isclose(s.value, v) for k, v in picked)]
+        if "misconfig" not in names:
             mis_specs = []
     return specs, mis_specs
 

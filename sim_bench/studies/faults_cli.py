@@ -97,7 +97,8 @@ def add_parser(sub) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seeds", default="1-90", help="seeds of every fault kind and scenario (default 1-90)")
     p.add_argument("--scenarios", help=f"comma-separated (default {','.join(SCENARIOS)})")
-    p.add_argument("--kinds", help="only these fault kinds (comma-separated)")
+    p.add_argument("--kinds", help="only these fault kinds (comma-separated): a kind (all its values) or "
+                   "KIND@VALUE (one of them, e.g. corrupt@0.01,burst_loss@0.2)")
     add_executor_arguments(p, jobs_default=os.cpu_count() or 1)
     p.add_argument("--out", default="runs/faults", help="rows, probes and the page (default runs/faults)")
     p.add_argument("--report", help="the page (default <out>/reliability.md)")
