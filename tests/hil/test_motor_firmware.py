@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 
 import pytest
-from eeec.protocol import ConfigKey, FailsafeReason, FailsafeState, MotorMode, MotorStatus
+from eeec.protocol import CONFIG_KEYS, ConfigKey, FailsafeReason, FailsafeState, MotorMode, MotorStatus
 
 from sim_bench.avr import AvrBoard
 from sim_bench.fwlogic import build_constant
@@ -171,12 +171,13 @@ def test_wheel_speed_follows_the_encoder_pulses(motor, repo_root):
         motor.set_encoder_rate(150)           # 150 slots/s
         first = _status(link, timeout=3, predicate=lambda s: s.wheel_speed_mm_s > 0)
         statuses = []
-        while len(statuses) < 10:             # 0.5 s of MotorStatus
+        while len(statuses) < 10:             # 0.25 s of MotorStatus
             statuses.append(_status(link, predicate=lambda s: s.board_time_ms > first.board_time_ms))
         expected = 150 * um / 1000
-        # one status spans 50 ms = 7.5 pulses, so single values are +-1 pulse
+        # one status spans status_interval_ms (25 ms: 3.75 pulses), so single values are +-1 pulse
+        period_s = CONFIG_KEYS[ConfigKey.STATUS_INTERVAL_MS].default / 1000.0
         speeds = [s.wheel_speed_mm_s for s in statuses]
-        assert all(abs(v - expected) <= um / 1000 / 0.05 * 1.1 for v in speeds), speeds
+        assert all(abs(v - expected) <= um / 1000 / period_s * 1.1 for v in speeds), speeds
         assert sum(speeds) / len(speeds) == pytest.approx(expected, rel=0.05)
         a, b = statuses[0], statuses[-1]
         travelled = (b.odometer_mm - a.odometer_mm) / ((b.board_time_ms - a.board_time_ms) / 1000)
