@@ -32,10 +32,10 @@ class Timeouts:
     # no fresh front measurement (a front ping the sensor answered) for this long -> brake. At
     # most 0.3 s: three front pings (the front is pinged every ~100 ms), 0.9 m at 3 m/s
     sonar_loss_s: float = 0.3
-    motor_status_loss_s: float = 0.3  # no MotorStatus for this long -> the motor link is stale (6 reports)
+    motor_status_loss_s: float = 0.3  # no MotorStatus for this long -> the motor link is stale (12 reports)
     identify_s: float = 2.0          # time a board gets to answer Identify
     # a link that is up but has sent nothing for this long is dropped and reopened (the boards
-    # stream: sonar frames at ~30 Hz, MotorStatus at 20 Hz, a heartbeat every 100 ms)
+    # stream: sonar frames at ~30 Hz, MotorStatus at 40 Hz, a heartbeat every 100 ms)
     link_silence_s: float = 0.5
     # opening a Mega's USB port resets it (DTR) into the stk500v2 bootloader for ~1 s, and any
     # byte sent in that window keeps it there: nothing is written until this has passed (ports
@@ -52,7 +52,11 @@ class Timeouts:
     encoder_start_s: float = 1.0
     encoder_min_permille: int = 100
     heartbeat_period_s: float = 0.1  # host heartbeat to both boards
-    command_period_s: float = 0.05   # re-send the current command at least this often (5 within the 250 ms failsafe: 1 % corrupted bytes lose 1 in 7)
+    # re-send the current command at least this often. A burst of 0.2 s that loses every byte
+    # (a ride-through fault) leaves the motor board up to one period before it and one after it
+    # without a command: 0.2 + 2 x 0.02 = 0.24 s stays under its 250 ms command timeout (at 0.05,
+    # 14 of 350 campaign runs tripped it); 12 commands per timeout at 1 % corrupted bytes (1 in 7 lost)
+    command_period_s: float = 0.02
     # FearState to the motor board's fear indicator: on every level change and at least this
     # often (the firmware shows "stale" after 1 s without one); controllers without a fear
     # level send none
