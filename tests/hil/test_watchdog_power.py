@@ -91,7 +91,7 @@ def _flood(motor, host: MotorHost, data: bytes) -> list[Heartbeat]:
 
 def test_noise_at_the_full_line_rate_does_not_hold_the_loop(motor):
     """1.5 s of noise at the full line rate on the host port: each pass decodes a bounded number
-    of bytes, and the longest pass (Heartbeat.loop_max_us) stays within 2 ms."""
+    of bytes, and the longest pass (Heartbeat.loop_max_us) stays within 3 ms."""
     host = MotorHost(motor)
     host.feed_front()
     host.step_to(1200 * MS)                 # past the first heartbeat after boot (its own long pass)
@@ -99,8 +99,9 @@ def test_noise_at_the_full_line_rate_does_not_hold_the_loop(motor):
     beats = _flood(motor, host, data)
     assert len(beats) >= 2, "the board stopped sending heartbeats during the burst"
     # measured 2,040 us with the session-9 envelope rules (the driven wheel's motion bound, the frozen
-    # reading) and the idle sleep counted in the pass: well inside the watchdog, the logic steps
-    assert max(b.loop_max_us for b in beats) <= 2500, [b.loop_max_us for b in beats]
+    # reading) and the idle sleep counted in the pass; 2,696 us since MotorStatus goes out every 25 ms
+    # (twice the status frames to encode and write, to the host and the thalamus): well inside the watchdog
+    assert max(b.loop_max_us for b in beats) <= 3000, [b.loop_max_us for b in beats]
 
 
 @pytest.mark.parametrize("asked", [MotorStatus.ID, LinkCounters.ID])
