@@ -113,18 +113,21 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{SCENARIO} seed 1, {sim_s:g} s, {what}, whole process (start-up included), {args.runs} interleaved runs "
           f"of each; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs at the end")
     first = next(iter(walls))
+    # the spread: every run's CPU time, and each round's ratio (the first variant's CPU time over
+    # this one's, run next to it)
+    for key in list(walls)[1:]:
+        r = sorted(a / b for a, b in zip(cpus[first], cpus[key]))
+        quart = statistics.quantiles(r, n=4) if len(r) >= 4 else None
+        print(f"{key}: CPU ratio to the first round by round: median {statistics.median(r):.3f}, range "
+              f"{r[0]:.3f}-{r[-1]:.3f}" + (f", quartiles {quart[0]:.3f}-{quart[2]:.3f}" if quart else "")
+              + f"; CPU s per run {', '.join(f'{x:.2f}' for x in cpus[key])} (the first: "
+              f"{', '.join(f'{x:.2f}' for x in cpus[first])})")
     for key in walls:
         w, c = walls[key], cpus[key]
         print(f"{key}:\n  wall best {min(w):.2f} s = {sim_s / min(w):.1f}x real time, median {statistics.median(w):.2f} s "
               f"({', '.join(f'{x:.2f}' for x in w)}); ratio to the first {min(walls[first]) / min(w):.2f}\n"
-              f"  CPU  best {min(c):.2f} s = {sim_s / min(c):.1f}x real time per core, median {statistics.median(c):.2f} s "
-              f"({', '.join(f'{x:.2f}' for x in c)}); ratio to the first {min(cpus[first]) / min(c):.2f}")
-        if key != first:
-            # the spread: each round's ratio (the first variant's CPU time over this one's, run next to it)
-            r = sorted(a / b for a, b in zip(cpus[first], c))
-            print(f"  CPU ratio round by round: median {statistics.median(r):.3f}, range {r[0]:.3f}-{r[-1]:.3f}"
-                  + (f", quartiles {statistics.quantiles(r, n=4)[0]:.3f}-{statistics.quantiles(r, n=4)[2]:.3f}"
-                     if len(r) >= 4 else ""))
+              f"  CPU  best {min(c):.2f} s = {sim_s / min(c):.1f}x real time per core, median {statistics.median(c):.2f} s; "
+              f"ratio to the first {min(cpus[first]) / min(c):.2f}")
     return 0
 
 
