@@ -68,9 +68,10 @@ def make_rig(opts: BenchOptions, world: World, out: pathlib.Path, seed: int, cab
 
 def _side_sonar_heading(opts: BenchOptions) -> float | None:
     """The side-sonar heading the controller's config declares (None: the paper's sideways sonars)."""
-    if not is_eeec(opts.controller):
-        return None
-    controller = make_controller(opts.controller, str(opts.model) if opts.model else None, opts.agent_config)
+    if is_eeec(opts.controller):
+        controller = make_controller(opts.controller, str(opts.model) if opts.model else None, opts.agent_config)
+    else:
+        controller = make_controller(opts.controller)
     return getattr(controller, "side_sonar_heading_deg", None)
 
 

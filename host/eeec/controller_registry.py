@@ -69,6 +69,26 @@ def _baseline(name: str, module: str, cls: str, params_cls: str, data: str):
     return make
 
 
+def _eeec_plus(params: str | None, model: str | None, agent_config: str | None) -> Controller:
+    """eeec-plus: its gap-law parameters from NAME:FILE (over eeec_plus.toml); the amygdala's
+    fuzzy model and config from --model / --agent-config, as for EEEC."""
+    from eeec.plus import EEECPlus, load_plus_params
+
+    try:
+        p = load_plus_params(params)
+    except ParamsError as exc:
+        raise ControllerError(f"controller 'eeec-plus': {exc}") from None
+    try:
+        m = load_model(model) if model else load_model()
+    except ModelError as exc:
+        raise ControllerError(f"controller 'eeec-plus': invalid fuzzy model: {exc}") from None
+    try:
+        cfg = load_agent_config(agent_config) if agent_config else load_agent_config()
+    except ConfigError as exc:
+        raise ControllerError(f"controller 'eeec-plus': invalid config: {exc}") from None
+    return EEECPlus(p, config=cfg, model=m)
+
+
 # --controller NAME[:params.toml] -> a Controller; the product's controllers. With those other
 # installed packages register (controllers()), the one registry the daemon, the bench, the
 # experiments and the comparison use.
@@ -80,6 +100,9 @@ CONTROLLERS: dict[str, ControllerSpec] = {s.name: s for s in (
                    _eeec("eeec-table1", model_default="paper-table1"), eeec=True),
     ControllerSpec("eeec-side", "EEEC_Agent with the side-sonar intrusion option (beyond the paper; side "
                    "sonars at the front corners)", _eeec("eeec-side", config_default="side-intrusion.toml"), eeec=True),
+    ControllerSpec("eeec-plus", "EEEC's appraisal and fear levels setting a gap law (IDM with fear's headway "
+                   "and comfortable deceleration), a stopping-distance guard and side-sonar crossing prediction "
+                   "(beyond the paper; docs/eeec-plus.md)", _eeec_plus),
 )}
 # the baselines, in their table's order (eeec/baselines/catalogue.py)
 CONTROLLERS.update({name: ControllerSpec(name, b.description, _baseline(name, b.module, b.cls, b.params_cls, b.data))

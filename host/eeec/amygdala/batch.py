@@ -47,6 +47,31 @@ class BatchDecision:
     required_gap_m: np.ndarray
 
 
+@dataclass(frozen=True)
+class BatchFear:
+    """The appraisal and fear of one tick of n agents (arrays of length n)."""
+
+    has: np.ndarray              # an object ahead
+    g: np.ndarray                # its gap (1.0 where none)
+    ego: np.ndarray              # own speed used
+    closing: np.ndarray          # closing speed as given (NaN kept)
+    need: np.ndarray             # required gap (margin + SSD)
+    ach: np.ndarray
+    u: np.ndarray
+    lk: np.ndarray
+    ig: np.ndarray
+    pot: np.ndarray
+    inten: np.ndarray
+    level: np.ndarray
+    learned: np.ndarray
+    in_window: np.ndarray
+    imp: np.ndarray
+    dist: np.ndarray
+    speed: np.ndarray
+    sor: np.ndarray
+    prox: np.ndarray
+
+
 class BatchEEEC:
     name = "eeec"
 
@@ -95,6 +120,12 @@ class BatchEEEC:
              confidence: np.ndarray | float = 1.0, ahead_fear: np.ndarray | None = None) -> BatchDecision:
         """One tick for all n agents at time `t`. `gap_m` NaN = no valid echo (Percept.front_m
         None); `ahead_fear` NaN = nothing expressed ahead (Percept.ahead_fear None)."""
+        fs = self.fear_step(gap_m, ego_mps, closing_mps, t, confidence, ahead_fear)
+        return self._rules(fs, t)
+
+    def fear_step(self, gap_m: np.ndarray, ego_mps: np.ndarray, closing_mps: np.ndarray, t: float,
+                  confidence: np.ndarray | float = 1.0, ahead_fear: np.ndarray | None = None) -> "BatchFear":
+        """The appraisal, fear, levels and rule iv of one tick (what eeec-plus's batch twin uses too)."""
         if not np.isfinite(t):
             raise ValueError(f"batch time t = {t!r}: must be finite")
         if self._last_t is not None and t < self._last_t:
@@ -161,8 +192,16 @@ class BatchEEEC:
         newly = switched & (in_window >= lc.switch_threshold)
         self.learned_until = np.where(newly, t + lc.hold_s, self.learned_until)
         learned = t < self.learned_until
+        return BatchFear(has=has, g=g, ego=ego, closing=closing, need=need, ach=ach, u=u, lk=lk, ig=ig, pot=pot,
+                         inten=inten, level=level, learned=learned, in_window=in_window,
+                         imp=imp, dist=dist, speed=speed, sor=sor, prox=prox)
 
-        # rules i-iii (rules.select_rule, keep_braking, command_for)
+    def _rules(self, fs: "BatchFear", t: float) -> BatchDecision:
+        """Rules i-iii (rules.select_rule, keep_braking, command_for), vectorised."""
+        rc = self.config.rules
+        has, g, ego, closing, need, ach = fs.has, fs.g, fs.ego, fs.closing, fs.need, fs.ach
+        level, learned, in_window = fs.level, fs.learned, fs.in_window
+        u, lk, ig, pot, inten = fs.u, fs.lk, fs.ig, fs.pot, fs.inten
         rule = np.where(level >= FearLevel.HIGH, 3, np.where(learned | (level == FearLevel.MEDIUM), 2, 1))
         opening = np.where(np.isnan(closing), 0.0, -closing)
         inside = has & (g < need)

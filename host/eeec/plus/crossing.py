@@ -1,0 +1,129 @@
+"""The crossing case: will a walker the corner sonars see be in the lane when the ego gets there?
+
+Each side sonar sits at a front corner, its axis `side_heading_deg` (h) off the nose, its beam
++-`side_half_angle_deg` (alpha). The fresh echoes of the last `side_window_s` give the range rate
+r' by least squares. A still object at bearing phi closes at v cos(phi); anywhere in the beam that
+is at most v cos(h - alpha): a walker stepping toward the path closes faster, by u sin(h) for a
+lateral speed u (on the axis). So
+
+    excess = -r' - v cos h        a mover toward the path when excess > v (cos(h - alpha) - cos h) + noise
+    u      = excess / sin h
+
+Where it is, from one range: ahead between r cos(h + alpha) and r cos(h - alpha), beside the
+corner between r sin(h - alpha) and r sin(h + alpha). It is in the lane (the ego's width plus
+`lane_margin_m` each side) from t_in to t_out, and the ego covers its place from t_a to t_b:
+
+    t_in  = (r sin(h - alpha) - lane_margin) / u - slack
+    t_out = (r sin(h + alpha) + width + 2 lane_margin + walker_depth) / u + slack
+    t_a   = r cos(h + alpha) / v       t_b = (r cos(h - alpha) + ego_length) / v
+
+The walker conflicts when [t_in, t_out] and [t_a, t_b] overlap: it is then an object standing in
+the path at r cos(h + alpha) ahead (carried forward with the ego's motion and held `side_hold_s`
+after it was last seen: it leaves the side beam as it enters the front one). A walker who will
+have cleared the lane, or will not yet have entered it, is not. Time is the `t` given.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from .params import EEECPlusParams
+
+SIDES = ("left", "right")
+
+
+@dataclass(frozen=True)
+class Crossing:
+    side: str
+    ahead_m: float            # where it will stand in the path, ahead of the front bumper, now
+    lateral_mps: float        # its estimated speed toward the path
+    t_in_s: float             # when it enters the lane (from now; slack included)
+    t_out_s: float            # when it has left the lane
+
+
+def _slope(pts) -> float:
+    n = len(pts)
+    mt = sum(t for t, _ in pts) / n
+    md = sum(d for _, d in pts) / n
+    stt = sum((t - mt) ** 2 for t, _ in pts)
+    if stt <= 1e-12:
+        return 0.0
+    return sum((t - mt) * (d - md) for t, d in pts) / stt
+
+
+class CrossingPredictor:
+    def __init__(self, p: EEECPlusParams, ego_width_m: float = 0.3) -> None:
+        self.p = p
+        h, a = math.radians(p.side_heading_deg), math.radians(p.side_half_angle_deg)
+        self._cos_h, self._sin_h = math.cos(h), math.sin(h)
+        self._cos_near, self._cos_far = math.cos(h + a), math.cos(h - a)
+        self._sin_near, self._sin_far = math.sin(h - a), math.sin(h + a)
+        self.width = ego_width_m
+        self.reset()
+
+    def reset(self) -> None:
+        self._hist: dict[str, deque[tuple[float, float]]] = {s: deque() for s in SIDES}
+        self._active: Crossing | None = None
+        self._seen_t = -math.inf
+        self._t_prev: float | None = None
+
+    def judge(self, r: float, excess: float, v: float) -> tuple[bool, Crossing | None]:
+        """(a mover toward the path?, its Crossing if it will be in the lane when the ego gets there)."""
+        p = self.p
+        if excess <= v * (self._cos_far - self._cos_h) + p.side_noise_mps:
+            return False, None
+        u = excess / self._sin_h
+        t_in = (r * self._sin_near - p.lane_margin_m) / u - p.conflict_slack_s
+        t_out = ((r * self._sin_far + self.width + 2.0 * p.lane_margin_m + p.walker_depth_m) / u
+                 + p.conflict_slack_s)
+        ahead = r * self._cos_near
+        if v > p.stop_speed_mps:
+            t_a, t_b = ahead / v, (r * self._cos_far + p.ego_length_m) / v
+        else:
+            t_a = t_b = math.inf       # standing: the ego gets nowhere; the walker crosses in front
+        if t_in <= t_b and t_a <= t_out:
+            return True, Crossing("", ahead, u, t_in, t_out)
+        return True, None
+
+    def update(self, t: float, ego_speed_mps: float, side_m: dict[str, float | None],
+               fresh: dict[str, bool]) -> Crossing | None:
+        """One tick: the side ranges (None: no valid echo) and which of them this frame updated."""
+        p = self.p
+        v = max(0.0, ego_speed_mps if math.isfinite(ego_speed_mps) else 0.0)
+        dt = 0.0 if self._t_prev is None else max(0.0, t - self._t_prev)
+        self._t_prev = t
+        best: Crossing | None = None
+        movers = False
+        for side in SIDES:
+            hist = self._hist[side]
+            if fresh.get(side, False):
+                r = side_m.get(side)
+                if r is None or not math.isfinite(r) or r <= 0.0 or r > p.side_max_range_m:
+                    hist.clear()            # the side is clear (or its echo lost): start over
+                else:
+                    hist.append((t, r))
+            while hist and hist[0][0] < t - p.side_window_s:
+                hist.popleft()
+            if len(hist) < p.side_min_samples:
+                continue
+            t_last, r_last = hist[-1]
+            excess = -_slope(hist) - v * self._cos_h
+            # the range now: the last echo, less the closing since it was heard
+            r_now = max(0.0, r_last - (v * self._cos_h + excess) * (t - t_last))
+            mover, hit = self.judge(r_now, excess, v)
+            movers = movers or mover
+            if hit is not None and (best is None or hit.ahead_m < best.ahead_m):
+                best = Crossing(side, hit.ahead_m, hit.lateral_mps, hit.t_in_s, hit.t_out_s)
+        if best is not None:
+            self._seen_t, self._active = t, best
+        elif (self._active is not None and not movers and t - self._seen_t <= p.side_hold_s
+              and self._active.t_out_s - dt > 0.0):
+            a = self._active     # out of the side beam: it stands where it was predicted, coming closer
+            self._active = Crossing(a.side, max(0.0, a.ahead_m - v * dt), a.lateral_mps, a.t_in_s - dt,
+                                    a.t_out_s - dt)
+        else:
+            # a mover now judged clear of the ego's path releases at once; else the hold ran out,
+            # or the walker has left the lane
+            self._active = None
+        return self._active
