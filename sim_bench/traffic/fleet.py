@@ -16,9 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from eeec.amygdala.batch import BatchEEEC
+from eeec.baselines.actuator import load_actuator
 from eeec.baselines.catalogue import BASELINES
 from eeec.baselines.params import load_params
 from eeec.controller import Percept
+from eeec.plus import BatchEEECPlus, load_plus_params
 
 from .profiles import Profile
 
@@ -30,7 +32,7 @@ SUMO_MODELS = ("sumo:IDM", "sumo:ACC", "sumo:CACC", "sumo:Krauss")
 
 
 def controller_names() -> list[str]:
-    return ["eeec", *BASELINES, *SUMO_MODELS]
+    return ["eeec", "eeec-plus", *BASELINES, *SUMO_MODELS]
 
 
 @dataclass
@@ -57,6 +59,11 @@ class Fleet:
         self._ctrl: list = [None] * capacity
         if self.is_eeec:
             self._batch = BatchEEEC(capacity, config=profile.agent_config(desired_speed_mps))
+        elif controller == "eeec-plus":   # its batch twin; the platform's brake is the profile's
+            self._batch = BatchEEECPlus(
+                capacity, load_plus_params(profile.controller_overrides(controller, desired_speed_mps)),
+                config=profile.agent_config(desired_speed_mps),
+                actuator=load_actuator({"brake_full_mps2": profile.vehicle.brake_max_mps2}))
         delay = int(round(profile.vehicle.actuation_delay_s / step_s))
         self._pipe: deque[np.ndarray] = deque(np.zeros(capacity) for _ in range(delay))
         self.free = list(range(capacity - 1, -1, -1))

@@ -149,6 +149,13 @@ def _check_controllers(controllers: Any, where: str) -> None:
     if not isinstance(controllers, Mapping):
         raise ProfileError(f"{where}: [controllers] = {controllers!r}: must be a table")
     for name, over in controllers.items():
+        if name == "eeec-plus":
+            from eeec.plus import load_plus_params
+            try:
+                load_plus_params(dict(over))
+            except ParamsError as exc:
+                raise ProfileError(f"{where}: controllers.{name}: {exc}") from None
+            continue
         if name not in BASELINES:
             raise ProfileError(f"{where}: controllers.{name}: unknown baseline (known: {', '.join(BASELINES)})")
         b = BASELINES[name]
