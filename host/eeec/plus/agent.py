@@ -41,7 +41,8 @@ LOG_COLUMNS = (
 
 def governing(a, b, has, guard):
     """Which term the command comes from (works on arrays: the batch twin's ctrl_state codes)."""
-    has = np.asarray(has, dtype=bool)
+    if not isinstance(guard, np.ndarray):
+        return 3 if guard else 0 if not has else 2 if a < -b else 1
     return np.where(guard, 3, np.where(~has, 0, np.where(a < -b, 2, 1)))
 
 

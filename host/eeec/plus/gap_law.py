@@ -13,6 +13,8 @@ while closing: reaction + braking distance + margin, less what the object ahead 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .params import EEECPlusParams
@@ -20,10 +22,40 @@ from .params import EEECPlusParams
 LEVELS = 4.0   # Very Low = 0 ... Very High = 4
 
 
+# one formula for both paths: numpy for arrays (the batch twin), plain floats for the scalar
+# controller (numpy's scalar arithmetic costs ~1 us an operation, 30 Hz on the vehicle's host)
+def _arr(*xs) -> bool:
+    return any(isinstance(x, np.ndarray) for x in xs)
+
+
+def _max(a, b):
+    return np.maximum(a, b) if _arr(a, b) else (a if a >= b else b)
+
+
+def _min(a, b):
+    return np.minimum(a, b) if _arr(a, b) else (a if a <= b else b)
+
+
+def _where(c, a, b):
+    return np.where(c, a, b) if _arr(c, a, b) else (a if c else b)
+
+
+def _sqrt(x):
+    return np.sqrt(x) if _arr(x) else math.sqrt(x)
+
+
+def _finite(x):
+    return np.isfinite(x) if _arr(x) else math.isfinite(x)
+
+
+def _not(x):
+    return ~x if _arr(x) else not x
+
+
 def fear_fraction(level, learned, p: EEECPlusParams):
     """The level as a share of Very High; rule iv (learned) lifts it to aggressive_min_level."""
-    lv = np.where(learned, np.maximum(level, p.aggressive_min_level), level)
-    return np.asarray(lv, dtype=float) / LEVELS
+    lv = _where(learned, _max(level, p.aggressive_min_level), level)
+    return lv / LEVELS
 
 
 def headway(frac, p: EEECPlusParams):
@@ -36,35 +68,33 @@ def comfort_decel(frac, p: EEECPlusParams):
 
 def desired_gap(v, v_lead, t_headway, b, p: EEECPlusParams):
     """s*(v, dv): the IDM's desired gap with fear's T and b."""
-    dyn = v * t_headway + v * (v - v_lead) / (2.0 * np.sqrt(p.max_accel_mps2 * b))
-    return p.min_gap_m + np.maximum(0.0, dyn)
+    dyn = v * t_headway + v * (v - v_lead) / (2.0 * _sqrt(p.max_accel_mps2 * b))
+    return p.min_gap_m + _max(0.0, dyn)
 
 
 def gap_accel(v, gap, has, s_star, p: EEECPlusParams):
     """The IDM acceleration (unclipped); `has` False = nothing ahead (free road)."""
-    has = np.asarray(has, dtype=bool)
-    free = 1.0 - (np.maximum(v, 0.0) / p.desired_speed_mps) ** p.delta
-    s = np.maximum(np.where(has, gap, 1.0), 1e-6)
-    return p.max_accel_mps2 * (free - np.where(has, (s_star / s) ** 2, 0.0))
+    free = 1.0 - (_max(v, 0.0) / p.desired_speed_mps) ** p.delta
+    s = _max(_where(has, gap, 1.0), 1e-6)
+    return p.max_accel_mps2 * (free - _where(has, (s_star / s) ** 2, 0.0))
 
 
 def guard_distance(v, v_lead, brake_full_mps2: float, p: EEECPlusParams):
     """Reaction + braking distance + margin, less the object's own stopping distance (never below the margin)."""
     a_ego = p.guard_brake_fraction * brake_full_mps2
     a_lead = p.lead_brake_fraction * brake_full_mps2
-    lead = np.maximum(v_lead, 0.0)
+    lead = _max(v_lead, 0.0)
     d = v * p.reaction_time_s + v * v / (2.0 * a_ego) - lead * lead / (2.0 * a_lead)
-    return p.guard_margin_m + np.maximum(0.0, d)
+    return p.guard_margin_m + _max(0.0, d)
 
 
 def guard_step(engaged, v, gap, has, closing, d_guard, p: EEECPlusParams):
     """The guard's state after this tick: it engages when an object in the path is within d_guard and
     closing; it holds until stopped, the gap is guard_release_m beyond d_guard, or the object pulls away.
     An object lost while the guard holds (no echo) does not release it: unknown is not clear."""
-    has = np.asarray(has, dtype=bool)            # numpy booleans also for scalars: ~ must be "not"
-    moving = np.asarray(v > p.stop_speed_mps, dtype=bool)
-    closing_ok = np.where(np.isfinite(closing), closing, v)     # unknown closing: the brick wall
+    moving = v > p.stop_speed_mps
+    closing_ok = _where(_finite(closing), closing, v)           # unknown closing: the brick wall
     engage = has & (gap <= d_guard) & (closing_ok > 0.0) & moving
     opening = -closing_ok > p.opening_release_mps
-    released = (has & (gap > d_guard + p.guard_release_m)) | opening | ~moving
-    return engage | (np.asarray(engaged, dtype=bool) & ~released)
+    released = (has & (gap > d_guard + p.guard_release_m)) | opening | _not(moving)
+    return engage | (engaged & _not(released))
