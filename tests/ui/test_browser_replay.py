@@ -167,3 +167,29 @@ def test_the_situation_picture_is_drawn_and_moves_with_the_slider(page, bench_ru
         screenshot(page, "situation")
     finally:
         stop(proc)
+
+
+def test_replay_of_eeec_plus_shows_its_gap_law(page, tmp_path):
+    """eeec-plus's run: the view names the term that governs, fear's T and b, the desired and guard gaps."""
+    from sim_bench.bench import run_bench
+    from sim_bench.bench_options import BenchOptions
+
+    run_bench(BenchOptions("stationary_hazard_10m", seed=1, duration_s=12.0, out_dir=tmp_path, plots=False,
+                           controller="eeec-plus"))
+    proc, url = _serve(tmp_path / "run.csv")
+    try:
+        page.goto(url)
+        page.wait_for_function("document.body.dataset.ready === 'replay'")
+        seen = set()
+        for frac in (0.05, 0.3, 0.5, 0.7, 0.95):
+            _slide_to(page, frac)
+            page.wait_for_function("document.getElementById('gap-law').textContent !== '–'")
+            text = page.text_content("#gap-law")
+            seen.add(text.split(" ")[0])
+            assert "T " in text and "b " in text, text
+        assert seen <= {"cruise", "follow", "brake", "guard"} and "follow" in seen | {"brake"}, seen
+        _slide_to(page, 0.95)      # stopped before the hazard: both gaps are numbers
+        gaps = page.text_content("#gap-law-gaps")
+        assert gaps.count(" m") == 2, gaps
+    finally:
+        stop(proc)

@@ -63,6 +63,12 @@ function render(f) {
   setText("switches", fmt(row.switches_in_window, 0));
   setText("target-accel", fmt(row.target_accel_mps2, 2, "m/s²"));
   setText("target-speed", fmt(row.target_speed_mps, 2, "m/s"));
+  // a gap-law controller (eeec-plus, the baselines): which term governs, its desired and guard gaps
+  const gov = row.ctrl_state;
+  setText("gap-law", gov ? gov + (row.time_headway_s !== undefined && row.time_headway_s !== null ?
+          ` (T ${fmt(row.time_headway_s, 2, "s")}, b ${fmt(row.comfort_decel_mps2, 2, "m/s²")})` : "") : "–");
+  setText("gap-law-gaps", row.desired_gap_m === undefined && row.guard_gap_m === undefined ? "–" :
+          `${fmt(row.desired_gap_m, 2, "m")} / ${fmt(row.guard_gap_m, 2, "m")}`);
   // failsafe
   const fs = f.failsafe;
   const fsEl = $("failsafe");
