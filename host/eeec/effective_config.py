@@ -61,8 +61,8 @@ def controller_rows(text: str, agent_config: str | None, model: str | None) -> t
     notes = [f"controller {name}: {spec.description}"]
     rows: list[dict[str, Any]] = []
     cfg = getattr(controller, "config", None)
-    if spec.eeec and cfg is not None:
-        user = params or agent_config
+    if cfg is not None and (spec.eeec or hasattr(cfg, "appraisal")):   # EEEC, or eeec-plus's amygdala
+        user = (params if spec.eeec else None) or agent_config
         shipped_default = resources.files("eeec.amygdala").joinpath("default_config.toml")
         if user is not None:
             base_keys, base_src = toml_keys(user), str(user)
@@ -80,7 +80,8 @@ def controller_rows(text: str, agent_config: str | None, model: str | None) -> t
         notes.append(f"fuzzy model: {model or 'shipped default (eeec-table2.toml)'}")
     p = getattr(controller, "params", None)
     if p is not None and dataclasses.is_dataclass(p):
-        data_name = inspect.getclosurevars(spec.factory).nonlocals.get("data", name)
+        data_name = (getattr(controller, "params_file", None)
+                     or inspect.getclosurevars(spec.factory).nonlocals.get("data", name))
         shipped = shipped_path(data_name)
         user_keys = toml_keys(params) if params else set()
         for key, value in flat_items(p):

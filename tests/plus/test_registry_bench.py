@@ -55,3 +55,23 @@ def test_sumo_ring_runs_with_every_vehicle_eeec_plus():
     s = run(sc, RunOptions(controller="eeec-plus", penetration=1.0, seed=1, record=False)).summary
     assert s["controlled"] == s["vehicles"] and s["collisions"] == 0
     assert s["mean_speed_mps"] > 1.5        # not crawling (paper-faithful eeec: 0.34 m/s on this ring)
+
+
+def test_config_show_names_its_parameter_file_and_its_amygdala():
+    from eeec.effective_config import controller_rows
+
+    rows, notes = controller_rows("eeec-plus", None, None)
+    by_key = {r["key"]: r for r in rows}
+    assert by_key["params.headway_fear_s"]["source"] == "eeec_plus.toml (shipped)"
+    assert by_key["agent.fear.threshold"]["source"] == "default_config.toml (shipped)"
+    assert "eeec-plus" in notes[0]
+
+
+def test_daemon_cli_accepts_it():
+    import argparse
+
+    from eeec.controller_registry import controller_arg
+
+    assert controller_arg("eeec-plus") == "eeec-plus"
+    with pytest.raises(argparse.ArgumentTypeError):
+        controller_arg("eeec-plux")

@@ -52,6 +52,7 @@ STATES = (CRUISE, FOLLOW, BRAKE, GUARD)
 class EEECPlus:
     name = "eeec-plus"
     closing_estimator = "tracker"     # the percept's closing speed from the shared Kalman tracker
+    params_file = "eeec_plus"         # eeec/baselines/data/eeec_plus.toml (eeec config show names it)
     log_columns = LOG_COLUMNS
 
     def __init__(self, params: EEECPlusParams | None = None, config: Config | None = None, model=None,
