@@ -119,12 +119,22 @@ def test_a_walker_entering_the_path_is_braked_for_from_the_side_sonar():
 
 
 def test_a_walker_who_will_have_cleared_the_lane_is_not_braked_for():
-    # a slow ego, a brisk walker: out of the lane (with the slack) before the ego gets there
-    d = _walk(_ctl(), 0.3, 2.0, 1.2)
+    # a slow ego, a runner near the lane: out of it (with the slack) before the ego can get there,
+    # even accelerating
+    d = _walk(_ctl(conflict_slack_s=0.2), 0.3, 1.2, 4.0, steps=3)
     assert d.details["intrusion_m"] is None and d.command.accel_mps2 > 0.0
-    # the same walker in front of a faster ego is in its way
-    d = _walk(_ctl(), 1.5, 2.0, 1.2)
+    # the same runner in front of a faster ego is in its way
+    d = _walk(_ctl(conflict_slack_s=0.2), 1.5, 1.2, 4.0, steps=3)
     assert d.details["intrusion_m"] is not None
+
+
+def test_a_slowed_ego_keeps_the_walker_until_it_could_not_reach_it_even_accelerating():
+    # nearly stopped behind a slow walker: at its own speed it would arrive late, but it may accelerate
+    c = _ctl()
+    d = _walk(c, 0.15, 1.5, 0.3, steps=4)
+    free = _ctl().step(Percept(None, 0.15, 0.0), 0.0).command.accel_mps2
+    assert d.details["intrusion_m"] is not None and d.details["gap_m"] == d.details["intrusion_m"]
+    assert d.command.accel_mps2 < free - 0.2      # it creeps up to s0 short of the walker, no more
 
 
 def test_braking_for_the_walker_ends_when_it_has_cleared():

@@ -75,3 +75,16 @@ def test_daemon_cli_accepts_it():
     assert controller_arg("eeec-plus") == "eeec-plus"
     with pytest.raises(argparse.ArgumentTypeError):
         controller_arg("eeec-plux")
+
+
+@pytest.mark.slow
+def test_bench_with_a_fault_brakes_and_recovers(tmp_path):
+    """The thalamus cable pulled for a second behind the aggressive leader: no collision (the
+    daemon's failsafe and the controller's guard), and eeec-plus drives on after it."""
+    from sim_bench.bench_options import Fault
+
+    res = run_bench(BenchOptions("leader_aggressive", seed=3, duration_s=12.0, out_dir=tmp_path, plots=False,
+                                 controller="eeec-plus", faults=[Fault("close_thalamus", 3.0, 1.0, when_driving=True)]))
+    s = res.summary
+    assert not s["collision"]
+    assert s["final_speed_mps"] > 0.3       # driving again after the cable came back

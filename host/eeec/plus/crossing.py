@@ -15,7 +15,8 @@ corner between r sin(h - alpha) and r sin(h + alpha). It is in the lane (the ego
 
     t_in  = (r sin(h - alpha) - lane_margin) / u - slack
     t_out = (r sin(h + alpha) + width + 2 lane_margin + walker_depth) / u + slack
-    t_a   = r cos(h + alpha) / v       t_b = (r cos(h - alpha) + ego_length) / v
+    t_a   = the time to r cos(h + alpha) accelerating at the gap law's a from v
+    t_b   = (r cos(h - alpha) + ego_length) / v        (standing: never)
 
 The walker conflicts when [t_in, t_out] and [t_a, t_b] overlap: it is then an object standing in
 the path at r cos(h + alpha) ahead (carried forward with the ego's motion and held `side_hold_s`
@@ -78,10 +79,12 @@ class CrossingPredictor:
         t_out = ((r * self._sin_far + self.width + 2.0 * p.lane_margin_m + p.walker_depth_m) / u
                  + p.conflict_slack_s)
         ahead = r * self._cos_near
-        if v > p.stop_speed_mps:
-            t_a, t_b = ahead / v, (r * self._cos_far + p.ego_length_m) / v
-        else:
-            t_a = t_b = math.inf       # standing: the ego gets nowhere; the walker crosses in front
+        # the earliest the ego can get there: it may accelerate at the gap law's a (a slowed ego that
+        # judged at its own speed would release, accelerate and meet the walker); the latest: at its
+        # speed now (standing: never)
+        a = p.max_accel_mps2
+        t_a = (math.sqrt(v * v + 2.0 * a * ahead) - v) / a
+        t_b = (r * self._cos_far + p.ego_length_m) / v if v > p.stop_speed_mps else math.inf
         if t_in <= t_b and t_a <= t_out:
             return True, Crossing("", ahead, u, t_in, t_out)
         return True, None
