@@ -15,6 +15,7 @@ from eeec.baselines.catalogue import BASELINES
 from eeec.baselines.params import ParamsError, load_params
 from eeec.controller import Controller
 from eeec.fuzzy import ModelError, load_model, model_path
+from eeec.plus import EEECPlus, load_plus_params
 
 
 class ControllerError(ValueError):
@@ -72,8 +73,6 @@ def _baseline(name: str, module: str, cls: str, params_cls: str, data: str):
 def _eeec_plus(params: str | None, model: str | None, agent_config: str | None) -> Controller:
     """eeec-plus: its gap-law parameters from NAME:FILE (over eeec_plus.toml); the amygdala's
     fuzzy model and config from --model / --agent-config, as for EEEC."""
-    from eeec.plus import EEECPlus, load_plus_params
-
     try:
         p = load_plus_params(params)
     except ParamsError as exc:

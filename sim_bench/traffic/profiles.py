@@ -16,6 +16,7 @@ from eeec import tomlfile
 from eeec.amygdala.config import ConfigError, config_from_dict
 from eeec.baselines.catalogue import BASELINES
 from eeec.baselines.params import ParamsError, load_params
+from eeec.plus import load_plus_params
 
 from .datafiles import read_toml, shipped
 
@@ -150,7 +151,6 @@ def _check_controllers(controllers: Any, where: str) -> None:
         raise ProfileError(f"{where}: [controllers] = {controllers!r}: must be a table")
     for name, over in controllers.items():
         if name == "eeec-plus":
-            from eeec.plus import load_plus_params
             try:
                 load_plus_params(dict(over))
             except ParamsError as exc:

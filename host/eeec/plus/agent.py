@@ -22,6 +22,7 @@ from eeec.amygdala.learning import TrafficPatternLearner
 from eeec.amygdala.levels import LevelTracker
 from eeec.baselines.actuator import ActuatorParams, load_actuator, to_command
 from eeec.controller import Decision, Percept
+from eeec.fuzzy import load_model, make_engine
 
 from . import gap_law
 from .crossing import CrossingPredictor
@@ -57,8 +58,6 @@ class EEECPlus:
 
     def __init__(self, params: EEECPlusParams | None = None, config: Config | None = None, model=None,
                  actuator: ActuatorParams | None = None) -> None:
-        from eeec.fuzzy import load_model, make_engine
-
         self.params = params if params is not None else load_plus_params()
         self.config = config if config is not None else load_config()
         self.model = model if model is not None else load_model()
