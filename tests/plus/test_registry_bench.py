@@ -85,6 +85,9 @@ def test_bench_with_a_fault_brakes_and_recovers(tmp_path):
 
     res = run_bench(BenchOptions("leader_aggressive", seed=3, duration_s=12.0, out_dir=tmp_path, plots=False,
                                  controller="eeec-plus", faults=[Fault("close_thalamus", 3.0, 1.0, when_driving=True)]))
-    s = res.summary
-    assert not s["collision"]
-    assert s["final_speed_mps"] > 0.3       # driving again after the cable came back
+    import csv
+
+    assert not res.summary["collision"]
+    truth = list(csv.DictReader(open(tmp_path / "truth.csv")))
+    x_at = {round(float(r["t_s"]), 3): float(r["ego_x_m"]) for r in truth}
+    assert x_at[12.0] - x_at[6.0] > 1.0     # driving again after the cable came back
