@@ -152,3 +152,15 @@ def test_braking_for_the_walker_ends_when_it_has_cleared():
 def test_an_unknown_own_speed_plans_with_the_cruise_speed():
     d = _ctl().step(Percept(1.0, float("nan"), float("nan")), 0.0)
     assert d.command.emergency            # 1 m is inside the cruise speed's stopping distance
+
+
+def test_a_walker_who_stops_beside_the_lane_stays_an_object_while_the_side_sees_it():
+    # detected walking in, then standing: its range now closes only at the ego's own motion
+    c = _ctl()
+    v = 0.4
+    _walk(c, v, 1.5, 0.5, steps=4)
+    t, r = 4 * 0.099, 1.5 - (v * math.cos(H) + 0.5 * math.sin(H)) * 4 * 0.099
+    for k in range(1, 15):                         # 1.4 s standing, longer than side_hold_s
+        d = c.step(Percept(None, v, 0.0, right_m=r - v * math.cos(H) * k * 0.099, right_fresh=True), t + k * 0.099)
+        assert d.details["intrusion_m"] is not None, k
+    assert 14 * 0.099 > P.side_hold_s

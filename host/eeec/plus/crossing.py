@@ -20,8 +20,10 @@ corner between r sin(h - alpha) and r sin(h + alpha). It is in the lane (the ego
 
 The walker conflicts when [t_in, t_out] and [t_a, t_b] overlap: it is then an object standing in
 the path at r cos(h + alpha) ahead (carried forward with the ego's motion and held `side_hold_s`
-after it was last seen: it leaves the side beam as it enters the front one). A walker who will
-have cleared the lane, or will not yet have entered it, is not. Time is the `t` given.
+after it was last seen: it leaves the side beam as it enters the front one). While the side sonar
+still sees it, it stays such an object even when it stops (its range rate then looks like a still
+object's): it is released when that side is clear or judges it clear. A walker who will have
+cleared the lane, or will not yet have entered it, is not. Time is the `t` given.
 """
 from __future__ import annotations
 
@@ -97,7 +99,7 @@ class CrossingPredictor:
         dt = 0.0 if self._t_prev is None else max(0.0, t - self._t_prev)
         self._t_prev = t
         best: Crossing | None = None
-        movers = False
+        cleared: set[str] = set()          # sides whose mover is judged clear of the ego's path
         for side in SIDES:
             hist = self._hist[side]
             if fresh.get(side, False):
@@ -115,14 +117,23 @@ class CrossingPredictor:
             # the range now: the last echo, less the closing since it was heard
             r_now = max(0.0, r_last - (v * self._cos_h + excess) * (t - t_last))
             mover, hit = self.judge(r_now, excess, v)
-            movers = movers or mover
+            if mover and hit is None:
+                cleared.add(side)
             if hit is not None and (best is None or hit.ahead_m < best.ahead_m):
                 best = Crossing(side, hit.ahead_m, hit.lateral_mps, hit.t_in_s, hit.t_out_s)
+        a = self._active
         if best is not None:
             self._seen_t, self._active = t, best
-        elif (self._active is not None and not movers and t - self._seen_t <= p.side_hold_s
-              and self._active.t_out_s - dt > 0.0):
-            a = self._active     # out of the side beam: it stands where it was predicted, coming closer
+        elif a is not None and a.side not in cleared and self._hist[a.side]:
+            # the walker stands still (or walks along the beam) but the side sonar still sees it: it
+            # stays an object in the path, where its latest echo puts it, until that side is clear
+            t_last, r_last = self._hist[a.side][-1]
+            self._seen_t = t_last
+            self._active = Crossing(a.side, max(0.0, r_last * self._cos_near - v * (t - t_last)), a.lateral_mps,
+                                    a.t_in_s - dt, max(a.t_out_s - dt, p.conflict_slack_s))
+        elif (a is not None and a.side not in cleared and t - self._seen_t <= p.side_hold_s
+              and a.t_out_s - dt > 0.0):
+            # out of the side beam: it stands where it was predicted, coming closer
             self._active = Crossing(a.side, max(0.0, a.ahead_m - v * dt), a.lateral_mps, a.t_in_s - dt,
                                     a.t_out_s - dt)
         else:
