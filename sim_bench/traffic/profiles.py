@@ -16,6 +16,7 @@ from eeec import tomlfile
 from eeec.amygdala.config import ConfigError, config_from_dict
 from eeec.baselines.catalogue import BASELINES
 from eeec.baselines.params import ParamsError, load_params
+from eeec.plus import load_plus_params
 
 from .datafiles import read_toml, shipped
 
@@ -149,6 +150,12 @@ def _check_controllers(controllers: Any, where: str) -> None:
     if not isinstance(controllers, Mapping):
         raise ProfileError(f"{where}: [controllers] = {controllers!r}: must be a table")
     for name, over in controllers.items():
+        if name == "eeec-plus":
+            try:
+                load_plus_params(dict(over))
+            except ParamsError as exc:
+                raise ProfileError(f"{where}: controllers.{name}: {exc}") from None
+            continue
         if name not in BASELINES:
             raise ProfileError(f"{where}: controllers.{name}: unknown baseline (known: {', '.join(BASELINES)})")
         b = BASELINES[name]
