@@ -7,7 +7,8 @@ import pathlib
 import re
 from typing import Any, Iterable
 
-from sim_bench import misconfig
+from eeec.daemon.config import Timeouts
+from sim_bench import fwlogic, misconfig
 from sim_bench.campaign import provenance, sessions
 from sim_bench.campaign.markdown import table
 from sim_bench.fault_kinds import FAULTS
@@ -79,9 +80,6 @@ def _class_section(main: list[dict[str, Any]], h: dict[str, Any]) -> list[str]:
 def encoder_text(main: list[dict[str, Any]], e: dict[str, Any]) -> str:
     """The encoder group's line: the rules in force (the daemon's defaults and the motor board's
     constants, read where they are defined) and what the rows say about them."""
-    from eeec.daemon.config import Timeouts
-    from sim_bench import fwlogic
-
     t = Timeouts()
     try:
         board = (f"; the motor board fails safe (encoder_stall) on {fwlogic.build_constant('EEEC_STALL_PERMILLE')} "
