@@ -15,12 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from eeec.amygdala.batch import BatchEEEC
-from eeec.baselines.actuator import load_actuator
 from eeec.baselines.catalogue import BASELINES
 from eeec.baselines.params import load_params
 from eeec.controller import Percept
-from eeec.plus import BatchEEECPlus, load_plus_params
+from eeec.controller_registry import controllers
 
 from .profiles import Profile
 
@@ -32,7 +30,8 @@ SUMO_MODELS = ("sumo:IDM", "sumo:ACC", "sumo:CACC", "sumo:Krauss")
 
 
 def controller_names() -> list[str]:
-    return ["eeec", "eeec-plus", *BASELINES, *SUMO_MODELS]
+    """The registry's controllers with a batch twin, the baselines (one Controller a vehicle), SUMO's own."""
+    return [n for n, s in controllers().items() if s.batch is not None] + [*BASELINES, *SUMO_MODELS]
 
 
 @dataclass
@@ -54,16 +53,12 @@ class Fleet:
         self.step_s = step_s
         self.desired = desired_speed_mps
         self.sumo_model = controller.startswith("sumo:")
-        self.is_eeec = controller == "eeec"
         self._batch = None
         self._ctrl: list = [None] * capacity
-        if self.is_eeec:
-            self._batch = BatchEEEC(capacity, config=profile.agent_config(desired_speed_mps))
-        elif controller == "eeec-plus":   # its batch twin; the platform's brake is the profile's
-            self._batch = BatchEEECPlus(
-                capacity, load_plus_params(profile.controller_overrides(controller, desired_speed_mps)),
-                config=profile.agent_config(desired_speed_mps),
-                actuator=load_actuator({"brake_full_mps2": profile.vehicle.brake_max_mps2}))
+        spec = None if self.sumo_model else controllers().get(controller)
+        if spec is not None and spec.batch is not None:   # its batch twin; the platform's brake is the profile's
+            self._batch = spec.batch(capacity, profile.controller_overrides(controller, desired_speed_mps),
+                                     profile.agent_config(desired_speed_mps), profile.vehicle.brake_max_mps2)
         delay = int(round(profile.vehicle.actuation_delay_s / step_s))
         self._pipe: deque[np.ndarray] = deque(np.zeros(capacity) for _ in range(delay))
         self.free = list(range(capacity - 1, -1, -1))

@@ -16,7 +16,7 @@ from eeec import tomlfile
 from eeec.amygdala.config import ConfigError, config_from_dict
 from eeec.baselines.catalogue import BASELINES
 from eeec.baselines.params import ParamsError, load_params
-from eeec.plus import load_plus_params
+from eeec.controller_registry import controllers as registry
 
 from .datafiles import read_toml, shipped
 
@@ -150,14 +150,17 @@ def _check_controllers(controllers: Any, where: str) -> None:
     if not isinstance(controllers, Mapping):
         raise ProfileError(f"{where}: [controllers] = {controllers!r}: must be a table")
     for name, over in controllers.items():
-        if name == "eeec-plus":
+        spec = registry().get(name)
+        if spec is not None and spec.check_params is not None:
             try:
-                load_plus_params(dict(over))
+                spec.check_params(dict(over))
             except ParamsError as exc:
                 raise ProfileError(f"{where}: controllers.{name}: {exc}") from None
             continue
         if name not in BASELINES:
-            raise ProfileError(f"{where}: controllers.{name}: unknown baseline (known: {', '.join(BASELINES)})")
+            takes = [n for n, s in registry().items() if s.check_params is not None]
+            raise ProfileError(f"{where}: controllers.{name}: unknown baseline (known: "
+                               f"{', '.join([*takes, *BASELINES])})")
         b = BASELINES[name]
         try:
             load_params(b.params_class(), b.data, dict(over))

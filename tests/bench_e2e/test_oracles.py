@@ -9,6 +9,7 @@ import pytest
 from eeec.controller_registry import ControllerError, make_controller
 from sim_bench.bench import run_bench
 from sim_bench.bench_options import BenchOptions
+from sim_bench.fwlogic import build_constant
 from sim_bench.scenario import load_scenario
 
 pytestmark = pytest.mark.slow
@@ -44,10 +45,12 @@ def test_a_pedestrian_inside_the_braking_distance_is_unavoidable(tmp_path):
 def test_the_sensor_oracle_brakes_on_the_echo(tmp_path):
     # it brakes on the echo and never reaches the pedestrian. Afterwards it edges closer: it brakes
     # only inside its stopping distance (issue 22: not a sensor bound) and the daemon holds it to
-    # creep while the standing wheel gives no speed (since the 50 ms command resend it is still
-    # creeping at the run's end, so the final speed is bounded by creep, not by 0)
+    # creep while the standing wheel gives no speed (it may still be creeping at the run's end, so
+    # the final speed is bounded by creep, not by 0); the motor board's envelope keeps it outside
+    # its margin
     s = run(tmp_path, standing_pedestrian(2.0), "oracle-sensor")
-    assert not s["collision"] and s["min_gap_m"] > 0.2
+    margin_m = build_constant("EEEC_ENVELOPE_MARGIN_MM") / 1000.0
+    assert not s["collision"] and s["min_gap_m"] > margin_m
     assert s["final_speed_mps"] < 0.3
 
 
