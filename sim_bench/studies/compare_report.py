@@ -45,9 +45,9 @@ def _rate(st: dict[str, Any]) -> str:
 
 
 def _sources() -> dict[str, str]:
-    out = {"idm": source_of("idm").get("citation", ""), "acc": source_of("acc").get("citation", ""),
-           "aeb": source_of("aeb").get("citation", ""), "fuzzy-ttc": source_of("fuzzy_ttc").get("citation", ""),
-           "acc-aeb": source_of("acc_aeb").get("citation", "")}
+    # each baseline's from its data file (its catalogue row names it); eeec-plus's from its own
+    out = {name: source_of(b.data).get("citation", "") for name, b in CATALOGUE.items()}
+    out["eeec-plus"] = source_of("eeec_plus").get("citation", "") + " (beyond the paper: docs/eeec-plus.md)"
     for name in ("eeec", "eeec-paper-rates", "eeec-table1"):
         out[name] = "the EEEC_Agent paper (../shared/reference/eeec-paper.md); this repository's reading of it"
     return out
