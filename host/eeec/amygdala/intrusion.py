@@ -29,7 +29,30 @@ class Intrusion:
     excess_mps: float       # how much faster than the ego's motion its range closes
 
 
-def _slope(pts: list[tuple[float, float]]) -> float:
+class SideEchoes:
+    """Each side sonar's echoes (t, range) over the last window_s: a fresh echo in range joins its
+    side's history; a fresh frame without one clears it (the side is clear, or its echo lost:
+    start over)."""
+
+    def __init__(self, max_range_m: float, window_s: float) -> None:
+        self.max_range_m, self.window_s = max_range_m, window_s
+        self.hist: dict[str, deque[tuple[float, float]]] = {s: deque() for s in SIDES}
+
+    def update(self, t: float, side_m: dict[str, float | None], fresh: dict[str, bool]) -> None:
+        for side in SIDES:
+            hist = self.hist[side]
+            if fresh.get(side, False):
+                r = side_m.get(side)
+                if r is None or not math.isfinite(r) or r <= 0.0 or r > self.max_range_m:
+                    hist.clear()
+                else:
+                    hist.append((t, r))
+            while hist and hist[0][0] < t - self.window_s:
+                hist.popleft()
+
+
+def range_rate(pts) -> float:
+    """The least-squares slope of (t, range) points, m/s (0 when they share one time)."""
     n = len(pts)
     mt = sum(t for t, _ in pts) / n
     md = sum(d for _, d in pts) / n
@@ -46,7 +69,7 @@ class IntrusionTracker:
         self.reset()
 
     def reset(self) -> None:
-        self._hist: dict[str, deque[tuple[float, float]]] = {s: deque() for s in SIDES}
+        self._echoes = SideEchoes(self.cfg.max_range_m, self.cfg.window_s)
         self._active: Intrusion | None = None
         self._seen_t = -math.inf
         self._seen_ahead = 0.0
@@ -61,19 +84,12 @@ class IntrusionTracker:
         self._t_prev = t
         self._seen_ahead -= v * dt          # a held intrusion comes closer as the ego drives on
         best: Intrusion | None = None
+        self._echoes.update(t, side_m, fresh)
         for side in SIDES:
-            hist = self._hist[side]
-            if fresh.get(side, False):
-                r = side_m.get(side)
-                if r is None or not math.isfinite(r) or r <= 0.0 or r > cfg.max_range_m:
-                    hist.clear()            # the side is clear (or its echo lost): start over
-                else:
-                    hist.append((t, r))
-            while hist and hist[0][0] < t - cfg.window_s:
-                hist.popleft()
+            hist = self._echoes.hist[side]
             if len(hist) < cfg.min_samples:
                 continue
-            excess = -_slope(list(hist)) - v * self._cos
+            excess = -range_rate(hist) - v * self._cos
             if excess > cfg.min_excess_mps:
                 t_last, r_last = hist[-1]
                 ahead = max(0.0, r_last * self._cos - v * (t - t_last))

@@ -28,12 +28,12 @@ cleared the lane, or will not yet have entered it, is not. Time is the `t` given
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
+
+from eeec.amygdala.intrusion import SIDES, SideEchoes, range_rate
 
 from .params import EEECPlusParams
 
-SIDES = ("left", "right")
 
 
 @dataclass(frozen=True)
@@ -43,16 +43,6 @@ class Crossing:
     lateral_mps: float        # its estimated speed toward the path
     t_in_s: float             # when it enters the lane (from now; slack included)
     t_out_s: float            # when it has left the lane
-
-
-def _slope(pts) -> float:
-    n = len(pts)
-    mt = sum(t for t, _ in pts) / n
-    md = sum(d for _, d in pts) / n
-    stt = sum((t - mt) ** 2 for t, _ in pts)
-    if stt <= 1e-12:
-        return 0.0
-    return sum((t - mt) * (d - md) for t, d in pts) / stt
 
 
 class CrossingPredictor:
@@ -66,7 +56,7 @@ class CrossingPredictor:
         self.reset()
 
     def reset(self) -> None:
-        self._hist: dict[str, deque[tuple[float, float]]] = {s: deque() for s in SIDES}
+        self._echoes = SideEchoes(self.p.side_max_range_m, self.p.side_window_s)
         self._active: Crossing | None = None
         self._seen_t = -math.inf
         self._t_prev: float | None = None
@@ -100,20 +90,13 @@ class CrossingPredictor:
         self._t_prev = t
         best: Crossing | None = None
         cleared: set[str] = set()          # sides whose mover is judged clear of the ego's path
+        self._echoes.update(t, side_m, fresh)
         for side in SIDES:
-            hist = self._hist[side]
-            if fresh.get(side, False):
-                r = side_m.get(side)
-                if r is None or not math.isfinite(r) or r <= 0.0 or r > p.side_max_range_m:
-                    hist.clear()            # the side is clear (or its echo lost): start over
-                else:
-                    hist.append((t, r))
-            while hist and hist[0][0] < t - p.side_window_s:
-                hist.popleft()
+            hist = self._echoes.hist[side]
             if len(hist) < p.side_min_samples:
                 continue
             t_last, r_last = hist[-1]
-            excess = -_slope(hist) - v * self._cos_h
+            excess = -range_rate(hist) - v * self._cos_h
             # the range now: the last echo, less the closing since it was heard
             r_now = max(0.0, r_last - (v * self._cos_h + excess) * (t - t_last))
             mover, hit = self.judge(r_now, excess, v)
@@ -124,10 +107,10 @@ class CrossingPredictor:
         a = self._active
         if best is not None:
             self._seen_t, self._active = t, best
-        elif a is not None and a.side not in cleared and self._hist[a.side]:
+        elif a is not None and a.side not in cleared and self._echoes.hist[a.side]:
             # the walker stands still (or walks along the beam) but the side sonar still sees it: it
             # stays an object in the path, where its latest echo puts it, until that side is clear
-            t_last, r_last = self._hist[a.side][-1]
+            t_last, r_last = self._echoes.hist[a.side][-1]
             self._seen_t = t_last
             self._active = Crossing(a.side, max(0.0, r_last * self._cos_near - v * (t - t_last)), a.lateral_mps,
                                     a.t_in_s - dt, max(a.t_out_s - dt, p.conflict_slack_s))
