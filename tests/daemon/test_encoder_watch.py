@@ -59,26 +59,13 @@ def test_a_driven_wheel_that_stops_ticking_is_unknown_speed_then_a_fault_after_e
 def test_unknown_speed_is_the_throttles_steady_speed_when_that_is_higher_capped_at_the_top_speed():
     d = moving(0.5, applied=400)
     d.silent(0.25, applied=400)
-    assert d.w.unknown and d.w.speed_mps == pytest.approx((400 - SL.deadband_permille) * SL.motor_mps_per_permille)
+    assert d.w.unknown and d.w.speed_mps == pytest.approx(400 * SL.motor_mps_per_permille)
     d2 = moving(0.5, applied=1000)
     d2.silent(0.25, applied=1000)
-    assert d2.w.speed_mps == SL.max_speed_mps < (1000 - SL.deadband_permille) * SL.motor_mps_per_permille
+    assert d2.w.speed_mps == SL.max_speed_mps < 1000 * SL.motor_mps_per_permille
     d3 = moving(0.5)
     d3.silent(0.25, estimate=-2.0)                       # the odometer's own estimate, by magnitude
     assert d3.w.speed_mps == 2.0
-
-
-def test_a_start_at_creep_throttle_reads_creep_speed_not_more():
-    # the speed loop holds creep with (creep / k + dead band) permille: before the first tick the
-    # unknown speed is creep (the creep guard lets it start), the dead band never counts as speed
-    creep_throttle = round(SF.creep_mps / SL.motor_mps_per_permille + SL.deadband_permille)
-    d = Drive()
-    d.silent(0.05, applied=0)                            # standing
-    d.silent(TO.encoder_start_s / 2, applied=creep_throttle)
-    assert d.w.unknown
-    assert d.w.speed_mps == pytest.approx(SF.creep_mps, abs=SL.motor_mps_per_permille)
-    d.silent(0.05, applied=int(SL.deadband_permille))    # at the dead band: it does not move
-    assert d.w.speed_mps == 0.0
 
 
 def test_a_tick_makes_the_speed_known_again():

@@ -4,7 +4,7 @@ The ego speed comes from the motor board's odometer. An odometer that stops whil
 is driven (any level) or while the vehicle rolled unbraked says nothing about the speed: a
 standing car and a dead encoder look the same. Then the speed is unknown, and the daemon
 takes the worst plausible one: the speed at the last tick or the steady speed of the
-throttle applied (the speed loop's motor model: (throttle - dead band) x m/s per permille), whichever is higher (capped at the top speed), so the speed loop does not
+throttle applied, whichever is higher (capped at the top speed), so the speed loop does not
 wind the throttle up against a reading of 0.
 
 Faults (the daemon stops until the motor board reconnects or reboots):
@@ -81,11 +81,7 @@ class EncoderWatch:
             self.speed_mps = estimate_mps
             return ""
         self.unknown = True
-        # the throttle's steady speed by the speed loop's own motor model (nothing under the dead
-        # band): counting the dead band as speed made a start at creep throttle read above creep,
-        # and the creep guard braked it before the wheel could tick, again and again
-        steady = max(0.0, abs(st.applied_permille) - sl.deadband_permille) * sl.motor_mps_per_permille
-        plausible = max(self._tick_speed, steady, abs(estimate_mps))
+        plausible = max(self._tick_speed, abs(st.applied_permille) * sl.motor_mps_per_permille, abs(estimate_mps))
         self.speed_mps = min(plausible, sl.max_speed_mps)
         if self._driven_s > to.encoder_start_s:
             return (f"no wheel encoder tick in {self._driven_s * 1000:.0f} ms of throttle at "
