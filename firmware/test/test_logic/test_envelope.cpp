@@ -1846,3 +1846,83 @@ TEST_CASE("envelope: at rest a repeated reading is the gap it reads: a still sce
     s.e.front(reading(OK, 1500), s.t);
     CHECK(s.e.gap_mm(s.t) == 1500 - (2u * L.um_per_tick + 999u) / 1000u);  // from the first: 1 tick + 1
 }
+
+TEST_CASE("motor: a car braked to a stop, then held to creep (the thalamus rebooted: deaf since power-on), moves off") {
+    // liveness on the platform's plant: creep must let the car creep, at any drive the host asks
+    // for, and never past creep speed (the bench once showed a car held still by a cut-and-restart
+    // cycle: the rule below it, "back only under half of it", is tested on the envelope alone)
+    for (uint32_t t0 : {0u, WRAP}) {
+      for (int16_t drive : {118, 150, 300}) {   // the speed loop's creep throttle, the board's, more
+        CAPTURE(drive);
+        Board b(t0);
+        b.arm();
+        Plant p;
+        double vmax = 0.0, x_stop = 0.0;
+        for (uint32_t i = 0; i < 7000; ++i) {
+            const bool cruising = i < 2000, braking = i >= 2000 && i < 2500;
+            if (i % 20 == 0) {
+                if (cruising) { b.cmd(MODE_DRIVE, 300); }
+                else if (braking) { b.cmd(MODE_BRAKE, 0, 255); }
+                else { b.cmd(MODE_DRIVE, drive); }
+            }
+            if (i == 2500) { x_stop = p.x; REQUIRE(p.v == 0.0); }
+            if (i % 33 == 0) {
+                // heard far away while cruising; then the thalamus reboots: nothing heard since
+                b.m.front(i < 2000 ? reading(OK, 4000, true, 5000, 0) : reading(NO_TARGET, 0, true, 5000, NEVER), b.t);
+            }
+            const MotorOutput o = b.m.output();
+            p.step(o.brake ? 0 : o.pwm_permille, o.brake);
+            // the stopped wheel rocks back a tick and forward again, 20 ms apart (as the bench's
+            // wheel does as the brake lets go): the speed bound at that edge is a tick in 20 ms
+            const int32_t rock = (i >= 2480 && i < 2500) ? -1 : 0;
+            b.ticks = p.ticks() + rock;
+            b.step();
+            if (i > 2500 && p.v > vmax) { vmax = p.v; }
+        }
+        CHECK(p.x - x_stop > 0.4);                         // 4.5 s at creep: it went somewhere
+        CHECK(vmax <= L.creep_mm_s / 1000.0 + 0.05);       // and no faster than creep (+ the lag)
+      }
+    }
+}
+
+TEST_CASE("envelope: held to creep, a drive cut at creep speed comes back only under half of it") {
+    // the bench's stopped wheel that rocks a tick (edges 20 ms apart: ~0.5 m/s by the bound), deaf
+    // front: the drive is cut, and comes back once the bound is under creep / 2, not at creep
+    Envelope e(L);
+    e.boot(0);
+    e.encoder(0, 0);
+    for (int32_t k = 1; k <= 5; ++k) { e.encoder(k, static_cast<uint32_t>(900 + 20 * k)); }
+    e.front(reading(NO_TARGET, 0, true, 5000, NEVER), 1000);
+    REQUIRE(e.speed_mm_s(1000) >= L.creep_mm_s);
+    CHECK(e.clip(150, 0, 1000).limit_permille == 0);
+    bool between = false, back = false;
+    for (uint32_t t = 1001; t < 1400 && !back; ++t) {
+        if (t % 30 == 0) { e.front(reading(NO_TARGET, 0, true, 5000, NEVER), t); }
+        const EnvelopeVerdict out = e.clip(150, 0, t);
+        const uint32_t v = e.speed_mm_s(t);
+        if (v >= L.creep_mm_s / 2u) {
+            CHECK(out.limit_permille == 0);
+            CHECK(out.rule == ENV_CREEP);
+            between = between || v < L.creep_mm_s;
+        } else {
+            CHECK(out.limit_permille == L.creep_permille);
+            back = true;
+        }
+    }
+    CHECK(between);   // the bound passed through [creep / 2, creep) with the drive still cut
+    CHECK(back);
+    // off creep (an echo heard) the cut is forgotten: creep again starts uncut under creep speed
+    Envelope f(L);
+    f.boot(0);
+    f.encoder(0, 0);
+    for (int32_t k = 1; k <= 5; ++k) { f.encoder(k, static_cast<uint32_t>(900 + 20 * k)); }
+    f.front(reading(NO_TARGET, 0, true, 5000, NEVER), 1000);
+    CHECK(f.clip(150, 0, 1000).limit_permille == 0);
+    f.front(reading(OK, 4000, true, 5000, 0), 1010);
+    CHECK(f.clip(150, 0, 1010).limit_permille > 0);
+    f.front(reading(NO_TARGET, 0, true, 5000, NEVER), 1060);
+    const uint32_t v = f.speed_mm_s(1060);
+    REQUIRE(v < L.creep_mm_s);
+    REQUIRE(v >= L.creep_mm_s / 2u);
+    CHECK(f.clip(150, 0, 1060).limit_permille == L.creep_permille);
+}

@@ -89,6 +89,7 @@ void Envelope::boot(uint32_t now_ms) {
     rule_ = ENV_NONE;
     held_rule_ = ENV_NONE;
     held_ms_ = now_ms;
+    creep_cut_ = false;
 }
 
 void Envelope::front(const FrontReading& r, uint32_t now_ms) {
@@ -447,8 +448,19 @@ EnvelopeVerdict Envelope::clip(int16_t request, int16_t applied, uint32_t now_ms
     const uint16_t want = abs16(request);
     const bool creep = deaf(now_ms) || !have_range_ || range_mm_ < stopping_distance_mm(lim_.speed_cap_mm_s) || request < 0;
     if (creep) {
-        out.limit_permille = v >= lim_.creep_mm_s ? 0 : lim_.creep_permille;
+        // cut at creep speed; the drive comes back only under half of it. Right after a stop the
+        // worst-case speed (a tick in the time since the edge) sits just under creep speed: a
+        // drive restarted there met creep speed again ~50 permille into its ramp, before the
+        // wheel could turn, and the car never moved off
+        if (v >= lim_.creep_mm_s) {
+            creep_cut_ = true;
+        } else if (v < lim_.creep_mm_s / 2u) {
+            creep_cut_ = false;
+        }
+        out.limit_permille = creep_cut_ ? 0 : lim_.creep_permille;
         if (want > out.limit_permille) { out.rule = ENV_CREEP; }
+    } else {
+        creep_cut_ = false;
     }
     if (out.rule == ENV_NONE && v >= lim_.speed_cap_mm_s) {
         out.limit_permille = 0;

@@ -32,6 +32,7 @@
 //                      or no SonarReadings since this board booted,
 //                      or range_mm shorter than the stopping distance at the speed cap,
 //                      or reverse (no sensor behind): |throttle| <= creep, cut at creep speed
+//                      (and back only once the worst-case speed is under half of it)
 //   speed_cap          worst plausible speed >= speed cap: throttle cut to 0
 //   throttle_cap       |throttle| clipped to the hard throttle cap
 // Front fresh (front_stale): a working sensor answered: ok, too_close, out_of_range, no_target
@@ -247,6 +248,7 @@ private:
     uint8_t rule_;
     uint8_t held_rule_;      // brake rule held through release_ms
     uint32_t held_ms_;       // when it last applied
+    bool creep_cut_;         // creep: the drive is cut (creep speed reached) until under half of it
 };
 
 }  // namespace eeec
