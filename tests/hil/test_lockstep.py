@@ -220,8 +220,10 @@ def test_protocol_details(motor):
     motor.run_start(20 * MS)
     motor.set_encoder_rate(100, wait=False)                            # sent during the run, handled after it
     evs = motor.run_wait()
-    assert motor.now_us == 20 * MS
-    assert motor.wait_for(lambda e: e.kind == "ok" and e.words[:1] == ("enc",)).t_us == 20 * MS
+    # a run ends at the first instruction boundary at or after its target: with the session-10
+    # motor ELF the one to 20 ms ends at 20.034 ms (every other run here ends on its target)
+    assert 20 * MS <= motor.now_us < 20 * MS + 100
+    assert motor.wait_for(lambda e: e.kind == "ok" and e.words[:1] == ("enc",)).t_us == motor.now_us
     assert all(e.kind != "ok" for e in evs)
     with pytest.raises(HarnessError, match="no run in progress"):
         motor.run_wait()

@@ -9,6 +9,7 @@ from sim_bench.studies.netfear import NetLogoFear
 from sim_bench.traffic import type2
 from sim_bench.traffic.report import write_report
 from sim_bench.traffic.suite import Task, run_suite
+from sim_bench.campaign import provenance
 
 
 @pytest.mark.parametrize("rule", netlogo.RULES)
@@ -79,5 +80,6 @@ def test_the_type2_study_is_kept_in_its_file_and_not_run_again(tmp_path, monkeyp
     monkeypatch.setattr(t2, "study", lambda *a, **k: runs.append(a) or {"compare": [{"setup": 1}], "closed_loop": []})
     path = tmp_path / "type2.json"
     first = t2.study_kept(path, 2, 1, (1,))
-    assert first == {"compare": [{"setup": 1}], "closed_loop": []} and runs == [(2, 1, (1,))]
+    here = provenance.current()
+    assert first == {"compare": [{"setup": 1}], "closed_loop": [], **provenance.meta(here)} and runs == [(2, 1, (1,))]
     assert t2.study_kept(path, 2, 1, (1,)) == first and len(runs) == 1     # read back, not run
