@@ -7,15 +7,18 @@ import os
 from dataclasses import dataclass
 from importlib import resources
 from importlib.metadata import entry_points
-from typing import Callable
+from typing import Any, Callable, Mapping
 
 from eeec.amygdala import ConfigError, EEECAgent
+from eeec.amygdala.batch import BatchEEEC
+from eeec.amygdala.config import Config as AgentConfig
 from eeec.amygdala.config import load_config as load_agent_config
 from eeec.baselines.catalogue import BASELINES, Baseline
+from eeec.baselines.actuator import load_actuator
 from eeec.baselines.params import ParamsError, load_params
 from eeec.controller import Controller
 from eeec.fuzzy import ModelError, load_model, model_path
-from eeec.plus import EEECPlus, load_plus_params
+from eeec.plus import BatchEEECPlus, EEECPlus, load_plus_params
 
 
 class ControllerError(ValueError):
@@ -28,6 +31,14 @@ class ControllerSpec:
     description: str
     factory: Callable[[str | None, str | None, str | None], Controller]   # (params, model, agent_config)
     eeec: bool = False        # an EEEC_Agent: fear levels, rules and learned periods in its summary
+    # its batch twin, which steps every vehicle of a SUMO fleet in one call: (capacity, parameter
+    # overrides, the amygdala's config, the platform's full brake in m/s^2) -> an object with
+    # reset(slots) and step(front, ego, closing, t, confidence=, ahead_fear=); None: SUMO runs it
+    # one Controller per vehicle if it is a baseline, else not at all
+    batch: Callable[[int, Mapping[str, Any], AgentConfig, float], Any] | None = None
+    # checks parameter overrides (a traffic profile's [controllers.NAME]) without a batch: raises
+    # ParamsError naming the key; None: the controller takes none
+    check_params: Callable[[Mapping[str, Any]], Any] | None = None
 
 
 def _eeec(name: str, model_default: str | None = None, config_default: str | None = None):
@@ -85,11 +96,21 @@ def _eeec_plus(params: str | None, model: str | None, agent_config: str | None) 
     return EEECPlus(p, config=cfg, model=m)
 
 
+def _eeec_batch(n: int, over: Mapping[str, Any], config: AgentConfig, brake_mps2: float) -> BatchEEEC:
+    return BatchEEEC(n, config=config)     # the platform's brake acts through the driving rules' rates
+
+
+def _eeec_plus_batch(n: int, over: Mapping[str, Any], config: AgentConfig, brake_mps2: float) -> BatchEEECPlus:
+    return BatchEEECPlus(n, load_plus_params(dict(over)), config=config,
+                         actuator=load_actuator({"brake_full_mps2": brake_mps2}))
+
+
 # --controller NAME[:params.toml] -> a Controller; the product's controllers. With those other
 # installed packages register (controllers()), the one registry the daemon, the bench, the
 # experiments and the comparison use.
 CONTROLLERS: dict[str, ControllerSpec] = {s.name: s for s in (
-    ControllerSpec("eeec", "EEEC_Agent, shipped defaults (Table-2-consistent model)", _eeec("eeec"), eeec=True),
+    ControllerSpec("eeec", "EEEC_Agent, shipped defaults (Table-2-consistent model)", _eeec("eeec"), eeec=True,
+                   batch=_eeec_batch),
     ControllerSpec("eeec-paper-rates", "EEEC_Agent with the driving rules' rates as printed (m/s^2)",
                    _eeec("eeec-paper-rates", config_default="paper-literal-rates.toml"), eeec=True),
     ControllerSpec("eeec-table1", "EEEC_Agent with Table 1's rules as printed",
@@ -98,7 +119,8 @@ CONTROLLERS: dict[str, ControllerSpec] = {s.name: s for s in (
                    "sonars at the front corners)", _eeec("eeec-side", config_default="side-intrusion.toml"), eeec=True),
     ControllerSpec("eeec-plus", "EEEC's appraisal and fear levels setting a gap law (IDM with fear's headway "
                    "and comfortable deceleration), a stopping-distance guard and side-sonar crossing prediction "
-                   "(beyond the paper; docs/eeec-plus.md)", _eeec_plus),
+                   "(beyond the paper; docs/eeec-plus.md)", _eeec_plus, batch=_eeec_plus_batch,
+                   check_params=lambda over: load_plus_params(dict(over))),
 )}
 # the baselines, in their table's order (eeec/baselines/catalogue.py)
 CONTROLLERS.update({name: ControllerSpec(name, b.description, _baseline(name, b))
