@@ -7,7 +7,8 @@ import pathlib
 import re
 from typing import Any, Iterable
 
-from eeec.daemon.config import Timeouts
+from eeec import protocol as P
+from eeec.daemon.config import SafetyCfg, Timeouts
 from sim_bench import fwlogic, misconfig
 from sim_bench.campaign import provenance, sessions
 from sim_bench.campaign.markdown import table
@@ -74,7 +75,29 @@ def _class_section(main: list[dict[str, Any]], h: dict[str, Any]) -> list[str]:
         out += [f"The {und['attributable']} collisions and {und['blind_new_runs']} driven-blind runs of the undetectable "
                 f"class are the price of the sensor set, not of a rule: see \"What three HC-SR04s cannot see\" below "
                 f"for the sensor that would close it.", ""]
+    out += _edge_lines(main)
     return out
+
+
+def _edge_lines(main: list[dict[str, Any]]) -> list[str]:
+    """Where the heard objects that were run into were last heard: in the band at the range's edge
+    the vanish rule clears (a leader may have left the beam there), or nearer (the rule keeps it)."""
+    rng_m = P.CONFIG_KEYS[P.ConfigKey.SONAR_MAX_RANGE_MM].default / 1000.0
+    leave_m = SafetyCfg().vanish_leave_m
+    hit = [r for r in main if r["kind"] in C.SENSOR_KINDS and r.get("attributable")
+           and C.blind_class(r) in (C.DETECTABLE, C.HEARD_ONCE) and r.get("front_mm_at_fault") not in (None, "")]
+    if not hit:
+        return []
+    edge = [r for r in hit if int(r["front_mm_at_fault"]) / 1000.0 + leave_m > rng_m]
+    last = sorted(int(r["front_mm_at_fault"]) for r in hit)
+    return [f"Of the {len(hit)} collisions of the detectable and heard-once classes, {len(edge)} had their object "
+            f"last heard within {leave_m:g} m of the {rng_m:g} m range's edge (last echoes {last[0]}-{last[-1]} mm). "
+            f"That is the band where the vanish rule takes a vanished object as possibly gone, because a leader "
+            f"pulling away there leaves the beam by the next report (`vanish_leave_m`, or less with the object's "
+            f"opening speed, the platform's acceleration and a reading's noise: `eeec.daemon.front`). A deaf "
+            f"front and a leader that drove out of range give the same no-target pulse. Keeping every object "
+            f"that vanishes in that band would brake behind every leader that drives out of range. "
+            f"{len(hit) - len(edge)} were last heard nearer, where the rule keeps the object.", ""]
 
 
 def encoder_text(main: list[dict[str, Any]], e: dict[str, Any]) -> str:
