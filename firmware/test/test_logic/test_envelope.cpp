@@ -975,6 +975,37 @@ TEST_CASE("envelope: from standstill, a low duty with a silent encoder trips onc
     CHECK_FALSE(r.stalled(-100, t));
 }
 
+TEST_CASE("envelope: a reversal starts the bound's travel again: a whole bound in reverse before it trips") {
+    // forward at 100 permille to 50 ms before the bound trips, then reverse: the travel starts again
+    // from 0 (a wheel can rock within a slot), so the reverse drive needs as long as a drive from
+    // standstill; a reversal that kept the forward travel would trip within the reverse drive's start
+    Envelope e(L);
+    e.boot(0);
+    e.encoder(0, 0);
+    uint32_t first = 0;
+    for (uint32_t t = 1; t <= 5000 && !first; ++t) {
+        e.encoder(0, t);
+        if (e.stalled(100, t)) { first = t; }
+    }
+    REQUIRE(first > 200);
+    for (int16_t way = 1; way >= -1; way = static_cast<int16_t>(way - 2)) {   // forward first, then reverse first
+        CAPTURE(way);
+        const int16_t d = static_cast<int16_t>(100 * way);
+        Envelope r(L);
+        r.boot(0);
+        r.encoder(0, 0);
+        uint32_t t = 1;
+        for (; t < first - 50; ++t) { REQUIRE_FALSE(r.stalled(d, t)); }
+        const uint32_t reversed = t;
+        bool tripped = false;
+        for (; t < reversed + first - 100 && !tripped; ++t) { tripped = r.stalled(static_cast<int16_t>(-d), t); }
+        CHECK_FALSE(tripped);
+        // and the new direction's own bound still trips, about a standstill bound after the reversal
+        for (; t < reversed + first + 200 && !tripped; ++t) { tripped = r.stalled(static_cast<int16_t>(-d), t); }
+        CHECK(tripped);
+    }
+}
+
 TEST_CASE("motor: host-only (set_envelope(false)) drives without a front and without a stall check") {
     Board b;
     b.m.set_envelope(false);
