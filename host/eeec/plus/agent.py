@@ -70,12 +70,14 @@ class EEECPlus:
         # the bench builds the virtual car's side sonars at the front corners from this
         self.side_sonar_heading_deg = self.params.side_heading_deg
         self.guard = False
+        self.headway = self.params.headway_calm_s   # fear's headway, as far as the gap has afforded it
 
     def reset(self) -> None:
         self._levels.reset()
         self._learner.reset()
         self._crossing.reset()
         self.guard = False
+        self.headway = self.params.headway_calm_s
 
     def step(self, percept: Percept, t: float) -> Decision:
         p = self.params
@@ -100,8 +102,8 @@ class EEECPlus:
         level = self._levels.update(f.fear_intensity)
         learned = self._learner.update(level, t)
         frac = float(gap_law.fear_fraction(int(level), learned.learned, p))
-        t_h = float(gap_law.headway(frac, p))
         b = float(gap_law.comfort_decel(frac, p))
+        t_h = self.headway = float(gap_law.fear_headway(frac, self.headway, v, gap if has else 0.0, v_lead, has, b, p))
         s_star = float(gap_law.desired_gap(v, v_lead, t_h, b, p)) if has else None
         brake_full = self.actuator.brake_full_mps2
         acc = float(gap_law.gap_accel(v, gap if has else 1.0, has, s_star if has else 0.0, p))

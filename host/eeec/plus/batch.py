@@ -45,13 +45,16 @@ class BatchEEECPlus:
         self.config = self._fear.config
         self.n = n
         self.guard = np.zeros(n, dtype=bool)
+        self.headway = np.full(n, self.params.headway_calm_s)   # fear's headway, as far as the gap afforded it
 
     def reset(self, which: np.ndarray | slice | None = None) -> None:
         self._fear.reset(which)
         if which is None:
             self.guard = np.zeros(self.n, dtype=bool)
+            self.headway = np.full(self.n, self.params.headway_calm_s)
         else:
             self.guard[which] = False
+            self.headway[which] = self.params.headway_calm_s
 
     def step(self, gap_m: np.ndarray, ego_mps: np.ndarray, closing_mps: np.ndarray, t: float,
              confidence: np.ndarray | float = 1.0, ahead_fear: np.ndarray | None = None) -> BatchPlusDecision:
@@ -64,8 +67,8 @@ class BatchEEECPlus:
         closing = np.where(np.isfinite(fs.closing), fs.closing, v)
         v_lead = np.where(has, np.maximum(0.0, v - closing), v)
         frac = gap_law.fear_fraction(fs.level, fs.learned, p)
-        t_h = gap_law.headway(frac, p)
         b = gap_law.comfort_decel(frac, p)
+        t_h = self.headway = gap_law.fear_headway(frac, self.headway, v, gap, v_lead, has, b, p)
         s_star = gap_law.desired_gap(v, v_lead, t_h, b, p)
         bf = act.brake_full_mps2
         acc = gap_law.gap_accel(v, gap, has, np.where(has, s_star, 0.0), p)

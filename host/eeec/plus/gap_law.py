@@ -4,7 +4,9 @@ The scalar controller (agent.py) and the batch twin (batch.py) call these same f
 make the same decisions. With f = level / 4 (fear's level on [0, 1]):
 
     T(f) = T_calm + (T_fear - T_calm) f          b(f) = b_calm + (b_fear - b_calm) f
-    s*   = s0 + max(0, v T + v dv / (2 sqrt(a b)))                       (IDM's desired gap)
+    T_h  = max(T_calm, min(T(f), max(T_h', T_0)))  (T_h' last tick's; T_0 the headway the gap affords:
+                                                     the IDM's acceleration with it is 0)
+    s*   = s0 + max(0, v T_h + v dv / (2 sqrt(a b)))                     (IDM's desired gap)
     a_g  = a [1 - (v / v0)^delta - (s* / s)^2]                           (IDM; free road: no s term)
     d_g  = margin + v t_r + v^2 / (2 a_ego) - v_lead^2 / (2 a_lead)      (the guard's distance)
 
@@ -64,6 +66,30 @@ def headway(frac, p: EEECPlusParams):
 
 def comfort_decel(frac, p: EEECPlusParams):
     return p.comfort_decel_calm_mps2 + (p.comfort_decel_fear_mps2 - p.comfort_decel_calm_mps2) * frac
+
+
+def affordable_headway(v, gap, v_lead, b, p: EEECPlusParams):
+    """T_0: the longest headway with which the IDM, at this gap, speed and closing speed, brakes no harder
+    than the opening deceleration a_o (headway_rise_decel_mps2):
+        s0 + v T_0 + v max(0, dv) / (2 sqrt(a b)) = s sqrt(1 - (v/v0)^delta + a_o / a)
+    Closing counts (the gap the ego will have), opening does not: an opening gap affords only its
+    steady headway, or a follower slower than its leader would take up a headway its speed cannot
+    hold when it catches up. Standing: any (+inf)."""
+    c2 = 1.0 - _min(_max(v, 0.0) / p.desired_speed_mps, 1.0) ** p.delta
+    room = gap * _sqrt(c2 + p.headway_rise_decel_mps2 / p.max_accel_mps2)
+    vm = _max(v, p.stop_speed_mps)
+    t0 = (room - p.min_gap_m - v * _max(v - v_lead, 0.0) / (2.0 * _sqrt(p.max_accel_mps2 * b))) / vm
+    return _where(v > p.stop_speed_mps, t0, math.inf)
+
+
+def fear_headway(frac, held, v, gap, v_lead, has, b, p: EEECPlusParams):
+    """Fear's headway this tick, from the one held: it falls to T(f) at once when fear falls; it rises
+    toward T(f) only as far as the gap affords (affordable_headway), so a rise in fear opens the gap
+    gently, never by braking harder than a_o (at once, passed down a platoon, that braking amplified
+    it); once taken up it is held while the gap shrinks, so the law keeps its gap feedback behind a
+    braking leader. Nothing ahead: held."""
+    cap = _where(has, affordable_headway(v, _where(has, gap, 0.0), v_lead, b, p), -math.inf)
+    return _max(p.headway_calm_s, _min(headway(frac, p), _max(held, cap)))
 
 
 def desired_gap(v, v_lead, t_headway, b, p: EEECPlusParams):

@@ -16,6 +16,7 @@ class EEECPlusParams:
     delta: float = param(0.0, 20.0, lo_open=True)
     headway_calm_s: float = param(0.0, 10.0)
     headway_fear_s: float = param(0.0, 10.0)
+    headway_rise_decel_mps2: float = param(0.0, 10.0)
     comfort_decel_calm_mps2: float = param(0.0, 20.0, lo_open=True)
     comfort_decel_fear_mps2: float = param(0.0, 20.0, lo_open=True)
     aggressive_min_level: int = param(0, 4, kind=int)

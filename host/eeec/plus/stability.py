@@ -1,9 +1,11 @@
 """String stability of eeec-plus's gap law, linearised about a platoon's steady state.
 
 At a steady speed v with fear's level fixed (the level's hysteresis holds it there), the gap law
-a(s, v, dv) is the IDM with T(level), b(level). Its partial derivatives at the equilibrium gap
-s_e(v) give, for a follower whose command acts `delay_s` late, the transfer function from the
-leader's position to the follower's
+a(s, v, dv) is the IDM with b(level) and the headway fear holds, any T between T_calm and T(level)
+(gap_law.fear_headway holds it while the gap shrinks; where it grows with the gap, the law only
+matches the leader's speed, f_s = f_v = 0: |G| <= 1 while k tau <= 1/2). Its partial derivatives
+at the equilibrium gap s_e(v) give, for a follower whose command acts `delay_s` late, the transfer
+function from the leader's position to the follower's
 
     G(jw) = e^{-jw tau} (f_s + f_dv' jw) / (-w^2 + e^{-jw tau} (f_s + (f_dv' - f_v) jw))
 
@@ -30,10 +32,12 @@ def _accel(s: float, v: float, v_lead: float, t_h: float, b: float, p: EEECPlusP
     return gap_law.gap_accel(v, s, True, gap_law.desired_gap(v, v_lead, t_h, b, p), p)
 
 
-def max_gain(p: EEECPlusParams, v: float, level: int, delay_s: float = 0.0) -> float:
-    """max over w of |G(jw)| at speed v (0 < v < v0) and fear level `level` (0..4)."""
+def max_gain(p: EEECPlusParams, v: float, level: int, delay_s: float = 0.0, headway_s: float | None = None) -> float:
+    """max over w of |G(jw)| at speed v (0 < v < v0) and fear level `level` (0..4). `headway_s`: the
+    headway held (gap_law.fear_headway holds any T between T_calm and the level's T; default the level's)."""
     frac = level / gap_law.LEVELS
-    t_h, b = gap_law.headway(frac, p), gap_law.comfort_decel(frac, p)
+    b = gap_law.comfort_decel(frac, p)
+    t_h = gap_law.headway(frac, p) if headway_s is None else headway_s
     s = equilibrium_gap(v, t_h, p)
     h = 1e-6
     f_s = (_accel(s + h, v, v, t_h, b, p) - _accel(s - h, v, v, t_h, b, p)) / (2 * h)
