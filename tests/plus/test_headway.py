@@ -67,8 +67,8 @@ def test_where_the_gap_affords_it_fear_takes_up_its_headway_at_once():
     v, v_lead = 1.5, 1.0
     t_h = float(gap_law.fear_headway(1.0, CALM, v, 8.0, v_lead, True, B, P))
     assert t_h == FEAR
-    # standing: any headway (v T = 0)
-    assert float(gap_law.fear_headway(1.0, CALM, 0.0, 0.5, 0.0, True, B, P)) == FEAR
+    # standing, even inside s0: any headway (v T = 0)
+    assert float(gap_law.fear_headway(1.0, CALM, 0.0, 0.3, 0.0, True, B, P)) == FEAR
 
 
 def test_the_headway_taken_up_is_held_while_the_gap_shrinks():
@@ -79,6 +79,7 @@ def test_the_headway_taken_up_is_held_while_the_gap_shrinks():
     assert t_h == FEAR                     # the law keeps its gap feedback: it brakes for fear's gap
     # an echo lost (nothing ahead): held as well
     assert float(gap_law.fear_headway(1.0, FEAR, v, 0.0, v, False, B, P)) == FEAR
+    assert float(gap_law.fear_headway(1.0, CALM, 0.0, 0.0, 0.0, False, B, P)) == CALM    # standing too
 
 
 def test_the_headway_falls_at_once_when_fear_falls():

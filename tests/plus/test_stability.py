@@ -28,3 +28,21 @@ def test_passenger_profile_is_string_stable_and_would_not_be_with_the_idms_a():
 
 def test_steady_state_gain_is_one():
     assert max_gain(load_plus_params(), 2.0, 2, 0.0) == pytest.approx(1.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("profile", ["prototype", "passenger"])
+def test_every_headway_fear_may_hold_is_string_stable(profile):
+    """fear_headway holds any T between T_calm and the level's T (it is taken up only as far as the gap
+    affords): each of them, with the level's b, is string-stable at the profile's speeds and delay."""
+    if profile == "prototype":
+        p, delay, speeds = load_plus_params(), 0.1, (0.3, 1.0, 2.0, 2.9)
+    else:
+        prof = load_profile("passenger")
+        p = load_plus_params(prof.controller_overrides("eeec-plus", 25.0))
+        delay, speeds = prof.vehicle.actuation_delay_s, (2.5, 12.0, 24.0)
+    for level in range(5):
+        top = p.headway_calm_s + (p.headway_fear_s - p.headway_calm_s) * level / 4
+        for k in range(5):
+            t_h = p.headway_calm_s + (top - p.headway_calm_s) * k / 4
+            for v in speeds:
+                assert max_gain(p, v, level, delay, headway_s=t_h) <= 1.0 + 1e-6, (v, level, t_h)

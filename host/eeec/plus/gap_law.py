@@ -4,8 +4,8 @@ The scalar controller (agent.py) and the batch twin (batch.py) call these same f
 make the same decisions. With f = level / 4 (fear's level on [0, 1]):
 
     T(f) = T_calm + (T_fear - T_calm) f          b(f) = b_calm + (b_fear - b_calm) f
-    T_h  = max(T_calm, min(T(f), max(T_h', T_0)))  (T_h' last tick's; T_0 the headway the gap affords:
-                                                     the IDM's acceleration with it is 0)
+    T_h  = min(T(f), max(T_h', T_0))     (T_h' last tick's, T_calm at the start; T_0 the longest headway
+                                           the gap affords: the IDM brakes with it at most a_o)
     s*   = s0 + max(0, v T_h + v dv / (2 sqrt(a b)))                     (IDM's desired gap)
     a_g  = a [1 - (v / v0)^delta - (s* / s)^2]                           (IDM; free road: no s term)
     d_g  = margin + v t_r + v^2 / (2 a_ego) - v_lead^2 / (2 a_lead)      (the guard's distance)
@@ -89,7 +89,7 @@ def fear_headway(frac, held, v, gap, v_lead, has, b, p: EEECPlusParams):
     it); once taken up it is held while the gap shrinks, so the law keeps its gap feedback behind a
     braking leader. Nothing ahead: held."""
     cap = _where(has, affordable_headway(v, _where(has, gap, 0.0), v_lead, b, p), -math.inf)
-    return _max(p.headway_calm_s, _min(headway(frac, p), _max(held, cap)))
+    return _min(headway(frac, p), _max(held, cap))       # >= T_calm: held starts there, T(f) >= T_calm
 
 
 def desired_gap(v, v_lead, t_headway, b, p: EEECPlusParams):
