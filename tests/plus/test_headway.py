@@ -1,7 +1,7 @@
-"""Fear's headway (gap_law.fear_headway): a rise in fear lengthens the gap law's headway only as far as
-the gap affords it, so fear never brakes to open a gap it has not got (that braking, passed down a
-platoon, amplified it); once taken up the headway is held while the gap shrinks, and it falls at once
-when fear falls."""
+"""Fear's headway (gap_law.fear_headway): a rise in fear lengthens the gap law's headway at once for an
+object closing faster than opening_release_mps, and on a steady gap only as far as the gap affords it,
+so fear never brakes hard to open a steady gap (that braking, passed down a platoon, amplified it);
+once taken up the headway is held while the gap shrinks, and it falls at once when fear falls."""
 import math
 
 import pytest
@@ -63,19 +63,31 @@ def test_behind_a_steady_leader_fear_takes_up_its_headway_gently():
 
 
 def test_where_the_gap_affords_it_fear_takes_up_its_headway_at_once():
-    # far behind a slower leader: the gap affords fear's whole headway
-    v, v_lead = 1.5, 1.0
+    # far behind a leader a little slower (closing slower than opening_release_mps): the gap affords it
+    v, v_lead = 1.5, 1.4
+    assert v - v_lead < P.opening_release_mps
     t_h = float(gap_law.fear_headway(1.0, CALM, v, 8.0, v_lead, True, B, P))
     assert t_h == FEAR
     # standing, even inside s0: any headway (v T = 0)
     assert float(gap_law.fear_headway(1.0, CALM, 0.0, 0.3, 0.0, True, B, P)) == FEAR
 
 
+def test_a_closing_object_gets_fears_headway_at_once():
+    p = load_plus_params({"opening_release_mps": 0.25})
+    v, s = 1.0, 1.2                        # a short gap that affords no more than T_calm
+    assert float(gap_law.affordable_headway(v, s, v - 0.5, B, p)) < p.headway_calm_s
+    # closing faster than opening_release_mps: fear brakes for it, its whole headway at once
+    assert float(gap_law.fear_headway(1.0, CALM, v, s, v - 0.5, True, B, p)) == p.headway_fear_s
+    # at the bound (noise, a steady gap): only what the gap affords
+    assert float(gap_law.fear_headway(1.0, CALM, v, s, v - 0.25, True, B, p)) == p.headway_calm_s
+
+
 def test_the_headway_taken_up_is_held_while_the_gap_shrinks():
     v = 2.0
-    # fear's headway held; the leader brakes: closing fast at a gap that affords far less
-    t_h = float(gap_law.fear_headway(1.0, FEAR, v, 2.0, 0.5, True, B, P))
-    assert float(gap_law.affordable_headway(v, 2.0, 0.5, B, P)) < CALM
+    # fear's headway held; the gap shrinks slowly (below opening_release_mps) to one that affords far less
+    v_lead = v - 0.5 * P.opening_release_mps
+    assert float(gap_law.affordable_headway(v, 2.0, v_lead, B, P)) < CALM
+    t_h = float(gap_law.fear_headway(1.0, FEAR, v, 2.0, v_lead, True, B, P))
     assert t_h == FEAR                     # the law keeps its gap feedback: it brakes for fear's gap
     # an echo lost (nothing ahead): held as well
     assert float(gap_law.fear_headway(1.0, FEAR, v, 0.0, v, False, B, P)) == FEAR

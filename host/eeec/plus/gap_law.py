@@ -5,7 +5,8 @@ make the same decisions. With f = level / 4 (fear's level on [0, 1]):
 
     T(f) = T_calm + (T_fear - T_calm) f          b(f) = b_calm + (b_fear - b_calm) f
     T_h  = min(T(f), max(T_h', T_0))     (T_h' last tick's, T_calm at the start; T_0 the longest headway
-                                           the gap affords: the IDM brakes with it at most a_o)
+                                           the gap affords, the IDM braking with it at most a_o;
+                                           closing faster than opening_release_mps: T_0 = inf)
     s*   = s0 + max(0, v T_h + v dv / (2 sqrt(a b)))                     (IDM's desired gap)
     a_g  = a [1 - (v / v0)^delta - (s* / s)^2]                           (IDM; free road: no s term)
     d_g  = margin + v t_r + v^2 / (2 a_ego) - v_lead^2 / (2 a_lead)      (the guard's distance)
@@ -83,12 +84,13 @@ def affordable_headway(v, gap, v_lead, b, p: EEECPlusParams):
 
 
 def fear_headway(frac, held, v, gap, v_lead, has, b, p: EEECPlusParams):
-    """Fear's headway this tick, from the one held: it falls to T(f) at once when fear falls; it rises
-    toward T(f) only as far as the gap affords (affordable_headway), so a rise in fear opens the gap
-    gently, never by braking harder than a_o (at once, passed down a platoon, that braking amplified
-    it); once taken up it is held while the gap shrinks, so the law keeps its gap feedback behind a
-    braking leader. Nothing ahead: held."""
+    """Fear's headway this tick, from the one held: it falls to T(f) at once when fear falls. It rises
+    to T(f) at once while the object closes faster than opening_release_mps (fear brakes for a closing
+    danger); on a steady or opening gap only as far as the gap affords (affordable_headway), opening it
+    gently, never braking harder than a_o (fear's braking on a steady gap, passed down a platoon, is
+    what amplified it). Once taken up it is held while the gap shrinks. Nothing ahead: held."""
     cap = _where(has, affordable_headway(v, _where(has, gap, 0.0), v_lead, b, p), -math.inf)
+    cap = _where(has & (v - v_lead > p.opening_release_mps), math.inf, cap)
     return _min(headway(frac, p), _max(held, cap))       # >= T_calm: held starts there, T(f) >= T_calm
 
 
