@@ -60,6 +60,8 @@ FS_NAMES = {v: k[3:].lower() for k, v in C.items() if k.startswith("FS_")}      
 MODE_NAMES = {v: k[5:].lower() for k, v in C.items() if k.startswith("MODE_")}    # 2 -> "emergency_stop"
 SONAR_NAMES = {v: k[6:].lower() for k, v in C.items() if k.startswith("SONAR_") and not k.startswith("SONAR_ACT")}
 ENV_NAMES = {v: k[4:].lower() for k, v in C.items() if k.startswith("ENV_")}           # 2 -> "stopping_distance"
+# the envelope's rules that brake; the others limit the throttle (caps, creep) or refuse a command
+ENV_BRAKING = frozenset(C[f"ENV_{n}"] for n in ("FRONT_STALE", "STOPPING_DISTANCE", "OBJECT_VANISHED"))
 BOARD_THALAMUS, BOARD_MOTOR = C["BOARD_THALAMUS"], C["BOARD_MOTOR"]
 
 

@@ -226,11 +226,15 @@ def fatality_risk(row: dict[str, Any]) -> float | None:
     return pedestrian_fatality_risk(v)
 
 
-def nuisance_runs(rows: Sequence[dict[str, Any]], oracle: str = "oracle-physical") -> dict[tuple[str, str, str], tuple[int, int]]:
+def nuisance_runs(rows: Sequence[dict[str, Any]], oracle: str = "oracle-physical",
+                  reference: Sequence[dict[str, Any]] | None = None) -> dict[tuple[str, str, str], tuple[int, int]]:
     """(scenario, sonar, controller) -> (runs with a hard brake where the physical oracle never
-    braked on the same scenario, sonar and seed, runs with such an oracle twin)."""
+    braked on the same scenario, sonar and seed, runs with such an oracle twin). `reference`: the
+    rows the oracle's runs are taken from (default `rows`; the envelope's page section takes the
+    oracle's runs with the envelope off, which no envelope brake moved)."""
     ok = [r for r in rows if r.get("status", "ok") == "ok"]
-    quiet = {(str(r["scenario"]), str(r["sonar"]), int(float(r["seed"]))) for r in ok
+    ref = ok if reference is None else [r for r in reference if r.get("status", "ok") == "ok"]
+    quiet = {(str(r["scenario"]), str(r["sonar"]), int(float(r["seed"]))) for r in ref
              if str(r["controller"]) == oracle and r.get("first_brake_t_s") in (None, "")}
     out: dict[tuple[str, str, str], tuple[int, int]] = {}
     for r in ok:

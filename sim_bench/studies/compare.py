@@ -1,4 +1,5 @@
-"""The controller comparison: every controller x scenario x sonar condition x seed, in virtual time.
+"""The controller comparison: every controller x scenario x sonar condition x envelope side x seed, in
+virtual time.
 
     suite = load_suite("comparison")                       # sim_bench/suites/comparison.toml
     res = run_compare(suite, out_dir, jobs=2)               # or dask="local:2" / "tcp://HOST:8786"
@@ -11,6 +12,11 @@ each row as it finishes (flushed), so an interrupted comparison keeps its rows a
 call resumes; a run that raises is that run's error row (its traceback in the journal) and the
 comparison goes on. The page's data, out_dir/runs.csv, is written from the journal in suite
 order, so it is the same whatever the executor and the order the runs finished in.
+
+The motor board's safety envelope (issue 21) is a dimension like the sonar condition: "on" (the
+shipped system, the default) or "off" (`BenchOptions.envelope = False`: the host alone decides
+what reaches the motor); each row says which (`envelope`), with the envelope clips its motor
+board reported (`envelope_clips`, `envelope_brakes`).
 """
 from __future__ import annotations
 
@@ -27,7 +33,7 @@ from eeec.controller_registry import ControllerError, parse_controller
 from sim_bench import fwlogic
 from sim_bench.bench import run_bench
 from sim_bench.bench_options import BenchOptions
-from sim_bench.campaign import CampaignError, Task, read_outcomes, run_tasks, sessions
+from sim_bench.campaign import CampaignError, Task, read_header, read_outcomes, run_tasks, sessions
 from sim_bench.campaign import provenance as prov_mod
 from sim_bench.campaign.stats import mean as _mean, median as _median, wilson
 from sim_bench.domains import DOMAINS
@@ -38,7 +44,13 @@ from sim_bench.studies.sweep import SweepError, parse_seeds
 
 SUITE_DIR = pathlib.Path(__file__).resolve().parents[1] / "suites"   # sim_bench/suites
 KEY_FIELDS = ["scenario", "sonar", "controller", "seed"]
-ROW_FIELDS = KEY_FIELDS + ["status"] + METRIC_FIELDS + ["error"]
+# the motor board's envelope: "on" (the shipped system) or "off" (the host alone), in this order
+ENVELOPE_SIDES = ("on", "off")
+# what the motor board reported of its envelope: Event envelope_clip episodes, every rule and the
+# braking ones (fwlogic.ENV_BRAKING); None: the rig reported no envelope counts
+ENVELOPE_FIELDS = ["envelope_clips", "envelope_brakes"]
+ROW_FIELDS = ["scenario", "sonar", "envelope", "controller", "seed", "status"] + METRIC_FIELDS + ENVELOPE_FIELDS \
+    + ["error"]
 EXAMPLE_STEP_S = 0.05     # the example time series are kept at 20 Hz
 
 
@@ -64,13 +76,14 @@ class Suite:
     scenarios: tuple[SuiteScenario, ...]
     source: str = ""
     target: tuple[int, float] | None = None    # (runs, minutes): the wall-time goal the page checks
-    # the motor board's safety envelope (issue 21): off unless the suite says `envelope = true`, so
-    # that controllers are compared on their own decisions; the envelope would clip them all alike
-    envelope: bool = False
+    # the motor board's safety envelope (issue 21), the sides to run (ENVELOPE_SIDES): on, the shipped
+    # system, unless the suite or --envelope says otherwise; "off" shows the controllers' own decisions
+    envelope: tuple[str, ...] = ("on",)
     title: str = "Controller comparison"    # the page's title: what the suite is
 
     def narrowed(self, controllers: Iterable[str] | None = None, seeds: Iterable[int] | None = None,
-                 scenarios: Iterable[str] | None = None, sonar: Iterable[str] | None = None) -> "Suite":
+                 scenarios: Iterable[str] | None = None, sonar: Iterable[str] | None = None,
+                 envelope: Iterable[str] | None = None) -> "Suite":
         def pick(have, want, what):
             if want is None:
                 return tuple(have)
@@ -89,7 +102,21 @@ class Suite:
         return Suite(self.name, self.description, ctrls,
                      tuple(seeds) if seeds is not None else self.seeds,
                      {k: self.sonar[k] for k in pick(list(self.sonar), sonar, "sonar condition")},
-                     pick(self.scenarios, scenarios, "scenario"), self.source, self.target, self.envelope, self.title)
+                     pick(self.scenarios, scenarios, "scenario"), self.source, self.target,
+                     self.envelope if envelope is None else envelope_sides(envelope, "--envelope"), self.title)
+
+
+def envelope_sides(names: Iterable[str], where: str) -> tuple[str, ...]:
+    """The envelope sides named (on, off), in ENVELOPE_SIDES order; a bad one is refused by name."""
+    names = list(names)
+    if not names:
+        raise CompareError(f"{where}: no envelope side (give on, off or on,off): the comparison would be empty")
+    for n in names:
+        if n not in ENVELOPE_SIDES:
+            raise CompareError(f"{where} {n!r}: must be on or off (on,off runs both)")
+    if len(set(names)) != len(names):
+        raise CompareError(f"{where} {','.join(names)!r}: a side given twice")
+    return tuple(s for s in ENVELOPE_SIDES if s in names)
 
 
 def _check_controllers(names: Iterable[str], where: str) -> None:
@@ -169,9 +196,13 @@ def load_suite(name_or_path: str | os.PathLike = "comparison") -> Suite:
         if not ok:
             raise CompareError(f"{where}: target = {target!r}: must be {{ runs = N > 0, minutes = M > 0 }}")
         target = (int(target["runs"]), float(target["minutes"]))
-    envelope = raw.get("envelope", False)
-    if not isinstance(envelope, bool):
-        raise CompareError(f"{where}: envelope = {envelope!r}: must be true or false")
+    envelope = raw.get("envelope", ["on"])
+    if isinstance(envelope, bool):      # the suite key's first form: one side, true = on
+        envelope = ["on" if envelope else "off"]
+    if not isinstance(envelope, list) or not all(isinstance(e, str) for e in envelope):
+        raise CompareError(f"{where}: envelope = {envelope!r}: must be a list of sides, [\"on\"], [\"off\"] or "
+                           f"[\"on\", \"off\"]")
+    envelope = envelope_sides(envelope, f"{where}: envelope")
     return Suite(path.stem, str(raw.get("description", "")), tuple(controllers), seeds, sonar,
                  tuple(scenarios), str(path), target, envelope, title.strip())
 
@@ -200,19 +231,45 @@ _SCENARIO_CACHE: dict[tuple, Any] = {}   # a worker builds each (entry, sonar co
 JOURNAL = "runs.jsonl"
 
 
-def _key(row: dict[str, Any]) -> tuple[str, str, str, int]:
-    return (str(row["scenario"]), str(row["sonar"]), str(row["controller"]), int(float(row["seed"])))
+def task_key(scenario_id: str, cond: str, controller: str, seed: int, envelope: str = "on",
+             plain: str = "on") -> str:
+    """A run's key in the journal. Keys of the journal's plain side (`plain`: the side its header's
+    meta "envelope" names) do not name the envelope: a journal written before the envelope was a
+    dimension ran one side, and its rows resume as that side, neither run again nor relabelled. The
+    other side's keys name it."""
+    key = f"{scenario_id}|{cond}|{controller}|{seed}"
+    return key if envelope == plain else f"{key}|envelope={envelope}"
 
 
-def task_key(scenario_id: str, cond: str, controller: str, seed: int) -> str:
-    return f"{scenario_id}|{cond}|{controller}|{seed}"
+def plain_side(journal: pathlib.Path) -> str:
+    """The envelope side of the journal's keys that name none: its header's meta "envelope" (a bool,
+    as every compare journal has written it), "on" for a new journal or one that says nothing (before
+    the suite key, the bench ran every comparison with the envelope on)."""
+    try:
+        meta = read_header(journal).get("meta") or {}
+    except CampaignError:
+        return "on"      # none yet (or not a journal: run_tasks refuses it, naming it)
+    return "off" if meta.get("envelope") is False else "on"
 
 
-def run_one(task: tuple[SuiteScenario, str, dict[str, Any], str, int, bool, bool]) -> dict[str, Any]:
+def _envelope_counts(summary: dict[str, Any]) -> dict[str, int | None]:
+    """The motor board's Event envelope_clip episodes of a run, every rule and the braking ones."""
+    clips = ((summary.get("board_counters") or {}).get("motor") or {}).get("envelope_clips")
+    if clips is None:
+        return {"envelope_clips": None, "envelope_brakes": None}
+    braking = {fwlogic.ENV_NAMES[r] for r in fwlogic.ENV_BRAKING}
+    return {"envelope_clips": int(sum(clips.values())),
+            "envelope_brakes": int(sum(n for name, n in clips.items() if name in braking))}
+
+
+def run_one(task: tuple[SuiteScenario, str, dict[str, Any], str, int, bool, str]) -> dict[str, Any]:
     """One run -> its row (+ "_trace" for an example run). A run that raises is the campaign
     runner's error row (sim_bench.campaign), with its traceback in the journal."""
-    item, cond, sonar, controller, seed, keep_trace, envelope = task
-    row: dict[str, Any] = {"scenario": item.id, "sonar": cond, "controller": controller, "seed": seed}
+    item, cond, sonar, controller, seed, keep_trace, side = task
+    if side not in ENVELOPE_SIDES:
+        raise CompareError(f"envelope {side!r}: must be one of {', '.join(ENVELOPE_SIDES)}")
+    row: dict[str, Any] = {"scenario": item.id, "sonar": cond, "envelope": side, "controller": controller,
+                           "seed": seed}
     ck = (item, cond, tuple(sorted(sonar.items())))
     if ck not in _SCENARIO_CACHE:
         _SCENARIO_CACHE[ck] = scenario_for(item, sonar)
@@ -220,8 +277,8 @@ def run_one(task: tuple[SuiteScenario, str, dict[str, Any], str, int, bool, bool
     # a folder of the worker's own: on a Dask worker the campaign's machine's folders do not exist
     with tempfile.TemporaryDirectory(prefix="eeec-compare-") as work:
         res = run_bench(BenchOptions(sc, seed=seed, out_dir=pathlib.Path(work) / "run", plots=False,
-                                     truth_csv=False, controller=controller, envelope=envelope))
-    row.update(run_metrics(res.truth, res.summary), status="ok", error=None)
+                                     truth_csv=False, controller=controller, envelope=side == "on"))
+    row.update(run_metrics(res.truth, res.summary), **_envelope_counts(res.summary), status="ok", error=None)
     if keep_trace:
         step = max(1, int(round(EXAMPLE_STEP_S / 0.001)))
         row["_trace"] = [(round(s.t_s, 3), None if s.gap_m is None else round(s.gap_m, 4),
@@ -229,10 +286,11 @@ def run_one(task: tuple[SuiteScenario, str, dict[str, Any], str, int, bool, bool
     return row
 
 
-def error_row(item_id: str, cond: str, controller: str, seed: int, error: str | None) -> dict[str, Any]:
+def error_row(item_id: str, cond: str, controller: str, seed: int, error: str | None,
+              envelope: str = "on") -> dict[str, Any]:
     """The row of a run that raised: no metrics, the exception on one line."""
-    return {"scenario": item_id, "sonar": cond, "controller": controller, "seed": seed,
-            **{k: None for k in METRIC_FIELDS}, "status": "error",
+    return {"scenario": item_id, "sonar": cond, "envelope": envelope, "controller": controller, "seed": seed,
+            **{k: None for k in METRIC_FIELDS + ENVELOPE_FIELDS}, "status": "error",
             "error": (error or "").replace("\n", " ")[:300]}
 
 
@@ -265,6 +323,10 @@ def load_result(out_dir: str | os.PathLike) -> CompareResult:
     meta, rows = _read_rows(path)
     if "suite" not in meta:
         raise CompareError(f"{path}: no '# suite=' line: not a comparison's rows")
+    if any(r["envelope"] is None for r in rows):
+        # before the envelope was a dimension, the suite chose one side and runs.csv did not say which
+        raise CompareError(f"{path}: rows without an envelope column: which side of the motor board's envelope "
+                           f"they ran is not known; make them again (eeec compare --out {out_dir})")
     try:
         provenance = prov_mod.from_meta(meta, path)
     except prov_mod.ProvenanceError as exc:
@@ -272,10 +334,11 @@ def load_result(out_dir: str | os.PathLike) -> CompareResult:
     suite = load_suite(meta["suite"])
     seeds = tuple(sorted({int(r["seed"]) for r in rows}))
     controllers = tuple(c for c in suite.controllers if any(r["controller"] == c for r in rows))
+    sides = tuple(s for s in ENVELOPE_SIDES if any(r["envelope"] == s for r in rows))
     import dataclasses
 
-    return CompareResult(dataclasses.replace(suite, seeds=seeds or suite.seeds, controllers=controllers), path, rows,
-                         provenance=provenance)
+    return CompareResult(dataclasses.replace(suite, seeds=seeds or suite.seeds, controllers=controllers,
+                                             envelope=sides or suite.envelope), path, rows, provenance=provenance)
 
 
 def _read_rows(path: pathlib.Path) -> tuple[dict[str, str], list[dict[str, Any]]]:
@@ -299,10 +362,10 @@ def _read_rows(path: pathlib.Path) -> tuple[dict[str, str], list[dict[str, Any]]
 def _cell(key: str, text: str | None) -> Any:
     if text is None or text == "":
         return None
-    if key in ("scenario", "sonar", "controller", "status", "error", "impact_object"):
+    if key in ("scenario", "sonar", "envelope", "controller", "status", "error", "impact_object"):
         return text
     v = float(text)
-    return int(v) if key in ("seed", "collision", "hard_brakes", "emergency_stops") else v
+    return int(v) if key in ("seed", "collision", "hard_brakes", "emergency_stops", *ENVELOPE_FIELDS) else v
 
 
 def _fmt(v: Any) -> str:
@@ -351,12 +414,18 @@ def run_compare(suite: Suite, out_dir: str | os.PathLike, jobs: int = 1, progres
                            f"be resumed; use another --out or remove it")
     first_seed = suite.seeds[0]
     first_cond = next(iter(suite.sonar))
-    specs = [(item, cond, suite.sonar[cond], c, seed, seed == first_seed and cond == first_cond, suite.envelope)
-             for item in suite.scenarios for cond in suite.sonar for c in suite.controllers for seed in suite.seeds]
-    tasks = [Task(task_key(s[0].id, s[1], s[3], s[4]), run_one, (s,)) for s in specs]
-    # the same comparison: the same suite, run with the envelope on or off alike (the suite's files
-    # are in the code's fingerprint); controllers, scenarios and seeds may be added between runs
-    journal_meta = {**meta, "envelope": suite.envelope}
+    first_side = suite.envelope[0]
+    # the example time series: the first seed, sonar condition and envelope side (on, when it runs)
+    specs = [(item, cond, suite.sonar[cond], c, seed, seed == first_seed and cond == first_cond and side == first_side,
+              side)
+             for item in suite.scenarios for cond in suite.sonar for side in suite.envelope
+             for c in suite.controllers for seed in suite.seeds]
+    plain = plain_side(journal)
+    tasks = [Task(task_key(s[0].id, s[1], s[3], s[4], s[6], plain), run_one, (s,)) for s in specs]
+    # the same comparison: the same suite (its files are in the code's fingerprint); controllers,
+    # scenarios, seeds and envelope sides may be added between runs. Meta "envelope" is the side of
+    # the keys that name none (task_key), as the journal's header has it
+    journal_meta = {**meta, "envelope": plain == "on"}
 
     def each(outcome, done: int, todo: int) -> None:
         if progress is not None:
@@ -374,14 +443,19 @@ def run_compare(suite: Suite, out_dir: str | os.PathLike, jobs: int = 1, progres
     rows: list[dict[str, Any]] = []
     traces: dict[tuple[str, str], Any] = {}
     for o in cres.outcomes:
-        item, cond, _, c, seed, _, _ = by_key[o.key]
+        item, cond, _, c, seed, _, side = by_key[o.key]
         if o.ok:
-            row = dict(o.row)
+            # the key says the side: a row of a journal from before the envelope was a dimension has
+            # none of its own (nor its motor board's clip counts: those read as unknown)
+            if o.row.get("envelope", side) != side:
+                raise CompareError(f"{journal}: key {o.key!r} is a run with the envelope {side}, its row says "
+                                   f"{o.row['envelope']!r}: the journal is not this code's; use another --out")
+            row = {k: None for k in ENVELOPE_FIELDS} | dict(o.row) | {"envelope": side}
             trace = row.pop("_trace", None)
             if trace is not None:
                 traces[(row["scenario"], row["controller"])] = [tuple(p) for p in trace]
         else:
-            row = error_row(item.id, cond, c, seed, o.error)
+            row = error_row(item.id, cond, c, seed, o.error, side)
         rows.append(row)
     # the page's data names the one code its rows come from; rows of two versions (a journal
     # resumed with --resume-other-code) are refused here, naming both, before runs.csv is written
@@ -448,5 +522,6 @@ def table(res: CompareResult) -> dict[tuple[str, str, str], dict[str, Any]]:
     return {k: cell_stats(v) for k, v in cells.items()}
 
 
-__all__ = ["CompareError", "CompareResult", "Suite", "SuiteScenario", "ROW_FIELDS", "cell_stats", "load_suite",
-           "domain_of", "run_compare", "run_one", "scenario_for", "table"]
+__all__ = ["CompareError", "CompareResult", "ENVELOPE_SIDES", "Suite", "SuiteScenario", "ROW_FIELDS", "cell_stats",
+           "envelope_sides", "load_suite", "domain_of", "plain_side", "run_compare", "run_one", "scenario_for",
+           "table", "task_key"]

@@ -1,7 +1,9 @@
-"""`eeec compare [--controllers A,B,...] [--suite comparison] [--seeds 1-100] [--jobs N | --dask ADDR] [--report F]`.
+"""`eeec compare [--controllers A,B,...] [--suite comparison] [--seeds 1-100] [--envelope on,off] [--jobs N | --dask ADDR] [--report F]`.
 
 Runs every controller of the suite on every scenario, with nominal and noisy sonar, on the
-same seeds, in virtual time on --jobs worker processes (default: all cores), or on Dask
+same seeds, with the motor board's safety envelope on (the shipped system; --envelope on,off
+runs every run again with it off, the host alone, and --envelope off that side alone), in
+virtual time on --jobs worker processes (default: all cores), or on Dask
 distributed (--dask local:N, or --dask tcp://HOST:8786 for a lab's scheduler and workers:
 the same rows). Each run's row goes to the campaign journal --out/runs.jsonl (default
 runs/compare-<suite>/), flushed as it is written: Ctrl-C keeps the rows and the same command
@@ -10,7 +12,10 @@ section per design domain (rear-end, cut-in/cut-out, crossing pedestrians): coll
 classes, severity and comfort, a safety-versus-throughput Pareto plot, where EEEC loses against
 the baselines that ran there, a table per scenario with collision rates and 95 % Wilson
 intervals and an example time series (--report, default
-<out>/comparison.md; the shipped page is docs/comparison.md). --sumo-check adds the
+<out>/comparison.md; the shipped page is docs/comparison.md). The tables are of the shipped system
+(envelope on); with both sides each domain adds "The envelope on and off": per controller its
+collisions, impact and mean speed, nuisance brakes and emergency stops either way, and in words
+where the envelope saves it and where it costs speed. --sumo-check adds the
 cross-check of the IDM and ACC baselines against SUMO's own models (needs the [sumo] extra).
 
 A run that raises is recorded as that run's error (its traceback in the journal) and the
@@ -45,7 +50,8 @@ def main(args: argparse.Namespace) -> int:
         suite = suite.narrowed(controllers=_names(args.controllers) if args.controllers is not None else None,
                                seeds=seeds,
                                scenarios=_names(args.scenarios) if args.scenarios is not None else None,
-                               sonar=_names(args.sonar) if args.sonar is not None else None)
+                               sonar=_names(args.sonar) if args.sonar is not None else None,
+                               envelope=_names(args.envelope) if args.envelope is not None else None)
     except (CompareError, SweepError) as exc:
         print(f"eeec compare: {exc}", file=sys.stderr)
         return 2
@@ -63,10 +69,10 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or str(runs_dir() / f"compare-{suite.name}")
     jobs = args.jobs or default_jobs()
     where = f"dask {args.dask}" if args.dask else f"{jobs} job(s)"
-    total = len(suite.controllers) * len(suite.scenarios) * len(suite.sonar) * len(suite.seeds)
+    total = len(suite.controllers) * len(suite.scenarios) * len(suite.sonar) * len(suite.envelope) * len(suite.seeds)
     print(f"compare       {suite.name}: {len(suite.controllers)} controllers x {len(suite.scenarios)} scenarios x "
-          f"{len(suite.sonar)} sonar x {len(suite.seeds)} seeds = {total} runs, {where} -> {out}",
-          flush=True)
+          f"{len(suite.sonar)} sonar x envelope {','.join(suite.envelope)} x {len(suite.seeds)} seeds = {total} runs, "
+          f"{where} -> {out}", flush=True)
     try:
         res = run_compare(suite, out, jobs=jobs, dask=args.dask, code_change=args.code_change,
                           progress_label=None if args.quiet else "compare")
@@ -102,6 +108,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scenarios", metavar="A,B,...", help="scenario ids of the suite to run (default: all)")
     p.add_argument("--sonar", metavar="A,B", help="sonar conditions to run (default: all, nominal and noisy)")
     p.add_argument("--seeds", metavar="A-B", help="seeds (default: the suite's, 1-100)")
+    p.add_argument("--envelope", metavar="on,off",
+                   help="the motor board's safety envelope: on (default: the shipped system), off (the host alone) "
+                        "or on,off (both, and the page's section on what the envelope changes)")
     add_executor_arguments(p)
     p.add_argument("--out", metavar="DIR", help="the journal, rows, example traces (default runs/compare-SUITE)")
     p.add_argument("--also", metavar="DIR", action="append",

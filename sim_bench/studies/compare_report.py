@@ -7,7 +7,9 @@ severity (impact-speed quantiles, a Euro NCAP-style speed-reduction score, pedes
 risk) and comfort (nuisance brakes, emergency stops per km, jerk, ISO 15622 time) per
 controller, a safety-versus-throughput Pareto plot, where EEEC loses against the baselines
 that ran in that domain, and a table per scenario (collision rate with its 95 % Wilson interval
-and the other metrics) with an example time series.
+and the other metrics) with an example time series. Every table is of the shipped system (the
+motor board's envelope on); rows with the envelope off add, per domain, "The envelope on and
+off" (sim_bench.studies.compare_envelope).
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from sim_bench import metrics
 from sim_bench.campaign.stats import mean, quantile
 from sim_bench.domains import DOMAINS
 from sim_bench.sonar import FIRMWARE_PING_INTERVAL_S, SonarParams
+from sim_bench.studies import compare_envelope as env
 from sim_bench.studies import definitions, paper
 from sim_bench.studies.collision_attribution import margin_figure, section
 from sim_bench.studies.compare import CompareResult, cell_stats, domain_of, scenario_for, table
@@ -418,6 +421,63 @@ def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib
     return L
 
 
+ENVELOPE_TEXT = (
+    "The same scenarios, sonar and seeds with the motor board's safety envelope on (the shipped system, as in the "
+    "tables above) and off (`--envelope off`: the host alone decides what reaches the motor, "
+    "`BenchOptions.envelope = False`), run for run: each controller over the pairs of runs both sides made without "
+    "error. Each cell is *on / off*. Nuisance-brake runs are counted against the physical oracle's runs with the "
+    "envelope {reference}; **envelope braked** the runs in which the motor board's envelope braked on its own "
+    "(Event envelope_clip with a braking rule: front stale, stopping distance, object vanished). The envelope "
+    "*saves* a controller where it has fewer collisions with it, *costs it speed* where its mean speed with it is "
+    "lower by more than {cost:g} %.\n")
+
+
+def envelope_section(full: CompareResult, items) -> list[str]:
+    """One design domain's "The envelope on and off": per sonar condition and controller, its runs with
+    the envelope on against the same runs with it off (compare_envelope), a table and the words."""
+    suite = full.suite
+    ids = {item.id for item in items}
+    if env.sides_of(r for r in full.rows if r["scenario"] in ids) != ("on", "off"):
+        return []
+    L = ["### The envelope on and off\n"]
+    intro = None
+    for cond in suite.sonar:
+        cells, left = env.on_off_cells(full.rows, ids, cond, suite.controllers)
+        if not cells and not left:
+            continue
+        if intro is None:
+            ref = next((v["reference"] for v in cells.values()), "off")
+            intro = ENVELOPE_TEXT.format(reference=ref, cost=100 * env.SPEED_COST)
+            L.append(intro)
+        L.append(f"{cond} sonar:\n")
+        body = []
+        for c, v in cells.items():
+            on, off = v["on"], v["off"]
+            body.append([f"`{c}`", v["pairs"], _rate(on["stats"]), _rate(off["stats"]), f"{v['avoided']} / {v['hit']}",
+                         f"{_f(on['stats']['impact_mean'])} / {_f(off['stats']['impact_mean'])}",
+                         f"{_f(on['stats']['speed_mean'])} / {_f(off['stats']['speed_mean'])}",
+                         f"{on['nuisance'][0]}/{on['nuisance'][1]} / {off['nuisance'][0]}/{off['nuisance'][1]}",
+                         f"{_f(on['stops_per_km'])} / {_f(off['stops_per_km'])}",
+                         f"{'-' if on['braked'] is None else on['braked']} / "
+                         f"{'-' if off['braked'] is None else off['braked']}"])
+        if body:
+            L.append(md_table(["controller", "pairs", "collisions on (rate, 95 % CI)", "collisions off (rate, 95 % CI)",
+                               "avoided only with it / hit only with it", "mean impact m/s", "mean speed m/s",
+                               "nuisance-brake runs", "emergency stops / full-scale km", "runs the envelope braked"],
+                              body))
+            L.append("")
+            L.extend(env.verdict(c, v) for c, v in cells.items())
+            line = env.summary_line(cells)
+            if line:
+                L += ["", line]
+            L.append("")
+        for c, why in left.items():
+            L.append(f"- Left out: `{c}`: {why}.")
+        if left:
+            L.append("")
+    return L if intro is not None else []
+
+
 SEVERITY_TEXT = (
     "Severity and comfort, from the rows (`sim_bench/metrics.py` defines each one): **impact m/s** the "
     "ground-truth closing speed at the first contact, median / 90th percentile / largest over the collisions; "
@@ -438,9 +498,16 @@ SEVERITY_TEXT = (
 def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = "",
                  crosscheck: list[dict[str, Any]] | None = None,
                  also: list[CompareResult] | None = None) -> pathlib.Path:
-    """`also`: other comparisons' results (load_result) whose paper-6C figure the page shows too."""
+    """`also`: other comparisons' results (load_result) whose paper-6C figure the page shows too.
+    The tables are of one envelope side (on, the shipped system, when it ran); with both sides each
+    domain adds the envelope on and off."""
     md = pathlib.Path(md_path)
     fig_dir = md.parent / (md.stem + "-figures")
+    full = res
+    shown = env.shipped_side(full)
+    res = env.side_result(full, shown)
+    # another comparison's 6 C on the same side as this page's tables, when it has it
+    also = [env.side_result(o, shown if shown in env.sides_of(o.rows) else env.shipped_side(o)) for o in also or ()]
     suite = res.suite
     tab = table(res)
     figs = _plots(res, tab, fig_dir)
@@ -449,13 +516,24 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
     L: list[str] = []
     # one code behind every row, the --also comparisons' included (ProvenanceError names both)
     prov = provenance.combine([(str(r.csv_path), r.provenance or provenance.single([], str(r.csv_path)))
-                               for r in [res, *(also or ())]], str(md))
+                               for r in [full, *also]], str(md))
+    sides = env.sides_of(full.rows) or (shown,)
+    full_ok = [r for r in full.rows if r.get("status") == "ok"]
     L.append(f"# {suite.title}\n")
     L.append(f"Generated by `{command or 'eeec compare'}` from `{res.csv_path.name}` "
-             f"({len(res.rows)} runs: {len(suite.controllers)} controllers x {len(suite.scenarios)} scenarios x "
-             f"{len(suite.sonar)} sonar conditions x {len(seeds)} seeds {seeds[0]}-{seeds[-1]}; "
-             f"{len(res.rows) - len(ok)} errors). {provenance.head_line(prov)} Every number below is computed "
-             "from that file; nothing is typed in by hand.\n")
+             f"({len(full.rows)} runs: {len(suite.controllers)} controllers x {len(suite.scenarios)} scenarios x "
+             f"{len(suite.sonar)} sonar conditions x envelope {' and '.join(sides)} x {len(seeds)} seeds "
+             f"{seeds[0]}-{seeds[-1]}; {len(full.rows) - len(full_ok)} errors). {provenance.head_line(prov)} Every "
+             "number below is computed from that file; nothing is typed in by hand.\n")
+    if shown == "on":
+        line = "Every table below is of the shipped system: the motor board's safety envelope on."
+        if "off" in sides:
+            line += (" Each design domain's section \"The envelope on and off\" sets the same runs with it off (the "
+                     "host alone) beside them.")
+    else:
+        line = ("Every table below is of the host alone: the motor board's safety envelope off (`--envelope off`), "
+                "not the shipped system.")
+    L.append(line + "\n")
     inv = res.invocations or ([{"ran": res.ran, "wall_s": res.wall_s, "jobs": res.jobs}] if res.ran else [])
     ran = sum(i["ran"] for i in inv)
     wall = sum(i["wall_s"] for i in inv)
@@ -552,11 +630,14 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
     groups = domains_of(res)
     for domain, items in groups.items():
         L.extend(domain_section(res, tab, domain, items, fig_dir, figs))
+        L.extend(envelope_section(full, items))
         if classes_of(res) and any(item.id == PAPER_6C for item in items):
             L.extend(_paper_6c(res, fig_dir))
-    for other in also or ():
+    for other in also:
         if classes_of(other) and any(item.id == PAPER_6C for item in other.suite.scenarios):
-            L.append(f"## The paper's 6 C over more seeds (suite `{other.suite.name}`)\n")
+            side = other.suite.envelope[0]
+            note = "" if side == shown else f", envelope {side}: not the side of the tables above"
+            L.append(f"## The paper's 6 C over more seeds (suite `{other.suite.name}`{note})\n")
             L.append(f"From `{other.csv_path.as_posix()}`, the rows of `eeec compare --suite {other.suite.name}`:\n")
             L.extend(_paper_6c(other, fig_dir, tag=f"-{other.suite.name}"))
     side = side_intrusion(res)
@@ -602,4 +683,5 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
     return md
 
 
-__all__ = ["write_report", "losses", "baselines_present", "domain_section", "domains_of", "severity_cells"]
+__all__ = ["write_report", "losses", "baselines_present", "domain_section", "domains_of", "envelope_section",
+           "severity_cells"]

@@ -281,11 +281,7 @@ def _gap_at(truth: Any, t: float) -> float | None:
     return None
 
 
-def _braking_rules() -> frozenset[int]:
-    return frozenset(int(getattr(P.EnvelopeRule, n)) for n in ("FRONT_STALE", "STOPPING_DISTANCE", "OBJECT_VANISHED"))
-
-
-BRAKING_RULES = _braking_rules()
+BRAKING_RULES = fwlogic.ENV_BRAKING      # the envelope's rules that brake (one definition, the compare rows' too)
 
 
 def _clip_rule(detail: str) -> int | None:

@@ -610,7 +610,9 @@ def wide_sweep(ctx: Context, study: Study):
     controllers = tuple(dict.fromkeys((ctx.controller, *WIDE_ORACLES)))
     suite = Suite(f"{study.name}-wide", f"{study.title} over seeds 1-{ctx.wide_seeds}", controllers,
                   tuple(range(1, ctx.wide_seeds + 1)), {"nominal": {}},
-                  (SuiteScenario(WIDE_ID, str(path), duration_s=study.duration_s),))
+                  (SuiteScenario(WIDE_ID, str(path), duration_s=study.duration_s),),
+                  # as the study's own runs: the paper's agent without the motor board's envelope
+                  envelope=("off",))
     progress = None
     if ctx.progress:
         import sys
