@@ -241,15 +241,37 @@ def task_key(scenario_id: str, cond: str, controller: str, seed: int, envelope: 
     return key if envelope == plain else f"{key}|envelope={envelope}"
 
 
-def plain_side(journal: pathlib.Path) -> str:
-    """The envelope side of the journal's keys that name none: its header's meta "envelope" (a bool,
-    as every compare journal has written it), "on" for a new journal or one that says nothing (before
-    the suite key, the bench ran every comparison with the envelope on)."""
+def journal_envelope(journal: pathlib.Path) -> tuple[str, bool]:
+    """The envelope side of the journal's keys that name none, and whether its header's meta says so
+    ("envelope", a bool, as every compare journal has written it). A new journal: on, said. A journal
+    that says nothing ran on (before the suite key, the bench ran every comparison with the envelope on)."""
     try:
         meta = read_header(journal).get("meta") or {}
     except CampaignError:
-        return "on"      # none yet (or not a journal: run_tasks refuses it, naming it)
-    return "off" if meta.get("envelope") is False else "on"
+        return "on", True      # none yet (or not a journal: run_tasks refuses it, naming it)
+    if "envelope" not in meta:
+        return "on", False
+    return ("off" if meta["envelope"] is False else "on"), True
+
+
+def plan(suite: Suite, journal: pathlib.Path) -> tuple[list[tuple], list[Task], dict[str, Any]]:
+    """The runs of `suite` against `journal`: their specs (run_one's argument), their tasks (keyed as
+    task_key, with the journal's plain side) and the journal's meta."""
+    first_seed = suite.seeds[0]
+    first_cond = next(iter(suite.sonar))
+    first_side = suite.envelope[0]
+    # the example time series: the first seed, sonar condition and envelope side (on, when it runs)
+    specs = [(item, cond, suite.sonar[cond], c, seed, seed == first_seed and cond == first_cond and side == first_side,
+              side)
+             for item in suite.scenarios for cond in suite.sonar for side in suite.envelope
+             for c in suite.controllers for seed in suite.seeds]
+    plain, said = journal_envelope(journal)
+    tasks = [Task(task_key(s[0].id, s[1], s[3], s[4], s[6], plain), run_one, (s,)) for s in specs]
+    # the same comparison: the same suite (its files are in the code's fingerprint); controllers,
+    # scenarios, seeds and envelope sides may be added between runs. Meta "envelope" is the side of
+    # the keys that name none, as the journal's header has it
+    meta = {"suite": suite.name, "eeec_version": __version__, "clock": "virtual"}
+    return specs, tasks, ({**meta, "envelope": plain == "on"} if said else meta)
 
 
 def _envelope_counts(summary: dict[str, Any]) -> dict[str, int | None]:
@@ -408,24 +430,11 @@ def run_compare(suite: Suite, out_dir: str | os.PathLike, jobs: int = 1, progres
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "runs.csv"
     journal = out / JOURNAL
-    meta = {"suite": suite.name, "eeec_version": __version__, "clock": "virtual"}
     if csv_path.exists() and not journal.exists():
         raise CompareError(f"{csv_path}: rows of an older eeec compare without a journal ({JOURNAL}): they cannot "
                            f"be resumed; use another --out or remove it")
-    first_seed = suite.seeds[0]
-    first_cond = next(iter(suite.sonar))
-    first_side = suite.envelope[0]
-    # the example time series: the first seed, sonar condition and envelope side (on, when it runs)
-    specs = [(item, cond, suite.sonar[cond], c, seed, seed == first_seed and cond == first_cond and side == first_side,
-              side)
-             for item in suite.scenarios for cond in suite.sonar for side in suite.envelope
-             for c in suite.controllers for seed in suite.seeds]
-    plain = plain_side(journal)
-    tasks = [Task(task_key(s[0].id, s[1], s[3], s[4], s[6], plain), run_one, (s,)) for s in specs]
-    # the same comparison: the same suite (its files are in the code's fingerprint); controllers,
-    # scenarios, seeds and envelope sides may be added between runs. Meta "envelope" is the side of
-    # the keys that name none (task_key), as the journal's header has it
-    journal_meta = {**meta, "envelope": plain == "on"}
+    specs, tasks, journal_meta = plan(suite, journal)
+    meta = {k: journal_meta[k] for k in ("suite", "eeec_version", "clock")}     # runs.csv's head
 
     def each(outcome, done: int, todo: int) -> None:
         if progress is not None:
@@ -523,5 +532,5 @@ def table(res: CompareResult) -> dict[tuple[str, str, str], dict[str, Any]]:
 
 
 __all__ = ["CompareError", "CompareResult", "ENVELOPE_SIDES", "Suite", "SuiteScenario", "ROW_FIELDS", "cell_stats",
-           "envelope_sides", "load_suite", "domain_of", "plain_side", "run_compare", "run_one", "scenario_for",
+           "envelope_sides", "load_suite", "domain_of", "journal_envelope", "plan", "run_compare", "run_one", "scenario_for",
            "table", "task_key"]

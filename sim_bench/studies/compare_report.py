@@ -9,7 +9,7 @@ controller, a safety-versus-throughput Pareto plot, where EEEC loses against the
 that ran in that domain, and a table per scenario (collision rate with its 95 % Wilson interval
 and the other metrics) with an example time series. Every table is of the shipped system (the
 motor board's envelope on); rows with the envelope off add, per domain, "The envelope on and
-off" (sim_bench.studies.compare_envelope).
+off" (sim_bench.studies.compare_envelope_report).
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from sim_bench import metrics
 from sim_bench.campaign.stats import mean, quantile
 from sim_bench.domains import DOMAINS
 from sim_bench.sonar import FIRMWARE_PING_INTERVAL_S, SonarParams
-from sim_bench.studies import compare_envelope as env
+from sim_bench.studies import compare_envelope_report as env
 from sim_bench.studies import definitions, paper
 from sim_bench.studies.collision_attribution import margin_figure, section
 from sim_bench.studies.compare import CompareResult, cell_stats, domain_of, scenario_for, table
@@ -425,7 +425,7 @@ ENVELOPE_TEXT = (
     "The same scenarios, sonar and seeds with the motor board's safety envelope on (the shipped system, as in the "
     "tables above) and off (`--envelope off`: the host alone decides what reaches the motor, "
     "`BenchOptions.envelope = False`), run for run: each controller over the pairs of runs both sides made without "
-    "error. Each cell is *on / off*. Nuisance-brake runs are counted against the physical oracle's runs with the "
+    "error. A cell of two values is *on / off*. Nuisance-brake runs are counted against the physical oracle's runs with the "
     "envelope {reference}; **envelope braked** the runs in which the motor board's envelope braked on its own "
     "(Event envelope_clip with a braking rule: front stale, stopping distance, object vanished). The envelope "
     "*saves* a controller where it has fewer collisions with it, *costs it speed* where its mean speed with it is "
@@ -434,7 +434,7 @@ ENVELOPE_TEXT = (
 
 def envelope_section(full: CompareResult, items) -> list[str]:
     """One design domain's "The envelope on and off": per sonar condition and controller, its runs with
-    the envelope on against the same runs with it off (compare_envelope), a table and the words."""
+    the envelope on against the same runs with it off (compare_envelope_report), a table and the words."""
     suite = full.suite
     ids = {item.id for item in items}
     if env.sides_of(r for r in full.rows if r["scenario"] in ids) != ("on", "off"):

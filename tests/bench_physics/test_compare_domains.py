@@ -18,7 +18,7 @@ REAR, CROSS = SuiteScenario("ccrs", "comparison/ccrs"), SuiteScenario("cpna_25",
 
 def row(scenario, controller, seed, collision=0, speed=1.0, impact=None, obj=None, hard=0, brake=None):
     r = {k: None for k in METRIC_FIELDS}
-    r.update(scenario=scenario, sonar="nominal", controller=controller, seed=seed, status="ok", error=None,
+    r.update(scenario=scenario, sonar="nominal", envelope="on", controller=controller, seed=seed, status="ok", error=None,
              collision=collision, impact_speed_mps=impact, impact_object=obj, mean_speed_mps=speed,
              approach_speed_mps=2.0, hard_brakes=hard, first_brake_t_s=brake, emergency_stops=0, distance_m=10.0,
              comfort_violation_s=0.0, min_gap_m=None if collision else 0.5)

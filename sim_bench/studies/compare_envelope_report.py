@@ -1,5 +1,6 @@
-"""The motor board's envelope on and off in a comparison: which rows are which side, and what
-the envelope changes for each controller, run for run (the same scenario, sonar and seed).
+"""The comparison page's "The envelope on and off": which rows are which side of the motor board's
+envelope, and what the envelope changes for each controller, run for run (the same scenario,
+sonar and seed).
 
     shipped = side_result(res, "on")                     # the rows the page's tables are made of
     cells = on_off_cells(res.rows, ids, "nominal", res.suite.controllers)
@@ -150,6 +151,14 @@ def _num(v: float | None, nd: int = 2) -> str:
     return "-" if v is None else f"{v:.{nd}f}"
 
 
+def _runs(n: int) -> str:
+    return f"{n} run" if n == 1 else f"{n} runs"
+
+
+def _impact(v: float | None) -> str:
+    return "none (no collision)" if v is None else f"{v:.2f} m/s"
+
+
 def verdict(c: str, cell: dict[str, Any]) -> str:
     """One controller's line: where the envelope saves it, costs it collisions, costs it speed (and
     by which brakes), or changes neither, from its pairs."""
@@ -160,16 +169,16 @@ def verdict(c: str, cell: dict[str, Any]) -> str:
         what = "saves" if saves(cell) else "costs collisions to"
         imp = ""
         if on["stats"]["impact_mean"] is not None or off["stats"]["impact_mean"] is not None:
-            imp = (f"; mean impact {_num(on['stats']['impact_mean'])} m/s with it, "
-                   f"{_num(off['stats']['impact_mean'])} m/s without")
+            imp = (f"; mean impact {_impact(on['stats']['impact_mean'])} with it, "
+                   f"{_impact(off['stats']['impact_mean'])} without")
         parts.append(f"the envelope {what} `{c}`: {_rate(on['stats'])} collisions with it against "
-                     f"{_rate(off['stats'])} without ({cell['avoided']} runs avoided only with it, {cell['hit']} hit "
-                     f"only with it; {_overlap(on['stats'], off['stats'])}){imp}")
+                     f"{_rate(off['stats'])} without ({_runs(cell['avoided'])} avoided only with it, "
+                     f"{_runs(cell['hit'])} hit only with it; {_overlap(on['stats'], off['stats'])}){imp}")
     rel = speed_change(cell)
     braked = "-" if on["braked"] is None else str(on["braked"])
     brakes = (f"nuisance-brake runs {on['nuisance'][0]}/{on['nuisance'][1]} with it against "
               f"{off['nuisance'][0]}/{off['nuisance'][1]} without, emergency stops {_num(on['stops_per_km'])} against "
-              f"{_num(off['stops_per_km'])} per full-scale km; the envelope braked in {braked} of {n} runs")
+              f"{_num(off['stops_per_km'])} per full-scale km; the envelope braked in {braked} of {_runs(n)}")
     if costs_speed(cell):
         parts.append(f"it costs `{c}` speed: mean {_num(on['stats']['speed_mean'])} m/s with it against "
                      f"{_num(off['stats']['speed_mean'])} m/s without ({100 * rel:+.1f} %); its brakes: {brakes}")
