@@ -251,7 +251,10 @@ def journal_envelope(journal: pathlib.Path) -> tuple[str, bool]:
         return "on", True      # none yet (or not a journal: run_tasks refuses it, naming it)
     if "envelope" not in meta:
         return "on", False
-    return ("off" if meta["envelope"] is False else "on"), True
+    if not isinstance(meta["envelope"], bool):
+        raise CompareError(f"{journal}: its header's meta envelope = {meta['envelope']!r}: must be true or false "
+                           f"(the side of its keys that name none)")
+    return ("on" if meta["envelope"] else "off"), True
 
 
 def plan(suite: Suite, journal: pathlib.Path) -> tuple[list[tuple], list[Task], dict[str, Any]]:
@@ -309,7 +312,7 @@ def run_one(task: tuple[SuiteScenario, str, dict[str, Any], str, int, bool, str]
 
 
 def error_row(item_id: str, cond: str, controller: str, seed: int, error: str | None,
-              envelope: str = "on") -> dict[str, Any]:
+              envelope: str) -> dict[str, Any]:
     """The row of a run that raised: no metrics, the exception on one line."""
     return {"scenario": item_id, "sonar": cond, "envelope": envelope, "controller": controller, "seed": seed,
             **{k: None for k in METRIC_FIELDS + ENVELOPE_FIELDS}, "status": "error",
