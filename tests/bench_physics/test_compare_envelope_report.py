@@ -69,7 +69,7 @@ def test_the_tables_are_the_shipped_system_and_the_envelope_section_its_runs_aga
     # pairs, on (rate, CI), off, avoided / hit, impact, mean speed, nuisance (against the oracle off), stops, braked
     line = next(ln for ln in env.splitlines() if ln.startswith("| `eeec` |"))
     assert re.match(r"\| `eeec` \| 2 \| 0/2 \(0\.0 %, 0\.0-\d+\.\d\) \| 1/2 \(50\.0 %, [\d.]+-[\d.]+\) \| 1 / 0 \| "
-                    r"- / 1\.50 \| 1\.00 / 1\.20 \| 1/2 / 0/2 \| [\d.]+ / 0\.00 \| 1 / 0 \|", line), line
+                    r"- / 1\.50 \| 1\.00 / 1\.20 \| 1 of 2 / 0 of 2 \| [\d.]+ / 0\.00 \| 1 / 0 \|", line), line
     assert ("- The envelope saves `eeec`: 0/2 collisions with it against 1/2 without (1 run avoided only with it, "
             "0 runs hit only with it; the 95 % intervals overlap); mean impact none (no collision) with it, 1.50 m/s "
             "without; it costs "
@@ -88,10 +88,10 @@ def test_nuisance_brakes_are_counted_against_the_oracle_without_the_envelope(tmp
     # with the envelope the oracle braked on seed 1: against it, eeec's hard brake there would not count
     env = section(page_of(tmp_path, ("eeec", ORACLE), rows_of_a_rear_end_domain()), "The envelope on and off", "###")
     assert "runs with the envelope off;" in env
-    assert re.search(r"\| `eeec` \|[^\n]*\| 1/2 / 0/2 \|", env)
+    assert re.search(r"\| `eeec` \|[^\n]*\| 1 of 2 / 0 of 2 \|", env)
     oracle_line = next(ln for ln in env.splitlines() if ln.startswith(f"| `{ORACLE}` |"))
     # its own hard-brake-free runs, and the envelope braking it on seed 1
-    assert oracle_line.endswith("| 0/2 / 0/2 | 0.00 / 0.00 | 1 / 0 |"), oracle_line
+    assert oracle_line.endswith("| 0 of 2 / 0 of 2 | 0.00 / 0.00 | 1 / 0 |"), oracle_line
 
 
 def test_more_collisions_with_the_envelope_are_said_and_so_is_a_speed_cost_over_one_percent(tmp_path):
