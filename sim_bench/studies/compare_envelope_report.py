@@ -155,6 +155,13 @@ def _runs(n: int) -> str:
     return f"{n} run" if n == 1 else f"{n} runs"
 
 
+def nuisance_text(on: tuple[int, int], off: tuple[int, int]) -> str:
+    """'k of n / k of n', or '-' with no physical-oracle twin to count against."""
+    if not on[1] and not off[1]:
+        return "-"
+    return f"{on[0]} of {on[1]} / {off[0]} of {off[1]}"
+
+
 def _impact(v: float | None) -> str:
     return "none (no collision)" if v is None else f"{v:.2f} m/s"
 
@@ -176,8 +183,11 @@ def verdict(c: str, cell: dict[str, Any]) -> str:
                      f"{_runs(cell['hit'])} hit only with it; {_overlap(on['stats'], off['stats'])}){imp}")
     rel = speed_change(cell)
     braked = "-" if on["braked"] is None else str(on["braked"])
-    brakes = (f"nuisance-brake runs {on['nuisance'][0]}/{on['nuisance'][1]} with it against "
-              f"{off['nuisance'][0]}/{off['nuisance'][1]} without, emergency stops {_num(on['stops_per_km'])} against "
+    nuis = ("no nuisance brakes counted (no run of the physical oracle to count them against)"
+            if nuisance_text(on["nuisance"], off["nuisance"]) == "-" else
+            f"nuisance-brake runs {on['nuisance'][0]}/{on['nuisance'][1]} with it against "
+            f"{off['nuisance'][0]}/{off['nuisance'][1]} without")
+    brakes = (f"{nuis}, emergency stops {_num(on['stops_per_km'])} against "
               f"{_num(off['stops_per_km'])} per full-scale km; the envelope braked in {braked} of {_runs(n)}")
     if costs_speed(cell):
         parts.append(f"it costs `{c}` speed: mean {_num(on['stats']['speed_mean'])} m/s with it against "
@@ -204,5 +214,6 @@ def summary_line(cells: dict[str, dict[str, Any]]) -> str:
     return "In these runs the envelope " + "; it ".join(said) + "." if said else ""
 
 
-__all__ = ["ORACLE", "SPEED_COST", "costs_collisions", "costs_speed", "on_off_cells", "saves", "shipped_side",
+__all__ = ["ORACLE", "SPEED_COST", "costs_collisions", "costs_speed", "nuisance_text", "on_off_cells", "saves",
+           "shipped_side",
            "side_of", "side_result", "sides_of", "speed_change", "summary_line", "verdict"]

@@ -456,7 +456,7 @@ def envelope_section(full: CompareResult, items) -> list[str]:
             body.append([f"`{c}`", v["pairs"], _rate(on["stats"]), _rate(off["stats"]), f"{v['avoided']} / {v['hit']}",
                          f"{_f(on['stats']['impact_mean'])} / {_f(off['stats']['impact_mean'])}",
                          f"{_f(on['stats']['speed_mean'])} / {_f(off['stats']['speed_mean'])}",
-                         f"{on['nuisance'][0]} of {on['nuisance'][1]} / {off['nuisance'][0]} of {off['nuisance'][1]}",
+                         env.nuisance_text(on["nuisance"], off["nuisance"]),
                          f"{_f(on['stops_per_km'])} / {_f(off['stops_per_km'])}",
                          f"{'-' if on['braked'] is None else on['braked']} / "
                          f"{'-' if off['braked'] is None else off['braked']}"])

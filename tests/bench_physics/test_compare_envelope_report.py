@@ -102,6 +102,9 @@ def test_more_collisions_with_the_envelope_are_said_and_so_is_a_speed_cost_over_
            "only with it, 6 runs hit only with it; the 95 % intervals do not overlap)" in env
     assert "it costs `eeec` speed: mean 0.98 m/s with it against 1.00 m/s without (-2.0 %)" in env
     assert "In these runs the envelope costs collisions to `eeec`; it costs speed to `eeec`." in env
+    # no physical oracle ran: no nuisance brakes to count, said so rather than 0 of 0
+    assert re.search(r"^\| `eeec` \| 6 \|[^\n]*\| - \| [\d.]+ / [\d.]+ \| 0 / 0 \|$", env, re.M)
+    assert "no nuisance brakes counted (no run of the physical oracle to count them against)" in env
 
 
 def test_a_controller_without_envelope_counts_is_left_out_with_the_reason(tmp_path):
