@@ -15,7 +15,7 @@ from sim_bench.studies.compare_report import write_report
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
-CONTROLLER, SCENARIO = "idm", "6c_pedestrian"
+CONTROLLER, SCENARIO = "acc", "6c_pedestrian"     # a pair where the envelope brakes on both seeds
 
 
 def test_a_comparison_on_and_off_has_rows_of_each_side_and_the_off_side_uses_no_envelope(tmp_path):
