@@ -79,10 +79,12 @@ def _side_cells(side_rows: list[dict[str, Any]], reference: list[dict[str, Any]]
     stops = [r.get("emergency_stops") for r in side_rows]
     dist = sum(float(r.get("distance_m") or 0.0) for r in side_rows)
     braked = [r.get("envelope_brakes") for r in side_rows]
+    clipped = [r.get("envelope_clips") for r in side_rows]
     return {
         "stats": st, "nuisance": (k, n),
         "stops_per_km": None if any(s is None for s in stops) else metrics.per_full_scale_km(sum(stops), dist),
         "braked": None if any(b is None for b in braked) else sum(1 for b in braked if b > 0),
+        "clipped": None if any(x is None for x in clipped) else sum(1 for x in clipped if x > 0),
     }
 
 
@@ -96,6 +98,7 @@ def on_off_cells(rows: Sequence[dict[str, Any]], ids: set[str], cond: str, contr
     ref_side = "off" if any(r["controller"] == ORACLE and r["scenario"] in ids and r["sonar"] == cond
                             and r.get("status") == "ok" and side_of(r) == "off" for r in rows) else "on"
     reference = [r for r in rows if r["controller"] == ORACLE and r["sonar"] == cond and side_of(r) == ref_side]
+    oracle_ran = any(r["scenario"] in ids and r.get("status") == "ok" for r in reference)
     cells: dict[str, dict[str, Any]] = {}
     left: dict[str, str] = {}
     for c in controllers:
@@ -113,7 +116,8 @@ def on_off_cells(rows: Sequence[dict[str, Any]], ids: set[str], cond: str, contr
             continue
         cells[c] = {"pairs": len(pairs), "on": _side_cells(on, reference, cond), "off": _side_cells(off, reference, cond),
                     "avoided": sum(1 for a, b in pairs if _hit(b) and not _hit(a)),
-                    "hit": sum(1 for a, b in pairs if _hit(a) and not _hit(b)), "reference": ref_side}
+                    "hit": sum(1 for a, b in pairs if _hit(a) and not _hit(b)), "reference": ref_side,
+                    "oracle_ran": oracle_ran}
     return cells, left
 
 
@@ -183,12 +187,15 @@ def verdict(c: str, cell: dict[str, Any]) -> str:
                      f"{_runs(cell['hit'])} hit only with it; {_overlap(on['stats'], off['stats'])}){imp}")
     rel = speed_change(cell)
     braked = "-" if on["braked"] is None else str(on["braked"])
-    nuis = ("no nuisance brakes counted (no run of the physical oracle to count them against)"
+    nuis = (("no nuisance brakes counted (the physical oracle braked in every one of these runs)"
+             if cell["oracle_ran"] else "no nuisance brakes counted (no run of the physical oracle to count them "
+                                        "against)")
             if nuisance_text(on["nuisance"], off["nuisance"]) == "-" else
             f"nuisance-brake runs {on['nuisance'][0]}/{on['nuisance'][1]} with it against "
             f"{off['nuisance'][0]}/{off['nuisance'][1]} without")
     brakes = (f"{nuis}, emergency stops {_num(on['stops_per_km'])} against "
-              f"{_num(off['stops_per_km'])} per full-scale km; the envelope braked in {braked} of {_runs(n)}")
+              f"{_num(off['stops_per_km'])} per full-scale km; the envelope braked in {braked} of {_runs(n)} and clipped a "
+              f"command (any rule: brakes, caps, creep, refusals) in {'-' if on['clipped'] is None else on['clipped']}")
     if costs_speed(cell):
         parts.append(f"it costs `{c}` speed: mean {_num(on['stats']['speed_mean'])} m/s with it against "
                      f"{_num(off['stats']['speed_mean'])} m/s without ({100 * rel:+.1f} %); its brakes: {brakes}")

@@ -131,3 +131,15 @@ def test_a_row_that_names_no_side_is_refused(tmp_path):
     rows = [row("eeec", 1, "on"), dict(row("eeec", 2, "on"), envelope=None)]
     with pytest.raises(CompareError, match=r"row ccrs\|nominal\|eeec\|2: envelope = None: must be one of on, off"):
         page_of(tmp_path, ("eeec",), rows)
+
+
+def test_where_the_oracle_braked_in_every_run_no_brake_is_called_a_nuisance_and_clips_are_counted(tmp_path):
+    rows = [row(ORACLE, s, side, brake=1.0) for s in (1, 2) for side in ("on", "off")]
+    rows += [dict(row("eeec", s, "on", hard=1, brake=1.0, speed=0.9, env_brakes=0), envelope_clips=int(s == 2))
+             for s in (1, 2)]
+    rows += [row("eeec", s, "off", hard=1, brake=1.0) for s in (1, 2)]
+    env = section(page_of(tmp_path, ("eeec", ORACLE), rows), "The envelope on and off", "###")
+    assert re.search(r"^\| `eeec` \| 2 \|[^\n]*\| 0\.90 / 1\.00 \| - \|", env, re.M)
+    assert ("its brakes: no nuisance brakes counted (the physical oracle braked in every one of these runs), "
+            "emergency stops 0.00 against 0.00 per full-scale km; the envelope braked in 0 of 2 runs and clipped a "
+            "command (any rule: brakes, caps, creep, refusals) in 1.") in env
