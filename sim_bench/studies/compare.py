@@ -80,10 +80,16 @@ class Suite:
     # system, unless the suite or --envelope says otherwise; "off" shows the controllers' own decisions
     envelope: tuple[str, ...] = ("on",)
     title: str = "Controller comparison"    # the page's title: what the suite is
+    # the seeds of the envelope-off side (None: the same as `seeds`): fewer make the host-alone side cheaper
+    envelope_off_seeds: tuple[int, ...] | None = None
+
+    def seeds_of(self, side: str) -> tuple[int, ...]:
+        """The seeds one envelope side runs."""
+        return self.envelope_off_seeds if side == "off" and self.envelope_off_seeds is not None else self.seeds
 
     def narrowed(self, controllers: Iterable[str] | None = None, seeds: Iterable[int] | None = None,
                  scenarios: Iterable[str] | None = None, sonar: Iterable[str] | None = None,
-                 envelope: Iterable[str] | None = None) -> "Suite":
+                 envelope: Iterable[str] | None = None, envelope_off_seeds: Iterable[int] | None = None) -> "Suite":
         def pick(have, want, what):
             if want is None:
                 return tuple(have)
@@ -99,11 +105,20 @@ class Suite:
         ctrls = tuple(controllers) if controllers is not None else self.controllers
         if controllers is not None:
             _check_controllers(ctrls, "--controllers")
+        sides = self.envelope if envelope is None else envelope_sides(envelope, "--envelope")
+        off_seeds = self.envelope_off_seeds
+        if envelope_off_seeds is not None:
+            off_seeds = tuple(envelope_off_seeds)
+            if "off" not in sides:
+                raise CompareError(f"--envelope-off-seeds: the envelope-off side does not run (--envelope "
+                                   f"{','.join(sides)}); give --envelope on,off or off")
+            if not off_seeds:
+                raise CompareError("--envelope-off-seeds: no seeds: the envelope-off side would be empty")
         return Suite(self.name, self.description, ctrls,
                      tuple(seeds) if seeds is not None else self.seeds,
                      {k: self.sonar[k] for k in pick(list(self.sonar), sonar, "sonar condition")},
-                     pick(self.scenarios, scenarios, "scenario"), self.source, self.target,
-                     self.envelope if envelope is None else envelope_sides(envelope, "--envelope"), self.title)
+                     pick(self.scenarios, scenarios, "scenario"), self.source, self.target, sides, self.title,
+                     off_seeds)
 
 
 def envelope_sides(names: Iterable[str], where: str) -> tuple[str, ...]:
@@ -260,14 +275,14 @@ def journal_envelope(journal: pathlib.Path) -> tuple[str, bool]:
 def plan(suite: Suite, journal: pathlib.Path) -> tuple[list[tuple], list[Task], dict[str, Any]]:
     """The runs of `suite` against `journal`: their specs (run_one's argument), their tasks (keyed as
     task_key, with the journal's plain side) and the journal's meta."""
-    first_seed = suite.seeds[0]
-    first_cond = next(iter(suite.sonar))
     first_side = suite.envelope[0]
+    first_seed = suite.seeds_of(first_side)[0]
+    first_cond = next(iter(suite.sonar))
     # the example time series: the first seed, sonar condition and envelope side (on, when it runs)
     specs = [(item, cond, suite.sonar[cond], c, seed, seed == first_seed and cond == first_cond and side == first_side,
               side)
              for item in suite.scenarios for cond in suite.sonar for side in suite.envelope
-             for c in suite.controllers for seed in suite.seeds]
+             for c in suite.controllers for seed in suite.seeds_of(side)]
     plain, said = journal_envelope(journal)
     tasks = [Task(task_key(s[0].id, s[1], s[3], s[4], s[6], plain), run_one, (s,)) for s in specs]
     # the same comparison: the same suite (its files are in the code's fingerprint); controllers,
@@ -360,10 +375,16 @@ def load_result(out_dir: str | os.PathLike) -> CompareResult:
     seeds = tuple(sorted({int(r["seed"]) for r in rows}))
     controllers = tuple(c for c in suite.controllers if any(r["controller"] == c for r in rows))
     sides = tuple(s for s in ENVELOPE_SIDES if any(r["envelope"] == s for r in rows))
+    on_seeds = tuple(sorted({int(r["seed"]) for r in rows if r["envelope"] == "on"}))
+    off_seeds = tuple(sorted({int(r["seed"]) for r in rows if r["envelope"] == "off"}))
+    if on_seeds:
+        seeds = on_seeds
     import dataclasses
 
     return CompareResult(dataclasses.replace(suite, seeds=seeds or suite.seeds, controllers=controllers,
-                                             envelope=sides or suite.envelope), path, rows, provenance=provenance)
+                                             envelope=sides or suite.envelope,
+                                             envelope_off_seeds=off_seeds if on_seeds and off_seeds != on_seeds
+                                             else None), path, rows, provenance=provenance)
 
 
 def _read_rows(path: pathlib.Path) -> tuple[dict[str, str], list[dict[str, Any]]]:

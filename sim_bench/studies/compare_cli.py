@@ -51,7 +51,9 @@ def main(args: argparse.Namespace) -> int:
                                seeds=seeds,
                                scenarios=_names(args.scenarios) if args.scenarios is not None else None,
                                sonar=_names(args.sonar) if args.sonar is not None else None,
-                               envelope=_names(args.envelope) if args.envelope is not None else None)
+                               envelope=_names(args.envelope) if args.envelope is not None else None,
+                               envelope_off_seeds=parse_seeds(args.envelope_off_seeds)
+                               if args.envelope_off_seeds else None)
     except (CompareError, SweepError) as exc:
         print(f"eeec compare: {exc}", file=sys.stderr)
         return 2
@@ -69,10 +71,11 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or str(runs_dir() / f"compare-{suite.name}")
     jobs = args.jobs or default_jobs()
     where = f"dask {args.dask}" if args.dask else f"{jobs} job(s)"
-    total = len(suite.controllers) * len(suite.scenarios) * len(suite.sonar) * len(suite.envelope) * len(suite.seeds)
+    per_seed = len(suite.controllers) * len(suite.scenarios) * len(suite.sonar)
+    total = per_seed * sum(len(suite.seeds_of(side)) for side in suite.envelope)
+    seeds = " + ".join(f"{len(suite.seeds_of(side))} seeds {side}" for side in suite.envelope)
     print(f"compare       {suite.name}: {len(suite.controllers)} controllers x {len(suite.scenarios)} scenarios x "
-          f"{len(suite.sonar)} sonar x envelope {','.join(suite.envelope)} x {len(suite.seeds)} seeds = {total} runs, "
-          f"{where} -> {out}", flush=True)
+          f"{len(suite.sonar)} sonar x ({seeds}) = {total} runs, {where} -> {out}", flush=True)
     try:
         res = run_compare(suite, out, jobs=jobs, dask=args.dask, code_change=args.code_change,
                           progress_label=None if args.quiet else "compare")
@@ -111,6 +114,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--envelope", metavar="on,off",
                    help="the motor board's safety envelope: on (default: the shipped system), off (the host alone) "
                         "or on,off (both, and the page's section on what the envelope changes)")
+    p.add_argument("--envelope-off-seeds", metavar="A-B",
+                   help="the seeds of the envelope-off side (default: the same as --seeds; fewer cost less)")
     add_executor_arguments(p)
     p.add_argument("--out", metavar="DIR", help="the journal, rows, example traces (default runs/compare-SUITE)")
     p.add_argument("--also", metavar="DIR", action="append",

@@ -52,7 +52,8 @@ def side_result(res: CompareResult, side: str) -> CompareResult:
     """`res` with the rows of one envelope side only: the functions of the page that key rows by
     scenario, sonar, seed and controller see one run per key."""
     return dataclasses.replace(res, rows=[r for r in res.rows if side_of(r) == side],
-                               suite=dataclasses.replace(res.suite, envelope=(side,)))
+                               suite=dataclasses.replace(res.suite, envelope=(side,), seeds=res.suite.seeds_of(side),
+                                                         envelope_off_seeds=None))
 
 
 def _key(r: dict[str, Any]) -> tuple[str, int]:

@@ -46,3 +46,9 @@ def test_the_cli_refuses_a_bad_envelope_side_by_name(tmp_path):
     p = subprocess.run([sys.executable, "-m", "eeec.cli", "compare", "--envelope", "maybe", "--seeds", "1"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and "--envelope 'maybe': must be on or off" in p.stderr
+
+
+def test_the_cli_refuses_envelope_off_seeds_without_the_off_side(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "eeec.cli", "compare", "--envelope-off-seeds", "1-5", "--seeds", "1"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2 and "--envelope-off-seeds: the envelope-off side does not run (--envelope on)" in p.stderr

@@ -143,3 +143,19 @@ def test_where_the_oracle_braked_in_every_run_no_brake_is_called_a_nuisance_and_
     assert ("its brakes: no nuisance brakes counted (the physical oracle braked in every one of these runs), "
             "emergency stops 0.00 against 0.00 per full-scale km; the envelope braked in 0 of 2 runs and clipped a "
             "command (any rule: brakes, caps, creep, refusals) in 1.") in env
+
+
+def test_fewer_envelope_off_seeds_are_named_in_the_head_and_only_pairs_are_set_against_each_other(tmp_path):
+    import dataclasses
+
+    rows = [row("eeec", s, "on") for s in (1, 2, 3)] + [row("eeec", 2, "off", collision=1, impact=1.0)]
+    suite = Suite("hand", "hand-built", ("eeec",), (1, 2, 3), {"nominal": {}}, (REAR, CROSS), envelope=("on", "off"),
+                  envelope_off_seeds=(2,))
+    res = CompareResult(suite, tmp_path / "runs.csv", rows, provenance=Provenance("0123456789ab", "sha256:" + "ab" * 32))
+    page = write_report(res, tmp_path / "p.md").read_text()
+    assert "x envelope on and off x 3 seeds 1-3 with the envelope on, 1 seed 2 with it off;" in page
+    env = section(section(page, "Rear-end"), "The envelope on and off", "###")
+    assert re.search(r"^\| `eeec` \| 1 \| 0/1 \(0\.0 %[^|]*\| 1/1 \(100\.0 %", env, re.M)
+    # the domain's own table: the three envelope-on runs
+    assert re.search(r"\| `eeec` \| 0/3 \(0\.0 %", section(page, "Rear-end"))
+    assert dataclasses.replace(suite, envelope_off_seeds=None).seeds_of("off") == (1, 2, 3)

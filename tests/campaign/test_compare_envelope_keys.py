@@ -160,3 +160,15 @@ def test_rows_that_do_not_say_their_side_are_not_read_as_either(tmp_path, ran):
     csv.write_text("\n".join(cut) + "\n")
     with pytest.raises(CompareError, match="rows without an envelope column: which side of the motor board's envelope"):
         load_result(tmp_path)
+
+
+def test_the_envelope_off_side_may_run_fewer_seeds(tmp_path, ran):
+    s = load_suite().narrowed(controllers=["idm"], scenarios=["ccrs"], sonar=["nominal"], seeds=[1, 2, 3],
+                              envelope=["on", "off"], envelope_off_seeds=[2])
+    res = run_compare(s, tmp_path, jobs=1)
+    assert ran == [("idm", 1, "on"), ("idm", 2, "on"), ("idm", 3, "on"), ("idm", 2, "off")]
+    back = load_result(tmp_path)
+    assert back.suite.seeds == (1, 2, 3) and back.suite.envelope_off_seeds == (2,)
+    assert [(r["envelope"], r["seed"]) for r in res.rows] == [("on", 1), ("on", 2), ("on", 3), ("off", 2)]
+    with pytest.raises(CompareError, match=r"--envelope-off-seeds: the envelope-off side does not run \(--envelope on\)"):
+        suite(["on"]).narrowed(envelope_off_seeds=[1])
