@@ -2,7 +2,8 @@
 
 Runs every controller of the suite on every scenario, with nominal and noisy sonar, on the
 same seeds, with the motor board's safety envelope on (the shipped system; --envelope on,off
-runs every run again with it off, the host alone, and --envelope off that side alone), in
+runs every run again with it off, the host alone, --envelope-off-seeds that side on fewer seeds,
+and --envelope off that side alone), in
 virtual time on --jobs worker processes (default: all cores), or on Dask
 distributed (--dask local:N, or --dask tcp://HOST:8786 for a lab's scheduler and workers:
 the same rows). Each run's row goes to the campaign journal --out/runs.jsonl (default
