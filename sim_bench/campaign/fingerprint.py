@@ -1,7 +1,8 @@
 """The code a campaign's rows come from: the commit and a fingerprint of the source files.
 
 The fingerprint is a SHA-256 over the path and bytes of every tracked source file that can
-change a row: .py, .c, .cpp, .h and .toml under host/, sim_bench/, firmware/ and protocol/,
+change a row: .py, .c, .cpp, .h and .toml under host/, sim_bench/, firmware/ (not its native
+tests) and protocol/,
 and pyproject.toml, as they are on disk (an uncommitted edit changes it). Files that only
 parse arguments or write pages (`*cli.py`, `*report.py`, `pages.py`, `readme.py`) and the live
 view are left out, so rewording a page does not make a half-done campaign refuse to resume, nor
@@ -12,7 +13,7 @@ those folders are walked instead.
 
 That is the "campaign" scope, the code behind every campaign's rows. A page whose rows are not
 a campaign's names its own (SCOPES): the mutation page's rows also depend on the tests and on
-the mutants, so its scope adds tests/ and sim_bench/mutation/.
+the mutants, so its scope adds tests/, firmware/test/ and sim_bench/mutation/.
 """
 from __future__ import annotations
 
@@ -30,7 +31,8 @@ SUFFIXES = (".py", ".c", ".cpp", ".h", ".toml")
 SKIP_DIRS = {"__pycache__", "build", ".pio", ".venv", "node_modules"}
 # they shape the pages, the README and the terminal, never a row (pages.py: the list of pages)
 SKIP_NAMES = ("cli.py", "report.py", "pages.py", "readme.py")
-SKIP_FOLDERS = ("host/eeec/ui/", "sim_bench/mutation/")
+# the native unit tests check the firmware's logic, never run in a campaign
+SKIP_FOLDERS = ("host/eeec/ui/", "sim_bench/mutation/", "firmware/test/")
 
 
 @dataclass(frozen=True)
@@ -42,7 +44,7 @@ class Scope:
 SCOPES = {
     "campaign": Scope(FOLDERS, SKIP_FOLDERS),
     # the mutation page: a mutant's fate is the safety code's and the fast suite's
-    "mutation": Scope(FOLDERS + ("tests",), ("host/eeec/ui/",)),
+    "mutation": Scope(FOLDERS + ("tests",), ("host/eeec/ui/",)),     # firmware/test: its C++ suite
 }
 
 
