@@ -28,16 +28,19 @@ class Page:
 
 
 # the comparison pages run the motor board's envelope on and off (`--envelope on,off`): their tables
-# are the shipped system, each domain adds the envelope's section; it costs each page about 1.9x the
-# runs of the shipped side alone (perf/compare_envelope.py)
+# are the shipped system, each domain adds the envelope's section. The off side costs about 0.9x a
+# run of the on side (perf/compare_envelope.py), so the two large pages run it on the first fifth
+# of their seeds (--envelope-off-seeds; the section names both sets); crossing.md on all of them
 PAGES: tuple[Page, ...] = (
     Page("docs/pedestrian.md", "eeec compare --suite pedestrian --seeds 1-1000 --out docs/pedestrian "
-                               "--report docs/pedestrian.md --jobs 2 --quiet --envelope on,off"),
+                               "--report docs/pedestrian.md --jobs 2 --quiet --envelope on,off "
+                               "--envelope-off-seeds 1-200"),
     Page("docs/crossing.md", "eeec compare --suite crossing --out docs/crossing --report docs/crossing.md "
                              "--jobs 2 --quiet --envelope on,off"),
     # after pedestrian.md: it reads docs/pedestrian's runs
     Page("docs/comparison.md", "eeec compare --seeds 1-100 --jobs 2 --out docs/comparison "
-                               "--report docs/comparison.md --sumo-check --also docs/pedestrian --quiet --envelope on,off"),
+                               "--report docs/comparison.md --sumo-check --also docs/pedestrian --quiet --envelope on,off "
+                               "--envelope-off-seeds 1-20"),
     Page("docs/reliability.md", "eeec faults --seeds 1-70 --envelope-off-seeds 1-5 --misconfig-seeds 1 "
                                 "--no-variants --hil-seeds 1 --hil-probes 1 --jobs 2 --out runs/faults "
                                 "--report docs/reliability.md --readme README.md --quiet"),
