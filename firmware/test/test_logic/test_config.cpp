@@ -1,4 +1,9 @@
 // Board config schemas: keys, ranges and defaults come from the protocol definition.
+#include <string.h>
+
+#include <initializer_list>
+#include <new>
+
 #include "doctest_include.h"
 #include "board_config.h"
 #include "eeec_protocol.h"
@@ -337,6 +342,38 @@ TEST_CASE("the build-time settings without a key are the board_config.h constant
     CHECK(l.stall_permille == EEEC_STALL_PERMILLE);
     CHECK(l.stall_ms == EEEC_STALL_MS);
     CHECK(l.creep_mm_s == EEEC_CREEP_MM_S);
+}
+
+TEST_CASE("every envelope limit the board runs with is its board_config.h constant, whatever was in memory") {
+    // the limits are built into stale stack memory (a placement copy of the returned value): a
+    // limit the function leaves unset would keep the filler, never the build's constant
+    for (int fill : {0x00, 0xA5, 0xFF}) {
+        CAPTURE(fill);
+        alignas(EnvelopeLimits) unsigned char buf[sizeof(EnvelopeLimits)];
+        memset(buf, fill, sizeof buf);
+        const EnvelopeLimits& l = *new (buf) EnvelopeLimits(default_envelope_limits());
+        CHECK(l.front_stale_ms == EEEC_FRONT_STALE_MS);
+        CHECK(l.median_lag_ms == EEEC_MEDIAN_LAG_MS);
+        CHECK(l.speed_cap_mm_s == EEEC_SPEED_CAP_MM_S);
+        CHECK(l.throttle_cap_permille == EEEC_THROTTLE_CAP_PERMILLE);
+        CHECK(l.creep_mm_s == EEEC_CREEP_MM_S);
+        CHECK(l.creep_permille == EEEC_CREEP_PERMILLE);
+        CHECK(l.brake_mm_s2 == EEEC_BRAKE_DECEL_MM_S2);
+        CHECK(l.drive_accel_mm_s2 == EEEC_DRIVE_ACCEL_MM_S2);
+        CHECK(l.reaction_ms == EEEC_ENVELOPE_REACTION_MS);
+        CHECK(l.margin_mm == EEEC_ENVELOPE_MARGIN_MM);
+        CHECK(l.no_echo_creep_ms == EEEC_NO_ECHO_CREEP_MS);
+        CHECK(l.release_ms == EEEC_ENVELOPE_RELEASE_MS);
+        CHECK(l.um_per_tick == EEEC_WHEEL_UM_PER_TICK);
+        CHECK(l.stall_permille == EEEC_STALL_PERMILLE);
+        CHECK(l.stall_ms == EEEC_STALL_MS);
+        CHECK(l.min_drive_accel_mm_s2 == EEEC_MIN_DRIVE_ACCEL_MM_S2);
+        CHECK(l.motor_slowing_per_ks == EEEC_MOTOR_SLOWING_PER_KS);
+        CHECK(l.resist_decel_mm_s2 == EEEC_RESIST_DECEL_MM_S2);
+        CHECK(l.motor_lag_ms == EEEC_MOTOR_LAG_MS);
+        CHECK(l.frozen_pings == EEEC_FROZEN_PINGS);
+        CHECK(l.vanish_noise_mm == EEEC_VANISH_NOISE_MM);
+    }
 }
 
 TEST_CASE("the sonar scheduler's defaults before configure() are the thalamus's") {
