@@ -1,6 +1,7 @@
 // The motor board's safety envelope (envelope.h) and its place in MotorLogic:
 // every rule, its boundary (each test fails when its comparison is off by one)
 // and its behaviour across the wrap of the u32 millisecond clock and the u16 seq.
+#include <cmath>
 #include <initializer_list>
 #include <new>
 
@@ -1004,6 +1005,209 @@ TEST_CASE("envelope: a reversal starts the bound's travel again: a whole bound i
         for (; t < reversed + first + 200 && !tripped; ++t) { tripped = r.stalled(static_cast<int16_t>(-d), t); }
         CHECK(tripped);
     }
+}
+
+namespace {
+// A silent encoder (its count never changes) under a duty profile: the first ms the envelope says
+// stalled (0: never within `ms`).
+template <typename Duty>
+uint32_t silent_trip(Duty duty, uint32_t ms) {
+    Envelope e(L);
+    e.boot(0);
+    e.encoder(0, 0);
+    for (uint32_t t = 1; t <= ms; ++t) {
+        e.encoder(0, t);
+        if (e.stalled(duty(t), t)) { return t; }
+    }
+    return 0;
+}
+
+// The weakest platform the bound stands for, from standstill under a constant duty, integrated
+// in small steps: the motor's first-order lag, the least drive per duty, the most slowing (rolling,
+// drag, back-EMF). The ms at which it has covered 3 ticks.
+double weakest_three_ticks_ms(int16_t duty) {
+    const double dt = 0.01;   // ms
+    const double due_mm = 3.0 * L.um_per_tick / 1000.0;
+    double v = 0.0, x = 0.0;  // mm/s, mm
+    for (double t = 0.0; t < 20000.0; t += dt) {
+        const double lagged = duty * (1.0 - std::exp(-t / L.motor_lag_ms));
+        const double a = L.min_drive_accel_mm_s2 * lagged / 1000.0 - L.resist_decel_mm_s2 -
+                         v * L.motor_slowing_per_ks / 1000.0;
+        const double v1 = v + a * dt / 1000.0 > 0.0 ? v + a * dt / 1000.0 : 0.0;
+        x += (v + v1) / 2.0 * dt / 1000.0;
+        v = v1;
+        if (x >= due_mm) { return t; }
+    }
+    return 0.0;
+}
+
+// A wheel the test moves by hand, driven at `duty`: edges `gaps` ms apart from boot, then `tail` ms
+// without one. The first ms the envelope says stalled (0: never).
+uint32_t edges_trip(int16_t duty, std::initializer_list<uint32_t> gaps, uint32_t tail) {
+    Envelope e(L);
+    e.boot(0);
+    e.encoder(0, 0);
+    uint32_t t = 1, edge = 0;
+    int32_t ticks = 0;
+    for (uint32_t g : gaps) {
+        edge += g;
+        for (; t <= edge; ++t) {
+            if (t == edge) { e.encoder(++ticks, t); }
+            if (e.stalled(duty, t)) { return t; }
+        }
+    }
+    for (; t <= edge + tail; ++t) {
+        if (e.stalled(duty, t)) { return t; }
+    }
+    return 0;
+}
+
+// A wheel rolling at v0 mm/s under `duty` that slows at `share` of the most the bound allows under
+// that duty (rolling, drag, back-EMF less the least drive) until it stops, and stands, the duty held
+// for `ms`; a live encoder. The first ms the envelope says stalled (0: never); `stopped` when it stood.
+uint32_t slowing_trip(int16_t duty, double v0, double share, uint32_t ms, uint32_t* stopped) {
+    Envelope e(L);
+    e.boot(0);
+    e.encoder(0, 0);
+    double v = v0, x = 0.0;
+    *stopped = 0;
+    for (uint32_t t = 1; t <= ms; ++t) {
+        const double most = L.resist_decel_mm_s2 + v * L.motor_slowing_per_ks / 1000.0 -
+                            L.min_drive_accel_mm_s2 * duty / 1000.0;
+        v -= share * most / 1000.0;
+        if (v <= 0.0) {
+            v = 0.0;
+            if (!*stopped) { *stopped = t; }
+        }
+        x += v / 1000.0;
+        e.encoder(static_cast<int32_t>(x * 1000.0 / L.um_per_tick), t);
+        if (e.stalled(duty, t)) { return t; }
+    }
+    return 0;
+}
+}  // namespace
+
+TEST_CASE("envelope: a silent encoder under a low duty is flagged when the weakest platform has covered 3 ticks") {
+    // the bound's travel is the mean of each step's two speeds: a silent wheel is flagged by the time
+    // the weakest drive from standstill covers 3 ticks, not later (below the stall level only the bound
+    // can flag it)
+    // (nearer the bound's dead band the mm/s the travel is summed in round it later still)
+    for (int16_t duty : {100, 150, 200}) {
+        CAPTURE(duty);
+        REQUIRE(duty <= static_cast<int16_t>(L.stall_permille));
+        const double model = weakest_three_ticks_ms(duty);
+        REQUIRE(model > 200.0);
+        const uint32_t trip = silent_trip([duty](uint32_t) { return duty; }, 10000);
+        CHECK(trip >= model * 0.97);
+        CHECK(trip <= model * 1.03);
+        const uint32_t back = silent_trip([duty](uint32_t) { return static_cast<int16_t>(-duty); }, 10000);
+        CHECK(back == trip);   // reverse: the same bound
+    }
+}
+
+TEST_CASE("envelope: the bound's direction: a coast keeps its travel, a reversal starts it from standstill") {
+    // a silent encoder driven at 100 permille to 50 ms before the bound would flag it, then one of:
+    // a 20 ms coast and on in the same direction (the travel covered since the edge still counts: it
+    // trips soon after), a coast and the other way, or a reversal at once (the wheel may have rocked
+    // in a slot: a whole bound from standstill), or 20 ms at 1 permille (that is drive: the bound goes on)
+    const uint32_t whole = silent_trip([](uint32_t) { return static_cast<int16_t>(100); }, 5000);
+    REQUIRE(whole > 500);
+    const uint32_t T = whole - 50;
+    for (int16_t way : {1, -1}) {
+        CAPTURE(way);
+        const int16_t d = static_cast<int16_t>(100 * way);
+        const int16_t back = static_cast<int16_t>(-d);
+        const uint32_t same = silent_trip([=](uint32_t t) -> int16_t { return t <= T ? d : t <= T + 20 ? 0 : d; }, 6000);
+        REQUIRE(same > T + 20);
+        CHECK(same - (T + 20) < whole / 2);
+        const uint32_t other = silent_trip([=](uint32_t t) -> int16_t { return t <= T ? d : t <= T + 20 ? 0 : back; }, 6000);
+        REQUIRE(other > T + 20);
+        CHECK(other - (T + 20) + 2 >= whole);
+        CHECK(other - (T + 20) <= whole + 2);
+        const uint32_t reversed = silent_trip([=](uint32_t t) -> int16_t { return t <= T ? d : back; }, 6000);
+        REQUIRE(reversed > T);
+        CHECK(reversed - T + 2 >= whole);
+        CHECK(reversed - T <= whole + 2);
+        const int16_t least = static_cast<int16_t>(way);
+        const uint32_t low = silent_trip([=](uint32_t t) -> int16_t { return t <= T ? d : t <= T + 20 ? least : d; }, 6000);
+        CHECK(low > T);
+        CHECK(low <= whole + 20);   // at most the 1-permille stretch later than without it
+    }
+}
+
+TEST_CASE("envelope: a rebooted board's motion bound, or one built over any memory, is a power-on one") {
+    // the bound's lagged duty starts from 0 at power-on: after a drive at full duty and a reboot, or
+    // over stale memory, a silent encoder is flagged when a fresh board flags it, not sooner
+    for (int16_t duty : {100, 1000}) {
+        CAPTURE(duty);
+        const uint32_t fresh = silent_trip([duty](uint32_t) { return duty; }, 10000);
+        REQUIRE(fresh > 0);
+        Envelope e(L);
+        e.boot(0);
+        e.encoder(0, 0);
+        for (uint32_t t = 1; t <= 150; ++t) {
+            e.encoder(0, t);
+            REQUIRE_FALSE(e.stalled(1000, t));
+        }
+        const uint32_t T = 200;
+        e.boot(T);
+        e.encoder(0, T);
+        uint32_t after = 0;
+        for (uint32_t t = T + 1; t < T + 10000 && !after; ++t) {
+            e.encoder(0, t);
+            if (e.stalled(duty, t)) { after = t - T; }
+        }
+        CHECK(after == fresh);
+        for (unsigned fill : {0x00u, 0x5Au, 0xFFu}) {
+            CAPTURE(fill);
+            alignas(Envelope) unsigned char eb[sizeof(Envelope)];
+            for (unsigned char& b : eb) { b = static_cast<unsigned char>(fill); }
+            Envelope* p = new (eb) Envelope(L);
+            p->encoder(0, 0);
+            uint32_t first = 0;
+            for (uint32_t t = 1; t < 10000 && !first; ++t) {
+                p->encoder(0, t);
+                if (p->stalled(duty, t)) { first = t; }
+            }
+            CHECK(first == fresh);
+            p->~Envelope();
+        }
+    }
+}
+
+TEST_CASE("envelope: a duty that falls pulls the bound's push down at once: the wheel at the lower duty is live") {
+    // 3 s at 800 permille, then the platform's wheel slows to its steady crawl at 30 or 50 permille
+    // (a tick every ~0.2 s or less, then none: the car stands); a bound that kept the 800 permille push
+    // would run ahead of it and flag the live wheel silent
+    for (int16_t low : {30, 50}) {
+        CAPTURE(low);
+        CHECK(first_stall([low](uint32_t t) -> int16_t { return t < 3000 ? 800 : low; }, 12000) == 0);
+    }
+}
+
+TEST_CASE("envelope: under a duty below the bound's slowing the bound slows: a wheel that slows to a stop is live") {
+    // rolling at 0.3-0.4 m/s under 30 or 50 permille, the wheel slows (at 80-95 % of the most the
+    // bound allows) to a stop and stands with the duty held; a bound that held its speed between edges
+    // would cover 3 ticks after the last one and flag the standing car's live encoder
+    const struct { int16_t duty; double v0, share; } cases[] = {{30, 400.0, 0.8}, {30, 300.0, 0.95}, {50, 300.0, 0.8}};
+    for (const auto& c : cases) {
+        CAPTURE(c.duty);
+        CAPTURE(c.v0);
+        uint32_t stopped = 0;
+        CHECK(slowing_trip(c.duty, c.v0, c.share, 8000, &stopped) == 0);
+        CHECK(stopped > 0);
+        CHECK(stopped < 4000);   // it stood for seconds, driven
+    }
+}
+
+TEST_CASE("envelope: the bound at an edge starts below the measured speed: a wheel slowing under a load is live") {
+    // 100 permille, a tick every 200 ms, then one 600 ms later (a load, a slope: it slows between
+    // edges); the bound starts from the mean less what the wheel may have slowed by, and covers 3 ticks
+    // only after the weakest drive could have from that speed
+    CHECK(edges_trip(100, {200, 200, 200, 600}, 100) == 0);
+    CHECK(edges_trip(100, {250, 250, 250, 550}, 100) == 0);
+    // and a wheel that stops there is still flagged
+    CHECK(edges_trip(100, {200, 200, 200}, 3000) != 0);
 }
 
 TEST_CASE("motor: host-only (set_envelope(false)) drives without a front and without a stall check") {
