@@ -2082,6 +2082,136 @@ TEST_CASE("envelope: at rest a repeated reading is the gap it reads: a still sce
     CHECK(s.e.gap_mm(s.t) == 1500 - (2u * L.um_per_tick + 999u) / 1000u);  // from the first: 1 tick + 1
 }
 
+namespace {
+// travelled_mm() after n ticks since the tracked reading: one tick more, rounded up to the mm
+uint32_t allowance_mm(int32_t n) { return ((static_cast<uint32_t>(n) + 1u) * L.um_per_tick + 999u) / 1000u; }
+}  // namespace
+
+TEST_CASE("envelope: a reading frozen for 260 pings while the car creeps stays dead-reckoned from the first") {
+    // ~26 s of one millimetre value, a tick per ping: the run's count must not wrap back to a
+    // trusted reading (a uint8_t count past 255 would take the frozen value as the gap again)
+    Still s;
+    const uint16_t mm = 3000;
+    int32_t ticks = 0;
+    s.e.front(reading(OK, mm), s.t);
+    uint32_t wrong = 0, first_wrong = 0;
+    for (uint32_t i = 1; i < 260; ++i) {
+        s.t += 99;
+        s.e.encoder(++ticks, s.t);
+        s.e.front(reading(OK, mm), s.t);
+        if (i + 1 >= L.frozen_pings && s.e.gap_mm(s.t) != mm - allowance_mm(ticks)) {
+            if (!wrong) { first_wrong = i; }
+            ++wrong;
+        }
+    }
+    CAPTURE(first_wrong);
+    CHECK(wrong == 0);
+    CHECK(s.e.gap_mm(s.t) == mm - allowance_mm(259));   // 0.35 m left of the 3 m it reads
+}
+
+TEST_CASE("envelope: at rest after a drive, a new reading repeated is a still scene: the gap it reads") {
+    // a run of readings while the car moves (a leader ahead at the same pace), then the car stops
+    // and the front reads a new value again and again: no travel since that run began, nothing
+    // contradicts it (a run that kept the encoder count of an earlier one would be 'frozen')
+    Still s;
+    int32_t ticks = same_readings(s, 2, 2000);
+    ticks += 10;
+    s.t += 100;
+    s.e.encoder(ticks, s.t);
+    s.e.front(reading(OK, 1990), s.t);
+    s.t += 2000;   // stopped
+    for (uint8_t i = 0; i < 2 * L.frozen_pings; ++i) {
+        s.t += 100;
+        s.e.front(reading(OK, 1500), s.t);
+    }
+    CHECK(s.e.gap_mm(s.t) == 1500 - one_tick_mm());
+    const EnvelopeVerdict v = s.e.clip(100, 0, s.t);
+    CHECK_FALSE(v.brake);
+    CHECK(v.rule != ENV_OBJECT_VANISHED);
+}
+
+TEST_CASE("envelope: after a lost echo or a too_close, the same millimetre again starts a new run") {
+    // a run at 2000 mm while moving, the car moves on, one reading that is not a distance, then the
+    // car stands and reads 2000 mm again: a new run (at rest: the gap it reads), not the old one
+    // dead-reckoned from where it began
+    for (uint8_t between : {NO_TARGET, TOO_CLOSE, NO_ECHO}) {
+        CAPTURE(static_cast<int>(between));
+        Still s;
+        int32_t ticks = same_readings(s, 2, 2000);
+        ticks += 10;
+        s.t += 100;
+        s.e.encoder(ticks, s.t);
+        s.e.front(reading(between), s.t);
+        s.t += 2000;   // stopped
+        for (uint8_t i = 0; i < L.frozen_pings + 1u; ++i) {
+            s.t += 100;
+            s.e.front(reading(OK, 2000), s.t);
+        }
+        CHECK(s.e.gap_mm(s.t) == 2000 - one_tick_mm());
+        s.t += 200;
+        s.e.front(reading(OK, 2000), s.t);
+        CHECK(s.e.clip(100, 0, s.t).rule != ENV_OBJECT_VANISHED);
+    }
+}
+
+TEST_CASE("envelope: a frozen run whose first reading came in a side frame is dead-reckoned from that reading's gap") {
+    // the first of the run arrives 50 ms old in a side frame (its own frame lost): its gap is the
+    // reading less what the car may have closed since (the worst plausible speed x 50 ms); the run
+    // is dead-reckoned from that, not from the later fresh readings' millimetre
+    Still s;
+    int32_t ticks = 0;
+    for (int i = 0; i < 5; ++i) {   // moving at 1 m/s
+        s.t += 100;
+        ticks += 10;
+        s.e.encoder(ticks, s.t);
+        s.e.front(reading(OUT_OF_RANGE), s.t);
+    }
+    const uint16_t mm = 3000;
+    s.t += 100;
+    ticks += 10;
+    s.e.encoder(ticks, s.t);
+    const uint32_t closed = s.e.speed_mm_s(s.t) * 50u / 1000u + 1u;
+    REQUIRE(closed > 40u);
+    s.e.front(reading(OK, mm, false, 5000, 0, 50), s.t);
+    CHECK(s.e.gap_mm(s.t) == mm - closed - one_tick_mm());
+    const int32_t first_ticks = ticks;
+    for (uint8_t i = 1; i < L.frozen_pings; ++i) {
+        s.t += 100;
+        ticks += 10;
+        s.e.encoder(ticks, s.t);
+        s.e.front(reading(OK, mm), s.t);
+    }
+    CHECK(s.e.gap_mm(s.t) == mm - closed - allowance_mm(ticks - first_ticks));
+}
+
+TEST_CASE("envelope: after a reboot the first echo has no opening speed: a vanish near the edge is judged by the leave edge") {
+    // an object tracked before the reboot (its last reading ok); after it, one echo at 4300 mm, the car
+    // approaches 20 ticks (0.2 m), the front hears nothing: 4.1 m is too far inside the 5 m range to have
+    // left the beam by the next ping, so the object is kept. An opening speed taken from before the
+    // reboot would judge the reading's 4.3 m instead and let it go
+    Still s;
+    s.e.front(reading(OK, 2000), s.t);
+    s.t += 100;
+    s.e.front(reading(OK, 2000), s.t);
+    const uint32_t T = s.t + 50;
+    s.e.boot(T);
+    s.e.encoder(0, T);
+    s.e.front(reading(OK, 4300), T + 100);
+    s.e.encoder(20, T + 150);
+    s.e.front(reading(NO_TARGET), T + 200);
+    REQUIRE(4300 - allowance_mm(20) + leave_mm() <= 5000u);
+    REQUIRE(4300 + leave_mm() > 5000u);
+    CHECK(s.e.gap_mm(T + 200) == 4300 - allowance_mm(20));
+    // the same without the reboot's history: the same verdict
+    Envelope f(L);
+    f.boot(T);
+    f.encoder(0, T);
+    f.front(reading(OK, 4300), T + 100);
+    f.encoder(20, T + 150);
+    f.front(reading(NO_TARGET), T + 200);
+    CHECK(f.gap_mm(T + 200) == s.e.gap_mm(T + 200));
+}
+
 TEST_CASE("motor: a car braked to a stop, then held to creep (the thalamus rebooted: deaf since power-on), moves off") {
     // liveness on the platform's plant: creep must let the car creep, at any drive the host asks
     // for, and never past creep speed (the bench once showed a car held still by a cut-and-restart
