@@ -342,3 +342,115 @@ def test_the_real_time_daemon_closes_a_dropped_port_on_a_daemon_thread_of_its_ow
     closer = next(t for t in threading.enumerate() if t.name == "eeec-close-motor")
     closer.join(5.0)
     assert port.closed
+
+
+# ---------------------------------------------------------------- before the first open, older connections, the boot wait
+def test_a_supervisor_before_its_first_open_has_no_port_to_write_read_or_count():
+    sup = LinkSupervisor("motor", "/dev/fake", FakePort, None, DaemonConfig(), lambda: 0.0)
+    assert sup.state == DOWN and sup.port is None
+    assert not sup.writable
+    assert sup.send("a command", 0.0) == []
+    assert sup.poll(0.0) == []
+    assert sup.counters() == LinkCounts()
+
+
+def test_an_item_of_an_earlier_connection_is_dropped_after_a_reconnect():
+    from eeec.daemon.ports import Inbound
+
+    sup = LinkSupervisor("motor", "/dev/fake", FakePort, None, DaemonConfig(), lambda: 0.0)
+    sup.maintain(0.0)
+    first = sup.generation
+    assert sup.accept(Inbound("motor", first, 0.1, "frame"))
+    sup.drop(1.0, "test")
+    assert not sup.accept(Inbound("motor", first, 1.1, "frame"))       # nothing is open
+    sup.maintain(1.0 + DaemonConfig().reconnect.backoff_initial_s)
+    assert sup.port is not None and sup.generation == first + 1
+    # what the old connection's reader still hands in is stale: the new board has not said it
+    assert not sup.accept(Inbound("motor", first, 2.0, "frame"))
+    assert sup.accept(Inbound("motor", sup.generation, 2.0, "frame"))
+
+
+def test_a_port_that_does_not_say_whether_it_resets_gets_the_boot_wait():
+    class Plain:
+        name = "plain"
+
+        def __init__(self, t) -> None:
+            self.t, self.writes, self.sent = t, [], []
+
+        def open(self) -> None:
+            pass
+
+        def close(self) -> None:
+            pass
+
+        def recv(self, timeout):
+            return None
+
+        def send(self, msg) -> None:
+            self.writes.append(self.t[0])
+            self.sent.append(msg)
+
+        def counters(self) -> LinkCounts:
+            return LinkCounts()
+
+    t = [0.0]
+    port = Plain(t)
+    assert not hasattr(port, "resets_on_open")
+    sup = LinkSupervisor("motor", "/dev/fake", lambda: port, None, DaemonConfig(), lambda: t[0])
+    notes = sup.maintain(0.0)
+    assert f"{TO.boot_wait_s:g} s boot wait" in notes[0].detail
+    for now in (0.0, 0.5, TO.boot_wait_s - 0.01):
+        t[0] = now
+        sup.maintain(now)
+        assert not sup.writable and sup.send("a command", now) == []
+    assert port.writes == []                      # the boot loader got nothing
+    t[0] = TO.boot_wait_s
+    sup.maintain(t[0])
+    assert port.sent == [wire.request_identify()] and port.writes == [TO.boot_wait_s]
+
+
+@pytest.mark.parametrize("wait_s", [0.3, 1.0])
+def test_a_short_boot_wait_is_waited_too(wait_s):
+    import dataclasses
+
+    cfg = DaemonConfig()
+    cfg = dataclasses.replace(cfg, timeouts=dataclasses.replace(cfg.timeouts, boot_wait_s=wait_s))
+    t = [0.0]
+    port = MegaPort(t)
+    sup = LinkSupervisor("motor", "/dev/fake", lambda: port, None, cfg, lambda: t[0])
+    sup.maintain(0.0)
+    assert not sup.writable and port.writes == []
+    t[0] = wait_s - 0.01
+    sup.maintain(t[0])
+    assert port.writes == [] and port.flushes == []
+    t[0] = wait_s
+    sup.maintain(t[0])
+    assert port.writes == [wait_s] and port.sent == [wire.request_identify()]
+
+
+def test_identify_requests_go_out_every_250_ms_and_each_is_an_identify_request():
+    t = [0.0]
+    port = MegaPort(t)
+    port.resets_on_open = False
+    sup = LinkSupervisor("motor", "/dev/fake", lambda: port, None, DaemonConfig(), lambda: t[0])
+    sup.maintain(0.0)
+    for now in (0.1, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6):
+        t[0] = now
+        sup.maintain(now)
+    assert port.writes == [0.0, 0.25, 0.5]
+    assert port.sent == [wire.request_identify()] * 3
+
+
+def test_an_identify_during_the_boot_wait_brings_the_link_up_and_a_later_one_is_a_board_reset():
+    # the board answered by itself while we waited (a Mega whose auto-reset is cut, a board that
+    # booted anyway): no request was ever made, so a later Identify on the live link is unasked
+    t = [0.0]
+    port = MegaPort(t)
+    sup = LinkSupervisor("motor", "/dev/fake", lambda: port, None, DaemonConfig(), lambda: t[0])
+    sup.maintain(0.0)
+    assert sup.state == IDENTIFYING and not sup.writable
+    t[0] = 0.2
+    assert [n.name for n in sup.on_identity(ident(), 0.2)] == ["identified"]
+    assert sup.state == UP and sup.writable and port.writes == []
+    t[0] = 3.0
+    assert [n.name for n in sup.on_identity(ident(), 3.0)] == ["board_reset"]
