@@ -167,3 +167,104 @@ def test_a_duplicated_fresh_front_frame_is_one_measurement():
     assert watch.frame(_sonar(True, 0.02), 1.0, 0.0, board_t=10.0)
     assert not watch.frame(_sonar(True, 0.02), 1.001, 0.0, board_t=10.0)
     assert watch.alive_pings == 1
+
+
+def test_a_lost_front_frames_echo_is_dead_reckoned_from_where_the_car_was_at_its_ping(scripted, fakes):
+    # driving at ~1.2 m/s toward a stationary object 4.5 m ahead of the start, the frame of one front
+    # ping and the side frame after it are lost; the next side frame brings the measurement in, 66 ms
+    # old, and the front hears nothing from then on. The object is dead-reckoned from that echo: the
+    # daemon must take off what the car closed since the ping (ego x 66 ms, ~8 cm), or the controller
+    # is told the object is farther than it is
+    from eeec import protocol as proto
+
+    ctl = fakes.Controller()
+    st = {"deaf_after": None, "n": 0}
+
+    def front(t, odo):
+        st["n"] += 1
+        if st["deaf_after"] is not None and t > st["deaf_after"] + 1e-9:
+            return ("no_target", 0.0)
+        return ("ok", 4.5 - odo + 0.001 * (st["n"] % 3))
+
+    rig = scripted(front, controller=ctl)
+    lose, odometer_at = [0], {}
+    board = rig._thalamus
+
+    def thalamus():
+        port = rig.ports["thalamus"]
+        before = len(port.inbox)
+        board()
+        odometer_at[rig.t] = rig.odometer
+        new, port.inbox[before:] = port.inbox[before:], []
+        for m in new:
+            if isinstance(m, proto.SonarReadings) and lose[0] > 0:
+                lose[0] -= 1           # lost on the line
+                continue
+            port.inbox.append(m)
+    rig._thalamus = thalamus
+    rig.run(2.5)
+    while rig.sensor != 0:             # up to the next front ping
+        rig.run(0.002)
+    st["deaf_after"] = rig.next_ping
+    lose[0] = 2                        # that front frame and the side frame after it
+    n = len(ctl.steps)
+    rig.run(0.2)
+    assert rig.speed > 1.0
+    assert rig.core.front.track is not None and rig.core.front.track.vanished
+    after = [(t, p) for t, p in ctl.steps[n:] if t > st["deaf_after"] + 0.1]   # the front went deaf
+    assert after
+    for t, p in after:
+        truth = 4.5 - odometer_at[t]
+        assert p.front_m is not None
+        assert truth - 0.1 < p.front_m <= truth + 0.02, (t, p.front_m, truth)
+
+
+def test_a_front_frame_duplicated_and_delivered_late_is_one_measurement_by_the_thalamus_clock(scripted, fakes):
+    # every fresh front frame arrives twice, the copy 30 ms late (host jitter, a duplicating link).
+    # The thalamus's clock says the copy is the same measurement; timed by its arrival it would be
+    # a second echo 30 ms after the first at the same gap: an opening speed of 0. A leader pulling
+    # away that leaves the range would then look like an object that went quiet where it stood
+    # (kept, dead-reckoned: a brake for nothing) instead of one that drove out of the beam
+    from eeec import protocol as proto
+
+    ctl = fakes.Controller()
+
+    def front(t, odo):
+        gap = 3.5 + 2.5 * t - odo          # the leader drives off at 2.5 m/s
+        return ("ok", gap) if gap < 4.75 else ("no_target", 0.0)   # its echo lost near the edge
+
+    rig = scripted(front, controller=ctl)
+    late: list[tuple[float, object]] = []
+    board = rig._thalamus
+
+    def thalamus():
+        port = rig.ports["thalamus"]
+        before = len(port.inbox)
+        board()
+        for m in port.inbox[before:]:
+            if isinstance(m, proto.SonarReadings) and m.fresh_mask == proto.SonarMask.FRONT:
+                late.append((rig.t + 0.030, m))
+        while late and late[0][0] <= rig.t + 1e-9:
+            port.inbox.append(late.pop(0)[1])
+    rig._thalamus = thalamus
+    heard = []
+    while rig.t < 3.0:
+        rig.run(0.002)
+        if rig.latest[0][0] == "ok":
+            heard.append(rig.t)
+    assert heard and heard[-1] < 2.0          # the leader left the range
+    assert rig.core.front.track is None       # not an object kept where it went quiet
+    assert rig.core.permanence_gap is None
+    assert all(p.front_m is None or p.front_m > 4.0 for t, p in ctl.steps if t > heard[-1] + 0.5)
+
+
+def test_at_rest_a_lost_front_frames_echo_is_the_gap_it_read():
+    # nothing closed since the ping (ego 0, or a reversing ego): the side frame's echo is taken as
+    # read, not shortened (a shortened gap at rest brakes for nothing when something stands near)
+    from eeec.daemon.config import SafetyCfg
+    from eeec.daemon.front import FrontWatch
+    for ego in (0.0, -0.5, 0.4):
+        watch = FrontWatch(SafetyCfg())
+        watch.frame(_sonar(True, 0.02, "ok", 1.0), 1.0, 5.0, board_t=10.0)
+        watch.frame(_sonar(False, 0.1, "ok", 0.9), 1.2, 5.0, board_t=10.2, ego_mps=ego)
+        assert abs(watch.track.gap_m - (0.9 - max(0.0, ego) * 0.1)) < 1e-9, ego
