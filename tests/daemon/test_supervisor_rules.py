@@ -454,3 +454,25 @@ def test_an_identify_during_the_boot_wait_brings_the_link_up_and_a_later_one_is_
     assert sup.state == UP and sup.writable and port.writes == []
     t[0] = 3.0
     assert [n.name for n in sup.on_identity(ident(), 3.0)] == ["board_reset"]
+
+
+@pytest.mark.parametrize("second_foreign", [0x5678, 0])
+def test_every_link_counter_adds_up_over_reconnects_and_the_last_foreign_schema_is_kept(second_foreign):
+    # what the run log and the live view show for a link: the totals of every connection of the
+    # run; the last foreign schema heard is the newest connection's, else the one before
+    class CountingPort(FakePort):
+        def __init__(self, counts: LinkCounts) -> None:
+            super().__init__()
+            self.counts = counts
+
+        def counters(self) -> LinkCounts:
+            return self.counts
+
+    ports = iter([CountingPort(LinkCounts(5, 1, 2, 3, 4, 0x1234)),
+                  CountingPort(LinkCounts(7, 10, 20, 30, 40, second_foreign))])
+    sup = LinkSupervisor("motor", "/dev/fake", lambda: next(ports), None, DaemonConfig(), lambda: 0.0)
+    sup.maintain(0.0)
+    sup.drop(1.0, "test")
+    assert sup.counters() == LinkCounts(5, 1, 2, 3, 4, 0x1234)
+    sup.maintain(100.0)
+    assert sup.counters() == LinkCounts(12, 11, 22, 33, 44, second_foreign or 0x1234)
