@@ -319,6 +319,9 @@ def test_an_emergency_stop_from_the_controller_is_no_fault_and_rearms_when_it_le
     assert rig.failsafe and rig.reason == proto.FailsafeReason.HOST_REQUEST
     assert rig.core.state == RUNNING and rig.rec.named("failsafe") == []   # asked for: no fault
     assert not rig.driving(since=first)
+    # while the controller holds its emergency stop the board stays in it: no rearm in between
+    held = [proto.MotorMode(m.mode) for t, m in rig.commands if t > first]
+    assert REARM not in held and set(held) <= {EMERGENCY, proto.MotorMode.BRAKE}, set(held)
     ped["on"] = False                              # the pedestrian is gone
     rig.run(1.0)
     assert not rig.failsafe and rig.driving(since=t_ped + 0.5)
