@@ -5,7 +5,7 @@ sources, the SUMO cross-check, then one section per design domain (each scenario
 domain, sim_bench.domains; issue 22: no headline mixes them): the collisions with their classes,
 severity (impact-speed quantiles, a Euro NCAP-style speed-reduction score, pedestrian fatality
 risk) and comfort (nuisance brakes, emergency stops per km, jerk, ISO 15622 time) per
-controller, a safety-versus-throughput Pareto plot, where EEEC loses against the baselines
+controller, a safety-versus-throughput Pareto plot, where EEEC and eeec-plus each lose against the baselines
 that ran in that domain, and a table per scenario (collision rate with its 95 % Wilson interval
 and the other metrics) with an example time series. Every table is of the shipped system (the
 motor board's envelope on); rows with the envelope off add, per domain, "The envelope on and
@@ -34,6 +34,8 @@ from sim_bench.studies.collision_attribution import margin_figure, section
 from sim_bench.studies.compare import CompareResult, cell_stats, domain_of, scenario_for, table
 
 EEEC = "eeec"
+# our agents: each domain says where each loses against the baselines (issue 23: eeec-plus's Pareto front)
+AGENTS = (EEEC, "eeec-plus")
 BASELINES = tuple(CATALOGUE)     # the registry's baselines: what EEEC can lose against
 
 
@@ -258,17 +260,18 @@ def baselines_present(res: CompareResult, tab, items=None) -> list[str]:
             any((tab.get((item.id, cond, b)) or {}).get("runs") for item in items for cond in res.suite.sonar)]
 
 
-def losses(res: CompareResult, tab, items=None) -> list[str]:
-    """Where EEEC (the default) does worse than a baseline on `items` (default: every scenario),
+def losses(res: CompareResult, tab, items=None, agent: str = EEEC) -> list[str]:
+    """Where `agent` (default EEEC) does worse than a baseline on `items` (default: every scenario),
     against the baselines present in those rows, with what the data say about why."""
     lines: list[str] = []
     suite = res.suite
-    if EEEC not in suite.controllers:
+    if agent not in suite.controllers:
         return lines
+    name = "EEEC" if agent == EEEC else f"`{agent}`"
     present = baselines_present(res, tab, items)
     for item in (suite.scenarios if items is None else items):
         for cond in suite.sonar:
-            e = tab.get((item.id, cond, EEEC))
+            e = tab.get((item.id, cond, agent))
             if not e or not e["runs"]:
                 continue
             for b in present:
@@ -282,22 +285,22 @@ def losses(res: CompareResult, tab, items=None) -> list[str]:
                     sig = "the 95 % intervals do not overlap" if e["ci_lo"] > o["ci_hi"] else \
                         "the 95 % intervals overlap"
                     lines.append(
-                        f"- {where}: EEEC collides more, {_rate(e)} against {_rate(o)} ({sig}). EEEC first "
+                        f"- {where}: {name} collides more, {_rate(e)} against {_rate(o)} ({sig}). {name} first "
                         f"braked at a median true TTC of {_f(e['first_brake_ttc_median'])} s, {b} at "
-                        f"{_f(o['first_brake_ttc_median'])} s; EEEC's mean impact speed "
+                        f"{_f(o['first_brake_ttc_median'])} s; {name}'s mean impact speed "
                         f"{_f(e['impact_mean'])} m/s.")
                 if o["speed_mean"] and e["speed_mean"] is not None and e["speed_mean"] < 0.95 * o["speed_mean"] \
                         and o["collisions"] / o["runs"] <= e["collisions"] / e["runs"]:
                     lines.append(
-                        f"- {where}: EEEC is slower, mean speed {_f(e['speed_mean'])} m/s against "
-                        f"{_f(o['speed_mean'])} m/s, with no more collisions for {b}. EEEC's median final gap "
+                        f"- {where}: {name} is slower, mean speed {_f(e['speed_mean'])} m/s against "
+                        f"{_f(o['speed_mean'])} m/s, with no more collisions for {b}. {name}'s median final gap "
                         f"is {_f(e['final_gap_median'])} m against {_f(o['final_gap_median'])} m and its mean "
                         f"headway {_f(e['headway_mean'])} s against {_f(o['headway_mean'])} s.")
                 if e["comfort_mean"] is not None and o["comfort_mean"] is not None and \
                         e["comfort_mean"] > o["comfort_mean"] + 0.1 and \
                         o["collisions"] / o["runs"] <= e["collisions"] / e["runs"]:
                     lines.append(
-                        f"- {where}: EEEC is harsher, {_f(e['comfort_mean'])} s per run above the ISO 15622 "
+                        f"- {where}: {name} is harsher, {_f(e['comfort_mean'])} s per run above the ISO 15622 "
                         f"comfort limits against {_f(o['comfort_mean'])} s, {_f(e['hard_mean'])} hard brakes "
                         f"per run against {_f(o['hard_mean'])}, with no more collisions for {b}.")
     return lines
@@ -357,7 +360,7 @@ def _classes_cell(cls, ids: set[str], cond: str, c: str) -> str:
 
 def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib.Path, figs: dict[str, str]) -> list[str]:
     """One design domain: its safety and severity table, its comfort table, its Pareto plot, where
-    EEEC loses against the baselines that ran in it, its per-scenario class table."""
+    EEEC and eeec-plus each lose against the baselines that ran in it, its per-scenario class table."""
     suite = res.suite
     ids = {item.id for item in items}
     title = DOMAINS.get(domain, "Scenarios without a domain")
@@ -411,13 +414,13 @@ def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib
                  "decision-limited:\n")
         sub_res = CompareResult(dataclasses.replace(suite, scenarios=tuple(items)), res.csv_path, res.rows)
         L.extend(classes_per_scenario(sub_res))
-    if EEEC in suite.controllers:
-        present = baselines_present(res, tab, items)
-        L.append("### Where EEEC loses in this domain\n")
+    present = baselines_present(res, tab, items)
+    for agent in (a for a in AGENTS if a in suite.controllers):
+        L.append(f"### Where {'EEEC' if agent == EEEC else f'`{agent}`'} loses in this domain\n")
         if not present:
             L.append("- No baseline ran in this domain: there is nothing to lose against.\n")
         else:
-            lost = losses(res, tab, items)
+            lost = losses(res, tab, items, agent)
             L.extend(lost if lost else [f"- Nowhere in these runs against {', '.join(f'`{b}`' for b in present)}, by "
                                         "these rules: more collisions, or 5 % slower or harsher with no more "
                                         "collisions for the baseline."])

@@ -87,6 +87,21 @@ def test_where_eeec_loses_is_computed_against_the_baselines_present_in_the_domai
     assert "(2 vehicle hit(s) unweighted)" in rear
 
 
+def test_eeec_plus_has_its_own_losses_against_the_same_baselines(tmp_path):
+    # eeec-plus is slower than idm on the crossing with no more collisions; eeec is not
+    rows = [row("cpna_25", "eeec", s, speed=1.0) for s in (1, 2)]
+    rows += [row("cpna_25", "eeec-plus", s, speed=0.5) for s in (1, 2)]
+    rows += [row("cpna_25", "idm", s, speed=1.0) for s in (1, 2)]
+    page = write_report(result(tmp_path, ("eeec", "eeec-plus", "idm"), rows), tmp_path / "page.md").read_text()
+    cross = section(page, "Crossing pedestrians")
+    eeec = cross.split("### Where EEEC loses in this domain")[1].split("###")[0]
+    plus = cross.split("### Where `eeec-plus` loses in this domain")[1].split("###")[0]
+    assert "Nowhere in these runs against `idm`" in eeec
+    assert "**cpna_25, nominal sonar, against idm**: `eeec-plus` is slower, mean speed 0.50 m/s" in plus
+    # eeec-plus is ours, not a baseline: neither agent loses against it
+    assert "against eeec-plus" not in cross
+
+
 def test_nuisance_brakes_in_a_domain_are_counted_against_the_physical_oracle(tmp_path):
     rows = [row(sc, "oracle-physical", s) for sc in ("ccrs", "cpna_25") for s in (1, 2)]     # never braked
     rows += [row("ccrs", "aeb", 1, hard=1), row("ccrs", "aeb", 2), row("cpna_25", "aeb", 1), row("cpna_25", "aeb", 2)]
