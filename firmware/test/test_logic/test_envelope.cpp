@@ -946,17 +946,24 @@ TEST_CASE("motor: a wheel creeping at 0.15 m/s under a low duty that stops ticki
     }
 }
 
-TEST_CASE("envelope: from standstill, a low duty with a silent encoder trips once the weakest drive covered 3 ticks") {
-    // 100 permille: the bound's push 300 mm/s^2 less 200 of resistance, lagged: 3 ticks after ~1.2 s
-    // (the true wheel ticks first after ~0.3 s); below the dead band of the bound, never
+namespace {
+// the first millisecond the bound of motion trips at `duty` from standstill, with a silent encoder (0: none in 5 s)
+uint32_t first_bound_trip_ms(int16_t duty) {
     Envelope e(L);
     e.boot(0);
     e.encoder(0, 0);
-    uint32_t first = 0;
-    for (uint32_t t = 1; t <= 5000 && !first; ++t) {
+    for (uint32_t t = 1; t <= 5000; ++t) {
         e.encoder(0, t);
-        if (e.stalled(100, t)) { first = t; }
+        if (e.stalled(duty, t)) { return t; }
     }
+    return 0;
+}
+}  // namespace
+
+TEST_CASE("envelope: from standstill, a low duty with a silent encoder trips once the weakest drive covered 3 ticks") {
+    // 100 permille: the bound's push 300 mm/s^2 less 200 of resistance, lagged: 3 ticks after ~1.2 s
+    // (the true wheel ticks first after ~0.3 s); below the dead band of the bound, never
+    const uint32_t first = first_bound_trip_ms(100);
     REQUIRE(first != 0);
     CHECK(first > 600);
     CHECK(first < 2000);
@@ -980,14 +987,7 @@ TEST_CASE("envelope: a reversal starts the bound's travel again: a whole bound i
     // forward at 100 permille to 50 ms before the bound trips, then reverse: the travel starts again
     // from 0 (a wheel can rock within a slot), so the reverse drive needs as long as a drive from
     // standstill; a reversal that kept the forward travel would trip within the reverse drive's start
-    Envelope e(L);
-    e.boot(0);
-    e.encoder(0, 0);
-    uint32_t first = 0;
-    for (uint32_t t = 1; t <= 5000 && !first; ++t) {
-        e.encoder(0, t);
-        if (e.stalled(100, t)) { first = t; }
-    }
+    const uint32_t first = first_bound_trip_ms(100);
     REQUIRE(first > 200);
     for (int16_t way = 1; way >= -1; way = static_cast<int16_t>(way - 2)) {   // forward first, then reverse first
         CAPTURE(way);
