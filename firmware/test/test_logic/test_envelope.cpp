@@ -58,6 +58,13 @@ struct Still {
         t += 20000;  // no edge for 20 s: less than one tick in that time
         e.clip(0, 0, t);
     }
+    // the same ok reading twice frozen_pings times, one every 100 ms
+    void repeat_ok(uint16_t mm) {
+        for (uint8_t i = 0; i < 2 * L.frozen_pings; ++i) {
+            t += 100;
+            e.front(reading(OK, mm), t);
+        }
+    }
 };
 
 // Drives an Envelope at a constant true speed (mm/s), one ms per step, with `applied` duty.
@@ -2067,10 +2074,7 @@ TEST_CASE("envelope: a front frozen at a plausible gap while driving brakes befo
 
 TEST_CASE("envelope: at rest a repeated reading is the gap it reads: a still scene contradicts nothing") {
     Still s;
-    for (uint8_t i = 0; i < 2 * L.frozen_pings; ++i) {
-        s.t += 100;
-        s.e.front(reading(OK, 1500), s.t);
-    }
+    s.repeat_ok(1500);
     CHECK(s.e.gap_mm(s.t) == 1500 - one_tick_mm());
     // a forward request brakes only at the stopping distance, as for any object (not as vanished)
     const EnvelopeVerdict v = s.e.clip(100, 0, s.t);
@@ -2120,10 +2124,7 @@ TEST_CASE("envelope: at rest after a drive, a new reading repeated is a still sc
     s.e.encoder(ticks, s.t);
     s.e.front(reading(OK, 1990), s.t);
     s.t += 2000;   // stopped
-    for (uint8_t i = 0; i < 2 * L.frozen_pings; ++i) {
-        s.t += 100;
-        s.e.front(reading(OK, 1500), s.t);
-    }
+    s.repeat_ok(1500);
     CHECK(s.e.gap_mm(s.t) == 1500 - one_tick_mm());
     const EnvelopeVerdict v = s.e.clip(100, 0, s.t);
     CHECK_FALSE(v.brake);
