@@ -3,7 +3,7 @@ envelope, and what the envelope changes for each controller, run for run (the sa
 sonar and seed).
 
     shipped = side_result(res, "on")                     # the rows the page's tables are made of
-    cells = on_off_cells(res.rows, ids, "nominal", res.suite.controllers)
+    cells = on_off_cells(res.rows, ids, "nominal", res.suite.controllers, scenario_durations(res.suite))
     words = verdicts(cells)                              # where it saves a controller, where it costs speed
 
 A controller is set against itself: its runs with the envelope on (the shipped system) and off
@@ -21,9 +21,10 @@ from typing import Any, Iterable, Sequence
 
 from sim_bench import metrics
 from sim_bench.studies.compare import ENVELOPE_SIDES, CompareError, CompareResult, cell_stats
+from sim_bench.studies.progress_report import mean_progress
 
 ORACLE = "oracle-physical"     # the nuisance-brake reference (sim_bench.metrics.nuisance_runs)
-# the envelope costs a controller speed where its mean speed with the envelope is lower than
+# the envelope costs a controller speed where its progress (progress_report) with the envelope is lower than
 # without by more than this fraction (a smaller change is within what one seed's draw moves)
 SPEED_COST = 0.01
 
@@ -72,7 +73,8 @@ def _hit(r: dict[str, Any]) -> bool:
     return bool(int(r["collision"] or 0))
 
 
-def _side_cells(side_rows: list[dict[str, Any]], reference: list[dict[str, Any]], cond: str) -> dict[str, Any]:
+def _side_cells(side_rows: list[dict[str, Any]], reference: list[dict[str, Any]], cond: str,
+                durations: dict[str, float]) -> dict[str, Any]:
     st = cell_stats(side_rows)
     nuis = metrics.nuisance_runs(side_rows, ORACLE, reference=reference)
     k = sum(v[0] for v in nuis.values())
@@ -82,17 +84,18 @@ def _side_cells(side_rows: list[dict[str, Any]], reference: list[dict[str, Any]]
     braked = [r.get("envelope_brakes") for r in side_rows]
     clipped = [r.get("envelope_clips") for r in side_rows]
     return {
-        "stats": st, "nuisance": (k, n),
+        "stats": st, "nuisance": (k, n), "progress": mean_progress(side_rows, durations),
         "stops_per_km": None if any(s is None for s in stops) else metrics.per_full_scale_km(sum(stops), dist),
         "braked": None if any(b is None for b in braked) else sum(1 for b in braked if b > 0),
         "clipped": None if any(x is None for x in clipped) else sum(1 for x in clipped if x > 0),
     }
 
 
-def on_off_cells(rows: Sequence[dict[str, Any]], ids: set[str], cond: str, controllers: Iterable[str]
-                 ) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
+def on_off_cells(rows: Sequence[dict[str, Any]], ids: set[str], cond: str, controllers: Iterable[str],
+                 durations: dict[str, float]) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
     """Per controller, over its pairs on `ids` (one domain's scenarios) under sonar `cond`: each side's
-    statistics (collisions with the Wilson interval, impact and mean speed: compare.cell_stats),
+    statistics (collisions with the Wilson interval and impact: compare.cell_stats), its progress
+    (progress_report, over `durations`: scenario id -> duration),
     nuisance-brake runs, emergency stops per full-scale km, runs the envelope braked in; and the
     runs avoided only with the envelope and hit only with it. Second: the controllers left out,
     each with its reason."""
@@ -115,7 +118,8 @@ def on_off_cells(rows: Sequence[dict[str, Any]], ids: set[str], cond: str, contr
             left[c] = ("its runs carry no envelope counts from the motor board (it does not drive through the "
                        "bench's motor board, or its rows predate the counts): the envelope cannot be said to apply")
             continue
-        cells[c] = {"pairs": len(pairs), "on": _side_cells(on, reference, cond), "off": _side_cells(off, reference, cond),
+        cells[c] = {"pairs": len(pairs), "on": _side_cells(on, reference, cond, durations),
+                    "off": _side_cells(off, reference, cond, durations),
                     "avoided": sum(1 for a, b in pairs if _hit(b) and not _hit(a)),
                     "hit": sum(1 for a, b in pairs if _hit(a) and not _hit(b)), "reference": ref_side,
                     "oracle_ran": oracle_ran}
@@ -132,8 +136,8 @@ def _overlap(a: dict[str, Any], b: dict[str, Any]) -> str:
 
 
 def speed_change(cell: dict[str, Any]) -> float | None:
-    """The relative change of mean speed the envelope makes, (on - off) / off; None: unknown."""
-    v_on, v_off = cell["on"]["stats"]["speed_mean"], cell["off"]["stats"]["speed_mean"]
+    """The relative change of progress the envelope makes, (on - off) / off; None: unknown."""
+    v_on, v_off = cell["on"]["progress"], cell["off"]["progress"]
     if v_on is None or v_off is None or v_off <= 0.0:
         return None
     return (v_on - v_off) / v_off
@@ -198,15 +202,15 @@ def verdict(c: str, cell: dict[str, Any]) -> str:
               f"{_num(off['stops_per_km'])} per full-scale km; the envelope braked in {braked} of {_runs(n)} and clipped a "
               f"command (any rule: brakes, caps, creep, refusals) in {'-' if on['clipped'] is None else on['clipped']}")
     if costs_speed(cell):
-        parts.append(f"it costs `{c}` speed: mean {_num(on['stats']['speed_mean'])} m/s with it against "
-                     f"{_num(off['stats']['speed_mean'])} m/s without ({100 * rel:+.1f} %); its brakes: {brakes}")
+        parts.append(f"it costs `{c}` speed: progress {_num(on['progress'])} m/s with it against "
+                     f"{_num(off['progress'])} m/s without ({100 * rel:+.1f} %); its brakes: {brakes}")
     elif not parts:
         moved = "unknown" if rel is None else f"{100 * rel:+.1f} %"
-        parts.append(f"for `{c}` the envelope changed no collision count and its mean speed by {moved} (within "
+        parts.append(f"for `{c}` the envelope changed no collision count and its progress by {moved} (within "
                      f"{100 * SPEED_COST:g} %: no cost); {brakes}")
     else:
         moved = "unknown" if rel is None else f"{100 * rel:+.1f} %"
-        parts.append(f"its mean speed moved by {moved} (no cost beyond {100 * SPEED_COST:g} %); {brakes}")
+        parts.append(f"its progress moved by {moved} (no cost beyond {100 * SPEED_COST:g} %); {brakes}")
     text = "; ".join(parts)
     return f"- {text[0].upper()}{text[1:]}."
 

@@ -30,6 +30,7 @@ from sim_bench.domains import DOMAINS
 from sim_bench.sonar import FIRMWARE_PING_INTERVAL_S, SonarParams
 from sim_bench.studies import compare_envelope_report as env
 from sim_bench.studies import definitions, paper
+from sim_bench.studies import progress_report as progress
 from sim_bench.studies.collision_attribution import margin_figure, section
 from sim_bench.studies.compare import CompareResult, cell_stats, domain_of, scenario_for, table
 
@@ -71,8 +72,8 @@ def domains_of(res: CompareResult) -> dict[str, list]:
 
 
 def pareto_figure(res: CompareResult, tab, items, path: pathlib.Path, title: str) -> pathlib.Path:
-    """Collision rate over the runs of `items` (one domain's scenarios) against throughput (mean
-    speed relative to the best controller of each scenario, averaged over them)."""
+    """Collision rate over the runs of `items` (one domain's scenarios) against throughput (progress,
+    progress_report, relative to the best controller's on each scenario, averaged over them)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -86,16 +87,17 @@ def pareto_figure(res: CompareResult, tab, items, path: pathlib.Path, title: str
             rels, k, n = [], 0, 0
             for item in items:
                 st = tab.get((item.id, cond, c))
-                best = max((tab[(item.id, cond, o)]["speed_mean"] or 0.0 for o in suite.controllers
+                best = max((tab[(item.id, cond, o)]["progress_mean"] or 0.0 for o in suite.controllers
                             if (item.id, cond, o) in tab), default=0.0)
                 if st and st["runs"] and best > 0:
-                    rels.append((st["speed_mean"] or 0.0) / best)
+                    rels.append((st["progress_mean"] or 0.0) / best)
                     k += st["collisions"]
                     n += st["runs"]
             if n:
                 ax.scatter(sum(rels) / len(rels), 100.0 * k / n, marker=markers[cond], s=60,
                            color=colours(ci % 10), label=f"{c} ({cond})", alpha=0.85)
-    ax.set_xlabel("throughput: mean speed / best controller's, averaged over the domain's scenarios")
+    ax.set_xlabel("throughput: progress (distance / scenario duration) / best controller's, averaged over the "
+                  "domain's scenarios")
     ax.set_ylabel("collision rate over the domain's runs, %")
     ax.set_title(f"{title}: safety against throughput (better: right and low)", fontsize=9)
     ax.grid(alpha=0.3)
@@ -289,11 +291,12 @@ def losses(res: CompareResult, tab, items=None, agent: str = EEEC) -> list[str]:
                         f"braked at a median true TTC of {_f(e['first_brake_ttc_median'])} s, {b} at "
                         f"{_f(o['first_brake_ttc_median'])} s; {name}'s mean impact speed "
                         f"{_f(e['impact_mean'])} m/s.")
-                if o["speed_mean"] and e["speed_mean"] is not None and e["speed_mean"] < 0.95 * o["speed_mean"] \
-                        and o["collisions"] / o["runs"] <= e["collisions"] / e["runs"]:
+                if o["progress_mean"] and e["progress_mean"] is not None and \
+                        e["progress_mean"] < 0.95 * o["progress_mean"] and \
+                        o["collisions"] / o["runs"] <= e["collisions"] / e["runs"]:
                     lines.append(
-                        f"- {where}: {name} is slower, mean speed {_f(e['speed_mean'])} m/s against "
-                        f"{_f(o['speed_mean'])} m/s, with no more collisions for {b}. {name}'s median final gap "
+                        f"- {where}: {name} is slower, progress {_f(e['progress_mean'])} m/s against "
+                        f"{_f(o['progress_mean'])} m/s, with no more collisions for {b}. {name}'s median final gap "
                         f"is {_f(e['final_gap_median'])} m against {_f(o['final_gap_median'])} m and its mean "
                         f"headway {_f(e['headway_mean'])} s against {_f(o['headway_mean'])} s.")
                 if e["comfort_mean"] is not None and o["comfort_mean"] is not None and \
@@ -321,9 +324,11 @@ def _q3(xs: list[float]) -> str:
 
 
 def severity_cells(res: CompareResult, ids: set[str], cond: str, c: str,
-                   nuisance: dict[tuple[str, str, str], tuple[int, int]]) -> dict[str, Any]:
+                   nuisance: dict[tuple[str, str, str], tuple[int, int]],
+                   durations: dict[str, float] | None = None) -> dict[str, Any]:
     """One controller's severity and comfort over one domain's scenarios under one sonar condition,
-    from the rows (sim_bench.metrics)."""
+    from the rows (sim_bench.metrics); `durations`: progress_report.scenario_durations of the suite."""
+    durations = progress.scenario_durations(res.suite) if durations is None else durations
     ok = _ok_rows(res, ids, cond, c)
     hits = [r for r in ok if int(r["collision"] or 0)]
     impacts = [float(r["impact_speed_mps"]) for r in hits if r.get("impact_speed_mps") is not None]
@@ -347,7 +352,7 @@ def severity_cells(res: CompareResult, ids: set[str], cond: str, c: str,
         "jerk_peak": quantile([float(r["max_jerk_mps3"]) for r in ok if r.get("max_jerk_mps3") is not None], 0.95,
                               method="nearest"),
         "iso": mean([float(r["comfort_violation_s"]) for r in ok if r.get("comfort_violation_s") is not None]),
-        "speed": mean([float(r["mean_speed_mps"]) for r in ok if r.get("mean_speed_mps") is not None]),
+        "progress": progress.mean_progress(ok, durations),
     }
 
 
@@ -369,8 +374,9 @@ def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib
     with_classes = classes_of(res)
     cls = classify(res.rows) if with_classes else {}
     nuisance = metrics.nuisance_runs(res.rows) if ORACLE_PHYSICAL in suite.controllers else {}
+    durations = progress.scenario_durations(suite)
     for cond in suite.sonar:
-        cells = {c: severity_cells(res, ids, cond, c, nuisance) for c in suite.controllers}
+        cells = {c: severity_cells(res, ids, cond, c, nuisance, durations) for c in suite.controllers}
         # a controller whose runs all raised stays: its errors are counted
         ran = {r["controller"] for r in res.rows if r["scenario"] in ids and r["sonar"] == cond}
         cells = {c: v for c, v in cells.items() if c in ran}
@@ -399,11 +405,11 @@ def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib
         for c, v in cells.items():
             k, n = v["nuisance"]
             body.append([f"`{c}`", f"{k}/{n}" if n else "-", _f(v["stops_per_km"]), _f(v["hard"]), _f(v["jerk_rms"], 1),
-                         _f(v["jerk_peak"], 1), _f(v["iso"]), _f(v["speed"]),
+                         _f(v["jerk_peak"], 1), _f(v["iso"]), _f(v["progress"]),
                          sum(1 for r in res.rows if r["scenario"] in ids and r["sonar"] == cond
                              and r["controller"] == c and r.get("status") != "ok")])
         L.append(md_table(["controller", "nuisance-brake runs", "emergency stops / full-scale km", "hard brakes / run",
-                           "RMS jerk m/s^3", "peak jerk p95 m/s^3", "ISO 15622 s / run", "mean speed m/s",
+                           "RMS jerk m/s^3", "peak jerk p95 m/s^3", "ISO 15622 s / run", progress.LABEL,
                            "errors"], body))
         L.append("")
     key = f"pareto:{domain}"
@@ -435,7 +441,7 @@ ENVELOPE_TEXT = (
     "error. A cell of two values is *on / off*. Nuisance-brake runs are counted against the physical oracle's runs with the "
     "envelope {reference}; **envelope braked** the runs in which the motor board's envelope braked on its own "
     "(Event envelope_clip with a braking rule: front stale, stopping distance, object vanished). The envelope "
-    "*saves* a controller where it has fewer collisions with it, *costs it speed* where its mean speed with it is "
+    "*saves* a controller where it has fewer collisions with it, *costs it speed* where its progress with it is "
     "lower by more than {cost:g} %.\n")
 
 
@@ -447,9 +453,10 @@ def envelope_section(full: CompareResult, items) -> list[str]:
     if env.sides_of(r for r in full.rows if r["scenario"] in ids) != ("on", "off"):
         return []
     L = ["### The envelope on and off\n"]
+    durations = progress.scenario_durations(suite)
     intro = None
     for cond in suite.sonar:
-        cells, left = env.on_off_cells(full.rows, ids, cond, suite.controllers)
+        cells, left = env.on_off_cells(full.rows, ids, cond, suite.controllers, durations)
         if not cells and not left:
             continue
         if intro is None:
@@ -462,14 +469,14 @@ def envelope_section(full: CompareResult, items) -> list[str]:
             on, off = v["on"], v["off"]
             body.append([f"`{c}`", v["pairs"], _rate(on["stats"]), _rate(off["stats"]), f"{v['avoided']} / {v['hit']}",
                          f"{_f(on['stats']['impact_mean'])} / {_f(off['stats']['impact_mean'])}",
-                         f"{_f(on['stats']['speed_mean'])} / {_f(off['stats']['speed_mean'])}",
+                         f"{_f(on['progress'])} / {_f(off['progress'])}",
                          env.nuisance_text(on["nuisance"], off["nuisance"]),
                          f"{_f(on['stops_per_km'])} / {_f(off['stops_per_km'])}",
                          f"{'-' if on['braked'] is None else on['braked']} / "
                          f"{'-' if off['braked'] is None else off['braked']}"])
         if body:
             L.append(md_table(["controller", "pairs", "collisions on (rate, 95 % CI)", "collisions off (rate, 95 % CI)",
-                               "avoided only with it / hit only with it", "mean impact m/s", "mean speed m/s",
+                               "avoided only with it / hit only with it", "mean impact m/s", progress.LABEL,
                                "nuisance-brake runs", "emergency stops / full-scale km", "runs the envelope braked"],
                               body))
             L.append("")
@@ -497,7 +504,8 @@ SEVERITY_TEXT = (
     "applies to this bench) and are counted apart; **nuisance-brake runs** runs with a hard brake (> 4 m/s^2) "
     "on a scenario, sonar and seed where the physical oracle, which knows every path, never braked, out of the "
     "runs with such a twin; **emergency stops** hard brakes that end at a standstill, per km of full-scale "
-    "distance (the platform's metres / K); **jerk** from the 10 Hz acceleration. String stability and "
+    "distance (the platform's metres / K); **jerk** from the 10 Hz acceleration; " + progress.DEFINITION + ". "
+    "String stability and "
     "throughput on the ring are properties of a traffic of many vehicles, not of these single-vehicle runs: "
     "they are on [docs/traffic.md](traffic.md) (`eeec sumo`).\n")
 
@@ -516,7 +524,7 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
     # another comparison's 6 C on the same side as this page's tables, when it has it
     also = [env.side_result(o, shown if shown in env.sides_of(o.rows) else env.shipped_side(o)) for o in also or ()]
     suite = res.suite
-    tab = table(res)
+    tab = progress.add_to_table(table(res), res.rows, progress.scenario_durations(suite))
     figs = _plots(res, tab, fig_dir)
     ok = [r for r in res.rows if r.get("status") == "ok"]
     seeds = suite.seeds
@@ -666,7 +674,8 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
                            for v, (k, n) in pairs.items()) + ".\n")
     L.append("## Per scenario\n")
     L.append("Columns: collisions (rate, 95 % Wilson interval); mean impact speed of the collisions; median min "
-             "gap; median min TTC; mean time with TTC < 1.5 s; mean time headway; mean speed; median max "
+             "gap; median min TTC; mean time with TTC < 1.5 s; mean time headway; progress (distance over the "
+             "scenario's duration); median max "
              "deceleration; mean RMS jerk; hard brakes (> 4 m/s^2) per run; seconds per run above ISO 15622's "
              "limits; median true TTC at the first brake. Grouped by design domain.\n")
     for domain, items in groups.items():
@@ -683,10 +692,10 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
                         continue
                     body.append([f"`{c}`", _rate(st), _f(st["impact_mean"]), _f(st["min_gap_median"]),
                                  _f(st["min_ttc_median"]), _f(st["ttc15_mean"]), _f(st["headway_mean"]),
-                                 _f(st["speed_mean"]), _f(st["decel_median"]), _f(st["jerk_mean"], 1),
+                                 _f(st["progress_mean"]), _f(st["decel_median"]), _f(st["jerk_mean"], 1),
                                  _f(st["hard_mean"]), _f(st["comfort_mean"]), _f(st["first_brake_ttc_median"])])
                 L.append(md_table(["controller", "collisions", "impact m/s", "min gap m", "min TTC s", "TTC<1.5 s",
-                                   "headway s", "speed m/s", "max decel", "jerk", "hard", "ISO s", "brake TTC s"], body))
+                                   "headway s", "progress m/s", "max decel", "jerk", "hard", "ISO s", "brake TTC s"], body))
                 L.append("")
             if item.id in figs:
                 L.append(f"![{item.id}]({fig_dir.name}/{figs[item.id]})\n")

@@ -10,18 +10,25 @@ import pytest
 from sim_bench.campaign.provenance import Provenance
 from sim_bench.metrics import METRIC_FIELDS
 from sim_bench.scenario import ScenarioError, load_scenario
-from sim_bench.studies.compare import CompareError, CompareResult, Suite, SuiteScenario, domain_of, load_suite
+from sim_bench.studies.compare import (CompareError, CompareResult, Suite, SuiteScenario, domain_of, load_suite,
+                                     scenario_for)
 from sim_bench.studies.compare_report import write_report
 
 REAR, CROSS = SuiteScenario("ccrs", "comparison/ccrs"), SuiteScenario("cpna_25", "comparison/cpna_25")
 
 
-def row(scenario, controller, seed, collision=0, speed=1.0, impact=None, obj=None, hard=0, brake=None):
+def duration(scenario):
+    return {"ccrs": scenario_for(REAR, {}), "cpna_25": scenario_for(CROSS, {})}[scenario].duration_s
+
+
+def row(scenario, controller, seed, collision=0, speed=1.0, impact=None, obj=None, hard=0, brake=None, own=None):
+    """`speed`: the run's progress (distance over the scenario's duration); `own`: its own mean speed
+    (distance over the run's own time), `speed` unless the run ended early."""
     r = {k: None for k in METRIC_FIELDS}
     r.update(scenario=scenario, sonar="nominal", envelope="on", controller=controller, seed=seed, status="ok", error=None,
-             collision=collision, impact_speed_mps=impact, impact_object=obj, mean_speed_mps=speed,
-             approach_speed_mps=2.0, hard_brakes=hard, first_brake_t_s=brake, emergency_stops=0, distance_m=10.0,
-             comfort_violation_s=0.0, min_gap_m=None if collision else 0.5)
+             collision=collision, impact_speed_mps=impact, impact_object=obj, mean_speed_mps=speed if own is None else own,
+             approach_speed_mps=2.0, hard_brakes=hard, first_brake_t_s=brake, emergency_stops=0,
+             distance_m=speed * duration(scenario), comfort_violation_s=0.0, min_gap_m=None if collision else 0.5)
     return r
 
 
@@ -97,9 +104,25 @@ def test_eeec_plus_has_its_own_losses_against_the_same_baselines(tmp_path):
     eeec = cross.split("### Where EEEC loses in this domain")[1].split("###")[0]
     plus = cross.split("### Where `eeec-plus` loses in this domain")[1].split("###")[0]
     assert "Nowhere in these runs against `idm`" in eeec
-    assert "**cpna_25, nominal sonar, against idm**: `eeec-plus` is slower, mean speed 0.50 m/s" in plus
+    assert "**cpna_25, nominal sonar, against idm**: `eeec-plus` is slower, progress 0.50 m/s" in plus
     # eeec-plus is ours, not a baseline: neither agent loses against it
     assert "against eeec-plus" not in cross
+
+
+def test_a_car_that_stops_for_good_early_is_not_called_faster_by_its_short_run(tmp_path):
+    # session 12, cpna_50: eeec-plus drove 6.65 m in an 8 s run, eeec 6.51 m and stood still, so its run
+    # ended at 6.28 s: its own mean speed (1.01 against 0.83 m/s) would call eeec-plus 18 % slower
+    d = duration("cpna_25")
+    rows = [row("cpna_25", "eeec", s, speed=6.51 / d, own=6.51 / 6.28) for s in (1, 2)]
+    rows += [row("cpna_25", "eeec-plus", s, speed=6.65 / d, own=6.65 / 8.0) for s in (1, 2)]
+    rows += [row("cpna_25", "idm", s, speed=6.51 / d, own=6.51 / 6.28) for s in (1, 2)]
+    page = write_report(result(tmp_path, ("eeec", "eeec-plus", "idm"), rows), tmp_path / "page.md").read_text()
+    cross = section(page, "Crossing pedestrians")
+    plus = cross.split("### Where `eeec-plus` loses in this domain")[1].split("###")[0]
+    assert "is slower" not in plus and "Nowhere in these runs against `idm`" in plus
+    comfort = cross.split("comfort and throughput")[1].split("###")[0]
+    assert "| progress m/s |" in comfort.splitlines()[2]
+    assert "| `eeec-plus` |" in comfort and f" {6.65 / d:.2f} |" in comfort
 
 
 def test_nuisance_brakes_in_a_domain_are_counted_against_the_physical_oracle(tmp_path):

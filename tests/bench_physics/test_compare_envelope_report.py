@@ -10,7 +10,7 @@ import pytest
 
 from sim_bench.campaign.provenance import Provenance
 from sim_bench.metrics import METRIC_FIELDS
-from sim_bench.studies.compare import CompareError, CompareResult, Suite, SuiteScenario
+from sim_bench.studies.compare import CompareError, CompareResult, Suite, SuiteScenario, scenario_for
 from sim_bench.studies.compare_report import write_report
 
 REAR, CROSS = SuiteScenario("ccrs", "comparison/ccrs"), SuiteScenario("cpna_25", "comparison/cpna_25")
@@ -23,7 +23,7 @@ def row(controller, seed, side, scenario="ccrs", collision=0, speed=1.0, impact=
     r.update(scenario=scenario, sonar="nominal", envelope=side, controller=controller, seed=seed, status="ok",
              error=None, collision=collision, impact_speed_mps=impact, impact_object="target" if collision else None,
              mean_speed_mps=speed, approach_speed_mps=2.0, hard_brakes=hard, first_brake_t_s=brake,
-             emergency_stops=stops, distance_m=10.0, comfort_violation_s=0.0, min_gap_m=None if collision else 0.5,
+             emergency_stops=stops, distance_m=speed * scenario_for(REAR if scenario == "ccrs" else CROSS, {}).duration_s, comfort_violation_s=0.0, min_gap_m=None if collision else 0.5,
              envelope_clips=env_brakes, envelope_brakes=env_brakes)
     return r
 
@@ -66,17 +66,17 @@ def test_the_tables_are_the_shipped_system_and_the_envelope_section_its_runs_aga
     # the domain's table counts the envelope-on runs alone: eeec 0 of 2, not 1 of 4
     assert re.search(r"\| `eeec` \| 0/2 \(0\.0 %", safety) and not re.search(r"\| `eeec` \| \d/4 ", page)
     env = section(rear, "The envelope on and off", "###")
-    # pairs, on (rate, CI), off, avoided / hit, impact, mean speed, nuisance (against the oracle off), stops, braked
+    # pairs, on (rate, CI), off, avoided / hit, impact, progress, nuisance (against the oracle off), stops, braked
     line = next(ln for ln in env.splitlines() if ln.startswith("| `eeec` |"))
     assert re.match(r"\| `eeec` \| 2 \| 0/2 \(0\.0 %, 0\.0-\d+\.\d\) \| 1/2 \(50\.0 %, [\d.]+-[\d.]+\) \| 1 / 0 \| "
                     r"- / 1\.50 \| 1\.00 / 1\.20 \| 1 of 2 / 0 of 2 \| [\d.]+ / 0\.00 \| 1 / 0 \|", line), line
     assert ("- The envelope saves `eeec`: 0/2 collisions with it against 1/2 without (1 run avoided only with it, "
             "0 runs hit only with it; the 95 % intervals overlap); mean impact none (no collision) with it, 1.50 m/s "
             "without; it costs "
-            "`eeec` speed: mean 1.00 m/s with it against 1.20 m/s without (-16.7 %); its brakes: nuisance-brake runs "
+            "`eeec` speed: progress 1.00 m/s with it against 1.20 m/s without (-16.7 %); its brakes: nuisance-brake runs "
             "1/2 with it against 0/2 without") in env
     # aeb is 0.6 % slower with it: no cost (the rule is 1 %)
-    assert "- For `aeb` the envelope changed no collision count and its mean speed by -0.6 % (within 1 %: no cost)" in env
+    assert "- For `aeb` the envelope changed no collision count and its progress by -0.6 % (within 1 %: no cost)" in env
     assert ("In these runs the envelope saves `eeec`; it costs speed to `eeec`; it changes neither collisions nor "
             f"speed for `aeb`, `{ORACLE}`.") in env
     assert "- Left out: `idm`: ran with the envelope on only." in env
@@ -100,7 +100,7 @@ def test_more_collisions_with_the_envelope_are_said_and_so_is_a_speed_cost_over_
     env = section(page_of(tmp_path, ("eeec",), rows), "The envelope on and off", "###")
     assert "- The envelope costs collisions to `eeec`: 6/6 collisions with it against 0/6 without (0 runs avoided " \
            "only with it, 6 runs hit only with it; the 95 % intervals do not overlap)" in env
-    assert "it costs `eeec` speed: mean 0.98 m/s with it against 1.00 m/s without (-2.0 %)" in env
+    assert "it costs `eeec` speed: progress 0.98 m/s with it against 1.00 m/s without (-2.0 %)" in env
     assert "In these runs the envelope costs collisions to `eeec`; it costs speed to `eeec`." in env
     # no physical oracle ran: no nuisance brakes to count, said so rather than 0 of 0
     assert re.search(r"^\| `eeec` \| 6 \|[^\n]*\| - \| [\d.]+ / [\d.]+ \| 0 / 0 \|$", env, re.M)
