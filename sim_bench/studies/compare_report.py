@@ -363,7 +363,8 @@ def _classes_cell(cls, ids: set[str], cond: str, c: str) -> str:
     return " / ".join(str(got.count(k)) for k in CLASSES) + (f" ({got.count(None)} unclassified)" if None in got else "")
 
 
-def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib.Path, figs: dict[str, str]) -> list[str]:
+def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib.Path, figs: dict[str, str],
+                   durations: dict[str, float] | None = None) -> list[str]:
     """One design domain: its safety and severity table, its comfort table, its Pareto plot, where
     EEEC and eeec-plus each lose against the baselines that ran in it, its per-scenario class table."""
     suite = res.suite
@@ -374,7 +375,7 @@ def domain_section(res: CompareResult, tab, domain: str, items, fig_dir: pathlib
     with_classes = classes_of(res)
     cls = classify(res.rows) if with_classes else {}
     nuisance = metrics.nuisance_runs(res.rows) if ORACLE_PHYSICAL in suite.controllers else {}
-    durations = progress.scenario_durations(suite)
+    durations = progress.scenario_durations(suite) if durations is None else durations
     for cond in suite.sonar:
         cells = {c: severity_cells(res, ids, cond, c, nuisance, durations) for c in suite.controllers}
         # a controller whose runs all raised stays: its errors are counted
@@ -445,7 +446,7 @@ ENVELOPE_TEXT = (
     "lower by more than {cost:g} %.\n")
 
 
-def envelope_section(full: CompareResult, items) -> list[str]:
+def envelope_section(full: CompareResult, items, durations: dict[str, float] | None = None) -> list[str]:
     """One design domain's "The envelope on and off": per sonar condition and controller, its runs with
     the envelope on against the same runs with it off (compare_envelope_report), a table and the words."""
     suite = full.suite
@@ -453,7 +454,7 @@ def envelope_section(full: CompareResult, items) -> list[str]:
     if env.sides_of(r for r in full.rows if r["scenario"] in ids) != ("on", "off"):
         return []
     L = ["### The envelope on and off\n"]
-    durations = progress.scenario_durations(suite)
+    durations = progress.scenario_durations(suite) if durations is None else durations
     intro = None
     for cond in suite.sonar:
         cells, left = env.on_off_cells(full.rows, ids, cond, suite.controllers, durations)
@@ -524,7 +525,8 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
     # another comparison's 6 C on the same side as this page's tables, when it has it
     also = [env.side_result(o, shown if shown in env.sides_of(o.rows) else env.shipped_side(o)) for o in also or ()]
     suite = res.suite
-    tab = progress.add_to_table(table(res), res.rows, progress.scenario_durations(suite))
+    durations = progress.scenario_durations(suite)       # each scenario file read once per page
+    tab = progress.add_to_table(table(res), res.rows, durations)
     figs = _plots(res, tab, fig_dir)
     ok = [r for r in res.rows if r.get("status") == "ok"]
     seeds = suite.seeds
@@ -649,8 +651,8 @@ def write_report(res: CompareResult, md_path: str | os.PathLike, command: str = 
     L.append(SEVERITY_TEXT)
     groups = domains_of(res)
     for domain, items in groups.items():
-        L.extend(domain_section(res, tab, domain, items, fig_dir, figs))
-        L.extend(envelope_section(full, items))
+        L.extend(domain_section(res, tab, domain, items, fig_dir, figs, durations))
+        L.extend(envelope_section(full, items, durations))
         if classes_of(res) and any(item.id == PAPER_6C for item in items):
             L.extend(_paper_6c(res, fig_dir))
     for other in also:
